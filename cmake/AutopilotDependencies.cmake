@@ -1,0 +1,68 @@
+# Finds every library of the design once, and gives each one a target to link. Modules link
+# only what they use (PRIVATE where the library stays out of their public headers).
+
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+
+# Runtime core: strict config and the command line.
+find_package(tomlplusplus 3 REQUIRED)
+find_package(CLI11 2 REQUIRED)
+
+# LCM has no CMake config in Debian: pkg-config (it needs glib's headers too).
+pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+find_program(LCM_GEN lcm-gen REQUIRED)
+find_file(LCM_JAR lcm.jar PATHS /usr/share/java REQUIRED)
+find_package(Java 11 REQUIRED COMPONENTS Development)
+
+# systemd notify for the robot service.
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+
+# The heavy libraries.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(PCL 1.12 REQUIRED COMPONENTS common filters sample_consensus segmentation)
+find_package(ompl REQUIRED)
+find_package(mrpt-slam REQUIRED)
+find_package(mrpt-maps REQUIRED)
+find_package(mrpt-poses REQUIRED)
+find_package(Ceres 2 REQUIRED)
+find_package(octomap REQUIRED)
+find_package(Torch REQUIRED)
+
+# Interface targets for the libraries that only export variables.
+if(NOT TARGET autopilot::dep_opencv)
+  add_library(autopilot_dep_opencv INTERFACE)
+  target_include_directories(autopilot_dep_opencv SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(autopilot_dep_opencv INTERFACE ${OpenCV_LIBS})
+  add_library(autopilot::dep_opencv ALIAS autopilot_dep_opencv)
+
+  add_library(autopilot_dep_pcl INTERFACE)
+  target_include_directories(autopilot_dep_pcl SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(autopilot_dep_pcl INTERFACE ${PCL_DEFINITIONS})
+  target_link_libraries(autopilot_dep_pcl INTERFACE ${PCL_LIBRARIES})
+  add_library(autopilot::dep_pcl ALIAS autopilot_dep_pcl)
+
+  add_library(autopilot_dep_ompl INTERFACE)
+  target_include_directories(autopilot_dep_ompl SYSTEM INTERFACE ${OMPL_INCLUDE_DIRS})
+  target_link_libraries(autopilot_dep_ompl INTERFACE ${OMPL_LIBRARIES})
+  add_library(autopilot::dep_ompl ALIAS autopilot_dep_ompl)
+
+  add_library(autopilot_dep_octomap INTERFACE)
+  target_include_directories(autopilot_dep_octomap SYSTEM INTERFACE ${OCTOMAP_INCLUDE_DIRS})
+  target_link_libraries(autopilot_dep_octomap INTERFACE ${OCTOMAP_LIBRARIES})
+  add_library(autopilot::dep_octomap ALIAS autopilot_dep_octomap)
+
+  add_library(autopilot_dep_torch INTERFACE)
+  target_include_directories(autopilot_dep_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
+  target_link_libraries(autopilot_dep_torch INTERFACE ${TORCH_LIBRARIES})
+  add_library(autopilot::dep_torch ALIAS autopilot_dep_torch)
+endif()
+
+# Tests and benchmarks.
+if(AUTOPILOT_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+if(AUTOPILOT_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()

@@ -1,0 +1,82 @@
+#pragma once
+// One row of the task table and the statistics the runner keeps for it.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "autopilot/core/histogram.hpp"
+#include "autopilot/core/status.hpp"
+#include "autopilot/core/time.hpp"
+
+namespace autopilot::core {
+
+struct TaskSpec {
+  std::string name;             // unique, snake_case
+  DurationUs period_us = 0;     // > 0: released every period on an absolute grid
+  std::string trigger_channel;  // else: released by each publish to this channel
+  DurationUs budget_us = 0;     // execution-time budget per activation, > 0
+  int priority = 0;             // SCHED_FIFO priority 1..99 on the robot; 0 = normal scheduling
+  int cpu = -1;                 // CPU to pin the thread to; -1 = any
+
+  bool periodic() const { return period_us > 0; }
+  // Names the first thing wrong: no name, neither or both of period and trigger, budget <= 0...
+  Status Validate() const;
+};
+
+// What a step sees of its activation.
+struct TaskContext {
+  TimeUs now_us = 0;           // clock at the start of the step
+  TimeUs release_us = 0;       // when this activation was due
+  std::int64_t activation = 0;  // 0, 1, 2, ...
+  // On the virtual clock a step takes no time unless it says how long it models itself to take:
+  // set this to charge the activation (overruns and skipped periods follow from it). Ignored on
+  // the steady clock, where the real execution time is measured.
+  DurationUs simulated_cost_us = 0;
+};
+
+using TaskStep = std::function<void(TaskContext&)>;
+
+struct Task {
+  TaskSpec spec;
+  TaskStep step;
+};
+
+struct TaskStatsSnapshot {
+  std::int64_t activations = 0;
+  std::int64_t overruns = 0;          // execution time > budget
+  std::int64_t missed_deadlines = 0;  // releases skipped because an activation ran past them
+  Percentiles exec_us;
+  Percentiles lateness_us;            // start of the step - release time
+};
+
+// Counters of one task, written by the task's thread, read by telemetry.
+class TaskStats {
+ public:
+  void RecordActivation(DurationUs lateness_us, DurationUs exec_us, bool overrun) {
+    lateness_.Record(lateness_us);
+    exec_.Record(exec_us);
+    if (overrun) overruns_.fetch_add(1, std::memory_order_relaxed);
+    activations_.fetch_add(1, std::memory_order_relaxed);
+  }
+  void RecordMissed(std::int64_t n) { missed_.fetch_add(n, std::memory_order_relaxed); }
+  TaskStatsSnapshot Snapshot() const {
+    TaskStatsSnapshot s;
+    s.activations = activations_.load(std::memory_order_relaxed);
+    s.overruns = overruns_.load(std::memory_order_relaxed);
+    s.missed_deadlines = missed_.load(std::memory_order_relaxed);
+    s.exec_us = exec_.Snapshot();
+    s.lateness_us = lateness_.Snapshot();
+    return s;
+  }
+
+ private:
+  DurationHistogram exec_;
+  DurationHistogram lateness_;
+  std::atomic<std::int64_t> activations_{0};
+  std::atomic<std::int64_t> overruns_{0};
+  std::atomic<std::int64_t> missed_{0};
+};
+
+}  // namespace autopilot::core

@@ -1,0 +1,14 @@
+autopilot_add_module(app
+  SOURCES
+    app_config.cpp
+    autopilot.cpp
+    replay_source.cpp
+    service.cpp
+    task_table.cpp
+  PUBLIC_DEPS autopilot::core autopilot::control autopilot::telemetry
+  PRIVATE_DEPS PkgConfig::SYSTEMD)
+
+add_executable(autopilot main.cpp)
+target_link_libraries(autopilot PRIVATE autopilot::app CLI11::CLI11)
+target_compile_definitions(autopilot PRIVATE AUTOPILOT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+autopilot_set_warnings(autopilot)

@@ -1,0 +1,227 @@
+#include "autopilot.hpp"
+
+#include <cstdio>
+#include <vector>
+
+#include "app_config.hpp"
+#include "autopilot/control/drive_gate.hpp"
+#include "autopilot/core/channel_registry.hpp"
+#include "autopilot/core/runner.hpp"
+#include "autopilot/drive_command_t.hpp"
+#include "autopilot/run_info_t.hpp"
+#include "autopilot/safety_status_t.hpp"
+#include "autopilot/telemetry/lcm_encoder.hpp"
+#include "autopilot/telemetry/lcm_sink.hpp"
+#include "autopilot/telemetry/telemetry_task.hpp"
+#include "replay_source.hpp"
+#include "task_table.hpp"
+
+namespace autopilot::app {
+
+const char* ModeName(Mode mode) {
+  switch (mode) {
+    case Mode::kSim: return "sim";
+    case Mode::kRun: return "run";
+    case Mode::kReplay: return "replay";
+  }
+  return "?";
+}
+
+namespace {
+
+constexpr const char* kVersion = "0.1.0";
+constexpr const char* kReplayTask = "replay_source";
+
+const core::ChannelSpec& Spec(const char* name) {
+  for (const auto& s : ChannelTable()) {
+    if (s.name == name) return s;
+  }
+  std::fprintf(stderr, "fatal: channel %s missing from the channel table\n", name);
+  std::abort();
+}
+
+template <class T>
+control::DriveInput FromDriveCommand(const core::MessagePtr<T>& m) {
+  control::DriveInput in;
+  if (!m) return in;
+  in.present = true;
+  in.valid = m->header.valid;
+  in.publish_time_us = m->header.publish_time_us;
+  in.allowed = m->payload.enabled;
+  in.speed_mps = m->payload.speed_mps;
+  in.steering_rad = m->payload.steering_rad;
+  return in;
+}
+
+control::DriveInput FromSafety(const core::MessagePtr<autopilot::safety_status_t>& m) {
+  control::DriveInput in;
+  if (!m) return in;
+  in.present = true;
+  in.valid = m->header.valid;
+  in.publish_time_us = m->header.publish_time_us;
+  in.allowed = m->payload.drive_allowed;
+  in.reason = m->payload.reason;
+  return in;
+}
+
+}  // namespace
+
+struct Autopilot::Parts {
+  LaunchOptions launch;
+  AppConfig config;
+  std::unique_ptr<core::Clock> clock;
+  core::VirtualClock* virtual_clock = nullptr;
+  std::unique_ptr<core::ChannelRegistry> registry;
+  std::unique_ptr<core::Runner> runner;
+  std::unique_ptr<telemetry::LcmSink> sink;
+  std::unique_ptr<telemetry::TelemetryTask> telemetry;
+  std::unique_ptr<ReplaySource> replay;
+  core::LatestChannel<autopilot::drive_command_t>* control_command = nullptr;
+  core::LatestChannel<autopilot::safety_status_t>* safety_status = nullptr;
+  core::LatestChannel<autopilot::drive_command_t>* drive_command = nullptr;
+  std::atomic<bool> drive_stopped{false};
+
+  void PublishDrive(const control::DriveDecision& d, core::TimeUs now_us) {
+    autopilot::drive_command_t out{};
+    out.enabled = d.enabled;
+    out.speed_mps = d.speed_mps;
+    out.steering_rad = d.steering_rad;
+    drive_command->Publish(now_us, out);
+  }
+
+  void DriveGateStep(core::TaskContext& ctx) {
+    const control::DriveDecision d =
+        control::Decide(config.drive_gate, FromDriveCommand(control_command->Latest()),
+                        FromSafety(safety_status->Latest()), ctx.now_us, drive_stopped.load());
+    PublishDrive(d, ctx.now_us);
+  }
+
+  // The first step of every stop: zero on the drive output before anything else stops.
+  void StopDrive() {
+    drive_stopped.store(true);
+    control::DriveDecision zero;
+    zero.reason = "stopped";
+    PublishDrive(zero, clock->NowUs());
+  }
+};
+
+Autopilot::Autopilot(std::unique_ptr<Parts> parts) : parts_(std::move(parts)) {}
+Autopilot::~Autopilot() = default;
+
+core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions& launch) {
+  auto p = std::make_unique<Parts>();
+  p->launch = launch;
+
+  std::vector<core::TaskSpec> table = TaskTable();
+  auto config = LoadAppConfig(launch.config_path, table);
+  if (!config.ok()) return config.status();
+  p->config = std::move(config).value();
+  if (launch.lcm_url) p->config.sink.lcm_url = *launch.lcm_url;
+  p->config.sink.log_path = launch.log_path;
+  AUTOPILOT_RETURN_IF_ERROR(p->config.drive_gate.Validate());
+  AUTOPILOT_RETURN_IF_ERROR(p->config.telemetry.Validate());
+
+  if (launch.mode == Mode::kRun) {
+    auto steady = std::make_unique<core::SteadyClock>();
+    p->registry = std::make_unique<core::ChannelRegistry>(*steady);
+    p->runner = std::make_unique<core::RealtimeRunner>(*steady, p->registry.get());
+    p->clock = std::move(steady);
+  } else {
+    auto virt = std::make_unique<core::VirtualClock>(0);
+    p->virtual_clock = virt.get();
+    p->registry = std::make_unique<core::ChannelRegistry>(*virt);
+    auto runner = std::make_unique<core::VirtualRunner>(virt.get(), p->registry.get());
+    runner->set_speed(launch.speed);
+    p->runner = std::move(runner);
+    p->clock = std::move(virt);
+  }
+
+  auto sink = telemetry::LcmSink::Create(p->config.sink);
+  if (!sink.ok()) return sink.status();
+  p->sink = std::move(sink).value();
+
+  core::ChannelRegistry& reg = *p->registry;
+  auto& run_info = reg.AddLatest<autopilot::run_info_t>(Spec(kRunInfo), telemetry::LcmEncoder<autopilot::run_info_t>());
+  p->control_command = &reg.AddLatest<autopilot::drive_command_t>(
+      Spec(kControlCommand), telemetry::LcmEncoder<autopilot::drive_command_t>());
+  p->safety_status = &reg.AddLatest<autopilot::safety_status_t>(
+      Spec(kSafetyStatus), telemetry::LcmEncoder<autopilot::safety_status_t>());
+  p->drive_command = &reg.AddLatest<autopilot::drive_command_t>(
+      Spec(kDriveCommand), telemetry::LcmEncoder<autopilot::drive_command_t>());
+  p->telemetry = std::make_unique<telemetry::TelemetryTask>(p->config.telemetry, &reg, p->runner.get(), p->sink.get());
+
+  if (launch.mode == Mode::kReplay) {
+    auto replay = ReplaySource::Open(launch.replay_log, &reg, p->sink.get());
+    if (!replay.ok()) return replay.status();
+    p->replay = std::move(replay).value();
+  }
+
+  Parts* parts = p.get();
+  for (core::TaskSpec spec : table) {
+    const TaskOverride& o = parts->config.tasks.at(spec.name);
+    spec.priority = o.priority;
+    spec.cpu = o.cpu;
+    core::TaskStep step;
+    if (spec.name == kDriveGateTask) {
+      step = [parts](core::TaskContext& ctx) { parts->DriveGateStep(ctx); };
+    } else if (spec.name == kTelemetryTask) {
+      step = [parts](core::TaskContext& ctx) { parts->telemetry->Step(ctx); };
+    } else {
+      return core::InternalError("task " + spec.name + " has no step in the wiring");
+    }
+    AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, std::move(step)}));
+  }
+  if (p->replay) {
+    core::TaskSpec spec{kReplayTask, core::PeriodFromRateUs(1000.0), "", 1'000, 0, -1};
+    AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, [parts](core::TaskContext& ctx) {
+                                                    parts->replay->Step(ctx);
+                                                    if (parts->replay->finished()) parts->runner->RequestStop();
+                                                  }}));
+  }
+
+  autopilot::run_info_t info{};
+  info.version = kVersion;
+  info.mode = ModeName(launch.mode);
+  info.seed = launch.seed;
+  info.speed = launch.mode == Mode::kRun ? 1.0 : launch.speed;
+  info.config_path = launch.config_path;
+  info.clock = launch.mode == Mode::kRun ? "steady" : "virtual";
+  run_info.Publish(p->clock->NowUs(), info);
+  return std::unique_ptr<Autopilot>(new Autopilot(std::move(p)));
+}
+
+RunSummary Autopilot::Run() {
+  Parts& p = *parts_;
+  p.runner->Run(core::FromSeconds(p.launch.duration_s));
+  // Tasks have stopped. Drive to zero (again, if a signal already did), then the log.
+  p.StopDrive();
+  const core::TimeUs now = p.clock->NowUs();
+  p.telemetry->Flush(now);
+  p.sink->Close();
+  if (auto* rt = dynamic_cast<core::RealtimeRunner*>(p.runner.get())) {
+    for (const auto& w : rt->scheduling_warnings()) std::fprintf(stderr, "autopilot: warning: %s\n", w.c_str());
+  }
+  if (p.replay) {
+    std::printf("replay: %s, %.3f s of log\n", p.launch.replay_log.c_str(), core::ToSeconds(p.replay->log_span_us()));
+    for (const auto& [name, s] : p.replay->summary()) {
+      std::printf("  %-20s %8lld events %10lld bytes  %s\n", name.c_str(), static_cast<long long>(s.events),
+                  static_cast<long long>(s.bytes), s.recomputed ? "recomputed" : "forwarded");
+    }
+  }
+  RunSummary summary;
+  summary.virtual_end_us = now;
+  summary.encoded = p.telemetry->encoded();
+  summary.logged = p.sink->counters().logged;
+  return summary;
+}
+
+void Autopilot::RequestStop() {
+  parts_->StopDrive();
+  parts_->runner->RequestStop();
+}
+
+bool Autopilot::started() const { return parts_->runner->start_time_us() >= 0; }
+
+core::Status Autopilot::CheckAlive() const { return parts_->runner->CheckAlive(); }
+
+}  // namespace autopilot::app

@@ -1,0 +1,55 @@
+#pragma once
+// The autopilot process: the clock, the channel registry, the runner and the tasks of the
+// task table, wired together for one mode (sim, run or replay).
+// Thread-safety: Create and Run from main; RequestStop from the signal watcher.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "autopilot/core/status.hpp"
+#include "autopilot/core/time.hpp"
+
+namespace autopilot::app {
+
+enum class Mode { kSim, kRun, kReplay };
+const char* ModeName(Mode mode);
+
+struct LaunchOptions {
+  Mode mode = Mode::kSim;
+  std::string config_path;
+  double duration_s = 0.0;  // 0 = until a signal (replay: until the log ends)
+  std::int64_t seed = 1;
+  double speed = 1.0;  // virtual clock only: 0 = as fast as possible
+  std::string log_path;
+  std::optional<std::string> lcm_url;  // overrides the config's telemetry.lcm_url
+  std::string replay_log;              // replay only
+};
+
+struct RunSummary {
+  core::TimeUs virtual_end_us = 0;
+  std::int64_t encoded = 0;  // messages telemetry encoded
+  std::int64_t logged = 0;   // events written to the log
+};
+
+class Autopilot {
+ public:
+  static core::StatusOr<std::unique_ptr<Autopilot>> Create(const LaunchOptions& options);
+  ~Autopilot();
+
+  // Runs until the duration, a RequestStop or the replay's end; then stops in order: drive
+  // output to zero, tasks, log flushed.
+  RunSummary Run();
+  void RequestStop();
+  bool started() const;
+  core::Status CheckAlive() const;
+
+ private:
+  struct Parts;
+  explicit Autopilot(std::unique_ptr<Parts> parts);
+  std::unique_ptr<Parts> parts_;
+};
+
+}  // namespace autopilot::app

@@ -1,0 +1,106 @@
+// autopilot: the one binary. `autopilot sim | run | replay`, see --help.
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <string>
+
+#include "autopilot.hpp"
+#include "service.hpp"
+
+#ifndef AUTOPILOT_CONFIG_DIR
+#define AUTOPILOT_CONFIG_DIR "config"
+#endif
+
+namespace {
+
+using autopilot::app::LaunchOptions;
+using autopilot::app::Mode;
+
+struct Flags {
+  std::string config;
+  double duration_s = 0.0;
+  std::int64_t seed = 1;
+  double speed = 1.0;
+  std::string log;
+  std::string lcm_url;
+  std::string replay_log;
+};
+
+void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool virtual_clock) {
+  cmd->add_option("--config", f->config, "Config file (TOML), read strictly")
+      ->default_val(default_config)
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--duration", f->duration_s, "Stop after this many seconds of process time; 0 = until SIGINT/SIGTERM")
+      ->default_val(0.0)
+      ->check(CLI::Range(0.0, 1e7));
+  cmd->add_option("--log", f->log, "Write every published LCM message to this LCM log file");
+  cmd->add_option("--lcm-url", f->lcm_url,
+                  "LCM provider URL, overrides telemetry.lcm_url; \"\" disables network telemetry");
+  if (virtual_clock) {
+    cmd->add_option("--speed", f->speed, "Virtual clock speed: 1 = real time, 0 = as fast as possible")
+        ->check(CLI::Range(0.0, 1000.0));
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"autopilot: campus delivery robot autopilot (one process, fixed-rate tasks, LCM telemetry)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "autopilot 0.1.0");
+  Flags f;
+
+  CLI::App* sim = app.add_subcommand("sim", "Run the task graph on the virtual clock in simulation");
+  AddCommon(sim, &f, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
+  sim->add_option("--seed", f.seed, "Seed of every random draw of the simulation")->default_val(1);
+
+  CLI::App* run = app.add_subcommand("run", "Drive the robot: steady clock, real devices (systemd service)");
+  AddCommon(run, &f, AUTOPILOT_CONFIG_DIR "/robot.toml", false);
+
+  CLI::App* replay = app.add_subcommand("replay", "Play an LCM log through the pipeline on the virtual clock");
+  AddCommon(replay, &f, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
+  replay->add_option("LOG", f.replay_log, "LCM log to replay")->required()->check(CLI::ExistingFile);
+
+  bool lcm_url_given = false;
+  try {
+    app.parse(argc, argv);
+    for (CLI::App* cmd : {sim, run, replay}) {
+      if (cmd->parsed() && cmd->count("--lcm-url") > 0) lcm_url_given = true;
+    }
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+
+  LaunchOptions launch;
+  launch.mode = sim->parsed() ? Mode::kSim : run->parsed() ? Mode::kRun : Mode::kReplay;
+  if (launch.mode == Mode::kReplay && replay->count("--speed") == 0) f.speed = 0.0;  // replay: fast by default
+  launch.config_path = f.config;
+  launch.duration_s = f.duration_s;
+  launch.seed = f.seed;
+  launch.speed = f.speed;
+  launch.log_path = f.log;
+  if (lcm_url_given) launch.lcm_url = f.lcm_url;
+  launch.replay_log = f.replay_log;
+
+  // Signals are blocked before any other thread starts, so only the watcher receives them.
+  std::unique_ptr<autopilot::app::Autopilot> pilot;
+  autopilot::app::ServiceWatcher watcher({
+      .on_signal = [&pilot](int) {
+        if (pilot) pilot->RequestStop();
+      },
+      .ready = [&pilot] { return pilot && pilot->started(); },
+      .alive = [&pilot] { return pilot ? pilot->CheckAlive() : autopilot::core::Status::Ok(); },
+  });
+
+  auto created = autopilot::app::Autopilot::Create(launch);
+  if (!created.ok()) {
+    std::fprintf(stderr, "autopilot: %s\n", created.status().ToString().c_str());
+    return 2;
+  }
+  pilot = std::move(created).value();
+  const autopilot::app::RunSummary summary = pilot->Run();
+  std::fprintf(stderr, "autopilot %s: stopped at t=%.3f s, %lld messages encoded, %lld logged\n",
+               autopilot::app::ModeName(launch.mode), autopilot::core::ToSeconds(summary.virtual_end_us),
+               static_cast<long long>(summary.encoded), static_cast<long long>(summary.logged));
+  return 0;
+}

@@ -1,0 +1,61 @@
+#include "replay_source.hpp"
+
+#include <lcm/lcm-cpp.hpp>
+#include <vector>
+
+namespace autopilot::app {
+
+class ReplaySource::Impl {
+ public:
+  explicit Impl(const std::string& path) : log(path, "r") {}
+  lcm::LogFile log;
+  const lcm::LogEvent* pending = nullptr;  // read but not yet due
+  std::vector<std::uint8_t> buffer;
+};
+
+ReplaySource::ReplaySource(std::unique_ptr<Impl> impl, const core::ChannelRegistry* registry,
+                           telemetry::LcmSink* sink)
+    : impl_(std::move(impl)), registry_(registry), sink_(sink) {}
+
+ReplaySource::~ReplaySource() = default;
+
+core::StatusOr<std::unique_ptr<ReplaySource>> ReplaySource::Open(const std::string& path,
+                                                                 const core::ChannelRegistry* registry,
+                                                                 telemetry::LcmSink* sink) {
+  auto impl = std::make_unique<Impl>(path);
+  if (!impl->log.good()) return core::NotFoundError("cannot open LCM log " + path);
+  return std::unique_ptr<ReplaySource>(new ReplaySource(std::move(impl), registry, sink));
+}
+
+void ReplaySource::Step(core::TaskContext& ctx) {
+  if (finished_) return;
+  if (start_us_ < 0) start_us_ = ctx.now_us;
+  while (true) {
+    if (impl_->pending == nullptr) {
+      // NULL at the end of the log, and at a truncated or corrupt tail (the reader resyncs on
+      // the event magic; what it cannot frame is lost, never a crash).
+      impl_->pending = impl_->log.readNextEvent();
+      if (impl_->pending == nullptr) {
+        finished_ = true;
+        return;
+      }
+      if (first_log_us_ < 0) first_log_us_ = impl_->pending->timestamp;
+    }
+    const lcm::LogEvent& e = *impl_->pending;
+    const core::TimeUs due = start_us_ + (e.timestamp - first_log_us_);
+    if (due > ctx.now_us) return;
+    last_log_us_ = e.timestamp;
+    ReplayChannelSummary& s = summary_[e.channel];
+    ++s.events;
+    s.bytes += e.datalen;
+    s.recomputed = registry_->Find(e.channel) != nullptr;
+    if (!s.recomputed && sink_ != nullptr) {
+      const auto* data = static_cast<const std::uint8_t*>(e.data);
+      impl_->buffer.assign(data, data + e.datalen);
+      sink_->Publish(e.channel, due, impl_->buffer);
+    }
+    impl_->pending = nullptr;
+  }
+}
+
+}  // namespace autopilot::app

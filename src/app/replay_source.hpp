@@ -1,0 +1,52 @@
+#pragma once
+// Plays an LCM log on the virtual clock: each event is forwarded to the sink at its logged
+// time relative to the log's start. Channels this process computes itself (it registers them)
+// are not forwarded but counted: replay recomputes them, as process-replay tests do.
+// Thread-safety: one task.
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "autopilot/core/channel_registry.hpp"
+#include "autopilot/core/status.hpp"
+#include "autopilot/core/task.hpp"
+#include "autopilot/telemetry/lcm_sink.hpp"
+
+namespace autopilot::app {
+
+struct ReplayChannelSummary {
+  std::int64_t events = 0;
+  std::int64_t bytes = 0;
+  bool recomputed = false;  // registered by this process: not forwarded
+};
+
+class ReplaySource {
+ public:
+  static core::StatusOr<std::unique_ptr<ReplaySource>> Open(const std::string& path,
+                                                            const core::ChannelRegistry* registry,
+                                                            telemetry::LcmSink* sink);
+  ~ReplaySource();
+
+  // Forwards every event due at or before ctx.now_us.
+  void Step(core::TaskContext& ctx);
+  bool finished() const { return finished_; }
+  const std::map<std::string, ReplayChannelSummary>& summary() const { return summary_; }
+  std::int64_t log_span_us() const { return last_log_us_ - first_log_us_; }
+
+ private:
+  class Impl;
+  ReplaySource(std::unique_ptr<Impl> impl, const core::ChannelRegistry* registry, telemetry::LcmSink* sink);
+
+  std::unique_ptr<Impl> impl_;
+  const core::ChannelRegistry* const registry_;
+  telemetry::LcmSink* const sink_;
+  std::map<std::string, ReplayChannelSummary> summary_;
+  core::TimeUs start_us_ = -1;  // virtual time of the log's first event
+  std::int64_t first_log_us_ = -1;
+  std::int64_t last_log_us_ = -1;
+  bool finished_ = false;
+};
+
+}  // namespace autopilot::app

@@ -1,0 +1,12 @@
+autopilot_add_module(core
+  SOURCES
+    channel.cpp
+    channel_registry.cpp
+    config.cpp
+    histogram.cpp
+    runner.cpp
+    status.cpp
+    task.cpp
+    time.cpp
+  PUBLIC_DEPS Threads::Threads
+  PRIVATE_DEPS tomlplusplus::tomlplusplus)

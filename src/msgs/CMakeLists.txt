@@ -1,0 +1,10 @@
+autopilot_lcm_types(autopilot_msgs JAR autopilot_msgs
+  TYPES
+    header_t.lcm
+    task_stats_t.lcm
+    channel_stats_t.lcm
+    runtime_stats_t.lcm
+    drive_command_t.lcm
+    safety_status_t.lcm
+    run_info_t.lcm)
+add_library(autopilot::msgs ALIAS autopilot_msgs)

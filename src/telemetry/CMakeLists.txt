@@ -1,0 +1,5 @@
+autopilot_add_module(telemetry
+  SOURCES
+    lcm_sink.cpp
+    telemetry_task.cpp
+  PUBLIC_DEPS autopilot::core autopilot::msgs)

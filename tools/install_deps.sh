@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Installs exactly the Debian 12 packages the build and the tests use. Idempotent and
+# non-interactive: packages already present are skipped, so a second run does nothing.
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build ccache pkg-config
+  # the design's libraries
+  libeigen3-dev libopencv-dev libpcl-dev libompl-dev libmrpt-dev libceres-dev
+  liboctomap-dev libtorch-dev
+  # LCM: library, lcm-gen / lcm-logplayer, Java runtime for lcm-spy and the types jar
+  liblcm-dev liblcm-bin liblcm-java libglib2.0-dev default-jdk-headless
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # strict config (TOML) and the command line
+  libtomlplusplus-dev libcli11-dev
+  # systemd notify for the robot service
+  libsystemd-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install_deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+sudo_cmd=()
+[ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
+echo "install_deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -qq
+"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install_deps: done"
