@@ -33,15 +33,20 @@ std::chrono::steady_clock::time_point SteadyPoint(TimeUs t_us) {
 }  // namespace
 
 struct Runner::Slot : ChannelListener {
+  Slot(Runner* r, std::size_t i) : runner(r), index(i) {}
+  void OnPublish() override { runner->OnTrigger(index); }
+
+  Runner* const runner;
+  const std::size_t index;
   Task task;
-  std::int64_t activations = 0;               // touched only by the task's own thread
+  std::int64_t activations = 0;  // touched only by the thread that steps the task
   std::atomic<TimeUs> in_activation_since{-1};
   std::atomic<TimeUs> last_finish_us{-1};
-  std::function<void()> on_publish;           // set by the runner implementation
-
-  void OnPublish() override {
-    if (on_publish) on_publish();
-  }
+  // The steady-clock runner's wake-up of this task's thread.
+  std::mutex wake_mutex;
+  std::condition_variable wake_cv;
+  std::int64_t pending = 0;       // guarded by wake_mutex
+  TimeUs last_trigger_us = 0;     // guarded by wake_mutex
 };
 
 Runner::Runner(const Clock& clock, ChannelRegistry* registry) : clock_(clock), registry_(registry) {}
@@ -53,7 +58,7 @@ Status Runner::AddTask(Task task) {
   for (const auto& s : specs_) {
     if (s.name == task.spec.name) return AlreadyExistsError("task '" + task.spec.name + "' is in the table twice");
   }
-  auto slot = std::make_unique<Slot>();
+  auto slot = std::make_unique<Slot>(this, slots_.size());
   if (!task.spec.periodic()) {
     ChannelBase* channel = registry_ != nullptr ? registry_->Find(task.spec.trigger_channel) : nullptr;
     if (channel == nullptr) {
@@ -116,14 +121,6 @@ Status Runner::CheckAlive() const {
 
 class RealtimeRunner::Impl {
  public:
-  struct Wake {
-    std::mutex mutex;
-    std::condition_variable cv;
-    std::int64_t pending = 0;
-    TimeUs last_trigger_us = 0;
-  };
-
-  std::vector<std::unique_ptr<Wake>> wakes;
   std::atomic<bool> stop{false};
   std::mutex run_mutex;
   std::condition_variable run_cv;
@@ -146,85 +143,36 @@ std::vector<std::string> RealtimeRunner::scheduling_warnings() const {
   return impl_->warnings;
 }
 
+void RealtimeRunner::OnTrigger(std::size_t index) {
+  Slot& slot = *slots_[index];
+  std::lock_guard lock(slot.wake_mutex);
+  ++slot.pending;
+  slot.last_trigger_us = clock_.NowUs();
+  slot.wake_cv.notify_one();
+}
+
 void RealtimeRunner::RequestStop() {
   {
     std::lock_guard lock(impl_->run_mutex);
     impl_->stop.store(true, std::memory_order_release);
   }
   impl_->run_cv.notify_all();
-  for (auto& w : impl_->wakes) {
-    std::lock_guard lock(w->mutex);
-    w->cv.notify_all();
+  for (auto& slot : slots_) {
+    std::lock_guard lock(slot->wake_mutex);
+    slot->wake_cv.notify_all();
   }
 }
 
 void RealtimeRunner::Run(DurationUs duration_us) {
   Impl& impl = *impl_;
   impl.stop.store(false, std::memory_order_release);
-  impl.wakes.clear();
-  for (std::size_t i = 0; i < slots_.size(); ++i) {
-    impl.wakes.push_back(std::make_unique<Impl::Wake>());
-    Impl::Wake* wake = impl.wakes.back().get();
-    slots_[i]->on_publish = [wake, this] {
-      std::lock_guard lock(wake->mutex);
-      ++wake->pending;
-      wake->last_trigger_us = clock_.NowUs();
-      wake->cv.notify_one();
-    };
-  }
-
   const TimeUs start = clock_.NowUs();
   start_time_us_.store(start, std::memory_order_release);
   std::vector<std::thread> threads;
   threads.reserve(slots_.size());
   for (std::size_t i = 0; i < slots_.size(); ++i) {
-    threads.emplace_back([this, i, start] {
-      const TaskSpec& spec = specs_[i];
-      Impl::Wake& wake = *impl_->wakes[i];
-      pthread_setname_np(pthread_self(), spec.name.substr(0, 15).c_str());
-      if (spec.priority > 0) {
-        sched_param param{};
-        param.sched_priority = spec.priority;
-        if (const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param); err != 0) {
-          impl_->Warn("task " + spec.name + ": SCHED_FIFO " + std::to_string(spec.priority) +
-                      " refused: " + std::strerror(err));
-        }
-      }
-      if (spec.cpu >= 0) {
-        cpu_set_t set;
-        CPU_ZERO(&set);
-        CPU_SET(static_cast<unsigned>(spec.cpu), &set);
-        if (const int err = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); err != 0) {
-          impl_->Warn("task " + spec.name + ": pinning to CPU " + std::to_string(spec.cpu) +
-                      " refused: " + std::strerror(err));
-        }
-      }
-      TimeUs release = start;
-      while (true) {
-        TimeUs trigger_time = 0;
-        {
-          std::unique_lock lock(wake.mutex);
-          if (spec.periodic()) {
-            wake.cv.wait_until(lock, SteadyPoint(release), [&] { return impl_->stop.load(std::memory_order_acquire); });
-          } else {
-            wake.cv.wait(lock, [&] { return impl_->stop.load(std::memory_order_acquire) || wake.pending > 0; });
-            wake.pending = 0;
-            trigger_time = wake.last_trigger_us;
-          }
-        }
-        if (impl_->stop.load(std::memory_order_acquire)) break;
-        const TimeUs woke = clock_.NowUs();
-        if (!spec.periodic()) release = trigger_time;
-        const DurationUs exec = Activate(i, release, woke, clock_);
-        if (spec.periodic()) {
-          std::int64_t missed = 0;
-          release = NextRelease(release, spec.period_us, woke + exec, &missed);
-          if (missed > 0) stats_[i]->RecordMissed(missed);
-        }
-      }
-    });
+    threads.emplace_back([this, i, start] { TaskThread(i, start); });
   }
-
   {
     std::unique_lock lock(impl.run_mutex);
     const auto stopped = [&] { return impl.stop.load(std::memory_order_acquire); };
@@ -236,7 +184,52 @@ void RealtimeRunner::Run(DurationUs duration_us) {
   }
   RequestStop();
   for (auto& t : threads) t.join();
-  for (auto& slot : slots_) slot->on_publish = nullptr;
+}
+
+void RealtimeRunner::TaskThread(std::size_t i, TimeUs start) {
+  const TaskSpec& spec = specs_[i];
+  Slot& slot = *slots_[i];
+  pthread_setname_np(pthread_self(), spec.name.substr(0, 15).c_str());
+  if (spec.priority > 0) {
+    sched_param param{};
+    param.sched_priority = spec.priority;
+    if (const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param); err != 0) {
+      impl_->Warn("task " + spec.name + ": SCHED_FIFO " + std::to_string(spec.priority) + " refused: " +
+                  std::strerror(err));
+    }
+  }
+  if (spec.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(static_cast<unsigned>(spec.cpu), &set);
+    if (const int err = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); err != 0) {
+      impl_->Warn("task " + spec.name + ": pinning to CPU " + std::to_string(spec.cpu) + " refused: " +
+                  std::strerror(err));
+    }
+  }
+  const auto stopped = [&] { return impl_->stop.load(std::memory_order_acquire); };
+  TimeUs release = start;
+  while (true) {
+    {
+      std::unique_lock lock(slot.wake_mutex);
+      if (spec.periodic()) {
+        // Absolute deadline: the grid start + k * period, never "period after the last wake".
+        slot.wake_cv.wait_until(lock, SteadyPoint(release), stopped);
+      } else {
+        slot.wake_cv.wait(lock, [&] { return stopped() || slot.pending > 0; });
+        slot.pending = 0;
+        release = slot.last_trigger_us;
+      }
+    }
+    if (stopped()) break;
+    const TimeUs woke = clock_.NowUs();
+    const DurationUs exec = Activate(i, release, woke, clock_);
+    if (spec.periodic()) {
+      std::int64_t missed = 0;
+      release = NextRelease(release, spec.period_us, woke + exec, &missed);
+      if (missed > 0) stats_[i]->RecordMissed(missed);
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -263,6 +256,7 @@ class VirtualRunner::Impl {
   std::uint64_t next_order = 0;
   std::vector<bool> trigger_pending;
   std::vector<TimeUs> busy_until_us;
+  bool running = false;
 
   void Push(TimeUs t, int priority, std::size_t index) { queue.push(Event{t, priority, index, next_order++}); }
 };
@@ -282,19 +276,9 @@ void VirtualRunner::Run(DurationUs duration_us) {
   impl.busy_until_us.assign(slots_.size(), start);
 
   for (std::size_t i = 0; i < slots_.size(); ++i) {
-    const TaskSpec& spec = specs_[i];
-    if (spec.periodic()) {
-      impl.Push(start, spec.priority, i);
-    } else {
-      // A publish from inside a step releases the trigger task at the current virtual time, or
-      // when its previous activation is modelled to end.
-      slots_[i]->on_publish = [this, i, &impl] {
-        if (impl.trigger_pending[i]) return;
-        impl.trigger_pending[i] = true;
-        impl.Push(std::max(vclock_->NowUs(), impl.busy_until_us[i]), specs_[i].priority, i);
-      };
-    }
+    if (specs_[i].periodic()) impl.Push(start, specs_[i].priority, i);
   }
+  impl.running = true;
 
   const TimeUs end = duration_us > 0 ? start + duration_us : -1;
   const auto wall_start = std::chrono::steady_clock::now();
@@ -326,8 +310,16 @@ void VirtualRunner::Run(DurationUs duration_us) {
       impl.Push(next, spec.priority, ev.index);
     }
   }
+  impl.running = false;
   if (end >= 0 && !stop_.load(std::memory_order_acquire) && vclock_->NowUs() < end) vclock_->AdvanceTo(end);
-  for (auto& slot : slots_) slot->on_publish = nullptr;
+}
+
+void VirtualRunner::OnTrigger(std::size_t index) {
+  // Released at the current virtual time, or when its previous activation is modelled to end.
+  Impl& impl = *impl_;
+  if (!impl.running || impl.trigger_pending[index]) return;
+  impl.trigger_pending[index] = true;
+  impl.Push(std::max(vclock_->NowUs(), impl.busy_until_us[index]), specs_[index].priority, index);
 }
 
 }  // namespace autopilot::core

@@ -54,6 +54,8 @@ class Runner {
   Runner(const Clock& clock, ChannelRegistry* registry);
 
   struct Slot;  // one task with its bookkeeping (runner.cpp)
+  // A publish on the trigger channel of task `index`, from the publisher's thread.
+  virtual void OnTrigger(std::size_t index) = 0;
   const Clock& clock_;
   ChannelRegistry* const registry_;
   std::vector<TaskSpec> specs_;
@@ -77,6 +79,8 @@ class RealtimeRunner final : public Runner {
   std::vector<std::string> scheduling_warnings() const;
 
  private:
+  void OnTrigger(std::size_t index) override;
+  void TaskThread(std::size_t index, TimeUs start_us);
   class Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -91,6 +95,9 @@ class VirtualRunner final : public Runner {
   void RequestStop() override { stop_.store(true, std::memory_order_release); }
 
  private:
+  // Publishes to trigger channels must come from steps (this runner's one thread); a publish
+  // while the runner is not running releases nothing.
+  void OnTrigger(std::size_t index) override;
   class Impl;
   VirtualClock* const vclock_;
   double speed_ = 0.0;

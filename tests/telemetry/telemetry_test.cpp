@@ -1,0 +1,137 @@
+#include <gtest/gtest.h>
+
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <string>
+
+#include "autopilot/core/runner.hpp"
+#include "autopilot/drive_command_t.hpp"
+#include "autopilot/runtime_stats_t.hpp"
+#include "autopilot/telemetry/lcm_encoder.hpp"
+#include "autopilot/telemetry/lcm_sink.hpp"
+#include "autopilot/telemetry/telemetry_task.hpp"
+
+namespace autopilot::telemetry {
+namespace {
+
+template <class T>
+T Decode(const std::vector<std::uint8_t>& bytes) {
+  T out;
+  EXPECT_EQ(out.decode(bytes.data(), 0, static_cast<int>(bytes.size())), static_cast<int>(bytes.size()));
+  return out;
+}
+
+TEST(LcmEncoderTest, WritesTheChannelHeaderIntoThePayload) {
+  core::Message<autopilot::drive_command_t> m{};
+  m.header = {1234, 1300, 17, true};
+  m.payload.enabled = true;
+  m.payload.speed_mps = 0.8f;
+  m.payload.steering_rad = -0.2f;
+  std::vector<std::uint8_t> bytes;
+  LcmEncoder<autopilot::drive_command_t>()(m, &bytes);
+  const auto d = Decode<autopilot::drive_command_t>(bytes);
+  EXPECT_EQ(d.header.sample_time_us, 1234);
+  EXPECT_EQ(d.header.publish_time_us, 1300);
+  EXPECT_EQ(d.header.seq, 17);
+  EXPECT_TRUE(d.header.valid);
+  EXPECT_TRUE(d.enabled);
+  EXPECT_FLOAT_EQ(d.speed_mps, 0.8f);
+  EXPECT_FLOAT_EQ(d.steering_rad, -0.2f);
+}
+
+TEST(LcmSinkTest, ReportsWhatItCannotOpen) {
+  LcmSinkOptions o;
+  o.lcm_url = "";
+  o.log_path = "/nonexistent-dir/x.lcm";
+  auto s = LcmSink::Create(o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("/nonexistent-dir/x.lcm"), std::string::npos);
+  o.log_path = "";
+  o.lcm_url = "nosuchprovider://";
+  s = LcmSink::Create(o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("nosuchprovider://"), std::string::npos);
+  o.lcm_url = "";
+  o.log_flush_period_s = 0;
+  EXPECT_FALSE(LcmSink::Create(o).ok());
+}
+
+struct LoggedRun {
+  std::map<std::string, int> events;
+  std::vector<autopilot::runtime_stats_t> stats;
+  std::vector<std::int64_t> timestamps;
+};
+
+LoggedRun ReadLog(const std::string& path) {
+  LoggedRun run;
+  lcm::LogFile log(path, "r");
+  EXPECT_TRUE(log.good());
+  while (const lcm::LogEvent* e = log.readNextEvent()) {
+    ++run.events[e->channel];
+    run.timestamps.push_back(e->timestamp);
+    if (e->channel == kRuntimeStatsChannel) {
+      autopilot::runtime_stats_t s;
+      EXPECT_GT(s.decode(e->data, 0, e->datalen), 0);
+      run.stats.push_back(s);
+    }
+  }
+  return run;
+}
+
+TEST(TelemetryTaskTest, LogsEveryLoggedMessageAndStatsOncePerPeriod) {
+  core::VirtualClock clock;
+  core::ChannelRegistry registry(clock);
+  auto& cmd = registry.AddLatest<autopilot::drive_command_t>({"DRIVE_COMMAND", "autopilot.drive_command_t", 50.0, true},
+                                                             LcmEncoder<autopilot::drive_command_t>());
+  auto& quiet = registry.AddLatest<int>({"INTERNAL", "int", 100.0, false});
+  core::VirtualRunner runner(&clock, &registry);
+  LcmSinkOptions so;
+  so.lcm_url = "";
+  so.log_path = testing::TempDir() + "/telemetry_test.lcm";
+  auto sink = LcmSink::Create(so);
+  ASSERT_TRUE(sink.ok()) << sink.status().message();
+  TelemetryTask telemetry(TelemetryOptions{}, &registry, &runner, sink->get());
+
+  ASSERT_TRUE(runner.AddTask({{"gate", core::PeriodFromRateUs(50.0), "", 1000, 0, -1}, [&](core::TaskContext& ctx) {
+                                autopilot::drive_command_t c{};
+                                cmd.Publish(ctx.now_us, c);
+                                quiet.Publish(ctx.now_us, 1);
+                                quiet.Publish(ctx.now_us, 2);
+                                ctx.simulated_cost_us = 300;
+                              }}).ok());
+  ASSERT_TRUE(runner.AddTask({{"telemetry", core::PeriodFromRateUs(10.0), "", 20000, 0, -1},
+                              [&](core::TaskContext& ctx) { telemetry.Step(ctx); }}).ok());
+  runner.Run(3 * core::kUsPerSecond);
+  telemetry.Flush(clock.NowUs());
+  (*sink)->Close();
+
+  const LoggedRun run = ReadLog(so.log_path);
+  EXPECT_EQ(run.events.at("DRIVE_COMMAND"), 150);  // 50 Hz for 3 s, none lost
+  EXPECT_EQ(run.events.count("INTERNAL"), 0u);     // not logged
+  ASSERT_EQ(run.stats.size(), 3u);                 // at 1 s, 2 s, and the final flush at 3 s
+  for (std::size_t i = 1; i < run.timestamps.size(); ++i) EXPECT_GE(run.timestamps[i], run.timestamps[i - 1]);
+
+  const autopilot::runtime_stats_t& s = run.stats[1];
+  EXPECT_EQ(s.header.publish_time_us, 2 * core::kUsPerSecond);
+  EXPECT_EQ(s.uptime_us, 2 * core::kUsPerSecond);
+  ASSERT_EQ(s.num_tasks, 2);
+  EXPECT_EQ(s.tasks[0].name, "gate");
+  // At 2 s the gate (first in the table) has already run its release at 2 s: 0, 20 ms ... 2 s.
+  EXPECT_EQ(s.tasks[0].activations, 101);
+  EXPECT_EQ(s.tasks[0].exec_max_us, 300);
+  EXPECT_EQ(s.tasks[0].period_us, 20'000);
+  ASSERT_EQ(s.num_channels, 3);
+  std::map<std::string, autopilot::channel_stats_t> by_name;
+  for (const auto& c : s.channels) by_name[c.name] = c;
+  EXPECT_DOUBLE_EQ(by_name.at("DRIVE_COMMAND").rate_hz, 50.0);
+  EXPECT_DOUBLE_EQ(by_name.at("INTERNAL").rate_hz, 100.0);
+  EXPECT_EQ(by_name.at("INTERNAL").published, 202);
+  EXPECT_EQ(by_name.at("DRIVE_COMMAND").age_us, 0);
+  EXPECT_EQ(by_name.at(kRuntimeStatsChannel).age_us, core::kUsPerSecond);
+  EXPECT_TRUE(by_name.at("DRIVE_COMMAND").logged);
+  EXPECT_EQ(by_name.at("DRIVE_COMMAND").kind, "latest");
+  EXPECT_EQ(s.log_tap_dropped, 0);
+}
+
+}  // namespace
+}  // namespace autopilot::telemetry
