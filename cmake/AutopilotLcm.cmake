@@ -39,4 +39,16 @@ function(autopilot_lcm_types target)
     COMMENT "Building ${ARG_JAR}.jar for lcm-spy"
     VERBATIM)
   add_custom_target(${target}_jar ALL DEPENDS ${jar})
+
+  # The log checker the system tests use to prove lcm-spy can decode every channel.
+  set(checker_dir ${PROJECT_BINARY_DIR}/tools/lcm_decode)
+  set(checker_src ${PROJECT_SOURCE_DIR}/tools/lcm_decode/DecodeLog.java)
+  add_custom_command(
+    OUTPUT ${checker_dir}/DecodeLog.class
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${checker_dir}
+    COMMAND ${Java_JAVAC_EXECUTABLE} -nowarn -source 11 -target 11 -cp ${LCM_JAR} -d ${checker_dir} ${checker_src}
+    DEPENDS ${checker_src}
+    COMMENT "Building the LCM log decode check"
+    VERBATIM)
+  add_custom_target(${target}_decode_check ALL DEPENDS ${checker_dir}/DecodeLog.class)
 endfunction()

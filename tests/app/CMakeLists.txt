@@ -1,0 +1,19 @@
+autopilot_add_test(app_config_test
+  SOURCES app_config_test.cpp
+  LABELS unit
+  DEPS autopilot::app)
+# The app keeps its headers private; its own test reads them.
+target_include_directories(app_config_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
+
+autopilot_add_test(autopilot_system_test
+  SOURCES autopilot_system_test.cpp subprocess.cpp
+  LABELS system
+  DEPS autopilot::msgs
+  TIMEOUT 180)
+add_dependencies(autopilot_system_test autopilot autopilot_msgs_jar autopilot_msgs_decode_check)
+target_compile_definitions(autopilot_system_test PRIVATE
+  AUTOPILOT_BIN="$<TARGET_FILE:autopilot>"
+  LCM_JAR="${LCM_JAR}"
+  MSGS_JAR="${PROJECT_BINARY_DIR}/autopilot_msgs.jar"
+  DECODE_CHECK_DIR="${PROJECT_BINARY_DIR}/tools/lcm_decode"
+  JAVA_BIN="${Java_JAVA_EXECUTABLE}")

@@ -1,0 +1,249 @@
+// The whole binary, as a user runs it: flags, config errors, deterministic logs, orderly stop,
+// LCM on loopback, replay, and the types jar that lcm-spy decodes with.
+
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "autopilot/drive_command_t.hpp"
+#include "autopilot/run_info_t.hpp"
+#include "autopilot/runtime_stats_t.hpp"
+#include "subprocess.hpp"
+
+namespace autopilot {
+namespace {
+
+using testing::RunProgram;
+using testing::Subprocess;
+
+const std::string kBin = AUTOPILOT_BIN;
+const std::string kSimConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml";
+const std::string kRobotConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/robot.toml";
+
+std::string Temp(const std::string& name) { return ::testing::TempDir() + "/" + name; }
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct Log {
+  std::map<std::string, int> events;
+  std::vector<runtime_stats_t> stats;
+  std::vector<drive_command_t> drive;
+  std::vector<run_info_t> info;
+};
+
+Log ReadLog(const std::string& path) {
+  Log log;
+  lcm::LogFile f(path, "r");
+  EXPECT_TRUE(f.good()) << path;
+  while (const lcm::LogEvent* e = f.readNextEvent()) {
+    ++log.events[e->channel];
+    if (e->channel == "RUNTIME_STATS") {
+      log.stats.emplace_back();
+      EXPECT_GT(log.stats.back().decode(e->data, 0, e->datalen), 0);
+    } else if (e->channel == "DRIVE_COMMAND") {
+      log.drive.emplace_back();
+      EXPECT_GT(log.drive.back().decode(e->data, 0, e->datalen), 0);
+    } else if (e->channel == "RUN_INFO") {
+      log.info.emplace_back();
+      EXPECT_GT(log.info.back().decode(e->data, 0, e->datalen), 0);
+    }
+  }
+  return log;
+}
+
+const task_stats_t* FindTask(const runtime_stats_t& s, const std::string& name) {
+  for (const auto& t : s.tasks) {
+    if (t.name == name) return &t;
+  }
+  return nullptr;
+}
+
+TEST(AutopilotCliTest, HelpDescribesEverySubcommandAndFlag) {
+  const auto top = RunProgram({kBin, "--help"});
+  EXPECT_EQ(top.exit_code, 0);
+  for (const char* s : {"sim", "run", "replay"}) EXPECT_NE(top.out.find(s), std::string::npos) << s;
+  for (const char* cmd : {"sim", "run", "replay"}) {
+    const auto r = RunProgram({kBin, cmd, "--help"});
+    EXPECT_EQ(r.exit_code, 0) << cmd;
+    for (const char* flag : {"--config", "--duration", "--log", "--lcm-url"}) {
+      EXPECT_NE(r.out.find(flag), std::string::npos) << cmd << " " << flag;
+    }
+  }
+  EXPECT_NE(RunProgram({kBin, "sim", "--help"}).out.find("--seed"), std::string::npos);
+  EXPECT_NE(RunProgram({kBin, "sim", "--help"}).out.find("--speed"), std::string::npos);
+  EXPECT_NE(RunProgram({kBin, "replay", "--help"}).out.find("LOG"), std::string::npos);
+}
+
+TEST(AutopilotCliTest, BadFlagExitsNonZeroNamingIt) {
+  const auto r = RunProgram({kBin, "sim", "--durration", "5"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE((r.out + r.err).find("--durration"), std::string::npos) << r.out << r.err;
+  const auto bad_value = RunProgram({kBin, "sim", "--speed", "-3"});
+  EXPECT_NE(bad_value.exit_code, 0);
+  EXPECT_NE((bad_value.out + bad_value.err).find("--speed"), std::string::npos) << bad_value.out << bad_value.err;
+  EXPECT_NE(RunProgram({kBin}).exit_code, 0);
+  EXPECT_NE(RunProgram({kBin, "fly"}).exit_code, 0);
+}
+
+TEST(AutopilotCliTest, BadConfigKeyExitsNonZeroNamingKeyFileAndLine) {
+  const std::string path = Temp("bad_config.toml");
+  std::ofstream(path) << "[telemetry]\nstats_period_s = 1.0\nlcm_ulr = \"udpm://\"\n\n[tasks.drive_gate]\npriority = 120\n";
+  const auto r = RunProgram({kBin, "sim", "--config", path, "--duration", "1", "--lcm-url", ""});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(path + ":3: unknown key 'telemetry.lcm_ulr' (did you mean 'telemetry.lcm_url'?)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find(path + ":6: key 'tasks.drive_gate.priority' = 120 is out of range [0, 99]"), std::string::npos)
+      << r.err;
+}
+
+TEST(AutopilotCliTest, ShippedConfigsAreValid) {
+  for (const std::string& cfg : {kSimConfig, kRobotConfig}) {
+    const auto r = RunProgram({kBin, "sim", "--config", cfg, "--duration", "0.5", "--speed", "0", "--lcm-url", ""});
+    EXPECT_EQ(r.exit_code, 0) << cfg << "\n" << r.err;
+  }
+}
+
+TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
+  const std::string a = Temp("a.lcm");
+  const std::string b = Temp("b.lcm");
+  for (const std::string& path : {a, b}) {
+    const auto r = RunProgram({kBin, "sim", "--duration", "5", "--speed", "0", "--seed", "1", "--log", path, "--lcm-url", ""});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const std::string bytes_a = ReadBytes(a);
+  ASSERT_FALSE(bytes_a.empty());
+  EXPECT_TRUE(bytes_a == ReadBytes(b)) << "logs of the same seed differ";
+
+  const Log log = ReadLog(a);
+  // RUNTIME_STATS at 1, 2, 3, 4 s and the final one at the stop (5 s).
+  ASSERT_EQ(log.stats.size(), 5u);
+  const runtime_stats_t& last = log.stats.back();
+  EXPECT_EQ(last.header.publish_time_us, 5'000'000);
+  const task_stats_t* gate = FindTask(last, "drive_gate");
+  ASSERT_NE(gate, nullptr);
+  EXPECT_EQ(gate->activations, 250);  // 50 Hz for 5 s
+  EXPECT_EQ(gate->missed_deadlines, 0);
+  const task_stats_t* telemetry = FindTask(last, "telemetry");
+  ASSERT_NE(telemetry, nullptr);
+  EXPECT_EQ(telemetry->activations, 50);
+  EXPECT_EQ(log.events.at("DRIVE_COMMAND"), 251);  // and one zero command at the stop
+  for (const auto& d : log.drive) EXPECT_FALSE(d.enabled);  // no vehicle, no controller: zero
+  ASSERT_EQ(log.info.size(), 1u);
+  EXPECT_EQ(log.info[0].mode, "sim");
+  EXPECT_EQ(log.info[0].seed, 1);
+  EXPECT_EQ(log.info[0].clock, "virtual");
+}
+
+TEST(AutopilotSimTest, TheSeedIsRecorded) {
+  const std::string c = Temp("c.lcm");
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "1", "--speed", "0", "--seed", "7", "--log", c, "--lcm-url", ""}).exit_code, 0);
+  const Log log = ReadLog(c);
+  ASSERT_EQ(log.info.size(), 1u);
+  EXPECT_EQ(log.info[0].seed, 7);
+}
+
+// SIGINT/SIGTERM: drive output to zero first, then the tasks, then the log; within a second.
+void ExpectOrderlyStop(const std::vector<std::string>& argv, const std::string& log_path, int sig) {
+  Subprocess p(argv);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const auto asked = std::chrono::steady_clock::now();
+  p.Signal(sig);
+  const auto r = p.Wait(5.0);
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - asked).count();
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_LT(took_s, 1.0);
+  const Log log = ReadLog(log_path);
+  ASSERT_FALSE(log.drive.empty());
+  EXPECT_FALSE(log.drive.back().enabled);
+  EXPECT_GE(log.stats.size(), 2u);  // at 1 s and the final one
+}
+
+TEST(AutopilotStopTest, SigtermStopsSimInOrderWithinOneSecond) {
+  const std::string path = Temp("stop_sim.lcm");
+  ExpectOrderlyStop({kBin, "sim", "--speed", "1", "--log", path, "--lcm-url", ""}, path, SIGTERM);
+}
+
+TEST(AutopilotStopTest, SigintStopsRunInOrderWithinOneSecond) {
+  const std::string path = Temp("stop_run.lcm");
+  ExpectOrderlyStop({kBin, "run", "--log", path, "--lcm-url", ""}, path, SIGINT);
+}
+
+TEST(AutopilotLcmTest, TelemetryReachesASubscriberOnLoopback) {
+  // A private multicast group and port so parallel tests do not hear each other.
+  const std::string url = "udpm://239.255.76.99:7699?ttl=0";
+  lcm::LCM lcm(url);
+  ASSERT_TRUE(lcm.good());
+  struct Handler {
+    int stats = 0;
+    int drive = 0;
+    void OnStats(const lcm::ReceiveBuffer*, const std::string&, const runtime_stats_t* s) {
+      if (s->num_tasks >= 2) ++stats;
+    }
+    void OnDrive(const lcm::ReceiveBuffer*, const std::string&, const drive_command_t*) { ++drive; }
+  } h;
+  lcm.subscribe("RUNTIME_STATS", &Handler::OnStats, &h);
+  lcm.subscribe("DRIVE_COMMAND", &Handler::OnDrive, &h);
+  Subprocess p({kBin, "sim", "--speed", "1", "--duration", "2.5", "--lcm-url", url});
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(6);
+  while (std::chrono::steady_clock::now() < until && h.stats < 2) lcm.handleTimeout(100);
+  EXPECT_EQ(p.Wait(5.0).exit_code, 0);
+  EXPECT_GE(h.stats, 2);
+  EXPECT_GT(h.drive, 50);
+}
+
+TEST(AutopilotReplayTest, ReplaysASimLogAndRecomputesItsOwnChannels) {
+  const std::string in = Temp("replay_in.lcm");
+  const std::string out = Temp("replay_out.lcm");
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "3", "--speed", "0", "--log", in, "--lcm-url", ""}).exit_code, 0);
+  const auto r = RunProgram({kBin, "replay", in, "--log", out, "--lcm-url", ""});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("RUNTIME_STATS"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("recomputed"), std::string::npos) << r.out;
+  const Log log = ReadLog(out);
+  ASSERT_FALSE(log.stats.empty());
+  EXPECT_NE(FindTask(log.stats.back(), "replay_source"), nullptr);
+  ASSERT_EQ(log.info.size(), 1u);
+  EXPECT_EQ(log.info[0].mode, "replay");
+  // A missing log is a clear error.
+  const auto missing = RunProgram({kBin, "replay", Temp("nope.lcm")});
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE((missing.out + missing.err).find("nope.lcm"), std::string::npos);
+}
+
+TEST(AutopilotReplayTest, TruncatedLogIsReplayedUpToTheDamage) {
+  const std::string in = Temp("whole.lcm");
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "2", "--speed", "0", "--log", in, "--lcm-url", ""}).exit_code, 0);
+  const std::string bytes = ReadBytes(in);
+  const std::string cut = Temp("cut.lcm");
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() * 2 / 3) << "garbage";
+  const auto r = RunProgram({kBin, "replay", cut, "--lcm-url", ""});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("DRIVE_COMMAND"), std::string::npos) << r.out;
+}
+
+TEST(AutopilotLcmSpyTest, TypesJarDecodesEveryChannelOfTheLog) {
+  const std::string path = Temp("spy.lcm");
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "2", "--speed", "0", "--log", path, "--lcm-url", ""}).exit_code, 0);
+  const std::string cp = std::string(LCM_JAR) + ":" + MSGS_JAR + ":" + DECODE_CHECK_DIR;
+  const auto r = RunProgram({JAVA_BIN, "-cp", cp, "DecodeLog", MSGS_JAR, path}, 120.0);
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  for (const char* ch : {"RUNTIME_STATS autopilot.runtime_stats_t", "DRIVE_COMMAND autopilot.drive_command_t",
+                         "RUN_INFO autopilot.run_info_t"}) {
+    EXPECT_NE(r.out.find(ch), std::string::npos) << ch << "\n" << r.out;
+  }
+}
+
+}  // namespace
+}  // namespace autopilot
