@@ -12,3 +12,6 @@ add_executable(autopilot main.cpp)
 target_link_libraries(autopilot PRIVATE autopilot::app CLI11::CLI11)
 target_compile_definitions(autopilot PRIVATE AUTOPILOT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 autopilot_set_warnings(autopilot)
+# GCC 12 reports a null dereference inside CLI11's inlined string splitting (a false positive
+# in a system header that -isystem cannot silence once inlined).
+set_source_files_properties(main.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)

@@ -2,6 +2,8 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <ctime>
+#include <filesystem>
 #include <string>
 
 #include "autopilot.hpp"
@@ -22,6 +24,7 @@ struct Flags {
   std::int64_t seed = 1;
   double speed = 1.0;
   std::string log;
+  std::string log_dir;
   std::string lcm_url;
   std::string replay_log;
 };
@@ -33,13 +36,30 @@ void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool 
   cmd->add_option("--duration", f->duration_s, "Stop after this many seconds of process time; 0 = until SIGINT/SIGTERM")
       ->default_val(0.0)
       ->check(CLI::Range(0.0, 1e7));
-  cmd->add_option("--log", f->log, "Write every published LCM message to this LCM log file");
+  CLI::Option* log = cmd->add_option("--log", f->log, "Write every published LCM message to this LCM log file");
+  cmd->add_option("--log-dir", f->log_dir,
+                  "Like --log, to a new file autopilot-<mode>-<UTC time>.lcm in this folder (never overwrites)")
+      ->excludes(log);
   cmd->add_option("--lcm-url", f->lcm_url,
                   "LCM provider URL, overrides telemetry.lcm_url; \"\" disables network telemetry");
   if (virtual_clock) {
     cmd->add_option("--speed", f->speed, "Virtual clock speed: 1 = real time, 0 = as fast as possible")
         ->check(CLI::Range(0.0, 1000.0));
   }
+}
+
+// A new file name in `dir` for this run; the wall-clock time is only in the name, never in the log.
+std::string NewLogPath(const std::string& dir, const char* mode) {
+  std::filesystem::create_directories(dir);
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char stamp[32];
+  std::strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &utc);
+  const std::string base = dir + "/autopilot-" + mode + "-" + stamp;
+  std::string path = base + ".lcm";
+  for (int n = 1; std::filesystem::exists(path); ++n) path = base + "-" + std::to_string(n) + ".lcm";
+  return path;
 }
 
 }  // namespace
@@ -79,6 +99,15 @@ int main(int argc, char** argv) {
   launch.seed = f.seed;
   launch.speed = f.speed;
   launch.log_path = f.log;
+  if (!f.log_dir.empty()) {
+    try {
+      launch.log_path = NewLogPath(f.log_dir, autopilot::app::ModeName(launch.mode));
+    } catch (const std::filesystem::filesystem_error& e) {
+      std::fprintf(stderr, "autopilot: --log-dir %s: %s\n", f.log_dir.c_str(), e.what());
+      return 2;
+    }
+    std::fprintf(stderr, "autopilot: logging to %s\n", launch.log_path.c_str());
+  }
   if (lcm_url_given) launch.lcm_url = f.lcm_url;
   launch.replay_log = f.replay_log;
 
