@@ -1,0 +1,4 @@
+autopilot_add_module(estimation
+  SOURCES icp_matcher.cpp
+  PUBLIC_DEPS autopilot::core Eigen3::Eigen
+  PRIVATE_DEPS mrpt::slam)

@@ -1,0 +1,7 @@
+# PCL and libtorch live in separate files: together in one file they take ~35 s to compile.
+autopilot_add_module(perception
+  SOURCES
+    ground_filter.cpp
+    road_mask.cpp
+  PUBLIC_DEPS autopilot::core Eigen3::Eigen
+  PRIVATE_DEPS autopilot::dep_pcl autopilot::dep_opencv autopilot::dep_torch)

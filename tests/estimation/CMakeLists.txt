@@ -1,0 +1,4 @@
+autopilot_add_test(estimation_test
+  SOURCES icp_matcher_test.cpp
+  LABELS unit
+  DEPS autopilot::estimation)
