@@ -2,6 +2,7 @@
 
 #include <pthread.h>
 #include <sched.h>
+#include <sys/prctl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -190,6 +191,9 @@ void RealtimeRunner::TaskThread(std::size_t i, TimeUs start) {
   const TaskSpec& spec = specs_[i];
   Slot& slot = *slots_[i];
   pthread_setname_np(pthread_self(), spec.name.substr(0, 15).c_str());
+  // Linux lets a normal thread's timed waits end up to 50 us late (timer slack) to batch
+  // wake-ups; a fixed-rate loop wants its deadline, so ask for 1 us.
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   if (spec.priority > 0) {
     sched_param param{};
     param.sched_priority = spec.priority;
