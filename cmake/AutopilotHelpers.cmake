@@ -35,14 +35,15 @@ endfunction()
 
 # autopilot_add_test(<name>
 #   SOURCES <files...>
-#   LABELS <unit|replay|system|hil|bench...>
+#   LABELS <unit|replay|system|hil>   one label: gtest_discover_tests flattens a list
 #   [DEPS <targets...>]
 #   [TIMEOUT <seconds>])
 # Builds a GoogleTest executable and registers its cases with ctest under the given labels.
 function(autopilot_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LABELS;DEPS" ${ARGN})
-  if(NOT ARG_LABELS)
-    message(FATAL_ERROR "autopilot_add_test(${name}): give at least one label")
+  list(LENGTH ARG_LABELS n_labels)
+  if(NOT n_labels EQUAL 1)
+    message(FATAL_ERROR "autopilot_add_test(${name}): give exactly one label")
   endif()
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 120)

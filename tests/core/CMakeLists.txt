@@ -1,4 +1,4 @@
-# Labelled tsan too: the tsan preset builds and runs these under ThreadSanitizer.
+# The tsan preset builds only this test and runs it under ThreadSanitizer.
 autopilot_add_test(core_test
   SOURCES
     channel_test.cpp
@@ -6,5 +6,5 @@ autopilot_add_test(core_test
     config_test.cpp
     histogram_test.cpp
     runner_test.cpp
-  LABELS unit tsan
+  LABELS unit
   DEPS autopilot::core)
