@@ -29,6 +29,7 @@ ServiceWatcher::ServiceWatcher(Callbacks callbacks) : callbacks_(std::move(callb
 ServiceWatcher::~ServiceWatcher() {
   done_.store(true);
   thread_.join();
+  if (!signalled_) sd_notify(0, "STOPPING=1");
 }
 
 void ServiceWatcher::Loop() {
@@ -36,14 +37,13 @@ void ServiceWatcher::Loop() {
   std::uint64_t watchdog_us = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_us) > 0;
   bool ready_sent = false;
-  bool signalled = false;
   std::string last_failure;
   auto next_ping = std::chrono::steady_clock::now();
   while (!done_.load()) {
     const timespec tick{0, 50'000'000};  // 50 ms: a stop request is seen well within 1 s
     const int sig = sigtimedwait(&set, nullptr, &tick);
-    if (sig > 0 && !signalled) {
-      signalled = true;
+    if (sig > 0 && !signalled_) {
+      signalled_ = true;
       sd_notify(0, "STOPPING=1");
       if (callbacks_.on_signal) callbacks_.on_signal(sig);
     }
@@ -51,7 +51,7 @@ void ServiceWatcher::Loop() {
       sd_notify(0, "READY=1\nSTATUS=running");
       ready_sent = true;
     }
-    if (!watchdog || !ready_sent || signalled) continue;
+    if (!watchdog || !ready_sent || signalled_) continue;
     const auto now = std::chrono::steady_clock::now();
     if (now < next_ping) continue;
     // Pings at half the watchdog interval, and only while every task is alive: a hung task

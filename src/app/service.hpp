@@ -23,7 +23,7 @@ class ServiceWatcher {
   };
 
   explicit ServiceWatcher(Callbacks callbacks);
-  ~ServiceWatcher();  // stops the watching thread
+  ~ServiceWatcher();  // stops the watching thread; STOPPING=1 unless a signal already said it
   ServiceWatcher(const ServiceWatcher&) = delete;
   ServiceWatcher& operator=(const ServiceWatcher&) = delete;
 
@@ -32,6 +32,7 @@ class ServiceWatcher {
 
   Callbacks callbacks_;
   std::atomic<bool> done_{false};
+  bool signalled_ = false;  // written by the watching thread; read after it joined
   std::thread thread_;
 };
 

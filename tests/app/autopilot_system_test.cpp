@@ -2,8 +2,13 @@
 // LCM on loopback, replay, and the types jar that lcm-spy decodes with.
 
 #include <gtest/gtest.h>
+#include <poll.h>
 #include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
@@ -243,6 +248,52 @@ TEST(AutopilotLcmSpyTest, TypesJarDecodesEveryChannelOfTheLog) {
                          "RUN_INFO autopilot.run_info_t"}) {
     EXPECT_NE(r.out.find(ch), std::string::npos) << ch << "\n" << r.out;
   }
+}
+
+}  // namespace
+}  // namespace autopilot
+
+namespace autopilot {
+namespace {
+
+// systemd's notify protocol, with this test in systemd's place: a datagram socket named by
+// NOTIFY_SOCKET, and WATCHDOG_USEC as systemd sets it for WatchdogSec=.
+TEST(AutopilotServiceTest, NotifiesReadyAndFeedsTheWatchdogWhileAlive) {
+  const std::string sock_path = Temp("notify.sock");
+  ::unlink(sock_path.c_str());
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  ASSERT_LT(sock_path.size(), sizeof(addr.sun_path));
+  std::copy(sock_path.begin(), sock_path.end(), addr.sun_path);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+
+  ::setenv("NOTIFY_SOCKET", sock_path.c_str(), 1);
+  ::setenv("WATCHDOG_USEC", "400000", 1);  // pings expected every 0.2 s
+  Subprocess p({kBin, "run", "--duration", "1.5", "--lcm-url", ""});
+  ::unsetenv("NOTIFY_SOCKET");
+  ::unsetenv("WATCHDOG_USEC");
+
+  std::vector<std::string> messages;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(4);
+  while (std::chrono::steady_clock::now() < until) {
+    pollfd pfd{fd, POLLIN, 0};
+    if (::poll(&pfd, 1, 100) <= 0) continue;
+    char buf[512];
+    const ssize_t n = ::recv(fd, buf, sizeof(buf), 0);
+    if (n > 0) messages.emplace_back(buf, static_cast<std::size_t>(n));
+    if (!messages.empty() && messages.back().find("STOPPING=1") != std::string::npos) break;
+  }
+  EXPECT_EQ(p.Wait(5.0).exit_code, 0);
+  ::close(fd);
+  ::unlink(sock_path.c_str());
+
+  ASSERT_FALSE(messages.empty());
+  EXPECT_NE(messages.front().find("READY=1"), std::string::npos) << messages.front();
+  const auto pings = std::count_if(messages.begin(), messages.end(),
+                                   [](const std::string& m) { return m.find("WATCHDOG=1") != std::string::npos; });
+  EXPECT_GE(pings, 4) << "1.5 s of run at one ping per 0.2 s";
 }
 
 }  // namespace
