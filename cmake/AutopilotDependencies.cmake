@@ -11,6 +11,7 @@ find_package(CLI11 2 REQUIRED)
 # LCM has no CMake config in Debian: pkg-config (it needs glib's headers too).
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 find_program(LCM_GEN lcm-gen REQUIRED)
+find_program(LCM_LOGPLAYER lcm-logplayer REQUIRED)
 find_file(LCM_JAR lcm.jar PATHS /usr/share/java REQUIRED)
 find_package(Java 11 REQUIRED COMPONENTS Development)
 

@@ -1,6 +1,11 @@
 #include "autopilot.hpp"
 
+#include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
 #include <vector>
 
 #include "app_config.hpp"
@@ -38,6 +43,26 @@ const core::ChannelSpec& Spec(const char* name) {
   }
   std::fprintf(stderr, "fatal: channel %s missing from the channel table\n", name);
   std::abort();
+}
+
+// FNV-1a 64 of a file's bytes, as 16 hex digits ("" when unreadable).
+std::string FileHash(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "";
+  std::uint64_t h = 1469598103934665603ULL;
+  char c = 0;
+  while (in.get(c)) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 1099511628211ULL;
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(h));
+  return hex;
+}
+
+bool SameFile(const std::string& a, const std::string& b) {
+  std::error_code ec;
+  return std::filesystem::exists(a, ec) && std::filesystem::exists(b, ec) && std::filesystem::equivalent(a, b, ec);
 }
 
 template <class T>
@@ -86,6 +111,7 @@ struct Autopilot::Parts {
     out.enabled = d.enabled;
     out.speed_mps = d.speed_mps;
     out.steering_rad = d.steering_rad;
+    out.reason = d.reason;
     drive_command->Publish(now_us, out);
   }
 
@@ -96,9 +122,8 @@ struct Autopilot::Parts {
     PublishDrive(d, ctx.now_us);
   }
 
-  // The first step of every stop: zero on the drive output before anything else stops.
-  void StopDrive() {
-    drive_stopped.store(true);
+  // After the tasks have stopped (the end of --duration): the last command is zero.
+  void PublishFinalZero() {
     control::DriveDecision zero;
     zero.reason = "stopped";
     PublishDrive(zero, clock->NowUs());
@@ -118,6 +143,9 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   p->config = std::move(config).value();
   if (launch.lcm_url) p->config.sink.lcm_url = *launch.lcm_url;
   p->config.sink.log_path = launch.log_path;
+  if (launch.mode == Mode::kReplay && !launch.log_path.empty() && SameFile(launch.log_path, launch.replay_log)) {
+    return core::InvalidArgumentError("--log " + launch.log_path + " is the log being replayed");
+  }
   AUTOPILOT_RETURN_IF_ERROR(p->config.drive_gate.Validate());
   AUTOPILOT_RETURN_IF_ERROR(p->config.telemetry.Validate());
 
@@ -136,11 +164,19 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     p->clock = std::move(virt);
   }
 
+  core::ChannelRegistry& reg = *p->registry;
+  if (launch.mode == Mode::kReplay) {
+    auto replay = ReplaySource::Open(launch.replay_log, &reg);
+    if (!replay.ok()) return replay.status();
+    p->replay = std::move(replay).value();
+  }
   auto sink = telemetry::LcmSink::Create(p->config.sink);
-  if (!sink.ok()) return sink.status();
+  if (!sink.ok()) {
+    return core::Status(sink.status().code(), sink.status().message() + " (telemetry.lcm_url in " +
+                                                  launch.config_path + ", or --lcm-url)");
+  }
   p->sink = std::move(sink).value();
 
-  core::ChannelRegistry& reg = *p->registry;
   auto& run_info = reg.AddLatest<autopilot::run_info_t>(Spec(kRunInfo), telemetry::LcmEncoder<autopilot::run_info_t>());
   p->control_command = &reg.AddLatest<autopilot::drive_command_t>(
       Spec(kControlCommand), telemetry::LcmEncoder<autopilot::drive_command_t>());
@@ -149,12 +185,6 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   p->drive_command = &reg.AddLatest<autopilot::drive_command_t>(
       Spec(kDriveCommand), telemetry::LcmEncoder<autopilot::drive_command_t>());
   p->telemetry = std::make_unique<telemetry::TelemetryTask>(p->config.telemetry, &reg, p->runner.get(), p->sink.get());
-
-  if (launch.mode == Mode::kReplay) {
-    auto replay = ReplaySource::Open(launch.replay_log, &reg, p->sink.get());
-    if (!replay.ok()) return replay.status();
-    p->replay = std::move(replay).value();
-  }
 
   Parts* parts = p.get();
   for (core::TaskSpec spec : table) {
@@ -183,8 +213,8 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   info.version = kVersion;
   info.mode = ModeName(launch.mode);
   info.seed = launch.seed;
-  info.speed = launch.mode == Mode::kRun ? 1.0 : launch.speed;
-  info.config_path = launch.config_path;
+  info.config_name = std::filesystem::path(launch.config_path).filename().string();
+  info.config_hash = FileHash(launch.config_path);
   info.clock = launch.mode == Mode::kRun ? "steady" : "virtual";
   run_info.Publish(p->clock->NowUs(), info);
   return std::unique_ptr<Autopilot>(new Autopilot(std::move(p)));
@@ -193,14 +223,12 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
 RunSummary Autopilot::Run() {
   Parts& p = *parts_;
   p.runner->Run(core::FromSeconds(p.launch.duration_s));
-  // Tasks have stopped. Drive to zero (again, if a signal already did), then the log.
-  p.StopDrive();
+  // Tasks have stopped (a signal stopped the drive gate first). The last command is zero, then
+  // the log gets the final statistics and is closed.
+  p.PublishFinalZero();
   const core::TimeUs now = p.clock->NowUs();
   p.telemetry->Flush(now);
   p.sink->Close();
-  if (auto* rt = dynamic_cast<core::RealtimeRunner*>(p.runner.get())) {
-    for (const auto& w : rt->scheduling_warnings()) std::fprintf(stderr, "autopilot: warning: %s\n", w.c_str());
-  }
   if (p.replay) {
     std::printf("replay: %s, %.3f s of log\n", p.launch.replay_log.c_str(), core::ToSeconds(p.replay->log_span_us()));
     for (const auto& [name, s] : p.replay->summary()) {
@@ -216,8 +244,27 @@ RunSummary Autopilot::Run() {
 }
 
 void Autopilot::RequestStop() {
-  parts_->StopDrive();
-  parts_->runner->RequestStop();
+  Parts& p = *parts_;
+  // 1. The drive gate, on its own thread, commands zero from its next step on. Wait (bounded)
+  //    for that zero, so the vehicle's link task sends it before anything stops.
+  const auto before = p.drive_command->Latest();
+  const std::int64_t seq_before = before ? before->header.seq : -1;
+  p.drive_stopped.store(true);
+  if (started()) {
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+    while (std::chrono::steady_clock::now() < give_up) {
+      const auto latest = p.drive_command->Latest();
+      if (latest && latest->header.seq > seq_before && !latest->payload.enabled) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+  // 2. Then every task.
+  p.runner->RequestStop();
+}
+
+std::vector<std::string> Autopilot::StartupWarnings() const {
+  if (auto* rt = dynamic_cast<const core::RealtimeRunner*>(parts_->runner.get())) return rt->scheduling_warnings();
+  return {};
 }
 
 bool Autopilot::started() const { return parts_->runner->start_time_us() >= 0; }

@@ -8,6 +8,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/time.hpp"
@@ -39,12 +40,16 @@ class Autopilot {
   static core::StatusOr<std::unique_ptr<Autopilot>> Create(const LaunchOptions& options);
   ~Autopilot();
 
-  // Runs until the duration, a RequestStop or the replay's end; then stops in order: drive
-  // output to zero, tasks, log flushed.
+  // Runs until the duration, a RequestStop or the replay's end; then the last drive command
+  // (zero), the final statistics and the log are written.
   RunSummary Run();
+  // Stops in order: the drive gate commands zero (waited for, at most 200 ms), then every task.
+  // Sticky and idempotent; callable before Run (Run then returns at once).
   void RequestStop();
   bool started() const;
   core::Status CheckAlive() const;
+  // Scheduling requests the system refused (complete once started()).
+  std::vector<std::string> StartupWarnings() const;
 
  private:
   struct Parts;

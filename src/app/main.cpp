@@ -1,6 +1,7 @@
 // autopilot: the one binary. `autopilot sim | run | replay`, see --help.
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -111,14 +112,35 @@ int main(int argc, char** argv) {
   if (lcm_url_given) launch.lcm_url = f.lcm_url;
   launch.replay_log = f.replay_log;
 
-  // Signals are blocked before any other thread starts, so only the watcher receives them.
+  if (launch.mode == Mode::kSim && launch.speed == 0.0 && launch.duration_s == 0.0) {
+    std::fprintf(stderr, "autopilot: sim --speed 0 runs as fast as it can: give --duration\n");
+    return 2;
+  }
+
+  // Signals are blocked before any other thread starts, so only the watcher receives them. A
+  // signal during start-up is kept (stop_requested) and honoured as soon as the pilot exists.
+  // Declared before the watcher: the pilot outlives the watcher thread that calls into it.
   std::unique_ptr<autopilot::app::Autopilot> pilot;
+  std::atomic<autopilot::app::Autopilot*> pilot_ptr{nullptr};
+  std::atomic<bool> stop_requested{false};
   autopilot::app::ServiceWatcher watcher({
-      .on_signal = [&pilot](int) {
-        if (pilot) pilot->RequestStop();
-      },
-      .ready = [&pilot] { return pilot && pilot->started(); },
-      .alive = [&pilot] { return pilot ? pilot->CheckAlive() : autopilot::core::Status::Ok(); },
+      .on_signal =
+          [&](int) {
+            stop_requested.store(true);
+            if (auto* p = pilot_ptr.load()) p->RequestStop();
+          },
+      .ready =
+          [&] {
+            auto* p = pilot_ptr.load();
+            if (p == nullptr || !p->started()) return false;
+            for (const auto& w : p->StartupWarnings()) std::fprintf(stderr, "autopilot: warning: %s\n", w.c_str());
+            return true;
+          },
+      .alive =
+          [&] {
+            auto* p = pilot_ptr.load();
+            return p ? p->CheckAlive() : autopilot::core::Status::Ok();
+          },
   });
 
   auto created = autopilot::app::Autopilot::Create(launch);
@@ -127,6 +149,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   pilot = std::move(created).value();
+  pilot_ptr.store(pilot.get());
+  if (stop_requested.load()) pilot->RequestStop();
   const autopilot::app::RunSummary summary = pilot->Run();
   std::fprintf(stderr, "autopilot %s: stopped at t=%.3f s, %lld messages encoded, %lld logged\n",
                autopilot::app::ModeName(launch.mode), autopilot::core::ToSeconds(summary.virtual_end_us),

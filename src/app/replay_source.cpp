@@ -10,21 +10,18 @@ class ReplaySource::Impl {
   explicit Impl(const std::string& path) : log(path, "r") {}
   lcm::LogFile log;
   const lcm::LogEvent* pending = nullptr;  // read but not yet due
-  std::vector<std::uint8_t> buffer;
 };
 
-ReplaySource::ReplaySource(std::unique_ptr<Impl> impl, const core::ChannelRegistry* registry,
-                           telemetry::LcmSink* sink)
-    : impl_(std::move(impl)), registry_(registry), sink_(sink) {}
+ReplaySource::ReplaySource(std::unique_ptr<Impl> impl, core::ChannelRegistry* registry)
+    : impl_(std::move(impl)), registry_(registry) {}
 
 ReplaySource::~ReplaySource() = default;
 
 core::StatusOr<std::unique_ptr<ReplaySource>> ReplaySource::Open(const std::string& path,
-                                                                 const core::ChannelRegistry* registry,
-                                                                 telemetry::LcmSink* sink) {
+                                                                 core::ChannelRegistry* registry) {
   auto impl = std::make_unique<Impl>(path);
   if (!impl->log.good()) return core::NotFoundError("cannot open LCM log " + path);
-  return std::unique_ptr<ReplaySource>(new ReplaySource(std::move(impl), registry, sink));
+  return std::unique_ptr<ReplaySource>(new ReplaySource(std::move(impl), registry));
 }
 
 void ReplaySource::Step(core::TaskContext& ctx) {
@@ -49,10 +46,13 @@ void ReplaySource::Step(core::TaskContext& ctx) {
     ++s.events;
     s.bytes += e.datalen;
     s.recomputed = registry_->Find(e.channel) != nullptr;
-    if (!s.recomputed && sink_ != nullptr) {
+    if (!s.recomputed) {
       const auto* data = static_cast<const std::uint8_t*>(e.data);
-      impl_->buffer.assign(data, data + e.datalen);
-      sink_->Publish(e.channel, due, impl_->buffer);
+      core::TapRecord record;
+      record.publish_time_us = due;
+      record.raw_channel = e.channel;
+      record.raw = std::make_shared<const std::vector<std::uint8_t>>(data, data + e.datalen);
+      registry_->tap().Push(std::move(record));
     }
     impl_->pending = nullptr;
   }

@@ -1,6 +1,7 @@
 #pragma once
-// Plays an LCM log on the virtual clock: each event is forwarded to the sink at its logged
-// time relative to the log's start. Channels this process computes itself (it registers them)
+// Plays an LCM log on the virtual clock: each event is forwarded (through the registry's log tap,
+// so the output log stays in time order) at its logged time relative to the log's start, rounded
+// up to the replay task's 1 ms period. Channels this process computes itself (it registers them)
 // are not forwarded but counted: replay recomputes them, as process-replay tests do.
 // Thread-safety: one task.
 
@@ -12,7 +13,6 @@
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
-#include "autopilot/telemetry/lcm_sink.hpp"
 
 namespace autopilot::app {
 
@@ -25,8 +25,7 @@ struct ReplayChannelSummary {
 class ReplaySource {
  public:
   static core::StatusOr<std::unique_ptr<ReplaySource>> Open(const std::string& path,
-                                                            const core::ChannelRegistry* registry,
-                                                            telemetry::LcmSink* sink);
+                                                            core::ChannelRegistry* registry);
   ~ReplaySource();
 
   // Forwards every event due at or before ctx.now_us.
@@ -37,11 +36,10 @@ class ReplaySource {
 
  private:
   class Impl;
-  ReplaySource(std::unique_ptr<Impl> impl, const core::ChannelRegistry* registry, telemetry::LcmSink* sink);
+  ReplaySource(std::unique_ptr<Impl> impl, core::ChannelRegistry* registry);
 
   std::unique_ptr<Impl> impl_;
-  const core::ChannelRegistry* const registry_;
-  telemetry::LcmSink* const sink_;
+  core::ChannelRegistry* const registry_;
   std::map<std::string, ReplayChannelSummary> summary_;
   core::TimeUs start_us_ = -1;  // virtual time of the log's first event
   std::int64_t first_log_us_ = -1;

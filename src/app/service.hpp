@@ -1,7 +1,8 @@
 #pragma once
-// The process's contact with its supervisor: SIGINT/SIGTERM turned into an orderly stop, and
-// systemd's notify protocol (READY once start-up checks pass, WATCHDOG only while every task
-// is alive). Without systemd (no NOTIFY_SOCKET) the notifications are no-ops.
+// The process's contact with its supervisor: SIGINT/SIGTERM turned into an orderly stop (a
+// second signal, or a stop still running after 2 s, exits at once), and systemd's notify
+// protocol (READY once start-up checks pass, WATCHDOG only while every task is alive, STOPPING).
+// Without systemd (no NOTIFY_SOCKET) the notifications are no-ops.
 
 #include <atomic>
 #include <functional>

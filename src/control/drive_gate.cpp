@@ -1,6 +1,7 @@
 #include "autopilot/control/drive_gate.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 namespace autopilot::control {
@@ -45,6 +46,10 @@ DriveDecision Decide(const DriveGateOptions& options, const DriveInput& command,
   if (d.reason = Unusable("control command", command, now_us, options.command_timeout_s); !d.reason.empty()) return d;
   if (!command.allowed) {
     d.reason = "controller: drive disabled";
+    return d;
+  }
+  if (!std::isfinite(command.speed_mps) || !std::isfinite(command.steering_rad)) {
+    d.reason = "control command not finite";
     return d;
   }
   const auto max_speed = static_cast<float>(options.max_speed_mps);

@@ -16,11 +16,13 @@ void LogTap::Push(TapRecord record) {
 }
 
 std::size_t LogTap::DrainTo(std::vector<TapRecord>* out) {
-  std::lock_guard lock(mutex_);
-  const std::size_t n = queue_.size();
-  for (auto& r : queue_) out->push_back(std::move(r));
-  queue_.clear();
-  return n;
+  std::deque<TapRecord> taken;
+  {
+    std::lock_guard lock(mutex_);
+    taken.swap(queue_);
+  }
+  for (auto& r : taken) out->push_back(std::move(r));
+  return taken.size();
 }
 
 std::int64_t LogTap::dropped() const {
@@ -50,7 +52,13 @@ void ChannelBase::AfterPublish(std::shared_ptr<const void> message, TimeUs publi
     std::lock_guard lock(counters_mutex_);
     ++counters_.dropped;
   }
-  if (tap_ != nullptr) tap_->Push(TapRecord{this, publish_time_us, std::move(message)});
+  if (tap_ != nullptr) {
+    TapRecord record;
+    record.channel = this;
+    record.publish_time_us = publish_time_us;
+    record.message = std::move(message);
+    tap_->Push(std::move(record));
+  }
   for (ChannelListener* listener : listeners_) listener->OnPublish();
 }
 

@@ -8,7 +8,11 @@
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <future>
+#include <latch>
 #include <mutex>
 #include <queue>
 #include <thread>
@@ -25,6 +29,10 @@ TimeUs NextRelease(TimeUs release_us, DurationUs period_us, TimeUs finish_us, st
   *missed = k - 1;
   return release_us + k * period_us;
 }
+
+// Threads get this long after they are all up before the first release, so that activation 0's
+// lateness measures the loop, not thread creation.
+constexpr DurationUs kStartLeadUs = 10'000;
 
 std::chrono::steady_clock::time_point SteadyPoint(TimeUs t_us) {
   // libstdc++'s steady_clock is CLOCK_MONOTONIC, the SteadyClock's source.
@@ -46,8 +54,8 @@ struct Runner::Slot : ChannelListener {
   // The steady-clock runner's wake-up of this task's thread.
   std::mutex wake_mutex;
   std::condition_variable wake_cv;
-  std::int64_t pending = 0;       // guarded by wake_mutex
-  TimeUs last_trigger_us = 0;     // guarded by wake_mutex
+  std::int64_t pending = 0;        // guarded by wake_mutex
+  TimeUs first_pending_us = 0;     // guarded by wake_mutex: the release of the next activation
 };
 
 Runner::Runner(const Clock& clock, ChannelRegistry* registry) : clock_(clock), registry_(registry) {}
@@ -117,9 +125,6 @@ Status Runner::CheckAlive() const {
   return Status::Ok();
 }
 
-// ---------------------------------------------------------------------------------------------
-// RealtimeRunner
-
 class RealtimeRunner::Impl {
  public:
   std::atomic<bool> stop{false};
@@ -147,8 +152,8 @@ std::vector<std::string> RealtimeRunner::scheduling_warnings() const {
 void RealtimeRunner::OnTrigger(std::size_t index) {
   Slot& slot = *slots_[index];
   std::lock_guard lock(slot.wake_mutex);
-  ++slot.pending;
-  slot.last_trigger_us = clock_.NowUs();
+  // Publishes during an activation coalesce into one more; it was released by the first.
+  if (slot.pending++ == 0) slot.first_pending_us = clock_.NowUs();
   slot.wake_cv.notify_one();
 }
 
@@ -166,14 +171,24 @@ void RealtimeRunner::RequestStop() {
 
 void RealtimeRunner::Run(DurationUs duration_us) {
   Impl& impl = *impl_;
-  impl.stop.store(false, std::memory_order_release);
-  const TimeUs start = clock_.NowUs();
-  start_time_us_.store(start, std::memory_order_release);
+  // A stop requested before Run (a signal during start-up) is kept: Run returns at once.
+  if (impl.stop.load(std::memory_order_acquire)) return;
+  std::latch ready(static_cast<std::ptrdiff_t>(slots_.size()) + 1);
+  std::promise<TimeUs> start_promise;
+  std::shared_future<TimeUs> start_future = start_promise.get_future().share();
   std::vector<std::thread> threads;
   threads.reserve(slots_.size());
   for (std::size_t i = 0; i < slots_.size(); ++i) {
-    threads.emplace_back([this, i, start] { TaskThread(i, start); });
+    threads.emplace_back([this, i, &ready, start_future] {
+      ApplyScheduling(i);
+      ready.count_down();
+      TaskThread(i, start_future.get());
+    });
   }
+  ready.arrive_and_wait();
+  const TimeUs start = clock_.NowUs() + kStartLeadUs;
+  start_time_us_.store(start, std::memory_order_release);
+  start_promise.set_value(start);
   {
     std::unique_lock lock(impl.run_mutex);
     const auto stopped = [&] { return impl.stop.load(std::memory_order_acquire); };
@@ -187,9 +202,8 @@ void RealtimeRunner::Run(DurationUs duration_us) {
   for (auto& t : threads) t.join();
 }
 
-void RealtimeRunner::TaskThread(std::size_t i, TimeUs start) {
+void RealtimeRunner::ApplyScheduling(std::size_t i) {
   const TaskSpec& spec = specs_[i];
-  Slot& slot = *slots_[i];
   pthread_setname_np(pthread_self(), spec.name.substr(0, 15).c_str());
   // Linux lets a normal thread's timed waits end up to 50 us late (timer slack) to batch
   // wake-ups; a fixed-rate loop wants its deadline, so ask for 1 us.
@@ -211,6 +225,11 @@ void RealtimeRunner::TaskThread(std::size_t i, TimeUs start) {
                   std::strerror(err));
     }
   }
+}
+
+void RealtimeRunner::TaskThread(std::size_t i, TimeUs start) {
+  const TaskSpec& spec = specs_[i];
+  Slot& slot = *slots_[i];
   const auto stopped = [&] { return impl_->stop.load(std::memory_order_acquire); };
   TimeUs release = start;
   while (true) {
@@ -222,7 +241,7 @@ void RealtimeRunner::TaskThread(std::size_t i, TimeUs start) {
       } else {
         slot.wake_cv.wait(lock, [&] { return stopped() || slot.pending > 0; });
         slot.pending = 0;
-        release = slot.last_trigger_us;
+        release = slot.first_pending_us;
       }
     }
     if (stopped()) break;
@@ -236,13 +255,11 @@ void RealtimeRunner::TaskThread(std::size_t i, TimeUs start) {
   }
 }
 
-// ---------------------------------------------------------------------------------------------
-// VirtualRunner
-
 class VirtualRunner::Impl {
  public:
   struct Event {
-    TimeUs time_us;
+    TimeUs time_us;     // when it runs
+    TimeUs release_us;  // when it was due (a trigger: the publish)
     int priority;
     std::size_t index;
     std::uint64_t order;
@@ -261,8 +278,11 @@ class VirtualRunner::Impl {
   std::vector<bool> trigger_pending;
   std::vector<TimeUs> busy_until_us;
   bool running = false;
+  std::thread::id thread;  // the one thread that steps the runner
 
-  void Push(TimeUs t, int priority, std::size_t index) { queue.push(Event{t, priority, index, next_order++}); }
+  void Push(TimeUs t, TimeUs release, int priority, std::size_t index) {
+    queue.push(Event{t, release, priority, index, next_order++});
+  }
 };
 
 VirtualRunner::VirtualRunner(VirtualClock* clock, ChannelRegistry* registry)
@@ -273,14 +293,16 @@ VirtualRunner::~VirtualRunner() = default;
 void VirtualRunner::Run(DurationUs duration_us) {
   Impl& impl = *impl_;
   impl = Impl{};
-  stop_.store(false, std::memory_order_release);
+  // A stop requested before Run (a signal during start-up) is kept: Run returns at once.
+  if (stop_.load(std::memory_order_acquire)) return;
+  impl.thread = std::this_thread::get_id();
   const TimeUs start = vclock_->NowUs();
   start_time_us_.store(start, std::memory_order_release);
   impl.trigger_pending.assign(slots_.size(), false);
   impl.busy_until_us.assign(slots_.size(), start);
 
   for (std::size_t i = 0; i < slots_.size(); ++i) {
-    if (specs_[i].periodic()) impl.Push(start, specs_[i].priority, i);
+    if (specs_[i].periodic()) impl.Push(start, start, specs_[i].priority, i);
   }
   impl.running = true;
 
@@ -302,7 +324,7 @@ void VirtualRunner::Run(DurationUs duration_us) {
     vclock_->AdvanceTo(ev.time_us);
     const TaskSpec& spec = specs_[ev.index];
     // A trigger task is released at the publish, which may be before it got the CPU.
-    const TimeUs release = ev.time_us;
+    const TimeUs release = ev.release_us;
     if (!spec.periodic()) impl.trigger_pending[ev.index] = false;
     const DurationUs cost = Activate(ev.index, release, ev.time_us, *vclock_);
     const TimeUs finish = ev.time_us + cost;
@@ -311,7 +333,7 @@ void VirtualRunner::Run(DurationUs duration_us) {
       std::int64_t missed = 0;
       const TimeUs next = NextRelease(release, spec.period_us, finish, &missed);
       if (missed > 0) stats_[ev.index]->RecordMissed(missed);
-      impl.Push(next, spec.priority, ev.index);
+      impl.Push(next, next, spec.priority, ev.index);
     }
   }
   impl.running = false;
@@ -321,9 +343,17 @@ void VirtualRunner::Run(DurationUs duration_us) {
 void VirtualRunner::OnTrigger(std::size_t index) {
   // Released at the current virtual time, or when its previous activation is modelled to end.
   Impl& impl = *impl_;
-  if (!impl.running || impl.trigger_pending[index]) return;
+  if (!impl.running) return;
+  if (std::this_thread::get_id() != impl.thread) {
+    // Another thread stepping into the event queue would break determinism (and the heap).
+    std::fprintf(stderr, "fatal: trigger of task %s published from outside the virtual runner's thread\n",
+                 specs_[index].name.c_str());
+    std::abort();
+  }
+  if (impl.trigger_pending[index]) return;
   impl.trigger_pending[index] = true;
-  impl.Push(std::max(vclock_->NowUs(), impl.busy_until_us[index]), specs_[index].priority, index);
+  const TimeUs now = vclock_->NowUs();
+  impl.Push(std::max(now, impl.busy_until_us[index]), now, specs_[index].priority, index);
 }
 
 }  // namespace autopilot::core

@@ -91,16 +91,29 @@ void TelemetryTask::DrainTap(core::TimeUs now_us) {
     return a.publish_time_us < b.publish_time_us;
   });
   for (const core::TapRecord& r : records_) {
+    // A record published just before the previous drain but queued just after it can be older
+    // than what is already written: the log's event times stay monotonic (the message's own
+    // header keeps the exact publish time).
+    const core::TimeUs t = std::max(r.publish_time_us, last_written_us_);
+    last_written_us_ = t;
+    if (r.channel == nullptr) {
+      ++encoded_;
+      if (sink_ != nullptr) sink_->Publish(r.raw_channel, t, *r.raw);
+      continue;
+    }
     if (!r.channel->Encode(r.message.get(), &buffer_)) continue;
     ++encoded_;
-    if (sink_ != nullptr) sink_->Publish(r.channel->name(), r.publish_time_us, buffer_);
+    if (sink_ != nullptr) sink_->Publish(r.channel->name(), t, buffer_);
   }
   records_.clear();
   if (sink_ != nullptr) sink_->MaybeFlush(now_us);
 }
 
 void TelemetryTask::Step(core::TaskContext& ctx) {
-  if (next_stats_us_ < 0) next_stats_us_ = ctx.now_us + core::FromSeconds(options_.stats_period_s);
+  if (next_stats_us_ < 0) {
+    next_stats_us_ = ctx.now_us + core::FromSeconds(options_.stats_period_s);
+    rates_.Start(ctx.now_us);
+  }
   if (ctx.now_us >= next_stats_us_) {
     PublishStats(ctx.now_us);
     // Stay on the grid of stats periods whatever the telemetry task's own jitter.

@@ -16,4 +16,5 @@ target_compile_definitions(autopilot_system_test PRIVATE
   LCM_JAR="${LCM_JAR}"
   MSGS_JAR="${PROJECT_BINARY_DIR}/autopilot_msgs.jar"
   DECODE_CHECK_DIR="${PROJECT_BINARY_DIR}/tools/lcm_decode"
-  JAVA_BIN="${Java_JAVA_EXECUTABLE}")
+  JAVA_BIN="${Java_JAVA_EXECUTABLE}"
+  LCM_LOGPLAYER="${LCM_LOGPLAYER}")

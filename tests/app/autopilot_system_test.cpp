@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
@@ -145,10 +146,116 @@ TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
   EXPECT_EQ(telemetry->activations, 50);
   EXPECT_EQ(log.events.at("DRIVE_COMMAND"), 251);  // and one zero command at the stop
   for (const auto& d : log.drive) EXPECT_FALSE(d.enabled);  // no vehicle, no controller: zero
+  EXPECT_EQ(log.drive.front().reason, "safety verdict never received");
+  EXPECT_EQ(log.drive.back().reason, "stopped");
   ASSERT_EQ(log.info.size(), 1u);
   EXPECT_EQ(log.info[0].mode, "sim");
   EXPECT_EQ(log.info[0].seed, 1);
   EXPECT_EQ(log.info[0].clock, "virtual");
+  EXPECT_EQ(log.info[0].config_name, "sim.toml");
+  EXPECT_EQ(log.info[0].config_hash.size(), 16u);
+
+  // Pacing does not change what happens on the virtual clock.
+  const std::string paced = Temp("paced.lcm");
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "5", "--speed", "50", "--seed", "1", "--log", paced, "--lcm-url", ""})
+                .exit_code,
+            0);
+  EXPECT_TRUE(bytes_a == ReadBytes(paced)) << "--speed 50 and --speed 0 logs differ";
+}
+
+TEST(AutopilotCliTest, SimAsFastAsPossibleNeedsADuration) {
+  const auto r = RunProgram({kBin, "sim", "--speed", "0", "--lcm-url", ""});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--duration"), std::string::npos) << r.err;
+}
+
+TEST(AutopilotReplayTest, RefusesToOverwriteTheLogItReplays) {
+  const std::string in = Temp("precious.lcm");
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "1", "--speed", "0", "--log", in, "--lcm-url", ""}).exit_code, 0);
+  const std::string before = ReadBytes(in);
+  const auto r = RunProgram({kBin, "replay", in, "--log", in, "--lcm-url", ""});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("is the log being replayed"), std::string::npos) << r.err;
+  EXPECT_EQ(ReadBytes(in), before);
+}
+
+// The decoded log, one line per event: what a reviewer reads when behaviour changes.
+std::string Summarize(const std::string& path) {
+  std::ostringstream out;
+  lcm::LogFile f(path, "r");
+  char line[256];
+  while (const lcm::LogEvent* e = f.readNextEvent()) {
+    out << e->timestamp << " " << e->channel;
+    if (e->channel == "DRIVE_COMMAND") {
+      drive_command_t d;
+      d.decode(e->data, 0, e->datalen);
+      std::snprintf(line, sizeof(line), " seq=%lld enabled=%d speed_mps=%.3f steering_rad=%.3f reason=\"%s\"",
+                    static_cast<long long>(d.header.seq), d.enabled ? 1 : 0, static_cast<double>(d.speed_mps),
+                    static_cast<double>(d.steering_rad), d.reason.c_str());
+      out << line;
+    } else if (e->channel == "RUNTIME_STATS") {
+      runtime_stats_t st;
+      st.decode(e->data, 0, e->datalen);
+      out << " seq=" << st.header.seq << " uptime_us=" << st.uptime_us << " tap_dropped=" << st.log_tap_dropped;
+      for (const auto& t : st.tasks) {
+        out << "\n  task " << t.name << " activations=" << t.activations << " overruns=" << t.overruns
+            << " missed=" << t.missed_deadlines << " exec_max_us=" << t.exec_max_us << " late_max_us=" << t.late_max_us;
+      }
+      for (const auto& c : st.channels) {
+        std::snprintf(line, sizeof(line), "\n  channel %s published=%lld dropped=%lld rate_hz=%.2f age_us=%lld",
+                      c.name.c_str(), static_cast<long long>(c.published), static_cast<long long>(c.dropped), c.rate_hz,
+                      static_cast<long long>(c.age_us));
+        out << line;
+      }
+    } else if (e->channel == "RUN_INFO") {
+      run_info_t info;
+      info.decode(e->data, 0, e->datalen);
+      out << " mode=" << info.mode << " seed=" << info.seed << " config=" << info.config_name << " clock=" << info.clock;
+    } else {
+      out << " bytes=" << e->datalen;
+    }
+    out << "\n";
+  }
+  return out.str();
+}
+
+// Behaviour changes show as diffs: the 5 s sim log against its committed decode. After an
+// intended change: AUTOPILOT_UPDATE_EXPECTED=1 ctest -R MatchesCommitted, review the diff, commit.
+TEST(AutopilotSimTest, LogMatchesCommittedExpectedOutput) {
+  const std::string path = Temp("expected_run.lcm");
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "5", "--speed", "0", "--seed", "1", "--log", path, "--lcm-url", ""})
+                .exit_code,
+            0);
+  const std::string actual = Summarize(path);
+  const std::string expected_path = std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/sim_5s_seed1/expected.txt";
+  if (std::getenv("AUTOPILOT_UPDATE_EXPECTED") != nullptr) {
+    std::ofstream(expected_path) << actual;
+    GTEST_SKIP() << "wrote " << expected_path;
+  }
+  const std::string expected = ReadBytes(expected_path);
+  ASSERT_FALSE(expected.empty()) << expected_path << " is missing";
+  if (actual != expected) {
+    std::ofstream(Temp("actual.txt")) << actual;
+    FAIL() << "the sim log changed: diff " << expected_path << " " << Temp("actual.txt");
+  }
+}
+
+TEST(AutopilotLcmTest, LcmLogplayerReplaysALogToSubscribers) {
+  const std::string path = Temp("player.lcm");
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "3", "--speed", "0", "--log", path, "--lcm-url", ""}).exit_code, 0);
+  const std::string url = "udpm://239.255.76.98:7698?ttl=0";
+  lcm::LCM lcm(url);
+  ASSERT_TRUE(lcm.good());
+  struct Handler {
+    std::vector<std::int64_t> uptimes;
+    void OnStats(const lcm::ReceiveBuffer*, const std::string&, const runtime_stats_t* s) { uptimes.push_back(s->uptime_us); }
+  } h;
+  lcm.subscribe("RUNTIME_STATS", &Handler::OnStats, &h);
+  Subprocess player({LCM_LOGPLAYER, "--speed=4", "--lcm-url=" + url, path});
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(6);
+  while (std::chrono::steady_clock::now() < until && h.uptimes.size() < 3) lcm.handleTimeout(100);
+  player.Wait(5.0);
+  EXPECT_EQ(h.uptimes, (std::vector<std::int64_t>{1'000'000, 2'000'000, 3'000'000}));
 }
 
 TEST(AutopilotSimTest, TheSeedIsRecorded) {

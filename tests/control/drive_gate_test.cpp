@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace autopilot::control {
 namespace {
 
@@ -47,6 +49,8 @@ TEST(DriveGateTest, CommandsZeroAndSaysWhy) {
       {Fresh(now - 200'000, true, 1.0f), Fresh(now, true), false, "control command stale (0.20 s old)"},
       {Fresh(now, false, 1.0f), Fresh(now, true), false, "controller: drive disabled"},
       {cmd, Fresh(now, true), true, "stopped"},
+      {Fresh(now, true, std::nanf(""), 0.1f), Fresh(now, true), false, "control command not finite"},
+      {Fresh(now, true, 0.5f, -INFINITY), Fresh(now, true), false, "control command not finite"},
   };
   for (const Case& c : cases) {
     const DriveDecision d = Decide(o, c.command, c.safety, now, c.stopped);

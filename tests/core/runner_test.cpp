@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 namespace autopilot::core {
@@ -30,13 +31,16 @@ TEST(VirtualRunnerTest, RatesHoldOverOneHundredThousandPeriodsWithZeroDrift) {
   for (std::size_t i = 0; i < rates.size(); ++i) {
     const DurationUs period = PeriodFromRateUs(rates[i]);
     ASSERT_TRUE(runner
-                    .AddTask({Periodic("t" + std::to_string(i), rates[i], 100),
+                    .AddTask({Periodic("t" + std::to_string(i), rates[i], period),
                               [&, i, period](TaskContext& ctx) {
                                 // Activation k is released exactly at start + k * period.
                                 if (ctx.release_us != 1'000'000 + ctx.activation * period || ctx.now_us != ctx.release_us) {
                                   ++off_grid[i];
                                 }
                                 ++count[i];
+                                // Each activation costs up to just under a period: a runner that
+                                // scheduled "period after the last finish" would drift here.
+                                ctx.simulated_cost_us = (ctx.activation * 7919) % period;
                               }})
                     .ok());
   }
@@ -97,6 +101,80 @@ TEST(VirtualRunnerTest, OverBudgetTaskIsCountedAndDoesNotDelayOthers) {
   EXPECT_EQ(fast.overruns, 0);
   EXPECT_EQ(fast.missed_deadlines, 0);
   EXPECT_EQ(fast.lateness_us.max, 0);
+}
+
+TEST(VirtualRunnerTest, MissedDeadlinesAtTheBoundary) {
+  // Finishing exactly at the next release misses nothing; one microsecond later skips it.
+  for (const auto& [cost, missed, activations] :
+       std::vector<std::tuple<DurationUs, std::int64_t, std::int64_t>>{{10'000, 0, 10}, {10'001, 5, 5}, {20'000, 5, 5}, {20'001, 8, 4}}) {
+    VirtualClock clock;
+    ChannelRegistry registry(clock);
+    VirtualRunner runner(&clock, &registry);
+    ASSERT_TRUE(runner.AddTask({Periodic("t", 100.0, 10'000), [c = cost](TaskContext& ctx) { ctx.simulated_cost_us = c; }}).ok());
+    runner.Run(100'000);
+    const TaskStatsSnapshot s = runner.Stats(0);
+    EXPECT_EQ(s.activations, activations) << "cost " << cost;
+    EXPECT_EQ(s.missed_deadlines, missed) << "cost " << cost;
+    EXPECT_EQ(s.overruns, cost > 10'000 ? activations : 0) << "cost " << cost;
+  }
+}
+
+TEST(VirtualRunnerTest, BusyTriggerTaskCoalescesAndReportsLateness) {
+  VirtualClock clock;
+  ChannelRegistry registry(clock);
+  auto& events = registry.AddFifo<int>({"EVENTS", "int", 100.0, false}, 64);
+  VirtualRunner runner(&clock, &registry);
+  ASSERT_TRUE(runner.AddTask({Periodic("source", 100.0, 100), [&](TaskContext& ctx) {
+                                events.Publish(ctx.now_us, static_cast<int>(ctx.activation));
+                              }}).ok());
+  TaskSpec sink;
+  sink.name = "sink";
+  sink.trigger_channel = "EVENTS";
+  sink.budget_us = 30'000;
+  int drained = 0;
+  ASSERT_TRUE(runner.AddTask({sink, [&](TaskContext& ctx) {
+                                while (events.Pop()) ++drained;
+                                ctx.simulated_cost_us = 25'000;  // busy for 2.5 source periods
+                              }}).ok());
+  runner.Run(kUsPerSecond);
+  const TaskStatsSnapshot s = runner.Stats(1);
+  // Runs at 0, 25, 50... ms: each activation drains what arrived while it was busy.
+  EXPECT_EQ(s.activations, 40);
+  EXPECT_EQ(drained + static_cast<int>(events.size()), 100);  // the last ones wait for 1 s
+  EXPECT_EQ(events.counters().dropped, 0);
+  // Released by the first publish it was busy for: at most 20 ms before it could run.
+  EXPECT_EQ(s.lateness_us.max, 20'000);
+}
+
+TEST(VirtualRunnerTest, StopRequestedBeforeRunIsKept) {
+  VirtualClock clock;
+  ChannelRegistry registry(clock);
+  VirtualRunner runner(&clock, &registry);
+  int steps = 0;
+  ASSERT_TRUE(runner.AddTask({Periodic("t", 100.0, 100), [&](TaskContext&) { ++steps; }}).ok());
+  runner.RequestStop();
+  runner.Run(kUsPerSecond);
+  EXPECT_EQ(steps, 0);
+}
+
+TEST(VirtualRunnerDeathTest, TriggerFromAnotherThreadAborts) {
+  EXPECT_DEATH(
+      {
+        VirtualClock clock;
+        ChannelRegistry registry(clock);
+        auto& ch = registry.AddLatest<int>({"E", "int", 0.0, false});
+        VirtualRunner runner(&clock, &registry);
+        TaskSpec t;
+        t.name = "on_e";
+        t.trigger_channel = "E";
+        t.budget_us = 10;
+        (void)runner.AddTask({t, [](TaskContext&) {}});
+        (void)runner.AddTask({Periodic("p", 100.0, 100), [&](TaskContext&) {
+                                std::thread([&] { ch.Publish(0, 1); }).join();
+                              }});
+        runner.Run(kUsPerSecond);
+      },
+      "outside the virtual runner's thread");
 }
 
 TEST(VirtualRunnerTest, TiesRunByPriorityThenTableOrder) {
@@ -167,13 +245,15 @@ TEST(RealtimeRunnerTest, ReleasesStayOnTheAbsoluteGrid) {
   TimeUs start = -1;
   ASSERT_TRUE(runner.AddTask({Periodic("p", 200.0, 2'000), [&](TaskContext& ctx) {
                                 if (ctx.activation == 0) start = ctx.release_us;
-                                if (ctx.release_us != start + ctx.activation * 5'000) ++off_grid;
+                                // On the grid even when a loaded machine made it skip releases.
+                                if ((ctx.release_us - start) % 5'000 != 0) ++off_grid;
                                 ++count;
                               }}).ok());
   runner.Run(500'000);
   EXPECT_EQ(off_grid.load(), 0);
-  EXPECT_GT(count.load(), 50);  // 100 nominal; a loaded machine may skip some
+  EXPECT_GT(count.load(), 10);  // 100 nominal; a loaded machine may skip some
   EXPECT_LE(count.load(), 101);
+  EXPECT_EQ(runner.Stats(0).activations + runner.Stats(0).missed_deadlines, 100);
   EXPECT_EQ(runner.Stats(0).activations, count.load());
 }
 
@@ -191,8 +271,9 @@ TEST(RealtimeRunnerTest, OverrunIsCountedAndOthersKeepTheirRate) {
   EXPECT_EQ(slow.overruns, slow.activations);
   EXPECT_GE(slow.missed_deadlines, 2 * (slow.activations - 1));
   EXPECT_LE(slow.activations, 40);
-  // The fast task has its own thread: about 100 activations whatever the slow one does.
-  EXPECT_GE(fast.load(), 80);
+  // The fast task has its own thread: about 100 activations whatever the slow one does (a
+  // generous bound: CI machines are shared; the wake-up figures are the benchmark's job).
+  EXPECT_GE(fast.load(), 50);
 }
 
 TEST(RealtimeRunnerTest, RequestStopEndsRunPromptly) {

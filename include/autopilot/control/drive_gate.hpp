@@ -1,9 +1,9 @@
 #pragma once
 // The last stage before the vehicle: passes the controller's command through only while the
-// safety supervisor allows driving and both inputs are fresh and valid; otherwise it commands
-// zero (motor off, steering centred). Once stopped (shutdown), it commands zero for good.
+// safety supervisor allows driving and both inputs are fresh, valid and finite; otherwise it
+// commands zero (motor off, steering centred) and says why. Once stopped (shutdown), zero for good.
 // Units: speed m/s (base_link x), steering rad (positive left).
-// Thread-safety: Decide() is a pure function; DriveGate is used by one task.
+// Thread-safety: Decide() is a pure function.
 
 #include <string>
 

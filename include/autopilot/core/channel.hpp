@@ -6,8 +6,9 @@
 // shared_ptr<const Message<T>>: readers never copy the payload and never see it change.
 // Two kinds: LatestChannel keeps only the newest message; FifoChannel keeps a bounded queue for
 // one consumer and, when full, drops the oldest message and counts the drop.
-// Thread-safety: Publish, Latest, Pop and the counters may be called from any thread. Listeners
-// are added before the runner starts.
+// Thread-safety: Publish, Latest, Pop and the counters may be called from any thread (locks are
+// priority-inheriting). Listeners are added before the runner starts; on the virtual clock a
+// trigger channel may be published only from the runner's thread (the runner checks).
 
 #include <cstddef>
 #include <cstdint>
@@ -19,6 +20,7 @@
 #include <utility>
 #include <vector>
 
+#include "autopilot/core/pi_mutex.hpp"
 #include "autopilot/core/time.hpp"
 
 namespace autopilot::core {
@@ -63,11 +65,14 @@ class ChannelListener {
   virtual void OnPublish() = 0;
 };
 
-// A type-erased record of one publish to a logged channel, for telemetry to encode.
+// A type-erased record of one publish to a logged channel, for telemetry to encode; or an
+// already encoded event (replay forwards logged bytes) when `channel` is null.
 struct TapRecord {
   const class ChannelBase* channel = nullptr;
   TimeUs publish_time_us = 0;
   std::shared_ptr<const void> message;  // a Message<T> of the channel's type
+  std::string raw_channel;              // channel == nullptr: the event's channel name
+  std::shared_ptr<const std::vector<std::uint8_t>> raw;  // channel == nullptr: its bytes
 };
 
 // The bounded queue every logged channel copies its messages into, in publish order.
@@ -76,13 +81,13 @@ class LogTap {
  public:
   explicit LogTap(std::size_t capacity) : capacity_(capacity) {}
   void Push(TapRecord record);
-  // Moves every queued record to `out` (appended); returns how many.
+  // Moves every queued record to `out` (appended); returns how many. Holds the lock O(1).
   std::size_t DrainTo(std::vector<TapRecord>* out);
   std::int64_t dropped() const;
 
  private:
   const std::size_t capacity_;
-  mutable std::mutex mutex_;
+  mutable PiMutex mutex_;
   std::deque<TapRecord> queue_;
   std::int64_t dropped_ = 0;
 };
@@ -106,7 +111,8 @@ class ChannelBase {
   virtual bool Encode(const void* message, std::vector<std::uint8_t>* out) const = 0;
 
  protected:
-  // Stamps a header and counts the publish; the caller holds no lock.
+  // Stamps a header and counts the publish. Called under the channel's own lock, so that the
+  // order of sequence numbers is the order in which messages are stored.
   Header Stamp(TimeUs sample_time_us, bool valid);
   void AfterPublish(std::shared_ptr<const void> message, TimeUs publish_time_us, bool dropped_one);
 
@@ -116,7 +122,7 @@ class ChannelBase {
   const Clock& clock_;
   LogTap* const tap_;
   std::vector<ChannelListener*> listeners_;
-  mutable std::mutex counters_mutex_;
+  mutable PiMutex counters_mutex_;
   ChannelCounters counters_;
 };
 
@@ -137,9 +143,15 @@ class TypedChannel : public ChannelBase {
   }
 
  protected:
-  MessagePtr<T> Make(TimeUs sample_time_us, T payload, bool valid) {
-    return std::make_shared<const Message<T>>(Message<T>{Stamp(sample_time_us, valid), std::move(payload)});
+  // The message is allocated before the lock is taken; only the header is written under it.
+  std::shared_ptr<Message<T>> Allocate(TimeUs sample_time_us, T payload, bool valid) {
+    auto m = std::make_shared<Message<T>>();
+    m->header.sample_time_us = sample_time_us;
+    m->header.valid = valid;
+    m->payload = std::move(payload);
+    return m;
   }
+  void StampInPlace(Message<T>* m) { m->header = Stamp(m->header.sample_time_us, m->header.valid); }
 
  private:
   const Encoder<T> encoder_;
@@ -151,9 +163,12 @@ class LatestChannel final : public TypedChannel<T> {
   using TypedChannel<T>::TypedChannel;
 
   MessagePtr<T> Publish(TimeUs sample_time_us, T payload, bool valid = true) {
-    MessagePtr<T> message = this->Make(sample_time_us, std::move(payload), valid);
+    std::shared_ptr<Message<T>> m = this->Allocate(sample_time_us, std::move(payload), valid);
+    MessagePtr<T> message;
     {
       std::lock_guard lock(mutex_);
+      this->StampInPlace(m.get());
+      message = std::move(m);
       latest_ = message;
     }
     this->AfterPublish(message, message->header.publish_time_us, false);
@@ -167,7 +182,7 @@ class LatestChannel final : public TypedChannel<T> {
   }
 
  private:
-  mutable std::mutex mutex_;
+  mutable PiMutex mutex_;
   MessagePtr<T> latest_;
 };
 
@@ -180,10 +195,13 @@ class FifoChannel final : public TypedChannel<T> {
 
   // Queues the message; when the queue is full the oldest one is dropped and counted.
   MessagePtr<T> Publish(TimeUs sample_time_us, T payload, bool valid = true) {
-    MessagePtr<T> message = this->Make(sample_time_us, std::move(payload), valid);
+    std::shared_ptr<Message<T>> m = this->Allocate(sample_time_us, std::move(payload), valid);
+    MessagePtr<T> message;
     bool dropped = false;
     {
       std::lock_guard lock(mutex_);
+      this->StampInPlace(m.get());
+      message = std::move(m);
       if (queue_.size() >= capacity_) {
         queue_.pop_front();
         dropped = true;
@@ -211,7 +229,7 @@ class FifoChannel final : public TypedChannel<T> {
 
  private:
   const std::size_t capacity_;
-  mutable std::mutex mutex_;
+  mutable PiMutex mutex_;
   std::deque<MessagePtr<T>> queue_;
 };
 

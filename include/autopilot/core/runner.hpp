@@ -41,8 +41,10 @@ class Runner {
 
   // Runs the table until `duration_us` has passed on the runner's clock (<= 0: until
   // RequestStop). Returns when every task has stopped; the current activations complete first.
+  // A runner runs once.
   virtual void Run(DurationUs duration_us) = 0;
-  // Asks Run() to return; safe from a signal-watching thread.
+  // Asks Run() to return; safe from a signal-watching thread. Sticky: a stop requested before
+  // Run makes Run return at once.
   virtual void RequestStop() = 0;
 
   // OK while every task is alive: no activation has run longer than `hang_after_us` (default:
@@ -80,6 +82,7 @@ class RealtimeRunner final : public Runner {
 
  private:
   void OnTrigger(std::size_t index) override;
+  void ApplyScheduling(std::size_t index);
   void TaskThread(std::size_t index, TimeUs start_us);
   class Impl;
   std::unique_ptr<Impl> impl_;

@@ -1,6 +1,6 @@
 #pragma once
-// The telemetry task: encodes every message published to a logged channel, in publish order,
-// to the LCM sink, and once per stats period publishes RUNTIME_STATS: every task's timing
+// The telemetry task: encodes every message published to a logged channel (and every raw event
+// pushed to the tap, e.g. by replay), in publish order, to the LCM sink, and once per stats period publishes RUNTIME_STATS: every task's timing
 // statistics and every channel's rate and age.
 // Thread-safety: Step from the telemetry task only.
 
@@ -27,6 +27,8 @@ struct TelemetryOptions {
 // Per-channel rates over a window: the difference of publish counts between two snapshots.
 class ChannelRateMeter {
  public:
+  // Starts the first window at `t_us` with every count at zero.
+  void Start(core::TimeUs t_us) { last_time_us_ = t_us; }
   // Fills one channel_stats_t per registered channel at `now_us`.
   std::vector<autopilot::channel_stats_t> Measure(const core::ChannelRegistry& registry, core::TimeUs now_us);
 
@@ -61,6 +63,7 @@ class TelemetryTask {
   core::TimeUs next_stats_us_ = -1;
   std::vector<core::TapRecord> records_;  // reused between steps
   std::vector<std::uint8_t> buffer_;      // reused between encodes
+  core::TimeUs last_written_us_ = 0;
   std::int64_t encoded_ = 0;
 };
 
