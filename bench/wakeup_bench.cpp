@@ -40,9 +40,10 @@ TaskStatsSnapshot RunScenario(const char* name, double seconds, int load_tasks, 
   runner.Run(static_cast<DurationUs>(seconds * 1e6));
   for (const auto& w : runner.scheduling_warnings()) std::printf("  warning: %s\n", w.c_str());
   const TaskStatsSnapshot s = runner.Stats(0);
-  std::printf("%-28s activations %6lld  lateness us p50 %5lld p99 %6lld max %6lld  missed %lld\n", name,
-              static_cast<long long>(s.activations), static_cast<long long>(s.lateness_us.p50),
-              static_cast<long long>(s.lateness_us.p99), static_cast<long long>(s.lateness_us.max),
+  std::printf("%-28s activations %6lld  lateness us p50 %5lld p99 %6lld max %6lld  missed %lld\n",
+              name, static_cast<long long>(s.activations),
+              static_cast<long long>(s.lateness_us.p50), static_cast<long long>(s.lateness_us.p99),
+              static_cast<long long>(s.lateness_us.max),
               static_cast<long long>(s.missed_deadlines));
   return s;
 }
@@ -52,13 +53,20 @@ TaskStatsSnapshot RunScenario(const char* name, double seconds, int load_tasks, 
 int main(int argc, char** argv) {
   const double seconds = argc > 1 ? std::atof(argv[1]) : 10.0;
   const int priority = argc > 2 ? std::atoi(argv[2]) : 0;
-  std::printf("wakeup_bench: 100 Hz task on the steady clock, %.0f s per scenario, %u hardware threads, "
-              "probe priority %d (%s)\n",
-              seconds, std::thread::hardware_concurrency(), priority, priority > 0 ? "SCHED_FIFO" : "SCHED_OTHER");
+  std::printf(
+      "wakeup_bench: 100 Hz task on the steady clock, %.0f s per scenario, %u hardware threads, "
+      "probe priority %d (%s)\n",
+      seconds, std::thread::hardware_concurrency(), priority,
+      priority > 0 ? "SCHED_FIFO" : "SCHED_OTHER");
   const TaskStatsSnapshot alone = RunScenario("alone", seconds, 0, priority);
-  const TaskStatsSnapshot loaded = RunScenario("two load tasks on both cores", seconds, 2, priority);
-  const auto ratio = [](std::int64_t a, std::int64_t b) { return b > 0 ? static_cast<double>(a) / static_cast<double>(b) : 0.0; };
-  std::printf("loaded / alone: p50 x%.2f  p99 x%.2f  max x%.2f\n", ratio(loaded.lateness_us.p50, alone.lateness_us.p50),
-              ratio(loaded.lateness_us.p99, alone.lateness_us.p99), ratio(loaded.lateness_us.max, alone.lateness_us.max));
+  const TaskStatsSnapshot loaded =
+      RunScenario("two load tasks on both cores", seconds, 2, priority);
+  const auto ratio = [](std::int64_t a, std::int64_t b) {
+    return b > 0 ? static_cast<double>(a) / static_cast<double>(b) : 0.0;
+  };
+  std::printf("loaded / alone: p50 x%.2f  p99 x%.2f  max x%.2f\n",
+              ratio(loaded.lateness_us.p50, alone.lateness_us.p50),
+              ratio(loaded.lateness_us.p99, alone.lateness_us.p99),
+              ratio(loaded.lateness_us.max, alone.lateness_us.max));
   return 0;
 }

@@ -4,7 +4,8 @@
 
 namespace autopilot::app {
 
-core::StatusOr<AppConfig> LoadAppConfig(const std::string& path, const std::vector<core::TaskSpec>& table) {
+core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
+                                        const std::vector<core::TaskSpec>& table) {
   auto file = core::ConfigFile::Load(path);
   if (!file.ok()) return file.status();
   core::ConfigReader r(*file);

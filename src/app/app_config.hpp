@@ -29,6 +29,7 @@ struct AppConfig {
 
 // Reads `path`; the [tasks.*] tables may name only tasks of `table`. Every error names the
 // key, the file and the line.
-core::StatusOr<AppConfig> LoadAppConfig(const std::string& path, const std::vector<core::TaskSpec>& table);
+core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
+                                        const std::vector<core::TaskSpec>& table);
 
 }  // namespace autopilot::app

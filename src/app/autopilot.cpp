@@ -25,9 +25,12 @@ namespace autopilot::app {
 
 const char* ModeName(Mode mode) {
   switch (mode) {
-    case Mode::kSim: return "sim";
-    case Mode::kRun: return "run";
-    case Mode::kReplay: return "replay";
+    case Mode::kSim:
+      return "sim";
+    case Mode::kRun:
+      return "run";
+    case Mode::kReplay:
+      return "replay";
   }
   return "?";
 }
@@ -62,7 +65,8 @@ std::string FileHash(const std::string& path) {
 
 bool SameFile(const std::string& a, const std::string& b) {
   std::error_code ec;
-  return std::filesystem::exists(a, ec) && std::filesystem::exists(b, ec) && std::filesystem::equivalent(a, b, ec);
+  return std::filesystem::exists(a, ec) && std::filesystem::exists(b, ec) &&
+         std::filesystem::equivalent(a, b, ec);
 }
 
 template <class T>
@@ -143,7 +147,8 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   p->config = std::move(config).value();
   if (launch.lcm_url) p->config.sink.lcm_url = *launch.lcm_url;
   p->config.sink.log_path = launch.log_path;
-  if (launch.mode == Mode::kReplay && !launch.log_path.empty() && SameFile(launch.log_path, launch.replay_log)) {
+  if (launch.mode == Mode::kReplay && !launch.log_path.empty() &&
+      SameFile(launch.log_path, launch.replay_log)) {
     return core::InvalidArgumentError("--log " + launch.log_path + " is the log being replayed");
   }
   AUTOPILOT_RETURN_IF_ERROR(p->config.drive_gate.Validate());
@@ -177,14 +182,16 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   }
   p->sink = std::move(sink).value();
 
-  auto& run_info = reg.AddLatest<autopilot::run_info_t>(Spec(kRunInfo), telemetry::LcmEncoder<autopilot::run_info_t>());
+  auto& run_info = reg.AddLatest<autopilot::run_info_t>(
+      Spec(kRunInfo), telemetry::LcmEncoder<autopilot::run_info_t>());
   p->control_command = &reg.AddLatest<autopilot::drive_command_t>(
       Spec(kControlCommand), telemetry::LcmEncoder<autopilot::drive_command_t>());
   p->safety_status = &reg.AddLatest<autopilot::safety_status_t>(
       Spec(kSafetyStatus), telemetry::LcmEncoder<autopilot::safety_status_t>());
   p->drive_command = &reg.AddLatest<autopilot::drive_command_t>(
       Spec(kDriveCommand), telemetry::LcmEncoder<autopilot::drive_command_t>());
-  p->telemetry = std::make_unique<telemetry::TelemetryTask>(p->config.telemetry, &reg, p->runner.get(), p->sink.get());
+  p->telemetry = std::make_unique<telemetry::TelemetryTask>(p->config.telemetry, &reg,
+                                                            p->runner.get(), p->sink.get());
 
   Parts* parts = p.get();
   for (core::TaskSpec spec : table) {
@@ -205,7 +212,8 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     core::TaskSpec spec{kReplayTask, core::PeriodFromRateUs(1000.0), "", 1'000, 0, -1};
     AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, [parts](core::TaskContext& ctx) {
                                                     parts->replay->Step(ctx);
-                                                    if (parts->replay->finished()) parts->runner->RequestStop();
+                                                    if (parts->replay->finished())
+                                                      parts->runner->RequestStop();
                                                   }}));
   }
 
@@ -230,10 +238,12 @@ RunSummary Autopilot::Run() {
   p.telemetry->Flush(now);
   p.sink->Close();
   if (p.replay) {
-    std::printf("replay: %s, %.3f s of log\n", p.launch.replay_log.c_str(), core::ToSeconds(p.replay->log_span_us()));
+    std::printf("replay: %s, %.3f s of log\n", p.launch.replay_log.c_str(),
+                core::ToSeconds(p.replay->log_span_us()));
     for (const auto& [name, s] : p.replay->summary()) {
-      std::printf("  %-20s %8lld events %10lld bytes  %s\n", name.c_str(), static_cast<long long>(s.events),
-                  static_cast<long long>(s.bytes), s.recomputed ? "recomputed" : "forwarded");
+      std::printf("  %-20s %8lld events %10lld bytes  %s\n", name.c_str(),
+                  static_cast<long long>(s.events), static_cast<long long>(s.bytes),
+                  s.recomputed ? "recomputed" : "forwarded");
     }
   }
   RunSummary summary;
@@ -263,7 +273,8 @@ void Autopilot::RequestStop() {
 }
 
 std::vector<std::string> Autopilot::StartupWarnings() const {
-  if (auto* rt = dynamic_cast<const core::RealtimeRunner*>(parts_->runner.get())) return rt->scheduling_warnings();
+  if (auto* rt = dynamic_cast<const core::RealtimeRunner*>(parts_->runner.get()))
+    return rt->scheduling_warnings();
   return {};
 }
 

@@ -34,17 +34,21 @@ void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool 
   cmd->add_option("--config", f->config, "Config file (TOML), read strictly")
       ->default_val(default_config)
       ->check(CLI::ExistingFile);
-  cmd->add_option("--duration", f->duration_s, "Stop after this many seconds of process time; 0 = until SIGINT/SIGTERM")
+  cmd->add_option("--duration", f->duration_s,
+                  "Stop after this many seconds of process time; 0 = until SIGINT/SIGTERM")
       ->default_val(0.0)
       ->check(CLI::Range(0.0, 1e7));
-  CLI::Option* log = cmd->add_option("--log", f->log, "Write every published LCM message to this LCM log file");
+  CLI::Option* log =
+      cmd->add_option("--log", f->log, "Write every published LCM message to this LCM log file");
   cmd->add_option("--log-dir", f->log_dir,
-                  "Like --log, to a new file autopilot-<mode>-<UTC time>.lcm in this folder (never overwrites)")
+                  "Like --log, to a new file autopilot-<mode>-<UTC time>.lcm in this folder (never "
+                  "overwrites)")
       ->excludes(log);
   cmd->add_option("--lcm-url", f->lcm_url,
                   "LCM provider URL, overrides telemetry.lcm_url; \"\" disables network telemetry");
   if (virtual_clock) {
-    cmd->add_option("--speed", f->speed, "Virtual clock speed: 1 = real time, 0 = as fast as possible")
+    cmd->add_option("--speed", f->speed,
+                    "Virtual clock speed: 1 = real time, 0 = as fast as possible")
         ->check(CLI::Range(0.0, 1000.0));
   }
 }
@@ -59,28 +63,35 @@ std::string NewLogPath(const std::string& dir, const char* mode) {
   std::strftime(stamp, sizeof(stamp), "%Y%m%d-%H%M%S", &utc);
   const std::string base = dir + "/autopilot-" + mode + "-" + stamp;
   std::string path = base + ".lcm";
-  for (int n = 1; std::filesystem::exists(path); ++n) path = base + "-" + std::to_string(n) + ".lcm";
+  for (int n = 1; std::filesystem::exists(path); ++n)
+    path = base + "-" + std::to_string(n) + ".lcm";
   return path;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"autopilot: campus delivery robot autopilot (one process, fixed-rate tasks, LCM telemetry)"};
+  CLI::App app{
+      "autopilot: campus delivery robot autopilot (one process, fixed-rate tasks, LCM telemetry)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "autopilot 0.1.0");
   Flags f;
 
-  CLI::App* sim = app.add_subcommand("sim", "Run the task graph on the virtual clock in simulation");
+  CLI::App* sim =
+      app.add_subcommand("sim", "Run the task graph on the virtual clock in simulation");
   AddCommon(sim, &f, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
   sim->add_option("--seed", f.seed, "Seed of every random draw of the simulation")->default_val(1);
 
-  CLI::App* run = app.add_subcommand("run", "Drive the robot: steady clock, real devices (systemd service)");
+  CLI::App* run =
+      app.add_subcommand("run", "Drive the robot: steady clock, real devices (systemd service)");
   AddCommon(run, &f, AUTOPILOT_CONFIG_DIR "/robot.toml", false);
 
-  CLI::App* replay = app.add_subcommand("replay", "Play an LCM log through the pipeline on the virtual clock");
+  CLI::App* replay =
+      app.add_subcommand("replay", "Play an LCM log through the pipeline on the virtual clock");
   AddCommon(replay, &f, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
-  replay->add_option("LOG", f.replay_log, "LCM log to replay")->required()->check(CLI::ExistingFile);
+  replay->add_option("LOG", f.replay_log, "LCM log to replay")
+      ->required()
+      ->check(CLI::ExistingFile);
 
   bool lcm_url_given = false;
   try {
@@ -94,7 +105,8 @@ int main(int argc, char** argv) {
 
   LaunchOptions launch;
   launch.mode = sim->parsed() ? Mode::kSim : run->parsed() ? Mode::kRun : Mode::kReplay;
-  if (launch.mode == Mode::kReplay && replay->count("--speed") == 0) f.speed = 0.0;  // replay: fast by default
+  if (launch.mode == Mode::kReplay && replay->count("--speed") == 0)
+    f.speed = 0.0;  // replay: fast by default
   launch.config_path = f.config;
   launch.duration_s = f.duration_s;
   launch.seed = f.seed;
@@ -133,7 +145,8 @@ int main(int argc, char** argv) {
           [&] {
             auto* p = pilot_ptr.load();
             if (p == nullptr || !p->started()) return false;
-            for (const auto& w : p->StartupWarnings()) std::fprintf(stderr, "autopilot: warning: %s\n", w.c_str());
+            for (const auto& w : p->StartupWarnings())
+              std::fprintf(stderr, "autopilot: warning: %s\n", w.c_str());
             return true;
           },
       .alive =
@@ -153,7 +166,8 @@ int main(int argc, char** argv) {
   if (stop_requested.load()) pilot->RequestStop();
   const autopilot::app::RunSummary summary = pilot->Run();
   std::fprintf(stderr, "autopilot %s: stopped at t=%.3f s, %lld messages encoded, %lld logged\n",
-               autopilot::app::ModeName(launch.mode), autopilot::core::ToSeconds(summary.virtual_end_us),
+               autopilot::app::ModeName(launch.mode),
+               autopilot::core::ToSeconds(summary.virtual_end_us),
                static_cast<long long>(summary.encoded), static_cast<long long>(summary.logged));
   return 0;
 }

@@ -18,9 +18,9 @@ namespace autopilot::app {
 class ServiceWatcher {
  public:
   struct Callbacks {
-    std::function<void(int signal)> on_signal;         // first SIGINT/SIGTERM
-    std::function<bool()> ready;                        // start-up done?
-    std::function<core::Status()> alive;                // every task alive?
+    std::function<void(int signal)> on_signal;  // first SIGINT/SIGTERM
+    std::function<bool()> ready;                // start-up done?
+    std::function<core::Status()> alive;        // every task alive?
   };
 
   explicit ServiceWatcher(Callbacks callbacks);

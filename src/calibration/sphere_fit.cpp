@@ -1,14 +1,14 @@
 #include "autopilot/calibration/sphere_fit.hpp"
 
+#include <ceres/ceres.h>
+#include <ceres/covariance.h>
+
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <memory>
 #include <string>
 #include <utility>
-
-#include <Eigen/Eigenvalues>
-#include <ceres/ceres.h>
-#include <ceres/covariance.h>
 
 namespace autopilot::calibration {
 namespace {

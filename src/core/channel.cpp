@@ -47,7 +47,8 @@ Header ChannelBase::Stamp(TimeUs sample_time_us, bool valid) {
   return h;
 }
 
-void ChannelBase::AfterPublish(std::shared_ptr<const void> message, TimeUs publish_time_us, bool dropped_one) {
+void ChannelBase::AfterPublish(std::shared_ptr<const void> message, TimeUs publish_time_us,
+                               bool dropped_one) {
   if (dropped_one) {
     std::lock_guard lock(counters_mutex_);
     ++counters_.dropped;

@@ -1,9 +1,10 @@
 #include "autopilot/core/config.hpp"
 
+#include <toml++/toml.h>
+
 #include <algorithm>
 #include <fstream>
 #include <sstream>
-#include <toml++/toml.h>
 
 namespace autopilot::core {
 
@@ -63,7 +64,8 @@ std::size_t EditDistance(std::string_view a, std::string_view b) {
 void Leaves(const toml::table& table, const std::string& prefix,
             std::vector<std::pair<std::string, const toml::node*>>* out) {
   for (const auto& [k, node] : table) {
-    const std::string full = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    const std::string full =
+        prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
     if (const toml::table* sub = node.as_table()) {
       Leaves(*sub, full, out);
     } else {
@@ -92,7 +94,8 @@ bool ConfigReader::Has(std::string_view key) const { return Lookup(key) != nullp
 
 void ConfigReader::TypeError(std::string_view key, const void* node, const char* expected) {
   std::ostringstream m;
-  m << Where(node) << ": key " << Quote(key) << " must be " << expected << ", got " << AsNode(node)->type();
+  m << Where(node) << ": key " << Quote(key) << " must be " << expected << ", got "
+    << AsNode(node)->type();
   errors_.push_back(m.str());
 }
 
@@ -111,7 +114,8 @@ void ConfigReader::Read(std::string_view key, bool* value) {
   }
 }
 
-void ConfigReader::Read(std::string_view key, std::int64_t* value, std::int64_t min, std::int64_t max) {
+void ConfigReader::Read(std::string_view key, std::int64_t* value, std::int64_t min,
+                        std::int64_t max) {
   known_.emplace(key);
   const void* n = Lookup(key);
   if (n == nullptr) return;
@@ -119,7 +123,8 @@ void ConfigReader::Read(std::string_view key, std::int64_t* value, std::int64_t 
   if (!v) return TypeError(key, n, "an integer");
   if (*v < min || *v > max) {
     std::ostringstream m;
-    m << Where(n) << ": key " << Quote(key) << " = " << *v << " is out of range [" << min << ", " << max << "]";
+    m << Where(n) << ": key " << Quote(key) << " = " << *v << " is out of range [" << min << ", "
+      << max << "]";
     errors_.push_back(m.str());
     return;
   }
@@ -147,7 +152,8 @@ void ConfigReader::Read(std::string_view key, double* value, double min, double 
   }
   if (!(v >= min && v <= max)) {
     std::ostringstream m;
-    m << Where(n) << ": key " << Quote(key) << " = " << v << " is out of range [" << min << ", " << max << "]";
+    m << Where(n) << ": key " << Quote(key) << " = " << v << " is out of range [" << min << ", "
+      << max << "]";
     errors_.push_back(m.str());
     return;
   }
@@ -165,7 +171,8 @@ void ConfigReader::Read(std::string_view key, std::string* value) {
   }
 }
 
-void ConfigReader::ReadChoice(std::string_view key, std::string* value, const std::vector<std::string>& choices) {
+void ConfigReader::ReadChoice(std::string_view key, std::string* value,
+                              const std::vector<std::string>& choices) {
   std::string v = *value;
   const std::size_t before = errors_.size();
   Read(key, &v);
@@ -173,7 +180,8 @@ void ConfigReader::ReadChoice(std::string_view key, std::string* value, const st
   if (std::find(choices.begin(), choices.end(), v) == choices.end()) {
     std::string list;
     for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
-    errors_.push_back(Where(Lookup(key)) + ": key " + Quote(key) + " = \"" + v + "\" is not one of: " + list);
+    errors_.push_back(Where(Lookup(key)) + ": key " + Quote(key) + " = \"" + v +
+                      "\" is not one of: " + list);
     return;
   }
   *value = v;
@@ -210,7 +218,8 @@ Status ConfigReader::Finish() const {
         best = k;
       }
     }
-    if (!best.empty() && best_d <= std::max<std::size_t>(2, key.size() / 4)) msg += " (did you mean " + Quote(best) + "?)";
+    if (!best.empty() && best_d <= std::max<std::size_t>(2, key.size() / 4))
+      msg += " (did you mean " + Quote(best) + "?)";
     all.push_back(msg);
   }
   if (all.empty()) return Status::Ok();

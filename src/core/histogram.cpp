@@ -35,7 +35,8 @@ void DurationHistogram::Record(std::int64_t value_us) {
   counts_[BucketIndex(value_us)].fetch_add(1, std::memory_order_relaxed);
   count_.fetch_add(1, std::memory_order_relaxed);
   std::int64_t seen = max_.load(std::memory_order_relaxed);
-  while (value_us > seen && !max_.compare_exchange_weak(seen, value_us, std::memory_order_relaxed)) {
+  while (value_us > seen &&
+         !max_.compare_exchange_weak(seen, value_us, std::memory_order_relaxed)) {
   }
 }
 
@@ -44,7 +45,8 @@ std::int64_t DurationHistogram::Quantile(double q) const {
   for (const auto& c : counts_) total += c.load(std::memory_order_relaxed);
   if (total == 0) return 0;
   // The smallest value v such that at least ceil(q * total) samples are <= v.
-  const auto rank = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(q * static_cast<double>(total))));
+  const auto rank = std::max<std::int64_t>(
+      1, static_cast<std::int64_t>(std::ceil(q * static_cast<double>(total))));
   std::int64_t seen = 0;
   for (std::size_t i = 0; i < kNumBuckets; ++i) {
     seen += counts_[i].load(std::memory_order_relaxed);

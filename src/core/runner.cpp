@@ -23,7 +23,8 @@ namespace {
 
 // The first release on the grid release + k * period (k >= 1) at or after `finish_us`; `missed`
 // counts the releases in between that never ran.
-TimeUs NextRelease(TimeUs release_us, DurationUs period_us, TimeUs finish_us, std::int64_t* missed) {
+TimeUs NextRelease(TimeUs release_us, DurationUs period_us, TimeUs finish_us,
+                   std::int64_t* missed) {
   const DurationUs behind = finish_us - release_us;
   const std::int64_t k = std::max<std::int64_t>(1, (behind + period_us - 1) / period_us);
   *missed = k - 1;
@@ -54,25 +55,28 @@ struct Runner::Slot : ChannelListener {
   // The steady-clock runner's wake-up of this task's thread.
   std::mutex wake_mutex;
   std::condition_variable wake_cv;
-  std::int64_t pending = 0;        // guarded by wake_mutex
-  TimeUs first_pending_us = 0;     // guarded by wake_mutex: the release of the next activation
+  std::int64_t pending = 0;     // guarded by wake_mutex
+  TimeUs first_pending_us = 0;  // guarded by wake_mutex: the release of the next activation
 };
 
-Runner::Runner(const Clock& clock, ChannelRegistry* registry) : clock_(clock), registry_(registry) {}
+Runner::Runner(const Clock& clock, ChannelRegistry* registry)
+    : clock_(clock), registry_(registry) {}
 Runner::~Runner() = default;
 
 Status Runner::AddTask(Task task) {
   AUTOPILOT_RETURN_IF_ERROR(task.spec.Validate());
   if (!task.step) return InvalidArgumentError("task '" + task.spec.name + "' has no step function");
   for (const auto& s : specs_) {
-    if (s.name == task.spec.name) return AlreadyExistsError("task '" + task.spec.name + "' is in the table twice");
+    if (s.name == task.spec.name)
+      return AlreadyExistsError("task '" + task.spec.name + "' is in the table twice");
   }
   auto slot = std::make_unique<Slot>(this, slots_.size());
   if (!task.spec.periodic()) {
-    ChannelBase* channel = registry_ != nullptr ? registry_->Find(task.spec.trigger_channel) : nullptr;
+    ChannelBase* channel =
+        registry_ != nullptr ? registry_->Find(task.spec.trigger_channel) : nullptr;
     if (channel == nullptr) {
-      return NotFoundError("task '" + task.spec.name + "' is triggered by channel '" + task.spec.trigger_channel +
-                           "', which is not registered");
+      return NotFoundError("task '" + task.spec.name + "' is triggered by channel '" +
+                           task.spec.trigger_channel + "', which is not registered");
     }
     channel->AddListener(slot.get());
   }
@@ -83,7 +87,8 @@ Status Runner::AddTask(Task task) {
   return Status::Ok();
 }
 
-DurationUs Runner::Activate(std::size_t index, TimeUs release_us, TimeUs start_us, const Clock& measure) {
+DurationUs Runner::Activate(std::size_t index, TimeUs release_us, TimeUs start_us,
+                            const Clock& measure) {
   Slot& slot = *slots_[index];
   TaskContext ctx;
   ctx.now_us = start_us;
@@ -93,8 +98,10 @@ DurationUs Runner::Activate(std::size_t index, TimeUs release_us, TimeUs start_u
   const TimeUs begin_us = measure.NowUs();
   slot.task.step(ctx);
   const TimeUs end_us = measure.NowUs();
-  const DurationUs exec_us = measure.IsVirtual() ? std::max<DurationUs>(ctx.simulated_cost_us, 0) : end_us - begin_us;
-  stats_[index]->RecordActivation(start_us - release_us, exec_us, exec_us > slot.task.spec.budget_us);
+  const DurationUs exec_us =
+      measure.IsVirtual() ? std::max<DurationUs>(ctx.simulated_cost_us, 0) : end_us - begin_us;
+  stats_[index]->RecordActivation(start_us - release_us, exec_us,
+                                  exec_us > slot.task.spec.budget_us);
   slot.last_finish_us.store(begin_us + exec_us, std::memory_order_release);
   slot.in_activation_since.store(-1, std::memory_order_release);
   return exec_us;
@@ -212,8 +219,8 @@ void RealtimeRunner::ApplyScheduling(std::size_t i) {
     sched_param param{};
     param.sched_priority = spec.priority;
     if (const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param); err != 0) {
-      impl_->Warn("task " + spec.name + ": SCHED_FIFO " + std::to_string(spec.priority) + " refused: " +
-                  std::strerror(err));
+      impl_->Warn("task " + spec.name + ": SCHED_FIFO " + std::to_string(spec.priority) +
+                  " refused: " + std::strerror(err));
     }
   }
   if (spec.cpu >= 0) {
@@ -221,8 +228,8 @@ void RealtimeRunner::ApplyScheduling(std::size_t i) {
     CPU_ZERO(&set);
     CPU_SET(static_cast<unsigned>(spec.cpu), &set);
     if (const int err = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); err != 0) {
-      impl_->Warn("task " + spec.name + ": pinning to CPU " + std::to_string(spec.cpu) + " refused: " +
-                  std::strerror(err));
+      impl_->Warn("task " + spec.name + ": pinning to CPU " + std::to_string(spec.cpu) +
+                  " refused: " + std::strerror(err));
     }
   }
 }
@@ -314,10 +321,11 @@ void VirtualRunner::Run(DurationUs duration_us) {
     impl.queue.pop();
     if (speed_ > 0.0) {
       // Pacing against the steady clock; the virtual clock itself is never slept on.
-      const auto due = wall_start + std::chrono::microseconds(
-                                        static_cast<std::int64_t>(static_cast<double>(ev.time_us - start) / speed_));
+      const auto due = wall_start + std::chrono::microseconds(static_cast<std::int64_t>(
+                                        static_cast<double>(ev.time_us - start) / speed_));
       while (!stop_.load(std::memory_order_acquire) && std::chrono::steady_clock::now() < due) {
-        std::this_thread::sleep_until(std::min(due, std::chrono::steady_clock::now() + std::chrono::milliseconds(50)));
+        std::this_thread::sleep_until(
+            std::min(due, std::chrono::steady_clock::now() + std::chrono::milliseconds(50)));
       }
       if (stop_.load(std::memory_order_acquire)) break;
     }
@@ -337,7 +345,8 @@ void VirtualRunner::Run(DurationUs duration_us) {
     }
   }
   impl.running = false;
-  if (end >= 0 && !stop_.load(std::memory_order_acquire) && vclock_->NowUs() < end) vclock_->AdvanceTo(end);
+  if (end >= 0 && !stop_.load(std::memory_order_acquire) && vclock_->NowUs() < end)
+    vclock_->AdvanceTo(end);
 }
 
 void VirtualRunner::OnTrigger(std::size_t index) {
@@ -346,7 +355,8 @@ void VirtualRunner::OnTrigger(std::size_t index) {
   if (!impl.running) return;
   if (std::this_thread::get_id() != impl.thread) {
     // Another thread stepping into the event queue would break determinism (and the heap).
-    std::fprintf(stderr, "fatal: trigger of task %s published from outside the virtual runner's thread\n",
+    std::fprintf(stderr,
+                 "fatal: trigger of task %s published from outside the virtual runner's thread\n",
                  specs_[index].name.c_str());
     std::abort();
   }

@@ -1,16 +1,16 @@
 #include "autopilot/estimation/icp_matcher.hpp"
 
-#include <cmath>
-#include <exception>
-#include <string>
-#include <utility>
-
 #include <mrpt/maps/CSimplePointsMap.h>
 #include <mrpt/math/CMatrixFixed.h>
 #include <mrpt/poses/CPose2D.h>
 #include <mrpt/poses/CPosePDF.h>
 #include <mrpt/poses/CPosePDFGaussian.h>
 #include <mrpt/slam/CICP.h>
+
+#include <cmath>
+#include <exception>
+#include <string>
+#include <utility>
 
 namespace autopilot::estimation {
 namespace {
@@ -120,9 +120,8 @@ IcpResult IcpMatcher::Match(const std::vector<Eigen::Vector2d>& reference,
   const int reference_count = FillMap(reference, reference_map);
   const int current_count = FillMap(current, current_map);
   if (reference_count < options_.min_points || current_count < options_.min_points) {
-    return Invalid("too few points: reference " + std::to_string(reference_count) +
-                   ", current " + std::to_string(current_count) + ", need " +
-                   std::to_string(options_.min_points));
+    return Invalid("too few points: reference " + std::to_string(reference_count) + ", current " +
+                   std::to_string(current_count) + ", need " + std::to_string(options_.min_points));
   }
 
   mrpt::slam::CICP icp(ToMrpt(options_));

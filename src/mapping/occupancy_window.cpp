@@ -1,11 +1,11 @@
 #include "autopilot/mapping/occupancy_window.hpp"
 
+#include <octomap/OcTree.h>
+
 #include <algorithm>
 #include <cmath>
 #include <string>
 #include <utility>
-
-#include <octomap/OcTree.h>
 
 namespace autopilot::mapping {
 namespace {

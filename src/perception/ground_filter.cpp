@@ -1,13 +1,5 @@
 #include "autopilot/perception/ground_filter.hpp"
 
-#include <algorithm>
-#include <cmath>
-#include <cstdint>
-#include <numbers>
-#include <string>
-#include <utility>
-
-#include <Eigen/Eigenvalues>
 #include <pcl/ModelCoefficients.h>
 #include <pcl/PointIndices.h>
 #include <pcl/filters/voxel_grid.h>
@@ -16,6 +8,14 @@
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
 #include <pcl/segmentation/sac_segmentation.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <string>
+#include <utility>
 
 namespace autopilot::perception {
 namespace {
@@ -53,8 +53,9 @@ core::Status GroundFilter::Options::Validate() const {
   // PCL's VoxelGrid refuses (and prints) when the grid has more voxels than an int32 indexes.
   const double cells_per_axis = 2.0 * max_range_m / voxel_leaf_size_m + 1.0;
   if (cells_per_axis * cells_per_axis * cells_per_axis >= static_cast<double>(INT32_MAX)) {
-    return bad("(2 max_range_m / voxel_leaf_size_m)^3 must be < 2^31: raise the leaf or lower "
-               "the range");
+    return bad(
+        "(2 max_range_m / voxel_leaf_size_m)^3 must be < 2^31: raise the leaf or lower "
+        "the range");
   }
   if (!(distance_threshold_m > 0.0F && distance_threshold_m <= 0.5F)) {
     return bad("distance_threshold_m must be in (0, 0.5]");
@@ -142,8 +143,7 @@ GroundFilterResult GroundFilter::Filter(const std::vector<Eigen::Vector3f>& poin
   plane /= plane.head<3>().norm();
   if (plane.z() < 0.0F) plane = -plane;
   // The refit may tilt the plane past the limit RANSAC enforced on its samples.
-  const float tilt_deg =
-      std::acos(std::min(1.0F, plane.z())) * 180.0F / std::numbers::pi_v<float>;
+  const float tilt_deg = std::acos(std::min(1.0F, plane.z())) * 180.0F / std::numbers::pi_v<float>;
   if (tilt_deg > options_.max_tilt_deg) return keep_all(GroundFilterResult::Outcome::kNoPlane);
   result.ground_plane_base = plane;
   if (InPlaneMinorSpread(*cloud, inliers.indices) < options_.min_ground_spread_m) {

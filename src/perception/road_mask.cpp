@@ -1,14 +1,14 @@
 #include "autopilot/perception/road_mask.hpp"
 
-#include <algorithm>
-#include <exception>
-#include <string>
-
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <c10/core/InferenceMode.h>
+
+#include <algorithm>
+#include <exception>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 namespace autopilot::perception {
 namespace {
@@ -86,8 +86,8 @@ core::StatusOr<RoadMaskResult> RoadMask::Compute(std::span<const float> logits,
   RoadMaskResult result;
   result.width = output_width;
   result.height = output_height;
-  const auto out_pixels = static_cast<std::size_t>(output_width) *
-                          static_cast<std::size_t>(output_height);
+  const auto out_pixels =
+      static_cast<std::size_t>(output_width) * static_cast<std::size_t>(output_height);
   result.mask.resize(out_pixels);
   result.road_probability.resize(out_pixels);
   try {
@@ -101,10 +101,10 @@ core::StatusOr<RoadMaskResult> RoadMask::Compute(std::span<const float> logits,
     const at::Tensor road_index = at::tensor(road_classes, at::kLong);
     // softmax subtracts the per-pixel max, so large logits do not overflow; an inf logit gives
     // NaN, mapped to 0. The clamp removes rounding above 1 from summing classes.
-    const at::Tensor road = at::nan_to_num(at::softmax(x, 0).index_select(0, road_index).sum(0),
-                                           0.0, 0.0, 0.0)
-                                .clamp(0.0, 1.0)
-                                .contiguous();
+    const at::Tensor road =
+        at::nan_to_num(at::softmax(x, 0).index_select(0, road_index).sum(0), 0.0, 0.0, 0.0)
+            .clamp(0.0, 1.0)
+            .contiguous();
     const at::Tensor is_road = road.ge(options_.road_probability_threshold);
     const at::Tensor road_values = road.masked_select(is_road);
     if (road_values.numel() > 0) result.mean_road_confidence = road_values.mean().item<float>();

@@ -32,18 +32,21 @@ core::StatusOr<std::unique_ptr<LcmSink>> LcmSink::Create(const LcmSinkOptions& o
   if (!options.lcm_url.empty()) {
     impl->lcm = std::make_unique<lcm::LCM>(options.lcm_url);
     if (!impl->lcm->good()) {
-      return core::UnavailableError("cannot open LCM provider '" + options.lcm_url +
-                                    "' (for udpm on a host without multicast: ip route add 224.0.0.0/4 dev lo)");
+      return core::UnavailableError(
+          "cannot open LCM provider '" + options.lcm_url +
+          "' (for udpm on a host without multicast: ip route add 224.0.0.0/4 dev lo)");
     }
   }
   if (!options.log_path.empty()) {
     impl->log = std::make_unique<lcm::LogFile>(options.log_path, "w");
-    if (!impl->log->good()) return core::UnavailableError("cannot create log file " + options.log_path);
+    if (!impl->log->good())
+      return core::UnavailableError("cannot create log file " + options.log_path);
   }
   return std::unique_ptr<LcmSink>(new LcmSink(std::move(impl)));
 }
 
-void LcmSink::Publish(const std::string& channel, core::TimeUs time_us, const std::vector<std::uint8_t>& data) {
+void LcmSink::Publish(const std::string& channel, core::TimeUs time_us,
+                      const std::vector<std::uint8_t>& data) {
   const auto size = static_cast<unsigned int>(data.size());
   if (impl_->lcm) {
     if (impl_->lcm->publish(channel, data.data(), size) == 0) {
@@ -69,7 +72,9 @@ void LcmSink::Publish(const std::string& channel, core::TimeUs time_us, const st
 
 void LcmSink::MaybeFlush(core::TimeUs now_us) {
   if (!impl_->log) return;
-  if (impl_->last_flush_us >= 0 && core::ToSeconds(now_us - impl_->last_flush_us) < impl_->flush_period_s) return;
+  if (impl_->last_flush_us >= 0 &&
+      core::ToSeconds(now_us - impl_->last_flush_us) < impl_->flush_period_s)
+    return;
   std::fflush(impl_->log->getFilePtr());
   impl_->last_flush_us = now_us;
 }

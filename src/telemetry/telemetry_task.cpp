@@ -13,8 +13,8 @@ core::Status TelemetryOptions::Validate() const {
   return core::Status::Ok();
 }
 
-std::vector<autopilot::channel_stats_t> ChannelRateMeter::Measure(const core::ChannelRegistry& registry,
-                                                                  core::TimeUs now_us) {
+std::vector<autopilot::channel_stats_t> ChannelRateMeter::Measure(
+    const core::ChannelRegistry& registry, core::TimeUs now_us) {
   const auto& channels = registry.channels();
   last_published_.resize(channels.size(), 0);
   const double window_s = last_time_us_ >= 0 ? core::ToSeconds(now_us - last_time_us_) : 0.0;
@@ -29,7 +29,9 @@ std::vector<autopilot::channel_stats_t> ChannelRateMeter::Measure(const core::Ch
     s.kind = core::ChannelKindName(c.kind());
     s.logged = c.spec().logged;
     s.nominal_rate_hz = c.spec().nominal_rate_hz;
-    s.rate_hz = window_s > 0 ? static_cast<double>(counters.published - last_published_[i]) / window_s : 0.0;
+    s.rate_hz = window_s > 0
+                    ? static_cast<double>(counters.published - last_published_[i]) / window_s
+                    : 0.0;
     s.age_us = counters.last_publish_time_us >= 0 ? now_us - counters.last_publish_time_us : -1;
     s.published = counters.published;
     s.dropped = counters.dropped;
@@ -67,7 +69,8 @@ TelemetryTask::TelemetryTask(const TelemetryOptions& options, core::ChannelRegis
       runner_(runner),
       sink_(sink),
       stats_channel_(registry->AddLatest<autopilot::runtime_stats_t>(
-          core::ChannelSpec{kRuntimeStatsChannel, "autopilot.runtime_stats_t", 1.0 / options.stats_period_s, true},
+          core::ChannelSpec{kRuntimeStatsChannel, "autopilot.runtime_stats_t",
+                            1.0 / options.stats_period_s, true},
           LcmEncoder<autopilot::runtime_stats_t>())) {}
 
 void TelemetryTask::PublishStats(core::TimeUs now_us) {
@@ -76,7 +79,8 @@ void TelemetryTask::PublishStats(core::TimeUs now_us) {
   s.uptime_us = start >= 0 ? now_us - start : 0;
   s.log_tap_dropped = registry_->tap().dropped();
   const auto& specs = runner_->specs();
-  for (std::size_t i = 0; i < specs.size(); ++i) s.tasks.push_back(ToLcm(specs[i], runner_->Stats(i)));
+  for (std::size_t i = 0; i < specs.size(); ++i)
+    s.tasks.push_back(ToLcm(specs[i], runner_->Stats(i)));
   s.num_tasks = static_cast<int32_t>(s.tasks.size());
   s.channels = rates_.Measure(*registry_, now_us);
   s.num_channels = static_cast<int32_t>(s.channels.size());
@@ -87,9 +91,10 @@ void TelemetryTask::DrainTap(core::TimeUs now_us) {
   records_.clear();
   registry_->tap().DrainTo(&records_);
   // Publishers on several threads can reach the tap out of order; the log is in time order.
-  std::stable_sort(records_.begin(), records_.end(), [](const core::TapRecord& a, const core::TapRecord& b) {
-    return a.publish_time_us < b.publish_time_us;
-  });
+  std::stable_sort(records_.begin(), records_.end(),
+                   [](const core::TapRecord& a, const core::TapRecord& b) {
+                     return a.publish_time_us < b.publish_time_us;
+                   });
   for (const core::TapRecord& r : records_) {
     // A record published just before the previous drain but queued just after it can be older
     // than what is already written: the log's event times stay monotonic (the message's own
@@ -117,7 +122,8 @@ void TelemetryTask::Step(core::TaskContext& ctx) {
   if (ctx.now_us >= next_stats_us_) {
     PublishStats(ctx.now_us);
     // Stay on the grid of stats periods whatever the telemetry task's own jitter.
-    while (next_stats_us_ <= ctx.now_us) next_stats_us_ += core::FromSeconds(options_.stats_period_s);
+    while (next_stats_us_ <= ctx.now_us)
+      next_stats_us_ += core::FromSeconds(options_.stats_period_s);
   }
   DrainTap(ctx.now_us);
 }

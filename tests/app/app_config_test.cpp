@@ -16,7 +16,8 @@ TEST(AppConfigTest, ShippedConfigsLoad) {
     ASSERT_TRUE(c.ok()) << c.status().message();
     EXPECT_EQ(c->tasks.size(), TaskTable().size());
     EXPECT_EQ(c->tasks.at(kDriveGateTask).priority, 80);
-    EXPECT_NE(c->sink.lcm_url.find("ttl=0"), std::string::npos) << name << ": LCM must default to loopback only";
+    EXPECT_NE(c->sink.lcm_url.find("ttl=0"), std::string::npos)
+        << name << ": LCM must default to loopback only";
   }
 }
 
@@ -25,7 +26,8 @@ TEST(AppConfigTest, TaskTablesOnlyNameTasksOfTheTable) {
   std::ofstream(path) << "[tasks.drive_gate]\ncpu = 1\n\n[tasks.lidar_driver]\npriority = 60\n";
   auto c = LoadAppConfig(path, TaskTable());
   ASSERT_FALSE(c.ok());
-  EXPECT_NE(c.status().message().find(path + ":5: unknown key 'tasks.lidar_driver.priority'"), std::string::npos)
+  EXPECT_NE(c.status().message().find(path + ":5: unknown key 'tasks.lidar_driver.priority'"),
+            std::string::npos)
       << c.status().message();
 }
 

@@ -97,26 +97,31 @@ TEST(AutopilotCliTest, BadFlagExitsNonZeroNamingIt) {
   EXPECT_NE((r.out + r.err).find("--durration"), std::string::npos) << r.out << r.err;
   const auto bad_value = RunProgram({kBin, "sim", "--speed", "-3"});
   EXPECT_NE(bad_value.exit_code, 0);
-  EXPECT_NE((bad_value.out + bad_value.err).find("--speed"), std::string::npos) << bad_value.out << bad_value.err;
+  EXPECT_NE((bad_value.out + bad_value.err).find("--speed"), std::string::npos)
+      << bad_value.out << bad_value.err;
   EXPECT_NE(RunProgram({kBin}).exit_code, 0);
   EXPECT_NE(RunProgram({kBin, "fly"}).exit_code, 0);
 }
 
 TEST(AutopilotCliTest, BadConfigKeyExitsNonZeroNamingKeyFileAndLine) {
   const std::string path = Temp("bad_config.toml");
-  std::ofstream(path) << "[telemetry]\nstats_period_s = 1.0\nlcm_ulr = \"udpm://\"\n\n[tasks.drive_gate]\npriority = 120\n";
+  std::ofstream(path) << "[telemetry]\nstats_period_s = 1.0\nlcm_ulr = "
+                         "\"udpm://\"\n\n[tasks.drive_gate]\npriority = 120\n";
   const auto r = RunProgram({kBin, "sim", "--config", path, "--duration", "1", "--lcm-url", ""});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find(path + ":3: unknown key 'telemetry.lcm_ulr' (did you mean 'telemetry.lcm_url'?)"),
-            std::string::npos)
+  EXPECT_NE(
+      r.err.find(path + ":3: unknown key 'telemetry.lcm_ulr' (did you mean 'telemetry.lcm_url'?)"),
+      std::string::npos)
       << r.err;
-  EXPECT_NE(r.err.find(path + ":6: key 'tasks.drive_gate.priority' = 120 is out of range [0, 99]"), std::string::npos)
+  EXPECT_NE(r.err.find(path + ":6: key 'tasks.drive_gate.priority' = 120 is out of range [0, 99]"),
+            std::string::npos)
       << r.err;
 }
 
 TEST(AutopilotCliTest, ShippedConfigsAreValid) {
   for (const std::string& cfg : {kSimConfig, kRobotConfig}) {
-    const auto r = RunProgram({kBin, "sim", "--config", cfg, "--duration", "0.5", "--speed", "0", "--lcm-url", ""});
+    const auto r = RunProgram(
+        {kBin, "sim", "--config", cfg, "--duration", "0.5", "--speed", "0", "--lcm-url", ""});
     EXPECT_EQ(r.exit_code, 0) << cfg << "\n" << r.err;
   }
 }
@@ -125,7 +130,8 @@ TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
   const std::string a = Temp("a.lcm");
   const std::string b = Temp("b.lcm");
   for (const std::string& path : {a, b}) {
-    const auto r = RunProgram({kBin, "sim", "--duration", "5", "--speed", "0", "--seed", "1", "--log", path, "--lcm-url", ""});
+    const auto r = RunProgram({kBin, "sim", "--duration", "5", "--speed", "0", "--seed", "1",
+                               "--log", path, "--lcm-url", ""});
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   const std::string bytes_a = ReadBytes(a);
@@ -144,7 +150,7 @@ TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
   const task_stats_t* telemetry = FindTask(last, "telemetry");
   ASSERT_NE(telemetry, nullptr);
   EXPECT_EQ(telemetry->activations, 50);
-  EXPECT_EQ(log.events.at("DRIVE_COMMAND"), 251);  // and one zero command at the stop
+  EXPECT_EQ(log.events.at("DRIVE_COMMAND"), 251);           // and one zero command at the stop
   for (const auto& d : log.drive) EXPECT_FALSE(d.enabled);  // no vehicle, no controller: zero
   EXPECT_EQ(log.drive.front().reason, "safety verdict never received");
   EXPECT_EQ(log.drive.back().reason, "stopped");
@@ -157,7 +163,8 @@ TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
 
   // Pacing does not change what happens on the virtual clock.
   const std::string paced = Temp("paced.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "5", "--speed", "50", "--seed", "1", "--log", paced, "--lcm-url", ""})
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "5", "--speed", "50", "--seed", "1", "--log",
+                        paced, "--lcm-url", ""})
                 .exit_code,
             0);
   EXPECT_TRUE(bytes_a == ReadBytes(paced)) << "--speed 50 and --speed 0 logs differ";
@@ -171,7 +178,10 @@ TEST(AutopilotCliTest, SimAsFastAsPossibleNeedsADuration) {
 
 TEST(AutopilotReplayTest, RefusesToOverwriteTheLogItReplays) {
   const std::string in = Temp("precious.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "1", "--speed", "0", "--log", in, "--lcm-url", ""}).exit_code, 0);
+  ASSERT_EQ(
+      RunProgram({kBin, "sim", "--duration", "1", "--speed", "0", "--log", in, "--lcm-url", ""})
+          .exit_code,
+      0);
   const std::string before = ReadBytes(in);
   const auto r = RunProgram({kBin, "replay", in, "--log", in, "--lcm-url", ""});
   EXPECT_NE(r.exit_code, 0);
@@ -189,28 +199,34 @@ std::string Summarize(const std::string& path) {
     if (e->channel == "DRIVE_COMMAND") {
       drive_command_t d;
       d.decode(e->data, 0, e->datalen);
-      std::snprintf(line, sizeof(line), " seq=%lld enabled=%d speed_mps=%.3f steering_rad=%.3f reason=\"%s\"",
-                    static_cast<long long>(d.header.seq), d.enabled ? 1 : 0, static_cast<double>(d.speed_mps),
-                    static_cast<double>(d.steering_rad), d.reason.c_str());
+      std::snprintf(
+          line, sizeof(line), " seq=%lld enabled=%d speed_mps=%.3f steering_rad=%.3f reason=\"%s\"",
+          static_cast<long long>(d.header.seq), d.enabled ? 1 : 0, static_cast<double>(d.speed_mps),
+          static_cast<double>(d.steering_rad), d.reason.c_str());
       out << line;
     } else if (e->channel == "RUNTIME_STATS") {
       runtime_stats_t st;
       st.decode(e->data, 0, e->datalen);
-      out << " seq=" << st.header.seq << " uptime_us=" << st.uptime_us << " tap_dropped=" << st.log_tap_dropped;
+      out << " seq=" << st.header.seq << " uptime_us=" << st.uptime_us
+          << " tap_dropped=" << st.log_tap_dropped;
       for (const auto& t : st.tasks) {
-        out << "\n  task " << t.name << " activations=" << t.activations << " overruns=" << t.overruns
-            << " missed=" << t.missed_deadlines << " exec_max_us=" << t.exec_max_us << " late_max_us=" << t.late_max_us;
+        out << "\n  task " << t.name << " activations=" << t.activations
+            << " overruns=" << t.overruns << " missed=" << t.missed_deadlines
+            << " exec_max_us=" << t.exec_max_us << " late_max_us=" << t.late_max_us;
       }
       for (const auto& c : st.channels) {
-        std::snprintf(line, sizeof(line), "\n  channel %s published=%lld dropped=%lld rate_hz=%.2f age_us=%lld",
-                      c.name.c_str(), static_cast<long long>(c.published), static_cast<long long>(c.dropped), c.rate_hz,
+        std::snprintf(line, sizeof(line),
+                      "\n  channel %s published=%lld dropped=%lld rate_hz=%.2f age_us=%lld",
+                      c.name.c_str(), static_cast<long long>(c.published),
+                      static_cast<long long>(c.dropped), c.rate_hz,
                       static_cast<long long>(c.age_us));
         out << line;
       }
     } else if (e->channel == "RUN_INFO") {
       run_info_t info;
       info.decode(e->data, 0, e->datalen);
-      out << " mode=" << info.mode << " seed=" << info.seed << " config=" << info.config_name << " clock=" << info.clock;
+      out << " mode=" << info.mode << " seed=" << info.seed << " config=" << info.config_name
+          << " clock=" << info.clock;
     } else {
       out << " bytes=" << e->datalen;
     }
@@ -223,11 +239,13 @@ std::string Summarize(const std::string& path) {
 // intended change: AUTOPILOT_UPDATE_EXPECTED=1 ctest -R MatchesCommitted, review the diff, commit.
 TEST(AutopilotSimTest, LogMatchesCommittedExpectedOutput) {
   const std::string path = Temp("expected_run.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "5", "--speed", "0", "--seed", "1", "--log", path, "--lcm-url", ""})
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "5", "--speed", "0", "--seed", "1", "--log",
+                        path, "--lcm-url", ""})
                 .exit_code,
             0);
   const std::string actual = Summarize(path);
-  const std::string expected_path = std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/sim_5s_seed1/expected.txt";
+  const std::string expected_path =
+      std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/sim_5s_seed1/expected.txt";
   if (std::getenv("AUTOPILOT_UPDATE_EXPECTED") != nullptr) {
     std::ofstream(expected_path) << actual;
     GTEST_SKIP() << "wrote " << expected_path;
@@ -242,13 +260,18 @@ TEST(AutopilotSimTest, LogMatchesCommittedExpectedOutput) {
 
 TEST(AutopilotLcmTest, LcmLogplayerReplaysALogToSubscribers) {
   const std::string path = Temp("player.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "3", "--speed", "0", "--log", path, "--lcm-url", ""}).exit_code, 0);
+  ASSERT_EQ(
+      RunProgram({kBin, "sim", "--duration", "3", "--speed", "0", "--log", path, "--lcm-url", ""})
+          .exit_code,
+      0);
   const std::string url = "udpm://239.255.76.98:7698?ttl=0";
   lcm::LCM lcm(url);
   ASSERT_TRUE(lcm.good());
   struct Handler {
     std::vector<std::int64_t> uptimes;
-    void OnStats(const lcm::ReceiveBuffer*, const std::string&, const runtime_stats_t* s) { uptimes.push_back(s->uptime_us); }
+    void OnStats(const lcm::ReceiveBuffer*, const std::string&, const runtime_stats_t* s) {
+      uptimes.push_back(s->uptime_us);
+    }
   } h;
   lcm.subscribe("RUNTIME_STATS", &Handler::OnStats, &h);
   Subprocess player({LCM_LOGPLAYER, "--speed=4", "--lcm-url=" + url, path});
@@ -260,7 +283,10 @@ TEST(AutopilotLcmTest, LcmLogplayerReplaysALogToSubscribers) {
 
 TEST(AutopilotSimTest, TheSeedIsRecorded) {
   const std::string c = Temp("c.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "1", "--speed", "0", "--seed", "7", "--log", c, "--lcm-url", ""}).exit_code, 0);
+  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "1", "--speed", "0", "--seed", "7", "--log", c,
+                        "--lcm-url", ""})
+                .exit_code,
+            0);
   const Log log = ReadLog(c);
   ASSERT_EQ(log.info.size(), 1u);
   EXPECT_EQ(log.info[0].seed, 7);
@@ -273,7 +299,8 @@ void ExpectOrderlyStop(const std::vector<std::string>& argv, const std::string& 
   const auto asked = std::chrono::steady_clock::now();
   p.Signal(sig);
   const auto r = p.Wait(5.0);
-  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - asked).count();
+  const double took_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - asked).count();
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_LT(took_s, 1.0);
   const Log log = ReadLog(log_path);
@@ -318,7 +345,10 @@ TEST(AutopilotLcmTest, TelemetryReachesASubscriberOnLoopback) {
 TEST(AutopilotReplayTest, ReplaysASimLogAndRecomputesItsOwnChannels) {
   const std::string in = Temp("replay_in.lcm");
   const std::string out = Temp("replay_out.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "3", "--speed", "0", "--log", in, "--lcm-url", ""}).exit_code, 0);
+  ASSERT_EQ(
+      RunProgram({kBin, "sim", "--duration", "3", "--speed", "0", "--log", in, "--lcm-url", ""})
+          .exit_code,
+      0);
   const auto r = RunProgram({kBin, "replay", in, "--log", out, "--lcm-url", ""});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("RUNTIME_STATS"), std::string::npos) << r.out;
@@ -336,7 +366,10 @@ TEST(AutopilotReplayTest, ReplaysASimLogAndRecomputesItsOwnChannels) {
 
 TEST(AutopilotReplayTest, TruncatedLogIsReplayedUpToTheDamage) {
   const std::string in = Temp("whole.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "2", "--speed", "0", "--log", in, "--lcm-url", ""}).exit_code, 0);
+  ASSERT_EQ(
+      RunProgram({kBin, "sim", "--duration", "2", "--speed", "0", "--log", in, "--lcm-url", ""})
+          .exit_code,
+      0);
   const std::string bytes = ReadBytes(in);
   const std::string cut = Temp("cut.lcm");
   std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() * 2 / 3) << "garbage";
@@ -347,12 +380,16 @@ TEST(AutopilotReplayTest, TruncatedLogIsReplayedUpToTheDamage) {
 
 TEST(AutopilotLcmSpyTest, TypesJarDecodesEveryChannelOfTheLog) {
   const std::string path = Temp("spy.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "2", "--speed", "0", "--log", path, "--lcm-url", ""}).exit_code, 0);
+  ASSERT_EQ(
+      RunProgram({kBin, "sim", "--duration", "2", "--speed", "0", "--log", path, "--lcm-url", ""})
+          .exit_code,
+      0);
   const std::string cp = std::string(LCM_JAR) + ":" + MSGS_JAR + ":" + DECODE_CHECK_DIR;
   const auto r = RunProgram({JAVA_BIN, "-cp", cp, "DecodeLog", MSGS_JAR, path}, 120.0);
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
-  for (const char* ch : {"RUNTIME_STATS autopilot.runtime_stats_t", "DRIVE_COMMAND autopilot.drive_command_t",
-                         "RUN_INFO autopilot.run_info_t"}) {
+  for (const char* ch :
+       {"RUNTIME_STATS autopilot.runtime_stats_t", "DRIVE_COMMAND autopilot.drive_command_t",
+        "RUN_INFO autopilot.run_info_t"}) {
     EXPECT_NE(r.out.find(ch), std::string::npos) << ch << "\n" << r.out;
   }
 }
@@ -398,8 +435,9 @@ TEST(AutopilotServiceTest, NotifiesReadyAndFeedsTheWatchdogWhileAlive) {
 
   ASSERT_FALSE(messages.empty());
   EXPECT_NE(messages.front().find("READY=1"), std::string::npos) << messages.front();
-  const auto pings = std::count_if(messages.begin(), messages.end(),
-                                   [](const std::string& m) { return m.find("WATCHDOG=1") != std::string::npos; });
+  const auto pings = std::count_if(messages.begin(), messages.end(), [](const std::string& m) {
+    return m.find("WATCHDOG=1") != std::string::npos;
+  });
   EXPECT_GE(pings, 4) << "1.5 s of run at one ping per 0.2 s";
 }
 

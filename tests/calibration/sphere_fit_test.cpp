@@ -1,5 +1,8 @@
 #include "autopilot/calibration/sphere_fit.hpp"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -8,9 +11,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
-#include <gtest/gtest.h>
 
 namespace autopilot::calibration {
 namespace {
@@ -67,9 +67,9 @@ TEST_P(SphereFitLossTest, RecoversHardIronOffsetDespiteOutliers) {
   std::printf(
       "[ sphere ] loss %d: centre error (%.3f, %.3f, %.3f) uT, radius error %.3f uT, "
       "sigma (%.3f, %.3f, %.3f) uT, inlier rms %.3f uT, %d inliers, %d iterations\n",
-      static_cast<int>(GetParam()), centre_error_ut.x(), centre_error_ut.y(),
-      centre_error_ut.z(), radius_error_ut, centre_sigma_ut.x(), centre_sigma_ut.y(),
-      centre_sigma_ut.z(), fit->inlier_rms_residual_ut, fit->num_inliers, fit->iterations);
+      static_cast<int>(GetParam()), centre_error_ut.x(), centre_error_ut.y(), centre_error_ut.z(),
+      radius_error_ut, centre_sigma_ut.x(), centre_sigma_ut.y(), centre_sigma_ut.z(),
+      fit->inlier_rms_residual_ut, fit->num_inliers, fit->iterations);
 
   EXPECT_LT(centre_error_ut.cwiseAbs().maxCoeff(), 0.25);
   EXPECT_LT(std::abs(radius_error_ut), 0.25);
@@ -118,8 +118,8 @@ TEST(SphereFitTest, NoiseFreeSamplesFitExactly) {
   std::vector<Eigen::Vector3d> samples;
   for (int i = 0; i < 50; ++i) {
     samples.push_back(kTrueCentreUt +
-                      kTrueRadiusUt * Eigen::Vector3d(normal(rng), normal(rng), normal(rng))
-                                          .normalized());
+                      kTrueRadiusUt *
+                          Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized());
   }
   samples.emplace_back(std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0);  // Dropped.
 

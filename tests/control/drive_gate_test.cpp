@@ -20,7 +20,8 @@ DriveInput Fresh(core::TimeUs t, bool allowed, float speed = 0.0f, float steer =
 
 TEST(DriveGateTest, PassesAFreshAllowedCommandClamped) {
   const DriveGateOptions o;
-  const DriveDecision d = Decide(o, Fresh(1'000'000, true, 3.0f, -0.9f), Fresh(1'000'000, true), 1'010'000, false);
+  const DriveDecision d =
+      Decide(o, Fresh(1'000'000, true, 3.0f, -0.9f), Fresh(1'000'000, true), 1'010'000, false);
   EXPECT_TRUE(d.enabled);
   EXPECT_FLOAT_EQ(d.speed_mps, 1.5f);
   EXPECT_FLOAT_EQ(d.steering_rad, -0.45f);
@@ -46,10 +47,12 @@ TEST(DriveGateTest, CommandsZeroAndSaysWhy) {
       {cmd, Fresh(now - 60'000, true), false, "safety verdict stale (0.06 s old)"},
       {cmd, vetoed, false, "safety: bump"},
       {DriveInput{}, Fresh(now, true), false, "control command never received"},
-      {Fresh(now - 200'000, true, 1.0f), Fresh(now, true), false, "control command stale (0.20 s old)"},
+      {Fresh(now - 200'000, true, 1.0f), Fresh(now, true), false,
+       "control command stale (0.20 s old)"},
       {Fresh(now, false, 1.0f), Fresh(now, true), false, "controller: drive disabled"},
       {cmd, Fresh(now, true), true, "stopped"},
-      {Fresh(now, true, std::nanf(""), 0.1f), Fresh(now, true), false, "control command not finite"},
+      {Fresh(now, true, std::nanf(""), 0.1f), Fresh(now, true), false,
+       "control command not finite"},
       {Fresh(now, true, 0.5f, -INFINITY), Fresh(now, true), false, "control command not finite"},
   };
   for (const Case& c : cases) {

@@ -1,10 +1,10 @@
-#include "autopilot/core/channel_registry.hpp"
-
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <thread>
 #include <vector>
+
+#include "autopilot/core/channel_registry.hpp"
 
 namespace autopilot::core {
 namespace {

@@ -40,12 +40,14 @@ TEST(ConfigTest, ReadsValuesAndKeepsDefaultsOfAbsentKeys) {
 }
 
 TEST(ConfigTest, MisspeltKeyIsNamedWithFileLineAndSuggestion) {
-  const ConfigFile f = MustParse("[control]\nmax_speed_mps = 1.0\n\n[lidar]\nprot = \"/dev/ttyUSB1\"\n");
+  const ConfigFile f =
+      MustParse("[control]\nmax_speed_mps = 1.0\n\n[lidar]\nprot = \"/dev/ttyUSB1\"\n");
   Options o;
   const Status s = ReadAll(f, &o);
   ASSERT_FALSE(s.ok());
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(s.message().find("robot.toml:5: unknown key 'lidar.prot' (did you mean 'lidar.port'?)"), std::string::npos)
+  EXPECT_NE(s.message().find("robot.toml:5: unknown key 'lidar.prot' (did you mean 'lidar.port'?)"),
+            std::string::npos)
       << s.message();
 }
 
@@ -54,7 +56,8 @@ TEST(ConfigTest, UnknownKeyWithoutCloseMatchHasNoSuggestion) {
   Options o;
   const Status s = ReadAll(f, &o);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("robot.toml:2: unknown key 'gnss.baud'"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("robot.toml:2: unknown key 'gnss.baud'"), std::string::npos)
+      << s.message();
   EXPECT_EQ(s.message().find("did you mean"), std::string::npos) << s.message();
 }
 
@@ -63,9 +66,11 @@ TEST(ConfigTest, MistypedValueIsNamed) {
   Options o;
   const Status s = ReadAll(f, &o);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("robot.toml:2: key 'control.rate_hz' must be an integer, got string"), std::string::npos)
+  EXPECT_NE(s.message().find("robot.toml:2: key 'control.rate_hz' must be an integer, got string"),
+            std::string::npos)
       << s.message();
-  EXPECT_NE(s.message().find("robot.toml:3: key 'control.enabled' must be a boolean, got integer"), std::string::npos)
+  EXPECT_NE(s.message().find("robot.toml:3: key 'control.enabled' must be a boolean, got integer"),
+            std::string::npos)
       << s.message();
   EXPECT_EQ(o.rate_hz, 10);  // left at its default
 }
@@ -75,9 +80,12 @@ TEST(ConfigTest, OutOfRangeValueIsNamedWithTheRange) {
   Options o;
   const Status s = ReadAll(f, &o);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("robot.toml:3: key 'control.max_speed_mps' = 7.5 is out of range [0, 5]"), std::string::npos)
+  EXPECT_NE(
+      s.message().find("robot.toml:3: key 'control.max_speed_mps' = 7.5 is out of range [0, 5]"),
+      std::string::npos)
       << s.message();
-  EXPECT_NE(s.message().find("robot.toml:4: key 'control.rate_hz' = 0 is out of range [1, 100]"), std::string::npos)
+  EXPECT_NE(s.message().find("robot.toml:4: key 'control.rate_hz' = 0 is out of range [1, 100]"),
+            std::string::npos)
       << s.message();
 }
 
@@ -95,7 +103,8 @@ TEST(ConfigTest, SyntaxErrorNamesFileLineAndColumn) {
 }
 
 TEST(ConfigTest, ChoicesAndStringLists) {
-  const ConfigFile f = MustParse("mode = \"warp\"\nsources = [\"gnss\", \"icp\"]\nbad_list = [\"a\", 2]\n");
+  const ConfigFile f =
+      MustParse("mode = \"warp\"\nsources = [\"gnss\", \"icp\"]\nbad_list = [\"a\", 2]\n");
   ConfigReader r(f);
   std::string mode = "sim";
   r.ReadChoice("mode", &mode, {"sim", "run"});
@@ -105,8 +114,11 @@ TEST(ConfigTest, ChoicesAndStringLists) {
   r.Read("bad_list", &bad);
   const Status s = r.Finish();
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("robot.toml:1: key 'mode' = \"warp\" is not one of: sim, run"), std::string::npos) << s.message();
-  EXPECT_NE(s.message().find("key 'bad_list' must be an array of strings"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("robot.toml:1: key 'mode' = \"warp\" is not one of: sim, run"),
+            std::string::npos)
+      << s.message();
+  EXPECT_NE(s.message().find("key 'bad_list' must be an array of strings"), std::string::npos)
+      << s.message();
   EXPECT_EQ(mode, "sim");
   EXPECT_EQ(sources, (std::vector<std::string>{"gnss", "icp"}));
 }

@@ -41,7 +41,8 @@ TEST(DurationHistogramTest, QuantilesMatchSortedSamplesWithinBucketWidth) {
   }
   std::sort(samples.begin(), samples.end());
   for (double q : {0.5, 0.9, 0.99}) {
-    const std::int64_t exact = samples[static_cast<std::size_t>(q * static_cast<double>(samples.size())) - 1];
+    const std::int64_t exact =
+        samples[static_cast<std::size_t>(q * static_cast<double>(samples.size())) - 1];
     const std::int64_t est = h.Quantile(q);
     EXPECT_GE(est, exact) << "q=" << q;
     EXPECT_LE(static_cast<double>(est), static_cast<double>(exact) * 1.035 + 1) << "q=" << q;

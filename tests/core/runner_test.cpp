@@ -34,7 +34,8 @@ TEST(VirtualRunnerTest, RatesHoldOverOneHundredThousandPeriodsWithZeroDrift) {
                     .AddTask({Periodic("t" + std::to_string(i), rates[i], period),
                               [&, i, period](TaskContext& ctx) {
                                 // Activation k is released exactly at start + k * period.
-                                if (ctx.release_us != 1'000'000 + ctx.activation * period || ctx.now_us != ctx.release_us) {
+                                if (ctx.release_us != 1'000'000 + ctx.activation * period ||
+                                    ctx.now_us != ctx.release_us) {
                                   ++off_grid[i];
                                 }
                                 ++count[i];
@@ -106,11 +107,15 @@ TEST(VirtualRunnerTest, OverBudgetTaskIsCountedAndDoesNotDelayOthers) {
 TEST(VirtualRunnerTest, MissedDeadlinesAtTheBoundary) {
   // Finishing exactly at the next release misses nothing; one microsecond later skips it.
   for (const auto& [cost, missed, activations] :
-       std::vector<std::tuple<DurationUs, std::int64_t, std::int64_t>>{{10'000, 0, 10}, {10'001, 5, 5}, {20'000, 5, 5}, {20'001, 8, 4}}) {
+       std::vector<std::tuple<DurationUs, std::int64_t, std::int64_t>>{
+           {10'000, 0, 10}, {10'001, 5, 5}, {20'000, 5, 5}, {20'001, 8, 4}}) {
     VirtualClock clock;
     ChannelRegistry registry(clock);
     VirtualRunner runner(&clock, &registry);
-    ASSERT_TRUE(runner.AddTask({Periodic("t", 100.0, 10'000), [c = cost](TaskContext& ctx) { ctx.simulated_cost_us = c; }}).ok());
+    ASSERT_TRUE(runner
+                    .AddTask({Periodic("t", 100.0, 10'000),
+                              [c = cost](TaskContext& ctx) { ctx.simulated_cost_us = c; }})
+                    .ok());
     runner.Run(100'000);
     const TaskStatsSnapshot s = runner.Stats(0);
     EXPECT_EQ(s.activations, activations) << "cost " << cost;
@@ -124,18 +129,24 @@ TEST(VirtualRunnerTest, BusyTriggerTaskCoalescesAndReportsLateness) {
   ChannelRegistry registry(clock);
   auto& events = registry.AddFifo<int>({"EVENTS", "int", 100.0, false}, 64);
   VirtualRunner runner(&clock, &registry);
-  ASSERT_TRUE(runner.AddTask({Periodic("source", 100.0, 100), [&](TaskContext& ctx) {
-                                events.Publish(ctx.now_us, static_cast<int>(ctx.activation));
-                              }}).ok());
+  ASSERT_TRUE(runner
+                  .AddTask({Periodic("source", 100.0, 100),
+                            [&](TaskContext& ctx) {
+                              events.Publish(ctx.now_us, static_cast<int>(ctx.activation));
+                            }})
+                  .ok());
   TaskSpec sink;
   sink.name = "sink";
   sink.trigger_channel = "EVENTS";
   sink.budget_us = 30'000;
   int drained = 0;
-  ASSERT_TRUE(runner.AddTask({sink, [&](TaskContext& ctx) {
-                                while (events.Pop()) ++drained;
-                                ctx.simulated_cost_us = 25'000;  // busy for 2.5 source periods
-                              }}).ok());
+  ASSERT_TRUE(runner
+                  .AddTask({sink,
+                            [&](TaskContext& ctx) {
+                              while (events.Pop()) ++drained;
+                              ctx.simulated_cost_us = 25'000;  // busy for 2.5 source periods
+                            }})
+                  .ok());
   runner.Run(kUsPerSecond);
   const TaskStatsSnapshot s = runner.Stats(1);
   // Runs at 0, 25, 50... ms: each activation drains what arrived while it was busy.
@@ -182,8 +193,12 @@ TEST(VirtualRunnerTest, TiesRunByPriorityThenTableOrder) {
   ChannelRegistry registry(clock);
   VirtualRunner runner(&clock, &registry);
   std::vector<std::string> order;
-  for (const auto& [name, prio] : std::vector<std::pair<std::string, int>>{{"a", 10}, {"b", 50}, {"c", 10}}) {
-    ASSERT_TRUE(runner.AddTask({Periodic(name, 10.0, 100, prio), [&order, n = name](TaskContext&) { order.push_back(n); }}).ok());
+  for (const auto& [name, prio] :
+       std::vector<std::pair<std::string, int>>{{"a", 10}, {"b", 50}, {"c", 10}}) {
+    ASSERT_TRUE(runner
+                    .AddTask({Periodic(name, 10.0, 100, prio),
+                              [&order, n = name](TaskContext&) { order.push_back(n); }})
+                    .ok());
   }
   runner.Run(150'000);  // releases at 0 and 100 ms
   EXPECT_EQ(order, (std::vector<std::string>{"b", "a", "c", "b", "a", "c"}));
@@ -194,17 +209,25 @@ TEST(VirtualRunnerTest, TriggerTaskRunsOncePerPublishAtPublishTime) {
   ChannelRegistry registry(clock);
   auto& scans = registry.AddFifo<int>({"SCAN", "int", 7.0, false}, 8);
   VirtualRunner runner(&clock, &registry);
-  ASSERT_TRUE(runner.AddTask({Periodic("driver", 7.0, 100), [&](TaskContext& ctx) {
-                                scans.Publish(ctx.now_us, static_cast<int>(ctx.activation));
-                              }}).ok());
+  ASSERT_TRUE(runner
+                  .AddTask({Periodic("driver", 7.0, 100),
+                            [&](TaskContext& ctx) {
+                              scans.Publish(ctx.now_us, static_cast<int>(ctx.activation));
+                            }})
+                  .ok());
   std::vector<std::pair<TimeUs, int>> seen;
   TaskSpec consumer;
   consumer.name = "icp";
   consumer.trigger_channel = "SCAN";
   consumer.budget_us = 1'000;
-  ASSERT_TRUE(runner.AddTask({consumer, [&](TaskContext& ctx) {
-                                while (auto m = scans.Pop()) seen.emplace_back(ctx.now_us - m->header.publish_time_us, m->payload);
-                              }}).ok());
+  ASSERT_TRUE(runner
+                  .AddTask({consumer,
+                            [&](TaskContext& ctx) {
+                              while (auto m = scans.Pop())
+                                seen.emplace_back(ctx.now_us - m->header.publish_time_us,
+                                                  m->payload);
+                            }})
+                  .ok());
   runner.Run(kUsPerSecond);
   ASSERT_EQ(seen.size(), 8u);  // releases at k * 142857 us, k = 0..7, all below 1 s
   for (std::size_t i = 0; i < seen.size(); ++i) {
@@ -232,7 +255,8 @@ TEST(RunnerTest, AddTaskRejectsBadRows) {
   const Status s = runner.AddTask({trig, noop});
   EXPECT_EQ(s.code(), StatusCode::kNotFound);
   EXPECT_NE(s.message().find("NOPE"), std::string::npos);
-  EXPECT_EQ(runner.AddTask({Periodic("e", 10.0, 100), nullptr}).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(runner.AddTask({Periodic("e", 10.0, 100), nullptr}).code(),
+            StatusCode::kInvalidArgument);
 }
 
 // The steady-clock runner: behaviour, not timing (the wake-up figures are a benchmark).
@@ -243,17 +267,24 @@ TEST(RealtimeRunnerTest, ReleasesStayOnTheAbsoluteGrid) {
   std::atomic<std::int64_t> off_grid{0};
   std::atomic<std::int64_t> count{0};
   TimeUs start = -1;
-  ASSERT_TRUE(runner.AddTask({Periodic("p", 200.0, 2'000), [&](TaskContext& ctx) {
-                                if (ctx.activation == 0) start = ctx.release_us;
-                                // On the grid even when a loaded machine made it skip releases.
-                                if ((ctx.release_us - start) % 5'000 != 0) ++off_grid;
-                                ++count;
-                              }}).ok());
+  ASSERT_TRUE(runner
+                  .AddTask({Periodic("p", 200.0, 2'000),
+                            [&](TaskContext& ctx) {
+                              if (ctx.activation == 0) start = ctx.release_us;
+                              // On the grid even when a loaded machine made it skip releases.
+                              if ((ctx.release_us - start) % 5'000 != 0) ++off_grid;
+                              ++count;
+                            }})
+                  .ok());
   runner.Run(500'000);
   EXPECT_EQ(off_grid.load(), 0);
   EXPECT_GT(count.load(), 10);  // 100 nominal; a loaded machine may skip some
   EXPECT_LE(count.load(), 101);
-  EXPECT_EQ(runner.Stats(0).activations + runner.Stats(0).missed_deadlines, 100);
+  // Every release of the 0.5 s is either run or counted missed (the one due exactly at the end
+  // may win the race with the stop).
+  const std::int64_t accounted = runner.Stats(0).activations + runner.Stats(0).missed_deadlines;
+  EXPECT_GE(accounted, 100);
+  EXPECT_LE(accounted, 101);
   EXPECT_EQ(runner.Stats(0).activations, count.load());
 }
 
@@ -261,9 +292,12 @@ TEST(RealtimeRunnerTest, OverrunIsCountedAndOthersKeepTheirRate) {
   SteadyClock clock;
   ChannelRegistry registry(clock);
   RealtimeRunner runner(clock, &registry);
-  ASSERT_TRUE(runner.AddTask({Periodic("slow", 100.0, 1'000), [](TaskContext&) {
-                                std::this_thread::sleep_for(std::chrono::milliseconds(25));
-                              }}).ok());
+  ASSERT_TRUE(runner
+                  .AddTask({Periodic("slow", 100.0, 1'000),
+                            [](TaskContext&) {
+                              std::this_thread::sleep_for(std::chrono::milliseconds(25));
+                            }})
+                  .ok());
   std::atomic<std::int64_t> fast{0};
   ASSERT_TRUE(runner.AddTask({Periodic("fast", 100.0, 5'000), [&](TaskContext&) { ++fast; }}).ok());
   runner.Run(kUsPerSecond);
@@ -305,9 +339,13 @@ TEST(RealtimeRunnerTest, CheckAliveNamesAStuckTask) {
   RealtimeRunner runner(clock, &registry);
   std::atomic<bool> release{false};
   ASSERT_TRUE(runner.AddTask({Periodic("ok", 100.0, 1'000), [](TaskContext&) {}}).ok());
-  ASSERT_TRUE(runner.AddTask({Periodic("stuck", 100.0, 1'000), [&](TaskContext& ctx) {
-                                while (ctx.activation == 0 && !release.load()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-                              }}).ok());
+  ASSERT_TRUE(runner
+                  .AddTask({Periodic("stuck", 100.0, 1'000),
+                            [&](TaskContext& ctx) {
+                              while (ctx.activation == 0 && !release.load())
+                                std::this_thread::sleep_for(std::chrono::milliseconds(5));
+                            }})
+                  .ok());
   std::thread t([&] { runner.Run(0); });
   while (runner.start_time_us() < 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));

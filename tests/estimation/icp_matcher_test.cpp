@@ -1,5 +1,9 @@
 #include "autopilot/estimation/icp_matcher.hpp"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -8,10 +12,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
-#include <Eigen/Eigenvalues>
-#include <gtest/gtest.h>
 
 namespace autopilot::estimation {
 namespace {
@@ -33,8 +33,8 @@ std::vector<Segment> Room() {
     s.push_back({{x1, y1}, {x0, y1}});
     s.push_back({{x0, y1}, {x0, y0}});
   };
-  add_box(-4.0, -3.0, 6.0, 4.0);   // Walls.
-  add_box(2.0, 1.0, 2.6, 1.8);     // Boxes.
+  add_box(-4.0, -3.0, 6.0, 4.0);  // Walls.
+  add_box(2.0, 1.0, 2.6, 1.8);    // Boxes.
   add_box(-2.5, -2.2, -1.7, -1.5);
   add_box(3.5, -2.0, 4.0, -0.8);
   return s;
@@ -111,8 +111,8 @@ TEST_P(IcpMatcherOffsetTest, RecoversKnownOffsetInSyntheticRoom) {
   const double err_yaw_rad =
       WrapAngle(r.reference_from_current.yaw_rad - reference_from_current.yaw_rad);
   std::printf("[ icp ] method %d: error %.5f m, %.4f deg; goodness %.3f, %d iterations\n",
-              static_cast<int>(GetParam()), std::hypot(err_x_m, err_y_m),
-              err_yaw_rad / kDegToRad, r.goodness, r.iterations);
+              static_cast<int>(GetParam()), std::hypot(err_x_m, err_y_m), err_yaw_rad / kDegToRad,
+              r.goodness, r.iterations);
   EXPECT_LT(std::hypot(err_x_m, err_y_m), 0.02);
   EXPECT_LT(std::abs(err_yaw_rad), 0.5 * kDegToRad);
   EXPECT_GT(r.goodness, 0.9);
@@ -172,8 +172,7 @@ TEST(IcpMatcherTest, EmptyScanIsInvalid) {
 
   const IcpResult empty_current = matcher.Match(reference, {}, Pose2d{});
   EXPECT_FALSE(empty_current.valid);
-  EXPECT_NE(empty_current.reason.find("too few points"), std::string::npos)
-      << empty_current.reason;
+  EXPECT_NE(empty_current.reason.find("too few points"), std::string::npos) << empty_current.reason;
 
   const IcpResult empty_reference = matcher.Match({}, reference, Pose2d{});
   EXPECT_FALSE(empty_reference.valid);

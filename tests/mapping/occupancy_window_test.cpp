@@ -1,11 +1,11 @@
 #include "autopilot/mapping/occupancy_window.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <functional>
 #include <numbers>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace autopilot::mapping {
 namespace {
@@ -46,9 +46,8 @@ TEST(OccupancyWindowTest, WallAheadIsOccupiedSpaceBeforeItFreeBehindItUnknown) {
   OccupancyWindow window = MakeWindow();
   // Wall face in the voxel column x in [3.00, 3.05), from y = -1.975 to 2.025.
   const double wall_x = 3.025;
-  ASSERT_TRUE(window.InsertScan(MakeScan([&](double a) { return WallRange(a, wall_x, 2.0); }),
-                                kPose)
-                  .ok());
+  ASSERT_TRUE(
+      window.InsertScan(MakeScan([&](double a) { return WallRange(a, wall_x, 2.0); }), kPose).ok());
   const OccupancyGrid2d grid = window.ProjectWindow(kPose.x_m, kPose.y_m);
   ASSERT_EQ(grid.width, 200);
   ASSERT_EQ(grid.height, 200);

@@ -1,5 +1,8 @@
 #include "autopilot/perception/ground_filter.hpp"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -7,9 +10,6 @@
 #include <set>
 #include <tuple>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <gtest/gtest.h>
 
 namespace autopilot::perception {
 namespace {
@@ -44,9 +44,8 @@ struct Scene {
 Scene MakeGroundAndBox() {
   Scene s;
   const float tilt_rad = 3.0F * std::numbers::pi_v<float> / 180.0F;
-  s.ground_normal =
-      Eigen::AngleAxisf(tilt_rad, Eigen::Vector3f(1.0F, 1.0F, 0.0F).normalized()) *
-      Eigen::Vector3f::UnitZ();
+  s.ground_normal = Eigen::AngleAxisf(tilt_rad, Eigen::Vector3f(1.0F, 1.0F, 0.0F).normalized()) *
+                    Eigen::Vector3f::UnitZ();
   const Eigen::Vector3f n = s.ground_normal;
   auto ground_z = [&](float x, float y) { return -(n.x() * x + n.y() * y) / n.z(); };
   std::mt19937 rng(42);
@@ -149,13 +148,14 @@ TEST(GroundFilterTest, RemovesTiltedNoisyGroundAndKeepsTheBox) {
   for (const Key& k : ground_voxels) ground_only += box_voxels.count(k) ? 0U : 1U;
   EXPECT_GE(r.ground_inlier_count, static_cast<int>(0.99 * static_cast<double>(ground_only)));
 
-  std::printf("points %d -> voxels %d: ground inliers %d (ground-only voxels %zu), obstacles %zu "
-              "(%d at the box: clear box voxels %zu, box voxels %zu; %d elsewhere), normal error "
-              "%.4f deg, plane offset %.4f m\n",
-              r.input_point_count, r.downsampled_point_count, r.ground_inlier_count, ground_only,
-              r.obstacle_points_base.size(), kept_in_box, clear_box_voxels.size(),
-              box_voxels.size(), leaked_ground, static_cast<double>(normal_error_deg),
-              static_cast<double>(r.ground_plane_base.w()));
+  std::printf(
+      "points %d -> voxels %d: ground inliers %d (ground-only voxels %zu), obstacles %zu "
+      "(%d at the box: clear box voxels %zu, box voxels %zu; %d elsewhere), normal error "
+      "%.4f deg, plane offset %.4f m\n",
+      r.input_point_count, r.downsampled_point_count, r.ground_inlier_count, ground_only,
+      r.obstacle_points_base.size(), kept_in_box, clear_box_voxels.size(), box_voxels.size(),
+      leaked_ground, static_cast<double>(normal_error_deg),
+      static_cast<double>(r.ground_plane_base.w()));
 }
 
 TEST(GroundFilterTest, WallOnlyHasNoGroundAndKeepsEverything) {

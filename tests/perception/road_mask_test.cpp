@@ -1,13 +1,13 @@
 #include "autopilot/perception/road_mask.hpp"
 
+#include <ATen/Parallel.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <thread>
 #include <vector>
-
-#include <ATen/Parallel.h>
-#include <gtest/gtest.h>
 
 namespace autopilot::perception {
 namespace {

@@ -1,5 +1,8 @@
 #include "autopilot/planning/geometric_planner.hpp"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -7,9 +10,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
-#include <gtest/gtest.h>
 
 namespace autopilot::planning {
 namespace {
@@ -39,8 +39,7 @@ GeometricPlanner MakePlanner(const GeometricPlanner::Options& options = {}) {
 // max_spacing_m apart, and, checked every 1 mm, no point of a segment may lie deeper in the wall
 // than half the planner's check resolution (the documented guarantee).
 void ExpectValidWallPath(const std::vector<Eigen::Vector2d>& path, const Eigen::Vector2d& start,
-                         const Eigen::Vector2d& goal,
-                         const GeometricPlanner::Options& options) {
+                         const Eigen::Vector2d& goal, const GeometricPlanner::Options& options) {
   ASSERT_GE(path.size(), 2u);
   EXPECT_EQ(path.front(), start);
   EXPECT_EQ(path.back(), goal);
@@ -70,8 +69,8 @@ double Length(const std::vector<Eigen::Vector2d>& path) {
   return length_m;
 }
 
-class GeometricPlannerAlgorithmTest
-    : public ::testing::TestWithParam<GeometricPlanner::Algorithm> {};
+class GeometricPlannerAlgorithmTest : public ::testing::TestWithParam<GeometricPlanner::Algorithm> {
+};
 
 TEST_P(GeometricPlannerAlgorithmTest, GoesAroundTheWall) {
   GeometricPlanner::Options options;

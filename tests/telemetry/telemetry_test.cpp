@@ -17,7 +17,8 @@ namespace {
 template <class T>
 T Decode(const std::vector<std::uint8_t>& bytes) {
   T out;
-  EXPECT_EQ(out.decode(bytes.data(), 0, static_cast<int>(bytes.size())), static_cast<int>(bytes.size()));
+  EXPECT_EQ(out.decode(bytes.data(), 0, static_cast<int>(bytes.size())),
+            static_cast<int>(bytes.size()));
   return out;
 }
 
@@ -81,8 +82,9 @@ LoggedRun ReadLog(const std::string& path) {
 TEST(TelemetryTaskTest, LogsEveryLoggedMessageAndStatsOncePerPeriod) {
   core::VirtualClock clock;
   core::ChannelRegistry registry(clock);
-  auto& cmd = registry.AddLatest<autopilot::drive_command_t>({"DRIVE_COMMAND", "autopilot.drive_command_t", 50.0, true},
-                                                             LcmEncoder<autopilot::drive_command_t>());
+  auto& cmd = registry.AddLatest<autopilot::drive_command_t>(
+      {"DRIVE_COMMAND", "autopilot.drive_command_t", 50.0, true},
+      LcmEncoder<autopilot::drive_command_t>());
   auto& quiet = registry.AddLatest<int>({"INTERNAL", "int", 100.0, false});
   core::VirtualRunner runner(&clock, &registry);
   LcmSinkOptions so;
@@ -92,15 +94,20 @@ TEST(TelemetryTaskTest, LogsEveryLoggedMessageAndStatsOncePerPeriod) {
   ASSERT_TRUE(sink.ok()) << sink.status().message();
   TelemetryTask telemetry(TelemetryOptions{}, &registry, &runner, sink->get());
 
-  ASSERT_TRUE(runner.AddTask({{"gate", core::PeriodFromRateUs(50.0), "", 1000, 0, -1}, [&](core::TaskContext& ctx) {
-                                autopilot::drive_command_t c{};
-                                cmd.Publish(ctx.now_us, c);
-                                quiet.Publish(ctx.now_us, 1);
-                                quiet.Publish(ctx.now_us, 2);
-                                ctx.simulated_cost_us = 300;
-                              }}).ok());
-  ASSERT_TRUE(runner.AddTask({{"telemetry", core::PeriodFromRateUs(10.0), "", 20000, 0, -1},
-                              [&](core::TaskContext& ctx) { telemetry.Step(ctx); }}).ok());
+  ASSERT_TRUE(runner
+                  .AddTask({{"gate", core::PeriodFromRateUs(50.0), "", 1000, 0, -1},
+                            [&](core::TaskContext& ctx) {
+                              autopilot::drive_command_t c{};
+                              cmd.Publish(ctx.now_us, c);
+                              quiet.Publish(ctx.now_us, 1);
+                              quiet.Publish(ctx.now_us, 2);
+                              ctx.simulated_cost_us = 300;
+                            }})
+                  .ok());
+  ASSERT_TRUE(runner
+                  .AddTask({{"telemetry", core::PeriodFromRateUs(10.0), "", 20000, 0, -1},
+                            [&](core::TaskContext& ctx) { telemetry.Step(ctx); }})
+                  .ok());
   runner.Run(3 * core::kUsPerSecond);
   telemetry.Flush(clock.NowUs());
   (*sink)->Close();
@@ -109,7 +116,8 @@ TEST(TelemetryTaskTest, LogsEveryLoggedMessageAndStatsOncePerPeriod) {
   EXPECT_EQ(run.events.at("DRIVE_COMMAND"), 150);  // 50 Hz for 3 s, none lost
   EXPECT_EQ(run.events.count("INTERNAL"), 0u);     // not logged
   ASSERT_EQ(run.stats.size(), 3u);                 // at 1 s, 2 s, and the final flush at 3 s
-  for (std::size_t i = 1; i < run.timestamps.size(); ++i) EXPECT_GE(run.timestamps[i], run.timestamps[i - 1]);
+  for (std::size_t i = 1; i < run.timestamps.size(); ++i)
+    EXPECT_GE(run.timestamps[i], run.timestamps[i - 1]);
 
   const autopilot::runtime_stats_t& s = run.stats[1];
   EXPECT_EQ(s.header.publish_time_us, 2 * core::kUsPerSecond);

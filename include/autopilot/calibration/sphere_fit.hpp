@@ -10,9 +10,8 @@
 // sphere is then not determined), a solver failure or a rank-deficient covariance give an
 // error status with the reason. Soft-iron (ellipsoid) distortion is not modelled.
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "autopilot/core/status.hpp"
 

@@ -39,7 +39,7 @@ struct DriveDecision {
   std::string reason;  // why it is zero; "" when enabled
 };
 
-DriveDecision Decide(const DriveGateOptions& options, const DriveInput& command, const DriveInput& safety,
-                     core::TimeUs now_us, bool stopped);
+DriveDecision Decide(const DriveGateOptions& options, const DriveInput& command,
+                     const DriveInput& safety, core::TimeUs now_us, bool stopped);
 
 }  // namespace autopilot::control

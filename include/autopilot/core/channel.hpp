@@ -54,8 +54,8 @@ struct ChannelSpec {
 
 struct ChannelCounters {
   std::int64_t published = 0;
-  std::int64_t dropped = 0;              // FIFO only
-  TimeUs last_publish_time_us = -1;      // -1 = never published
+  std::int64_t dropped = 0;          // FIFO only
+  TimeUs last_publish_time_us = -1;  // -1 = never published
 };
 
 // Called after each publish; the runner uses it to wake trigger-driven tasks.
@@ -133,7 +133,8 @@ using Encoder = std::function<void(const Message<T>&, std::vector<std::uint8_t>*
 template <class T>
 class TypedChannel : public ChannelBase {
  public:
-  TypedChannel(ChannelSpec spec, ChannelKind kind, const Clock& clock, LogTap* tap, Encoder<T> encoder)
+  TypedChannel(ChannelSpec spec, ChannelKind kind, const Clock& clock, LogTap* tap,
+               Encoder<T> encoder)
       : ChannelBase(std::move(spec), kind, clock, tap), encoder_(std::move(encoder)) {}
 
   bool Encode(const void* message, std::vector<std::uint8_t>* out) const override {
@@ -189,7 +190,8 @@ class LatestChannel final : public TypedChannel<T> {
 template <class T>
 class FifoChannel final : public TypedChannel<T> {
  public:
-  FifoChannel(ChannelSpec spec, const Clock& clock, LogTap* tap, Encoder<T> encoder, std::size_t capacity)
+  FifoChannel(ChannelSpec spec, const Clock& clock, LogTap* tap, Encoder<T> encoder,
+              std::size_t capacity)
       : TypedChannel<T>(std::move(spec), ChannelKind::kFifo, clock, tap, std::move(encoder)),
         capacity_(capacity < 1 ? 1 : capacity) {}
 

@@ -28,8 +28,8 @@ class ChannelRegistry {
   template <class T>
   LatestChannel<T>& AddLatest(ChannelSpec spec, Encoder<T> encoder = {}) {
     CheckNew(spec, static_cast<bool>(encoder));
-    auto channel = std::make_unique<LatestChannel<T>>(std::move(spec), ChannelKind::kLatest, clock_, &tap_,
-                                                      std::move(encoder));
+    auto channel = std::make_unique<LatestChannel<T>>(std::move(spec), ChannelKind::kLatest, clock_,
+                                                      &tap_, std::move(encoder));
     auto& ref = *channel;
     channels_.push_back(std::move(channel));
     return ref;
@@ -38,7 +38,8 @@ class ChannelRegistry {
   template <class T>
   FifoChannel<T>& AddFifo(ChannelSpec spec, std::size_t capacity, Encoder<T> encoder = {}) {
     CheckNew(spec, static_cast<bool>(encoder));
-    auto channel = std::make_unique<FifoChannel<T>>(std::move(spec), clock_, &tap_, std::move(encoder), capacity);
+    auto channel = std::make_unique<FifoChannel<T>>(std::move(spec), clock_, &tap_,
+                                                    std::move(encoder), capacity);
     auto& ref = *channel;
     channels_.push_back(std::move(channel));
     return ref;

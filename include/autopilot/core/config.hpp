@@ -46,7 +46,8 @@ class ConfigReader {
   void Read(std::string_view key, int* value, int min, int max);
   void Read(std::string_view key, double* value, double min, double max);  // integers accepted
   void Read(std::string_view key, std::string* value);
-  void ReadChoice(std::string_view key, std::string* value, const std::vector<std::string>& choices);
+  void ReadChoice(std::string_view key, std::string* value,
+                  const std::vector<std::string>& choices);
   void Read(std::string_view key, std::vector<std::string>* value);
   // Adds an error of the caller's own validation, located at `key` when the file has it.
   void AddError(std::string_view key, const std::string& what);
@@ -57,7 +58,7 @@ class ConfigReader {
 
  private:
   const void* Lookup(std::string_view key) const;  // a toml::node*, nullptr when absent
-  std::string Where(const void* node) const;        // "file:line"
+  std::string Where(const void* node) const;       // "file:line"
   void TypeError(std::string_view key, const void* node, const char* expected);
 
   const ConfigFile& file_;

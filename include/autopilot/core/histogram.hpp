@@ -24,7 +24,8 @@ class DurationHistogram {
   static constexpr int kSubBucketBits = 5;
   static constexpr int kMaxExponent = 40;
   static constexpr std::size_t kNumBuckets =
-      (2u << kSubBucketBits) + static_cast<std::size_t>(kMaxExponent - kSubBucketBits) * (1u << kSubBucketBits);
+      (2u << kSubBucketBits) +
+      static_cast<std::size_t>(kMaxExponent - kSubBucketBits) * (1u << kSubBucketBits);
 
   // Negative values (a clock read out of order) are recorded as 0.
   void Record(std::int64_t value_us);

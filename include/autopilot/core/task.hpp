@@ -27,8 +27,8 @@ struct TaskSpec {
 
 // What a step sees of its activation.
 struct TaskContext {
-  TimeUs now_us = 0;           // clock at the start of the step
-  TimeUs release_us = 0;       // when this activation was due
+  TimeUs now_us = 0;            // clock at the start of the step
+  TimeUs release_us = 0;        // when this activation was due
   std::int64_t activation = 0;  // 0, 1, 2, ...
   // On the virtual clock a step takes no time unless it says how long it models itself to take:
   // set this to charge the activation (overruns and skipped periods follow from it). Ignored on
@@ -48,7 +48,7 @@ struct TaskStatsSnapshot {
   std::int64_t overruns = 0;          // execution time > budget
   std::int64_t missed_deadlines = 0;  // releases skipped because an activation ran past them
   Percentiles exec_us;
-  Percentiles lateness_us;            // start of the step - release time
+  Percentiles lateness_us;  // start of the step - release time
 };
 
 // Counters of one task, written by the task's thread, read by telemetry.

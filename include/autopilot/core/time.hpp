@@ -15,7 +15,9 @@ constexpr DurationUs PeriodFromRateUs(double rate_hz) {
   return rate_hz > 0.0 ? static_cast<DurationUs>(1e6 / rate_hz + 0.5) : 0;
 }
 constexpr double ToSeconds(DurationUs us) { return static_cast<double>(us) * 1e-6; }
-constexpr DurationUs FromSeconds(double s) { return static_cast<DurationUs>(s * 1e6 + (s >= 0 ? 0.5 : -0.5)); }
+constexpr DurationUs FromSeconds(double s) {
+  return static_cast<DurationUs>(s * 1e6 + (s >= 0 ? 0.5 : -0.5));
+}
 
 // Thread-safety: NowUs() may be called from any thread.
 class Clock {

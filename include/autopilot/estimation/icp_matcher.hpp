@@ -10,10 +10,9 @@
 // a goodness below `min_goodness` or a failure inside the library give valid = false and a
 // reason. Match() never throws.
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "autopilot/core/status.hpp"
 
@@ -27,7 +26,7 @@ struct Pose2d {
 
 struct IcpResult {
   bool valid = false;
-  std::string reason;  // Why the match is unusable; empty when valid.
+  std::string reason;             // Why the match is unusable; empty when valid.
   Pose2d reference_from_current;  // Pose of the current scan's frame in the reference frame.
   // Covariance of (x_m, y_m, yaw_rad) of reference_from_current, m^2, m*rad, rad^2.
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
@@ -74,8 +73,7 @@ class IcpMatcher {
 
   // Aligns `current` to `reference`, starting from `initial_guess` (reference_from_current).
   IcpResult Match(const std::vector<Eigen::Vector2d>& reference,
-                  const std::vector<Eigen::Vector2d>& current,
-                  const Pose2d& initial_guess) const;
+                  const std::vector<Eigen::Vector2d>& current, const Pose2d& initial_guess) const;
 
   const Options& options() const { return options_; }
 

@@ -16,12 +16,11 @@
 // +-32768 voxels from the origin) are dropped by OctoMap. The map is never cropped: a campus
 // drive stays small in an octree, and Clear() starts over.
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "autopilot/core/status.hpp"
 
@@ -63,20 +62,20 @@ struct OccupancyGrid2d {
 class OccupancyWindow {
  public:
   struct Options {
-    double resolution_m = 0.05;        // voxel edge, (0, 1]
-    double max_range_m = 10.0;         // beams are ray-cast up to this range, (min_range_m, 100]
-    double min_range_m = 0.12;         // shorter returns are dropped, [0, max_range_m)
-    bool no_return_clears = true;      // no-return beams clear up to max_range_m; off for black
-                                       // or glass surroundings that swallow the beam
-    double prob_hit = 0.7;             // P(occupied | return in voxel), (0.5, 1)
-    double prob_miss = 0.4;            // P(occupied | beam through voxel), (0, 0.5)
-    double clamp_min_prob = 0.12;      // lower clamp of a voxel's belief, (0, prob_miss]
-    double clamp_max_prob = 0.97;      // upper clamp, [prob_hit, 1)
-    double occupied_threshold = 0.5;   // belief above which a voxel is occupied, (0, 1)
-    double window_size_m = 10.0;       // edge of the square grid ProjectWindow returns,
-                                       // [resolution_m, 200]
-    double min_z_m = 0.05;             // voxels in map z [min_z_m, max_z_m] project to the grid;
-    double max_z_m = 2.0;              // min_z_m < max_z_m
+    double resolution_m = 0.05;       // voxel edge, (0, 1]
+    double max_range_m = 10.0;        // beams are ray-cast up to this range, (min_range_m, 100]
+    double min_range_m = 0.12;        // shorter returns are dropped, [0, max_range_m)
+    bool no_return_clears = true;     // no-return beams clear up to max_range_m; off for black
+                                      // or glass surroundings that swallow the beam
+    double prob_hit = 0.7;            // P(occupied | return in voxel), (0.5, 1)
+    double prob_miss = 0.4;           // P(occupied | beam through voxel), (0, 0.5)
+    double clamp_min_prob = 0.12;     // lower clamp of a voxel's belief, (0, prob_miss]
+    double clamp_max_prob = 0.97;     // upper clamp, [prob_hit, 1)
+    double occupied_threshold = 0.5;  // belief above which a voxel is occupied, (0, 1)
+    double window_size_m = 10.0;      // edge of the square grid ProjectWindow returns,
+                                      // [resolution_m, 200]
+    double min_z_m = 0.05;            // voxels in map z [min_z_m, max_z_m] project to the grid;
+    double max_z_m = 2.0;             // min_z_m < max_z_m
 
     core::Status Validate() const;
   };

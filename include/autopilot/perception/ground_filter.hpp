@@ -14,9 +14,8 @@
 // false and outcome says why. The fit is deterministic (PCL's RANSAC uses a fixed seed). PCL
 // itself prints an error line to stderr when RANSAC finds no plane.
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "autopilot/core/status.hpp"
 

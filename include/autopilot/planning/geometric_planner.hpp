@@ -16,11 +16,10 @@
 // did points at most `collision_check_resolution_m` apart along each segment: a segment may cut
 // a corner, or cross an obstacle thinner than that, by up to half the resolution.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "autopilot/core/status.hpp"
 

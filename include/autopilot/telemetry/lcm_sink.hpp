@@ -39,7 +39,8 @@ class LcmSink {
   ~LcmSink();
 
   // One event, stamped `time_us` in the log.
-  void Publish(const std::string& channel, core::TimeUs time_us, const std::vector<std::uint8_t>& data);
+  void Publish(const std::string& channel, core::TimeUs time_us,
+               const std::vector<std::uint8_t>& data);
   // Flushes the log if `log_flush_period_s` has passed since the last flush at `now_us`.
   void MaybeFlush(core::TimeUs now_us);
   // Flushes and closes the log; further publishes go to the network only.

@@ -1,7 +1,7 @@
 #pragma once
 // The telemetry task: encodes every message published to a logged channel (and every raw event
-// pushed to the tap, e.g. by replay), in publish order, to the LCM sink, and once per stats period publishes RUNTIME_STATS: every task's timing
-// statistics and every channel's rate and age.
+// pushed to the tap, e.g. by replay), in publish order, to the LCM sink, and once per stats period
+// publishes RUNTIME_STATS: every task's timing statistics and every channel's rate and age.
 // Thread-safety: Step from the telemetry task only.
 
 #include <cstdint>
@@ -30,7 +30,8 @@ class ChannelRateMeter {
   // Starts the first window at `t_us` with every count at zero.
   void Start(core::TimeUs t_us) { last_time_us_ = t_us; }
   // Fills one channel_stats_t per registered channel at `now_us`.
-  std::vector<autopilot::channel_stats_t> Measure(const core::ChannelRegistry& registry, core::TimeUs now_us);
+  std::vector<autopilot::channel_stats_t> Measure(const core::ChannelRegistry& registry,
+                                                  core::TimeUs now_us);
 
  private:
   std::vector<std::int64_t> last_published_;
@@ -42,11 +43,12 @@ autopilot::task_stats_t ToLcm(const core::TaskSpec& spec, const core::TaskStatsS
 class TelemetryTask {
  public:
   // Registers RUNTIME_STATS in `registry`; `sink` may be null (stats still built, nothing sent).
-  TelemetryTask(const TelemetryOptions& options, core::ChannelRegistry* registry, const core::Runner* runner,
-                LcmSink* sink);
+  TelemetryTask(const TelemetryOptions& options, core::ChannelRegistry* registry,
+                const core::Runner* runner, LcmSink* sink);
 
   void Step(core::TaskContext& ctx);
-  // Publishes final stats and sends what the tap still holds (at shutdown, after the tasks stopped).
+  // Publishes final stats and sends what the tap still holds (at shutdown, after the tasks
+  // stopped).
   void Flush(core::TimeUs now_us);
   std::int64_t encoded() const { return encoded_; }
 
