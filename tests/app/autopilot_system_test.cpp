@@ -34,6 +34,15 @@ const std::string kRobotConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/ro
 
 std::string Temp(const std::string& name) { return ::testing::TempDir() + "/" + name; }
 
+// Runs `autopilot sim` as fast as possible for `duration` seconds, logging to `path`; true on exit
+// 0.
+bool SimToLog(const std::string& duration, const std::string& path, const std::string& seed = "1",
+              const std::string& speed = "0") {
+  return RunProgram({kBin, "sim", "--duration", duration, "--speed", speed, "--seed", seed, "--log",
+                     path, "--lcm-url", ""})
+             .exit_code == 0;
+}
+
 std::string ReadBytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream s;
@@ -129,11 +138,8 @@ TEST(AutopilotCliTest, ShippedConfigsAreValid) {
 TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
   const std::string a = Temp("a.lcm");
   const std::string b = Temp("b.lcm");
-  for (const std::string& path : {a, b}) {
-    const auto r = RunProgram({kBin, "sim", "--duration", "5", "--speed", "0", "--seed", "1",
-                               "--log", path, "--lcm-url", ""});
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-  }
+  ASSERT_TRUE(SimToLog("5", a));
+  ASSERT_TRUE(SimToLog("5", b));
   const std::string bytes_a = ReadBytes(a);
   ASSERT_FALSE(bytes_a.empty());
   EXPECT_TRUE(bytes_a == ReadBytes(b)) << "logs of the same seed differ";
@@ -163,10 +169,7 @@ TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
 
   // Pacing does not change what happens on the virtual clock.
   const std::string paced = Temp("paced.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "5", "--speed", "50", "--seed", "1", "--log",
-                        paced, "--lcm-url", ""})
-                .exit_code,
-            0);
+  ASSERT_TRUE(SimToLog("5", paced, "1", "50"));
   EXPECT_TRUE(bytes_a == ReadBytes(paced)) << "--speed 50 and --speed 0 logs differ";
 }
 
@@ -178,10 +181,7 @@ TEST(AutopilotCliTest, SimAsFastAsPossibleNeedsADuration) {
 
 TEST(AutopilotReplayTest, RefusesToOverwriteTheLogItReplays) {
   const std::string in = Temp("precious.lcm");
-  ASSERT_EQ(
-      RunProgram({kBin, "sim", "--duration", "1", "--speed", "0", "--log", in, "--lcm-url", ""})
-          .exit_code,
-      0);
+  ASSERT_TRUE(SimToLog("1", in));
   const std::string before = ReadBytes(in);
   const auto r = RunProgram({kBin, "replay", in, "--log", in, "--lcm-url", ""});
   EXPECT_NE(r.exit_code, 0);
@@ -239,10 +239,7 @@ std::string Summarize(const std::string& path) {
 // intended change: AUTOPILOT_UPDATE_EXPECTED=1 ctest -R MatchesCommitted, review the diff, commit.
 TEST(AutopilotSimTest, LogMatchesCommittedExpectedOutput) {
   const std::string path = Temp("expected_run.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "5", "--speed", "0", "--seed", "1", "--log",
-                        path, "--lcm-url", ""})
-                .exit_code,
-            0);
+  ASSERT_TRUE(SimToLog("5", path));
   const std::string actual = Summarize(path);
   const std::string expected_path =
       std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/sim_5s_seed1/expected.txt";
@@ -260,10 +257,7 @@ TEST(AutopilotSimTest, LogMatchesCommittedExpectedOutput) {
 
 TEST(AutopilotLcmTest, LcmLogplayerReplaysALogToSubscribers) {
   const std::string path = Temp("player.lcm");
-  ASSERT_EQ(
-      RunProgram({kBin, "sim", "--duration", "3", "--speed", "0", "--log", path, "--lcm-url", ""})
-          .exit_code,
-      0);
+  ASSERT_TRUE(SimToLog("3", path));
   const std::string url = "udpm://239.255.76.98:7698?ttl=0";
   lcm::LCM lcm(url);
   ASSERT_TRUE(lcm.good());
@@ -283,10 +277,7 @@ TEST(AutopilotLcmTest, LcmLogplayerReplaysALogToSubscribers) {
 
 TEST(AutopilotSimTest, TheSeedIsRecorded) {
   const std::string c = Temp("c.lcm");
-  ASSERT_EQ(RunProgram({kBin, "sim", "--duration", "1", "--speed", "0", "--seed", "7", "--log", c,
-                        "--lcm-url", ""})
-                .exit_code,
-            0);
+  ASSERT_TRUE(SimToLog("1", c, "7"));
   const Log log = ReadLog(c);
   ASSERT_EQ(log.info.size(), 1u);
   EXPECT_EQ(log.info[0].seed, 7);
@@ -345,10 +336,7 @@ TEST(AutopilotLcmTest, TelemetryReachesASubscriberOnLoopback) {
 TEST(AutopilotReplayTest, ReplaysASimLogAndRecomputesItsOwnChannels) {
   const std::string in = Temp("replay_in.lcm");
   const std::string out = Temp("replay_out.lcm");
-  ASSERT_EQ(
-      RunProgram({kBin, "sim", "--duration", "3", "--speed", "0", "--log", in, "--lcm-url", ""})
-          .exit_code,
-      0);
+  ASSERT_TRUE(SimToLog("3", in));
   const auto r = RunProgram({kBin, "replay", in, "--log", out, "--lcm-url", ""});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("RUNTIME_STATS"), std::string::npos) << r.out;
@@ -366,10 +354,7 @@ TEST(AutopilotReplayTest, ReplaysASimLogAndRecomputesItsOwnChannels) {
 
 TEST(AutopilotReplayTest, TruncatedLogIsReplayedUpToTheDamage) {
   const std::string in = Temp("whole.lcm");
-  ASSERT_EQ(
-      RunProgram({kBin, "sim", "--duration", "2", "--speed", "0", "--log", in, "--lcm-url", ""})
-          .exit_code,
-      0);
+  ASSERT_TRUE(SimToLog("2", in));
   const std::string bytes = ReadBytes(in);
   const std::string cut = Temp("cut.lcm");
   std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() * 2 / 3) << "garbage";
@@ -380,10 +365,7 @@ TEST(AutopilotReplayTest, TruncatedLogIsReplayedUpToTheDamage) {
 
 TEST(AutopilotLcmSpyTest, TypesJarDecodesEveryChannelOfTheLog) {
   const std::string path = Temp("spy.lcm");
-  ASSERT_EQ(
-      RunProgram({kBin, "sim", "--duration", "2", "--speed", "0", "--log", path, "--lcm-url", ""})
-          .exit_code,
-      0);
+  ASSERT_TRUE(SimToLog("2", path));
   const std::string cp = std::string(LCM_JAR) + ":" + MSGS_JAR + ":" + DECODE_CHECK_DIR;
   const auto r = RunProgram({JAVA_BIN, "-cp", cp, "DecodeLog", MSGS_JAR, path}, 120.0);
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
