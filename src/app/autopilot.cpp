@@ -38,7 +38,6 @@ const char* ModeName(Mode mode) {
 namespace {
 
 constexpr const char* kVersion = "0.1.0";
-constexpr const char* kReplayTask = "replay_source";
 
 const core::ChannelSpec& Spec(const char* name) {
   for (const auto& s : ChannelTable()) {
@@ -209,7 +208,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, std::move(step)}));
   }
   if (p->replay) {
-    core::TaskSpec spec{kReplayTask, core::PeriodFromRateUs(1000.0), "", 1'000, 0, -1};
+    const core::TaskSpec& spec = ReplayTask();
     AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, [parts](core::TaskContext& ctx) {
                                                     parts->replay->Step(ctx);
                                                     if (parts->replay->finished())

@@ -15,6 +15,11 @@ const std::vector<core::TaskSpec>& TaskTable() {
   return table;
 }
 
+const core::TaskSpec& ReplayTask() {
+  static const core::TaskSpec row = {kReplayTask, PeriodFromRateUs(1000.0), "", 1'000, 0, -1};
+  return row;
+}
+
 const std::vector<core::ChannelSpec>& ChannelTable() {
   static const std::vector<core::ChannelSpec> table = {
       //  name            type                          rate_hz  logged

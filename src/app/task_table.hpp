@@ -17,8 +17,11 @@ inline constexpr const char* kRunInfo = "RUN_INFO";
 // Task names, as the table and the config's [tasks.*] use them.
 inline constexpr const char* kDriveGateTask = "drive_gate";
 inline constexpr const char* kTelemetryTask = "telemetry";
+inline constexpr const char* kReplayTask = "replay_source";
 
 const std::vector<core::TaskSpec>& TaskTable();
+// The extra row of `autopilot replay`: plays the log in 1 ms steps of the virtual clock.
+const core::TaskSpec& ReplayTask();
 // Channels the app registers (RUNTIME_STATS is the telemetry task's own).
 const std::vector<core::ChannelSpec>& ChannelTable();
 

@@ -22,22 +22,39 @@ T Decode(const std::vector<std::uint8_t>& bytes) {
   return out;
 }
 
-TEST(LcmEncoderTest, WritesTheChannelHeaderIntoThePayload) {
-  core::Message<autopilot::drive_command_t> m{};
-  m.header = {1234, 1300, 17, true};
-  m.payload.enabled = true;
-  m.payload.speed_mps = 0.8f;
-  m.payload.steering_rad = -0.2f;
+TEST(LcmEncoderTest, TheLoggedBytesCarryTheChannelHeader) {
+  core::VirtualClock clock(1300);
+  core::ChannelRegistry registry(clock);
+  auto& ch = registry.AddLatest<autopilot::drive_command_t>(
+      {"DRIVE_COMMAND", "autopilot.drive_command_t", 50.0, true},
+      LcmEncoder<autopilot::drive_command_t>());
+  autopilot::drive_command_t c{};
+  c.enabled = true;
+  c.speed_mps = 0.8f;
+  c.steering_rad = -0.2f;
+  ch.Publish(1200, c);
+  const auto m = ch.Publish(1234, c);
+  // In the process too, the payload's header is the channel's.
+  EXPECT_EQ(m->payload.header.seq, m->header.seq);
+  EXPECT_EQ(m->payload.header.publish_time_us, 1300);
   std::vector<std::uint8_t> bytes;
-  LcmEncoder<autopilot::drive_command_t>()(m, &bytes);
+  ASSERT_TRUE(ch.Encode(m.get(), &bytes));
   const auto d = Decode<autopilot::drive_command_t>(bytes);
   EXPECT_EQ(d.header.sample_time_us, 1234);
   EXPECT_EQ(d.header.publish_time_us, 1300);
-  EXPECT_EQ(d.header.seq, 17);
+  EXPECT_EQ(d.header.seq, 1);
   EXPECT_TRUE(d.header.valid);
   EXPECT_TRUE(d.enabled);
   EXPECT_FLOAT_EQ(d.speed_mps, 0.8f);
   EXPECT_FLOAT_EQ(d.steering_rad, -0.2f);
+}
+
+TEST(LcmEncoderDeathTest, ATypeNameThatIsNotTheCarriedTypeAborts) {
+  core::VirtualClock clock;
+  core::ChannelRegistry registry(clock);
+  EXPECT_DEATH(registry.AddLatest<autopilot::drive_command_t>(
+                   {"X", "autopilot.safety_status_t", 1.0, false}),
+               "carries autopilot.drive_command_t");
 }
 
 TEST(LcmSinkTest, ReportsWhatItCannotOpen) {

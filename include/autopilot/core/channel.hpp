@@ -41,6 +41,16 @@ struct Message {
 template <class T>
 using MessagePtr = std::shared_ptr<const Message<T>>;
 
+// A payload that carries its own copy of the header (the LCM types of src/msgs do): the channel
+// fills it at publish, so in-process readers and the log see the same header.
+template <class T>
+concept HasHeaderField = requires(T t) {
+  t.header.sample_time_us;
+  t.header.publish_time_us;
+  t.header.seq;
+  t.header.valid;
+};
+
 enum class ChannelKind { kLatest, kFifo };
 const char* ChannelKindName(ChannelKind kind);
 
@@ -152,7 +162,15 @@ class TypedChannel : public ChannelBase {
     m->payload = std::move(payload);
     return m;
   }
-  void StampInPlace(Message<T>* m) { m->header = Stamp(m->header.sample_time_us, m->header.valid); }
+  void StampInPlace(Message<T>* m) {
+    m->header = Stamp(m->header.sample_time_us, m->header.valid);
+    if constexpr (HasHeaderField<T>) {
+      m->payload.header.sample_time_us = m->header.sample_time_us;
+      m->payload.header.publish_time_us = m->header.publish_time_us;
+      m->payload.header.seq = m->header.seq;
+      m->payload.header.valid = m->header.valid;
+    }
+  }
 
  private:
   const Encoder<T> encoder_;

@@ -24,10 +24,11 @@ class ChannelRegistry {
   explicit ChannelRegistry(const Clock& clock, std::size_t tap_capacity = kDefaultTapCapacity)
       : clock_(clock), tap_(tap_capacity) {}
 
-  // A duplicate name, or a logged channel without an encoder, is a wiring bug and aborts.
+  // A duplicate name, a logged channel without an encoder, or a spec whose type names another
+  // LCM type than T is a wiring bug and aborts.
   template <class T>
   LatestChannel<T>& AddLatest(ChannelSpec spec, Encoder<T> encoder = {}) {
-    CheckNew(spec, static_cast<bool>(encoder));
+    CheckNew(spec, static_cast<bool>(encoder), LcmTypeName<T>());
     auto channel = std::make_unique<LatestChannel<T>>(std::move(spec), ChannelKind::kLatest, clock_,
                                                       &tap_, std::move(encoder));
     auto& ref = *channel;
@@ -37,7 +38,7 @@ class ChannelRegistry {
 
   template <class T>
   FifoChannel<T>& AddFifo(ChannelSpec spec, std::size_t capacity, Encoder<T> encoder = {}) {
-    CheckNew(spec, static_cast<bool>(encoder));
+    CheckNew(spec, static_cast<bool>(encoder), LcmTypeName<T>());
     auto channel = std::make_unique<FifoChannel<T>>(std::move(spec), clock_, &tap_,
                                                     std::move(encoder), capacity);
     auto& ref = *channel;
@@ -62,7 +63,16 @@ class ChannelRegistry {
   const Clock& clock() const { return clock_; }
 
  private:
-  void CheckNew(const ChannelSpec& spec, bool has_encoder) const;
+  // The lcm-gen type name of T ("drive_command_t"), or null for a plain C++ payload.
+  template <class T>
+  static const char* LcmTypeName() {
+    if constexpr (requires { T::getTypeName(); }) {
+      return T::getTypeName();
+    } else {
+      return nullptr;
+    }
+  }
+  void CheckNew(const ChannelSpec& spec, bool has_encoder, const char* lcm_type) const;
 
   const Clock& clock_;
   LogTap tap_;
