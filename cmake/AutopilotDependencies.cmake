@@ -15,6 +15,20 @@ find_program(LCM_LOGPLAYER lcm-logplayer REQUIRED)
 find_file(LCM_JAR lcm.jar PATHS /usr/share/java REQUIRED)
 find_package(Java 11 REQUIRED COMPONENTS Development)
 
+# OSM files (header-only libosmium with expat/zlib/bz2) and geodesy.
+find_path(OSMIUM_INCLUDE_DIR osmium/version.hpp REQUIRED)
+find_package(EXPAT REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(BZip2 REQUIRED)
+if(NOT TARGET autopilot::dep_osmium)
+  add_library(autopilot_dep_osmium INTERFACE)
+  target_include_directories(autopilot_dep_osmium SYSTEM INTERFACE ${OSMIUM_INCLUDE_DIR})
+  target_link_libraries(autopilot_dep_osmium INTERFACE EXPAT::EXPAT ZLIB::ZLIB BZip2::BZip2 Threads::Threads)
+  add_library(autopilot::dep_osmium ALIAS autopilot_dep_osmium)
+endif()
+list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
+find_package(GeographicLib 2 REQUIRED)
+
 # systemd notify for the robot service.
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 

@@ -1,6 +1,8 @@
 add_subdirectory(core)
 add_subdirectory(telemetry)
 add_subdirectory(control)
+add_subdirectory(drivers)
+add_subdirectory(sim)
 add_subdirectory(app)
 add_subdirectory(estimation)
 add_subdirectory(mapping)

@@ -13,6 +13,10 @@ packages=(
   liblcm-dev liblcm-bin liblcm-java libglib2.0-dev default-jdk-headless
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # maps (OSM files) and geodesy
+  libosmium2-dev libgeographiclib-dev
+  # libFuzzer targets of the parsers
+  clang libclang-rt-14-dev
   # strict config (TOML) and the command line
   libtomlplusplus-dev libcli11-dev
   # systemd notify for the robot service
