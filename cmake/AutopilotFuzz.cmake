@@ -1,4 +1,5 @@
 # autopilot_add_fuzzer(<name> SOURCES <files...> CORPUS <dir> [SECONDS <n>])
+# (SOURCES relative to the current folder or absolute, e.g. ${PROJECT_SOURCE_DIR}/src/core/status.cpp)
 # A libFuzzer target built with clang (-fsanitize=fuzzer,address,undefined) from the parser's own
 # sources, and a ctest `fuzz_<name>` (label fuzz) that runs it for SECONDS (default 15) from the
 # committed seed corpus: a short campaign in every test run. Long campaigns: run the binary by
@@ -18,7 +19,11 @@ function(autopilot_add_fuzzer name)
   set(out ${PROJECT_BINARY_DIR}/fuzz/${name})
   set(abs_sources)
   foreach(src ${ARG_SOURCES})
-    list(APPEND abs_sources ${CMAKE_CURRENT_SOURCE_DIR}/${src})
+    if(IS_ABSOLUTE ${src})
+      list(APPEND abs_sources ${src})
+    else()
+      list(APPEND abs_sources ${CMAKE_CURRENT_SOURCE_DIR}/${src})
+    endif()
   endforeach()
   add_custom_command(
     OUTPUT ${out}
