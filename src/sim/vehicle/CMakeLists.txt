@@ -1,0 +1,3 @@
+autopilot_add_module(sim_vehicle
+  SOURCES vehicle.cpp
+  PUBLIC_DEPS autopilot::core)
