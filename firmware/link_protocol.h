@@ -230,7 +230,7 @@ struct Telemetry {
   uint16_t last_command_seq;  // seq of the last valid drive command
   int16_t accel_raw[3];       // MPU9250 body axes, kAccelLsbPerG
   int16_t gyro_raw[3];        // kGyroLsbPerDps
-  int16_t mag_raw[3];         // AK8963 axes, kMagUtPerLsb
+  int16_t mag_raw[3];         // AK8963 counts remapped to the accel/gyro axes, kMagUtPerLsb
   uint16_t ir_mm[3];          // left, centre, right; 0 = nothing in range
   uint8_t bump;               // debounced bump switch, 1 = pressed
   uint16_t battery_main_mv;   // 6S pack
