@@ -1,6 +1,7 @@
 add_subdirectory(core)
 add_subdirectory(telemetry)
 add_subdirectory(control)
+add_subdirectory(safety)
 add_subdirectory(drivers)
 add_subdirectory(sim)
 add_subdirectory(app)

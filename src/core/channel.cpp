@@ -44,6 +44,7 @@ Header ChannelBase::Stamp(TimeUs sample_time_us, bool valid) {
   h.publish_time_us = clock_.NowUs();
   h.seq = counters_.published++;
   counters_.last_publish_time_us = h.publish_time_us;
+  counters_.last_valid = valid;
   return h;
 }
 

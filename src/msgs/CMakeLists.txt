@@ -6,5 +6,11 @@ autopilot_lcm_types(autopilot_msgs JAR autopilot_msgs
     runtime_stats_t.lcm
     drive_command_t.lcm
     safety_status_t.lcm
-    run_info_t.lcm)
+    run_info_t.lcm
+    scan_t.lcm
+    gnss_fix_t.lcm
+    imu_t.lcm
+    mega_state_t.lcm
+    driver_stats_t.lcm
+    sim_truth_t.lcm)
 add_library(autopilot::msgs ALIAS autopilot_msgs)

@@ -66,6 +66,7 @@ struct ChannelCounters {
   std::int64_t published = 0;
   std::int64_t dropped = 0;          // FIFO only
   TimeUs last_publish_time_us = -1;  // -1 = never published
+  bool last_valid = false;           // the newest message's header.valid
 };
 
 // Called after each publish; the runner uses it to wake trigger-driven tasks.

@@ -1,0 +1,4 @@
+autopilot_add_test(safety_test
+  SOURCES input_check_test.cpp
+  LABELS unit
+  DEPS autopilot::safety)
