@@ -5,7 +5,10 @@
 #include <fstream>
 #include <iterator>
 #include <random>
+#include <sstream>
 #include <string>
+
+#include "autopilot/drivers/link_decode.hpp"
 
 namespace autopilot::drivers {
 namespace {
@@ -206,6 +209,37 @@ TEST(LinkTest, DecodesFramesWrittenByAnIndependentEncoder) {
     EXPECT_EQ(t.loop_time_max_us, 900);
   }
   EXPECT_EQ(d.counters().skipped_bytes, 0);
+}
+
+}  // namespace
+}  // namespace autopilot::drivers
+
+namespace autopilot::drivers {
+namespace {
+
+TEST(DecodeLinkTest, PrintsAJsonLinePerFrameAndTheCounters) {
+  std::string bytes;
+  for (const auto& f :
+       {EncodeLinkFrame(link::Hello{1, 0, 1, 0, 1}, 0), EncodeLinkFrame(SampleTelemetry(), 1),
+        std::vector<std::uint8_t>{0x42, 0x42, 0x00}, EncodeLinkFrame(SampleTelemetry(), 3)}) {
+    bytes.append(f.begin(), f.end());
+  }
+  std::istringstream in(bytes);
+  std::ostringstream out;
+  EXPECT_EQ(DecodeLink(in, out), 0);
+  const std::string text = out.str();
+  EXPECT_NE(
+      text.find("{\"seq\":0,\"type\":\"hello\",\"protocol_version\":1,\"firmware\":\"0.1.0\""),
+      std::string::npos)
+      << text;
+  EXPECT_NE(text.find("\"type\":\"telemetry\",\"time_us\":16909060,\"state\":\"armed\""),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("\"accel_raw\":[0,-120,8192]"), std::string::npos) << text;
+  EXPECT_NE(text.find("frames=3 bad_crc=0 bad_cobs=1 bad_length=0 bad_version=0 unknown_type=0 "
+                      "oversize=0 seq_gaps=1"),
+            std::string::npos)
+      << text;
 }
 
 }  // namespace
