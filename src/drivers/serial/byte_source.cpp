@@ -1,0 +1,54 @@
+#include "autopilot/drivers/byte_source.hpp"
+
+#include <utility>
+
+namespace autopilot::drivers {
+
+const char* IoStatusName(IoStatus status) {
+  switch (status) {
+    case IoStatus::kData:
+      return "data";
+    case IoStatus::kTimeout:
+      return "timeout";
+    case IoStatus::kClosed:
+      return "closed";
+    case IoStatus::kError:
+      return "error";
+  }
+  return "unknown";
+}
+
+const char* SourceStateName(SourceState state) {
+  switch (state) {
+    case SourceState::kClosed:
+      return "closed";
+    case SourceState::kOpen:
+      return "open";
+    case SourceState::kReopening:
+      return "reopening";
+  }
+  return "unknown";
+}
+
+std::string ByteSource::last_error() const {
+  std::lock_guard<std::mutex> lock(error_mutex_);
+  return last_error_;
+}
+
+void ByteSource::SetLastError(std::string error) {
+  std::lock_guard<std::mutex> lock(error_mutex_);
+  last_error_ = std::move(error);
+}
+
+ByteSourceCounters ByteSource::counters() const {
+  ByteSourceCounters c;
+  c.bytes_in = bytes_in_.load(std::memory_order_relaxed);
+  c.bytes_out = bytes_out_.load(std::memory_order_relaxed);
+  c.reopens = reopens_.load(std::memory_order_relaxed);
+  c.disconnects = disconnects_.load(std::memory_order_relaxed);
+  c.errors = errors_.load(std::memory_order_relaxed);
+  c.open_failures = open_failures_.load(std::memory_order_relaxed);
+  return c;
+}
+
+}  // namespace autopilot::drivers
