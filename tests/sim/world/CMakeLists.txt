@@ -1,0 +1,10 @@
+autopilot_add_test(sim_world_test
+  SOURCES world_test.cpp site_test.cpp campus_world_test.cpp
+  LABELS unit
+  DEPS autopilot::sim_world ${GeographicLib_LIBRARIES})
+
+# The shipped map's promised properties, read with libosmium directly (not through sim::World).
+autopilot_add_test(sim_campus_map_test
+  SOURCES campus_map_test.cpp
+  LABELS unit
+  DEPS autopilot::sim_world autopilot::dep_osmium ${GeographicLib_LIBRARIES})
