@@ -1,0 +1,119 @@
+#pragma once
+// The simulator of `autopilot sim`: the world of a site, the vehicle, and the robot's devices
+// (YDLIDAR X4, NEO-M8N GNSS, the Arduino Mega with its sensors) producing the same bytes, at the
+// same line timing, as the real ones, for the real drivers to read.
+// Time is an input (sim time on the process's virtual clock, us); Step is called at 100 Hz.
+// Frames: map = ENU of the site origin; base_link = the vehicle's rear-axle centre.
+// Thread-safety: one owner (the simulator task). Deterministic for a given seed.
+
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "autopilot/core/status.hpp"
+#include "autopilot/core/time.hpp"
+#include "autopilot/drivers/nmea_encoder.hpp"
+#include "autopilot/drivers/ydlidar_x4_emitter.hpp"
+#include "autopilot/sim/gnss_receiver_model.hpp"
+#include "autopilot/sim/mega_model.hpp"
+#include "autopilot/sim/vehicle.hpp"
+#include "autopilot/sim/world.hpp"
+
+namespace autopilot::sim {
+
+struct BytesAt {
+  core::TimeUs time_us = 0;  // arrival of the last byte at the host
+  std::vector<std::uint8_t> bytes;
+};
+
+struct DeviceBytes {
+  std::vector<BytesAt> lidar;
+  std::vector<BytesAt> gnss;
+  std::vector<BytesAt> link;
+};
+
+// Faults of the simulated devices, in sim seconds; a negative start disables one. The GNSS
+// receiver's own faults (silent, frozen, jump, delay) are in gnss.faults.
+struct DeviceFaultOptions {
+  double lidar_silent_from_s = -1.0;  // no bytes at all for lidar_silent_for_s
+  double lidar_silent_for_s = 0.0;
+  double lidar_garbage_bytes_per_s = 0.0;  // random bytes mixed into the lidar stream, [0, 1e5]
+  double link_silent_from_s = -1.0;        // the Mega's telemetry stops for link_silent_for_s
+  double link_silent_for_s = 0.0;
+  double link_garbage_bytes_per_s = 0.0;
+};
+
+struct SimulationOptions {
+  std::string site_path;  // maps/<site>/site.toml
+  std::uint64_t seed = 1;
+  // Start: on the road nearest to this named place's entrance (or position), facing along the
+  // road; or an explicit pose; without either, the start of the longest road segment.
+  std::string start_place;
+  bool has_start_pose = false;
+  double start_x_m = 0.0;
+  double start_y_m = 0.0;
+  double start_yaw_rad = 0.0;
+  VehicleOptions vehicle;
+  MegaModelOptions mega;
+  drivers::X4EmitterOptions lidar;
+  GnssReceiverOptions gnss;  // origin and seed are filled from the site and `seed`
+  drivers::NmeaEncoderOptions nmea;
+  double gnss_rate_hz = 5.0;       // [1, 10]
+  int gnss_baud = 38400;           // the receiver's UART, [4800, 921600]
+  double lidar_ahead_m = 0.12;     // lidar centre ahead of the rear axle
+  double antenna_height_m = 0.35;  // GNSS antenna above ground
+  DeviceFaultOptions faults;
+  core::Status Validate() const;
+};
+
+struct CollisionReport {
+  bool collided = false;
+  core::TimeUs time_us = 0;
+  std::string with;  // "building", "parked_car", "pedestrian"...
+};
+
+class Simulation {
+ public:
+  static core::StatusOr<std::unique_ptr<Simulation>> Create(const SimulationOptions& options);
+
+  // Bytes the drivers wrote to the devices.
+  void HostToLidar(std::span<const std::uint8_t> bytes, core::TimeUs now_us);
+  void HostToLink(std::span<const std::uint8_t> bytes, core::TimeUs now_us);
+  // Advances everything to `now_us` and appends the bytes that have reached the host by then.
+  void Step(core::TimeUs now_us, DeviceBytes* out);
+
+  const VehicleState& vehicle() const { return vehicle_.state(); }
+  const World& world() const { return world_; }
+  const CollisionReport& collision() const { return collision_; }
+  bool on_drivable() const { return on_drivable_; }
+  std::uint8_t firmware_state() const { return mega_.state(); }
+
+ private:
+  Simulation(const SimulationOptions& options, World world);
+  void StepLidar(core::TimeUs now_us, DeviceBytes* out);
+  void StepGnss(core::TimeUs now_us, DeviceBytes* out);
+  void AddGarbage(double rate_per_s, double dt_s, core::TimeUs now_us, std::vector<BytesAt>* out);
+  MegaSensorInputs SenseForMega() const;
+
+  SimulationOptions options_;
+  World world_;
+  Vehicle vehicle_;
+  MegaModel mega_;
+  drivers::X4Emitter lidar_;
+  GnssReceiverModel gnss_;
+  std::mt19937_64 rng_;
+  VehicleCommand command_;
+  CollisionReport collision_;
+  bool on_drivable_ = true;
+  core::TimeUs start_us_ = -1;
+  core::TimeUs last_us_ = -1;
+  core::TimeUs next_gnss_us_ = 0;
+  core::TimeUs gnss_line_free_us_ = 0;
+  std::vector<drivers::X4Chunk> lidar_pending_;
+  std::vector<BytesAt> gnss_pending_;
+};
+
+}  // namespace autopilot::sim

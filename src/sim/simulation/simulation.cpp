@@ -1,0 +1,274 @@
+#include "autopilot/sim/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <limits>
+
+namespace autopilot::sim {
+
+namespace {
+
+// Sub-seeds of the one --seed, so the devices' noise is independent of each other.
+std::uint64_t SubSeed(std::uint64_t seed, std::uint64_t device) {
+  return seed * 0x9E3779B97F4A7C15ULL + device;
+}
+
+// IR rangers on the front bumper, in base_link: x ahead of the rear axle, y left, yaw.
+struct IrMount {
+  double x_m, y_m, yaw_rad;
+};
+constexpr IrMount kIrMounts[3] = {{0.34, 0.12, 0.5}, {0.355, 0.0, 0.0}, {0.34, -0.12, -0.5}};
+constexpr double kIrMaxRangeM = 1.0;
+constexpr double kIrHeightM = 0.08;
+
+bool InWindow(double t_s, double from_s, double for_s) {
+  return from_s >= 0 && t_s >= from_s && t_s < from_s + for_s;
+}
+
+}  // namespace
+
+core::Status SimulationOptions::Validate() const {
+  if (site_path.empty()) return core::InvalidArgumentError("site_path is empty");
+  AUTOPILOT_RETURN_IF_ERROR(vehicle.Validate());
+  AUTOPILOT_RETURN_IF_ERROR(mega.Validate());
+  AUTOPILOT_RETURN_IF_ERROR(lidar.Validate());
+  AUTOPILOT_RETURN_IF_ERROR(nmea.Validate());
+  if (!(gnss_rate_hz >= 1 && gnss_rate_hz <= 10))
+    return core::InvalidArgumentError("gnss_rate_hz must be in [1, 10]");
+  if (gnss_baud < 4800 || gnss_baud > 921600)
+    return core::InvalidArgumentError("gnss_baud must be in [4800, 921600]");
+  if (!(faults.lidar_garbage_bytes_per_s >= 0 && faults.lidar_garbage_bytes_per_s <= 1e5) ||
+      !(faults.link_garbage_bytes_per_s >= 0 && faults.link_garbage_bytes_per_s <= 1e5)) {
+    return core::InvalidArgumentError("garbage_bytes_per_s must be in [0, 1e5]");
+  }
+  return core::Status::Ok();
+}
+
+core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationOptions& options) {
+  AUTOPILOT_RETURN_IF_ERROR(options.Validate());
+  auto site = LoadSite(options.site_path);
+  if (!site.ok()) return site.status();
+  const World::Options wo = WorldOptionsFromSite(*site, options.seed);
+  AUTOPILOT_RETURN_IF_ERROR(wo.Validate());
+  auto world = World::FromOsmFile(site->map_path, wo);
+  if (!world.ok()) return world.status();
+  SimulationOptions o = options;
+  o.gnss.seed = SubSeed(options.seed, 3);
+  o.gnss.origin_lat_deg = site->origin.lat_deg;
+  o.gnss.origin_lon_deg = site->origin.lon_deg;
+  o.gnss.origin_alt_m = site->origin.alt_m;
+  o.lidar.seed = SubSeed(options.seed, 2);
+  AUTOPILOT_RETURN_IF_ERROR(o.gnss.Validate());
+  if (!o.has_start_pose && !o.start_place.empty()) {
+    const auto place = world->FindPlace(o.start_place);
+    if (!place) return core::NotFoundError("start place '" + o.start_place + "' is not on the map");
+    const Point2 p = place->entrance.value_or(place->position);
+    // The nearest point of the road network where the footprint is clear, facing the way with
+    // more room ahead (the entrance itself is on the building's outline).
+    double best = std::numeric_limits<double>::infinity();
+    const VehicleOptions& v = o.vehicle;
+    const double ahead = 0.5 * v.length_m - v.rear_overhang_m;
+    for (const auto& seg : world->drivable_segments()) {
+      const double len = std::hypot(seg.b.x_m - seg.a.x_m, seg.b.y_m - seg.a.y_m);
+      if (len < 1.0) continue;
+      const double ux = (seg.b.x_m - seg.a.x_m) / len;
+      const double uy = (seg.b.y_m - seg.a.y_m) / len;
+      for (double d = 0.0; d <= len; d += 0.5) {
+        const double x = seg.a.x_m + d * ux;
+        const double y = seg.a.y_m + d * uy;
+        const double dist = std::hypot(p.x_m - x, p.y_m - y);
+        if (dist >= best) continue;
+        for (const double yaw : {std::atan2(uy, ux), std::atan2(-uy, -ux)}) {
+          const double cx = x + ahead * std::cos(yaw);
+          const double cy = y + ahead * std::sin(yaw);
+          const FootprintCheck f = world->FootprintCollides(cx, cy, yaw, v.length_m, v.width_m);
+          if (f.collides || f.off_drivable) continue;
+          const RayHit room = world->RayCast(x, y, yaw, 5.0);
+          if (room.hit && room.range_m < 2.0) continue;
+          best = dist;
+          o.start_x_m = x;
+          o.start_y_m = y;
+          o.start_yaw_rad = yaw;
+          break;
+        }
+      }
+    }
+    o.has_start_pose = std::isfinite(best);
+  }
+  if (!o.has_start_pose) {
+    // The start of the longest road segment (not a footway), facing along it.
+    const auto& types = world->way_types();
+    double best = -1;
+    for (const auto& s : world->drivable_segments()) {
+      const std::string& t =
+          s.way_index >= 0 ? types[static_cast<std::size_t>(s.way_index)] : std::string();
+      if (t != "service" && t != "residential") continue;
+      const double len = std::hypot(s.b.x_m - s.a.x_m, s.b.y_m - s.a.y_m);
+      if (len > best) {
+        best = len;
+        o.start_yaw_rad = std::atan2(s.b.y_m - s.a.y_m, s.b.x_m - s.a.x_m);
+        o.start_x_m = s.a.x_m + 1.0 * std::cos(o.start_yaw_rad);
+        o.start_y_m = s.a.y_m + 1.0 * std::sin(o.start_yaw_rad);
+      }
+    }
+    if (best < 0)
+      return core::FailedPreconditionError(
+          "the map has no service or residential road to start on");
+  }
+  return std::unique_ptr<Simulation>(new Simulation(o, std::move(world).value()));
+}
+
+Simulation::Simulation(const SimulationOptions& options, World world)
+    : options_(options),
+      world_(std::move(world)),
+      vehicle_(options.vehicle, VehicleState{options.start_x_m, options.start_y_m,
+                                             options.start_yaw_rad, 0, 0, 0, 0}),
+      mega_(options.mega, SubSeed(options.seed, 1)),
+      lidar_(options.lidar),
+      gnss_(options.gnss),
+      rng_(SubSeed(options.seed, 4)) {}
+
+void Simulation::HostToLidar(std::span<const std::uint8_t> bytes, core::TimeUs now_us) {
+  lidar_.OnHostBytes(bytes, now_us, &lidar_pending_);
+}
+
+void Simulation::HostToLink(std::span<const std::uint8_t> bytes, core::TimeUs now_us) {
+  mega_.ReceiveFromHost(bytes, now_us);
+}
+
+MegaSensorInputs Simulation::SenseForMega() const {
+  MegaSensorInputs in;
+  const VehicleState& s = vehicle_.state();
+  const double c = std::cos(s.yaw_rad);
+  const double sn = std::sin(s.yaw_rad);
+  for (int i = 0; i < 3; ++i) {
+    const IrMount& m = kIrMounts[i];
+    const double x = s.x_m + c * m.x_m - sn * m.y_m;
+    const double y = s.y_m + sn * m.x_m + c * m.y_m;
+    const RayHit hit = world_.RayCast(x, y, s.yaw_rad + m.yaw_rad, kIrMaxRangeM, kIrHeightM);
+    in.ir_range_m[i] = hit.hit ? hit.range_m : -1.0;
+  }
+  in.bump = collision_.collided;
+  return in;
+}
+
+void Simulation::AddGarbage(double rate_per_s, double dt_s, core::TimeUs now_us,
+                            std::vector<BytesAt>* out) {
+  if (rate_per_s <= 0) return;
+  std::poisson_distribution<int> count(rate_per_s * dt_s);
+  const int n = count(rng_);
+  if (n == 0) return;
+  BytesAt g{now_us, {}};
+  for (int i = 0; i < n; ++i) g.bytes.push_back(static_cast<std::uint8_t>(rng_()));
+  out->push_back(std::move(g));
+}
+
+void Simulation::StepLidar(core::TimeUs now_us, DeviceBytes* out) {
+  const VehicleState& s = vehicle_.state();
+  const double lx = s.x_m + options_.lidar_ahead_m * std::cos(s.yaw_rad);
+  const double ly = s.y_m + options_.lidar_ahead_m * std::sin(s.yaw_rad);
+  const double max_range = options_.lidar.max_range_m + 0.5;
+  lidar_.Advance(
+      now_us,
+      [&](double angle_rad) {
+        const RayHit hit = world_.RayCast(lx, ly, s.yaw_rad + angle_rad, max_range);
+        return hit.hit ? hit.range_m : std::nan("");
+      },
+      &lidar_pending_);
+  // Chunks reach the host at their own times; hand over those that have arrived.
+  const double t_s = core::ToSeconds(now_us - start_us_);
+  const bool silent =
+      InWindow(t_s, options_.faults.lidar_silent_from_s, options_.faults.lidar_silent_for_s);
+  const auto arrived = [&](const drivers::X4Chunk& c) { return c.time_us <= now_us; };
+  const auto split = std::stable_partition(lidar_pending_.begin(), lidar_pending_.end(), arrived);
+  if (!silent) {
+    for (auto it = lidar_pending_.begin(); it != split; ++it)
+      out->lidar.push_back(BytesAt{it->time_us, std::move(it->bytes)});
+  }
+  lidar_pending_.erase(lidar_pending_.begin(), split);
+}
+
+void Simulation::StepGnss(core::TimeUs now_us, DeviceBytes* out) {
+  if (now_us >= next_gnss_us_) {
+    const VehicleState& s = vehicle_.state();
+    GnssTruth truth;
+    truth.time_us = now_us - start_us_;
+    truth.position_enu_m = {s.x_m, s.y_m, options_.antenna_height_m};
+    truth.velocity_enu_mps = {s.speed_mps * std::cos(s.yaw_rad), s.speed_mps * std::sin(s.yaw_rad),
+                              0.0};
+    truth.sky_visibility = world_.SkyVisibility(s.x_m, s.y_m);
+    const GnssReceiverSample sample = gnss_.Step(truth);
+    if (!sample.silent) {
+      std::string text;
+      drivers::EncodeNmeaEpoch(sample.fix, options_.nmea, &text);
+      // The UART: 10 bits a byte at the receiver's baud, one chunk per sentence line.
+      const double byte_us = 1e7 / options_.gnss_baud;
+      double t = static_cast<double>(std::max(now_us, gnss_line_free_us_));
+      std::size_t start = 0;
+      while (start < text.size()) {
+        std::size_t end = text.find('\n', start);
+        end = end == std::string::npos ? text.size() : end + 1;
+        t += byte_us * static_cast<double>(end - start);
+        gnss_pending_.push_back(BytesAt{static_cast<core::TimeUs>(std::ceil(t)),
+                                        {text.begin() + static_cast<std::ptrdiff_t>(start),
+                                         text.begin() + static_cast<std::ptrdiff_t>(end)}});
+        start = end;
+      }
+      gnss_line_free_us_ = static_cast<core::TimeUs>(std::ceil(t));
+    }
+    next_gnss_us_ += core::PeriodFromRateUs(options_.gnss_rate_hz);
+  }
+  const auto split = std::stable_partition(gnss_pending_.begin(), gnss_pending_.end(),
+                                           [&](const BytesAt& c) { return c.time_us <= now_us; });
+  std::move(gnss_pending_.begin(), split, std::back_inserter(out->gnss));
+  gnss_pending_.erase(gnss_pending_.begin(), split);
+}
+
+void Simulation::Step(core::TimeUs now_us, DeviceBytes* out) {
+  if (start_us_ < 0) {
+    start_us_ = now_us;
+    last_us_ = now_us;
+    next_gnss_us_ = now_us;
+  }
+  const double dt_s = core::ToSeconds(now_us - last_us_);
+  last_us_ = now_us;
+  const double t_s = core::ToSeconds(now_us - start_us_);
+
+  // Physics from the last step to now under the command the firmware gave then.
+  world_.Step(dt_s);
+  if (!collision_.collided) {
+    vehicle_.Step(command_, dt_s);
+    double cx = 0;
+    double cy = 0;
+    vehicle_.FootprintCentre(&cx, &cy);
+    const VehicleState& s = vehicle_.state();
+    const FootprintCheck f = world_.FootprintCollides(cx, cy, s.yaw_rad, options_.vehicle.length_m,
+                                                      options_.vehicle.width_m);
+    on_drivable_ = !f.off_drivable;
+    if (f.collides) {
+      // A collision ends the run's motion: the robot is stuck against what it hit.
+      collision_ = {true, now_us, HitKindName(f.kind)};
+      VehicleState stopped = s;
+      stopped.speed_mps = 0;
+      stopped.acceleration_mps2 = 0;
+      stopped.yaw_rate_radps = 0;
+      vehicle_.set_state(stopped);
+    }
+  }
+
+  // The Mega: its control cycle and telemetry.
+  std::vector<std::uint8_t> link_bytes;
+  command_ = mega_.Step(now_us, vehicle_.state(), SenseForMega(), &link_bytes);
+  if (!InWindow(t_s, options_.faults.link_silent_from_s, options_.faults.link_silent_for_s) &&
+      !link_bytes.empty()) {
+    out->link.push_back(BytesAt{now_us, std::move(link_bytes)});
+  }
+  AddGarbage(options_.faults.link_garbage_bytes_per_s, dt_s, now_us, &out->link);
+
+  StepLidar(now_us, out);
+  AddGarbage(options_.faults.lidar_garbage_bytes_per_s, dt_s, now_us, &out->lidar);
+  StepGnss(now_us, out);
+}
+
+}  // namespace autopilot::sim
