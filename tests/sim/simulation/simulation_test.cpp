@@ -159,7 +159,9 @@ TEST(SimulationTest, DrivingIntoSomethingIsACollisionAndTheMegaLatchesAStop) {
   // it (the SHARP sensors see 4-30 cm, about what the robot needs to stop from 0.6 m/s).
   EXPECT_EQ(s.firmware_state(), link::kStopLatched);
   EXPECT_NEAR(s.vehicle().speed_mps, 0.0, 1e-6);
-  if (s.collision().collided) EXPECT_EQ(s.collision().with, "building");
+  if (s.collision().collided) {
+    EXPECT_EQ(s.collision().with, "building");
+  }
 }
 
 TEST(SimulationTest, UnknownStartPlaceIsAClearError) {
