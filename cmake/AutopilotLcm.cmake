@@ -25,6 +25,11 @@ function(autopilot_lcm_types target)
   add_dependencies(${target} ${target}_gen)
   target_include_directories(${target} SYSTEM INTERFACE ${cpp_dir})
   target_link_libraries(${target} INTERFACE PkgConfig::LCM)
+  # lcm_coretypes.h encodes and decodes float and double arrays through int32_t/int64_t pointers:
+  # with strict aliasing, -O2 may keep a float member's old value across a decode (seen here:
+  # decoded IMU arrays read back as their zero initialisation). Every user of the types gets
+  # -fno-strict-aliasing.
+  target_compile_options(${target} INTERFACE -fno-strict-aliasing)
 
   set(jar ${PROJECT_BINARY_DIR}/${ARG_JAR}.jar)
   set(classes ${CMAKE_CURRENT_BINARY_DIR}/classes)

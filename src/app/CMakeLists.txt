@@ -2,11 +2,17 @@ autopilot_add_module(app
   SOURCES
     app_config.cpp
     autopilot.cpp
+    byte_io.cpp
     replay_source.cpp
+    sensor_drivers.cpp
+    sensor_graph.cpp
     service.cpp
     task_table.cpp
-  PUBLIC_DEPS autopilot::core autopilot::control autopilot::telemetry
-  PRIVATE_DEPS PkgConfig::SYSTEMD)
+  PUBLIC_DEPS autopilot::core autopilot::control autopilot::safety autopilot::telemetry autopilot::sim
+              autopilot::drivers_link autopilot::drivers_nmea autopilot::drivers_ydlidar
+              autopilot::drivers_serial
+  PRIVATE_DEPS PkgConfig::SYSTEMD ${GeographicLib_LIBRARIES})
+target_include_directories(autopilot_app SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 
 add_executable(autopilot main.cpp)
 target_link_libraries(autopilot PRIVATE autopilot::app CLI11::CLI11)

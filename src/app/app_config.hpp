@@ -8,6 +8,8 @@
 #include "autopilot/control/drive_gate.hpp"
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
+#include "autopilot/safety/input_check.hpp"
+#include "autopilot/sim/simulation.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
 
@@ -18,8 +20,40 @@ struct TaskOverride {
   int cpu = -1;
 };
 
+// One segment of the simulator's scripted test command: hold this for `duration_s`.
+struct ScriptSegment {
+  double duration_s = 0.0;
+  double speed_mps = 0.0;
+  double steering_rad = 0.0;
+};
+
+// A serial device of the robot.
+struct SerialDeviceConfig {
+  std::string port;
+  int baud = 0;
+};
+
+// Where the GNSS bytes come from on the robot: "serial", "tcp" (a phone streaming NMEA) or "udp".
+struct GnssSourceConfig {
+  std::string kind = "serial";
+  std::string port = "/dev/ttyACM0";
+  int baud = 38400;
+  std::string host = "127.0.0.1";
+  int net_port = 10110;
+};
+
 struct AppConfig {
   std::string path;
+  // sim
+  sim::SimulationOptions sim;
+  std::vector<ScriptSegment> script;
+  // run
+  SerialDeviceConfig lidar{"/dev/ttyUSB0", 128000};
+  SerialDeviceConfig link{"/dev/ttyACM1", 500000};
+  GnssSourceConfig gnss;
+  // both
+  safety::InputCheckOptions safety;
+  std::string site_path;  // the site's settings (origin of the ENU frame)
   telemetry::LcmSinkOptions sink;
   telemetry::TelemetryOptions telemetry;
   control::DriveGateOptions drive_gate;

@@ -13,12 +13,16 @@
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/runner.hpp"
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/mega_state_t.hpp"
 #include "autopilot/run_info_t.hpp"
+#include "autopilot/safety/input_check.hpp"
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
+#include "link_protocol_names.hpp"
 #include "replay_source.hpp"
+#include "sensor_graph.hpp"
 #include "task_table.hpp"
 
 namespace autopilot::app {
@@ -39,13 +43,7 @@ namespace {
 
 constexpr const char* kVersion = "0.1.0";
 
-const core::ChannelSpec& Spec(const char* name) {
-  for (const auto& s : ChannelTable()) {
-    if (s.name == name) return s;
-  }
-  std::fprintf(stderr, "fatal: channel %s missing from the channel table\n", name);
-  std::abort();
-}
+const core::ChannelSpec& Spec(const char* name) { return ChannelSpecOf(name); }
 
 // FNV-1a 64 of a file's bytes, as 16 hex digits ("" when unreadable).
 std::string FileHash(const std::string& path) {
@@ -104,6 +102,9 @@ struct Autopilot::Parts {
   std::unique_ptr<telemetry::LcmSink> sink;
   std::unique_ptr<telemetry::TelemetryTask> telemetry;
   std::unique_ptr<ReplaySource> replay;
+  std::unique_ptr<SensorGraph> sensors;
+  std::vector<const core::ChannelBase*> safety_inputs;
+  core::LatestChannel<autopilot::mega_state_t>* mega_state = nullptr;
   core::LatestChannel<autopilot::drive_command_t>* control_command = nullptr;
   core::LatestChannel<autopilot::safety_status_t>* safety_status = nullptr;
   core::LatestChannel<autopilot::drive_command_t>* drive_command = nullptr;
@@ -125,6 +126,34 @@ struct Autopilot::Parts {
     PublishDrive(d, ctx.now_us);
   }
 
+  // Inputs fresh and valid (their nominal rates from the registry), and the firmware not
+  // holding a latched stop.
+  void SafetyStep(core::TaskContext& ctx) {
+    std::vector<safety::InputHealth> inputs;
+    inputs.reserve(safety_inputs.size());
+    for (const core::ChannelBase* c : safety_inputs) {
+      const core::ChannelCounters k = c->counters();
+      inputs.push_back(
+          {c->name(), c->spec().nominal_rate_hz, k.last_publish_time_us, k.last_valid});
+    }
+    safety::Verdict v = safety::CheckInputs(config.safety, inputs, ctx.now_us);
+    if (mega_state != nullptr) {
+      if (const auto m = mega_state->Latest();
+          m && m->payload.firmware_state == link::kStopLatched) {
+        v.failing.push_back("firmware: stop latched (faults " +
+                            FaultNames(static_cast<std::uint8_t>(m->payload.faults)) + ")");
+        v.allowed = false;
+        if (v.reason.empty()) v.reason = v.failing.back();
+      }
+    }
+    autopilot::safety_status_t out{};
+    out.drive_allowed = v.allowed;
+    out.reason = v.reason;
+    out.num_checks = static_cast<std::int32_t>(v.failing.size());
+    out.failing = std::move(v.failing);
+    safety_status->Publish(ctx.now_us, std::move(out));
+  }
+
   // After the tasks have stopped (the end of --duration): the last command is zero.
   void PublishFinalZero() {
     control::DriveDecision zero;
@@ -140,8 +169,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   auto p = std::make_unique<Parts>();
   p->launch = launch;
 
-  std::vector<core::TaskSpec> table = TaskTable();
-  auto config = LoadAppConfig(launch.config_path, table);
+  auto config = LoadAppConfig(launch.config_path, TaskSpecs());
   if (!config.ok()) return config.status();
   p->config = std::move(config).value();
   if (launch.lcm_url) p->config.sink.lcm_url = *launch.lcm_url;
@@ -191,9 +219,30 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
       Spec(kDriveCommand), telemetry::LcmEncoder<autopilot::drive_command_t>());
   p->telemetry = std::make_unique<telemetry::TelemetryTask>(p->config.telemetry, &reg,
                                                             p->runner.get(), p->sink.get());
+  const bool simulate = launch.mode == Mode::kSim;
+  if (launch.mode != Mode::kReplay) {
+    auto sensors = SensorGraph::Create(simulate, p->config, static_cast<std::uint64_t>(launch.seed),
+                                       *p->clock, &reg, p->drive_command, p->control_command);
+    if (!sensors.ok()) return sensors.status();
+    p->sensors = std::move(sensors).value();
+    for (const auto& note : p->sensors->notes())
+      std::fprintf(stderr, "autopilot: %s\n", note.c_str());
+    for (const std::string& name : p->config.safety.required) {
+      const core::ChannelBase* c = reg.Find(name);
+      if (c == nullptr) {
+        return core::InvalidArgumentError(p->config.path + ": safety.required names channel '" +
+                                          name + "', which does not exist");
+      }
+      p->safety_inputs.push_back(c);
+    }
+    p->mega_state = reg.FindLatest<autopilot::mega_state_t>(kMegaState);
+  }
 
   Parts* parts = p.get();
-  for (core::TaskSpec spec : table) {
+  for (const TaskRow& row : TaskTable()) {
+    if (row.sim_only && !simulate) continue;
+    if (row.device && launch.mode == Mode::kReplay) continue;
+    core::TaskSpec spec = row.spec;
     const TaskOverride& o = parts->config.tasks.at(spec.name);
     spec.priority = o.priority;
     spec.cpu = o.cpu;
@@ -202,9 +251,12 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
       step = [parts](core::TaskContext& ctx) { parts->DriveGateStep(ctx); };
     } else if (spec.name == kTelemetryTask) {
       step = [parts](core::TaskContext& ctx) { parts->telemetry->Step(ctx); };
-    } else {
-      return core::InternalError("task " + spec.name + " has no step in the wiring");
+    } else if (spec.name == kSafetyTask) {
+      step = [parts](core::TaskContext& ctx) { parts->SafetyStep(ctx); };
+    } else if (parts->sensors) {
+      step = parts->sensors->StepFor(spec.name);
     }
+    if (!step) return core::InternalError("task " + spec.name + " has no step in the wiring");
     AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, std::move(step)}));
   }
   if (p->replay) {

@@ -1,18 +1,35 @@
 #include "task_table.hpp"
 
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
 namespace autopilot::app {
 
 using core::PeriodFromRateUs;
 
-const std::vector<core::TaskSpec>& TaskTable() {
-  // Later capabilities add their rows here: drivers, estimation, mapping, planning, control,
-  // safety (see ARCHITECTURE.md). Priorities are SCHED_FIFO on the robot, higher runs first.
-  static const std::vector<core::TaskSpec> table = {
-      //  name            period_us               trigger  budget_us  priority  cpu
-      {kDriveGateTask, PeriodFromRateUs(50.0), "", 1'000, 80, -1},
-      {kTelemetryTask, PeriodFromRateUs(10.0), "", 20'000, 10, -1},
+const std::vector<TaskRow>& TaskTable() {
+  // Within one instant of the virtual clock, higher priorities run first: the simulated devices,
+  // then safety, the link (telemetry in, command out), the gate, the other drivers, telemetry.
+  // Later capabilities add their rows (estimation, mapping, planning, control; ARCHITECTURE.md).
+  static const std::vector<TaskRow> table = {
+      //  name               period_us               trig budget_us prio cpu   sim_only device
+      {{kSimDevicesTask, PeriodFromRateUs(100.0), "", 5'000, 90, -1}, true, true},
+      {{kSafetyTask, PeriodFromRateUs(100.0), "", 500, 88, -1}, false, true},
+      {{kLinkTask, PeriodFromRateUs(100.0), "", 1'000, 85, -1}, false, true},
+      {{kDriveGateTask, PeriodFromRateUs(50.0), "", 1'000, 80, -1}, false, false},
+      {{kLidarTask, PeriodFromRateUs(100.0), "", 2'000, 70, -1}, false, true},
+      {{kGnssTask, PeriodFromRateUs(100.0), "", 1'000, 60, -1}, false, true},
+      {{kSimScriptTask, PeriodFromRateUs(50.0), "", 200, 50, -1}, true, false},
+      {{kTelemetryTask, PeriodFromRateUs(10.0), "", 20'000, 10, -1}, false, false},
   };
   return table;
+}
+
+std::vector<core::TaskSpec> TaskSpecs() {
+  std::vector<core::TaskSpec> out;
+  for (const auto& row : TaskTable()) out.push_back(row.spec);
+  return out;
 }
 
 const core::TaskSpec& ReplayTask() {
@@ -27,8 +44,30 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kControlCommand, "autopilot.drive_command_t", 50.0, true},
       {kSafetyStatus, "autopilot.safety_status_t", 100.0, true},
       {kDriveCommand, "autopilot.drive_command_t", 50.0, true},
+      {kScan, "autopilot.scan_t", 7.0, true},
+      {kGnssFix, "autopilot.gnss_fix_t", 5.0, true},
+      {kImu, "autopilot.imu_t", 100.0, true},
+      {kMegaState, "autopilot.mega_state_t", 100.0, true},
+      {kLidarStats, "autopilot.driver_stats_t", 1.0, true},
+      {kGnssStats, "autopilot.driver_stats_t", 1.0, true},
+      {kLinkStats, "autopilot.driver_stats_t", 1.0, true},
+      {kSimTruth, "autopilot.sim_truth_t", 10.0, true},
+      {kLidarRx, "app.ByteChunk", 0.0, false},
+      {kLidarTx, "app.ByteChunk", 0.0, false},
+      {kGnssRx, "app.ByteChunk", 0.0, false},
+      {kGnssTx, "app.ByteChunk", 0.0, false},
+      {kLinkRx, "app.ByteChunk", 0.0, false},
+      {kLinkTx, "app.ByteChunk", 0.0, false},
   };
   return table;
+}
+
+const core::ChannelSpec& ChannelSpecOf(const char* name) {
+  for (const auto& s : ChannelTable()) {
+    if (s.name == name) return s;
+  }
+  std::fprintf(stderr, "fatal: channel %s missing from the channel table\n", name);
+  std::abort();
 }
 
 }  // namespace autopilot::app

@@ -13,16 +13,46 @@ inline constexpr const char* kControlCommand = "CONTROL_COMMAND";
 inline constexpr const char* kSafetyStatus = "SAFETY_STATUS";
 inline constexpr const char* kDriveCommand = "DRIVE_COMMAND";
 inline constexpr const char* kRunInfo = "RUN_INFO";
+inline constexpr const char* kScan = "SCAN";
+inline constexpr const char* kGnssFix = "GNSS_FIX";
+inline constexpr const char* kImu = "IMU";
+inline constexpr const char* kMegaState = "MEGA_STATE";
+inline constexpr const char* kLidarStats = "LIDAR_STATS";
+inline constexpr const char* kGnssStats = "GNSS_STATS";
+inline constexpr const char* kLinkStats = "LINK_STATS";
+inline constexpr const char* kSimTruth = "SIM_TRUTH";
+// Bytes between the simulated devices and the drivers (sim only, not logged).
+inline constexpr const char* kLidarRx = "LIDAR_RX";
+inline constexpr const char* kLidarTx = "LIDAR_TX";
+inline constexpr const char* kGnssRx = "GNSS_RX";
+inline constexpr const char* kGnssTx = "GNSS_TX";
+inline constexpr const char* kLinkRx = "LINK_RX";
+inline constexpr const char* kLinkTx = "LINK_TX";
 
 // Task names, as the table and the config's [tasks.*] use them.
+inline constexpr const char* kSimDevicesTask = "sim_devices";
+inline constexpr const char* kSafetyTask = "safety_supervisor";
+inline constexpr const char* kLinkTask = "mega_link";
 inline constexpr const char* kDriveGateTask = "drive_gate";
+inline constexpr const char* kLidarTask = "lidar_driver";
+inline constexpr const char* kGnssTask = "gnss_driver";
+inline constexpr const char* kSimScriptTask = "sim_script";
 inline constexpr const char* kTelemetryTask = "telemetry";
 inline constexpr const char* kReplayTask = "replay_source";
 
-const std::vector<core::TaskSpec>& TaskTable();
+// Every row; `sim_only` rows run only in `autopilot sim`; `device` rows need the devices (or
+// their simulation) and do not run in replay.
+struct TaskRow {
+  core::TaskSpec spec;
+  bool sim_only = false;
+  bool device = false;
+};
+const std::vector<TaskRow>& TaskTable();
+std::vector<core::TaskSpec> TaskSpecs();  // all rows, for the config's [tasks.*]
 // The extra row of `autopilot replay`: plays the log in 1 ms steps of the virtual clock.
 const core::TaskSpec& ReplayTask();
 // Channels the app registers (RUNTIME_STATS is the telemetry task's own).
 const std::vector<core::ChannelSpec>& ChannelTable();
+const core::ChannelSpec& ChannelSpecOf(const char* name);
 
 }  // namespace autopilot::app

@@ -18,8 +18,14 @@
 #include <thread>
 
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/gnss_fix_t.hpp"
+#include "autopilot/imu_t.hpp"
+#include "autopilot/mega_state_t.hpp"
 #include "autopilot/run_info_t.hpp"
 #include "autopilot/runtime_stats_t.hpp"
+#include "autopilot/safety_status_t.hpp"
+#include "autopilot/scan_t.hpp"
+#include "autopilot/sim_truth_t.hpp"
 #include "subprocess.hpp"
 
 namespace autopilot {
@@ -156,9 +162,13 @@ TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
   const task_stats_t* telemetry = FindTask(last, "telemetry");
   ASSERT_NE(telemetry, nullptr);
   EXPECT_EQ(telemetry->activations, 50);
-  EXPECT_EQ(log.events.at("DRIVE_COMMAND"), 251);           // and one zero command at the stop
-  for (const auto& d : log.drive) EXPECT_FALSE(d.enabled);  // no vehicle, no controller: zero
-  EXPECT_EQ(log.drive.front().reason, "safety verdict never received");
+  EXPECT_EQ(log.events.at("DRIVE_COMMAND"), 251);  // and one zero command at the stop
+  // Zero until the safety supervisor sees every input, then the scripted test command.
+  EXPECT_EQ(log.drive.front().reason, "safety: SCAN never published");
+  EXPECT_FALSE(log.drive.front().enabled);
+  EXPECT_GT(
+      std::count_if(log.drive.begin(), log.drive.end(), [](const auto& d) { return d.enabled; }),
+      50);
   EXPECT_EQ(log.drive.back().reason, "stopped");
   ASSERT_EQ(log.info.size(), 1u);
   EXPECT_EQ(log.info[0].mode, "sim");
@@ -189,48 +199,94 @@ TEST(AutopilotReplayTest, RefusesToOverwriteTheLogItReplays) {
   EXPECT_EQ(ReadBytes(in), before);
 }
 
-// The decoded log, one line per event: what a reviewer reads when behaviour changes.
+// The decoded log: what a reviewer reads when behaviour changes. One line per event; the 50 and
+// 100 Hz channels every 10th message (by sequence number), the others every message.
 std::string Summarize(const std::string& path) {
   std::ostringstream out;
   lcm::LogFile f(path, "r");
   char line[256];
+  const auto every_tenth = [](std::int64_t seq) { return seq % 10 == 0; };
   while (const lcm::LogEvent* e = f.readNextEvent()) {
-    out << e->timestamp << " " << e->channel;
-    if (e->channel == "DRIVE_COMMAND") {
+    std::ostringstream ev;
+    ev << e->timestamp << " " << e->channel;
+    bool keep = true;
+    if (e->channel == "DRIVE_COMMAND" || e->channel == "CONTROL_COMMAND") {
       drive_command_t d;
       d.decode(e->data, 0, e->datalen);
+      keep = every_tenth(d.header.seq);
       std::snprintf(
           line, sizeof(line), " seq=%lld enabled=%d speed_mps=%.3f steering_rad=%.3f reason=\"%s\"",
           static_cast<long long>(d.header.seq), d.enabled ? 1 : 0, static_cast<double>(d.speed_mps),
           static_cast<double>(d.steering_rad), d.reason.c_str());
-      out << line;
+      ev << line;
     } else if (e->channel == "RUNTIME_STATS") {
       runtime_stats_t st;
       st.decode(e->data, 0, e->datalen);
-      out << " seq=" << st.header.seq << " uptime_us=" << st.uptime_us
-          << " tap_dropped=" << st.log_tap_dropped;
+      ev << " seq=" << st.header.seq << " uptime_us=" << st.uptime_us
+         << " tap_dropped=" << st.log_tap_dropped;
       for (const auto& t : st.tasks) {
-        out << "\n  task " << t.name << " activations=" << t.activations
-            << " overruns=" << t.overruns << " missed=" << t.missed_deadlines
-            << " exec_max_us=" << t.exec_max_us << " late_max_us=" << t.late_max_us;
+        ev << "\n  task " << t.name << " activations=" << t.activations
+           << " overruns=" << t.overruns << " missed=" << t.missed_deadlines;
       }
       for (const auto& c : st.channels) {
-        std::snprintf(line, sizeof(line),
-                      "\n  channel %s published=%lld dropped=%lld rate_hz=%.2f age_us=%lld",
+        std::snprintf(line, sizeof(line), "\n  channel %s published=%lld dropped=%lld rate_hz=%.2f",
                       c.name.c_str(), static_cast<long long>(c.published),
-                      static_cast<long long>(c.dropped), c.rate_hz,
-                      static_cast<long long>(c.age_us));
-        out << line;
+                      static_cast<long long>(c.dropped), c.rate_hz);
+        ev << line;
       }
+    } else if (e->channel == "SCAN") {
+      scan_t sc;
+      sc.decode(e->data, 0, e->datalen);
+      std::snprintf(line, sizeof(line), " seq=%lld samples=%d complete=%d frequency_hz=%.2f",
+                    static_cast<long long>(sc.header.seq), sc.num_samples, sc.complete ? 1 : 0,
+                    static_cast<double>(sc.scan_frequency_hz));
+      ev << line;
+    } else if (e->channel == "GNSS_FIX") {
+      gnss_fix_t g;
+      g.decode(e->data, 0, e->datalen);
+      std::snprintf(line, sizeof(line),
+                    " seq=%lld fix=%d east_m=%.2f north_m=%.2f hdop=%.2f sats=%d",
+                    static_cast<long long>(g.header.seq), g.has_fix ? 1 : 0, g.east_m, g.north_m,
+                    static_cast<double>(g.hdop), g.sats_used);
+      ev << line;
+    } else if (e->channel == "SIM_TRUTH") {
+      sim_truth_t t;
+      t.decode(e->data, 0, e->datalen);
+      std::snprintf(line, sizeof(line),
+                    " x_m=%.3f y_m=%.3f yaw_rad=%.3f speed_mps=%.3f collided=%d", t.x_m, t.y_m,
+                    t.yaw_rad, static_cast<double>(t.speed_mps), t.collided ? 1 : 0);
+      ev << line;
+    } else if (e->channel == "SAFETY_STATUS") {
+      safety_status_t st;
+      st.decode(e->data, 0, e->datalen);
+      keep = every_tenth(st.header.seq);
+      ev << " seq=" << st.header.seq << " allowed=" << (st.drive_allowed ? 1 : 0) << " reason=\""
+         << st.reason << "\"";
+    } else if (e->channel == "IMU") {
+      imu_t m{};
+      m.decode(e->data, 0, e->datalen);
+      keep = every_tenth(m.header.seq);
+      std::snprintf(line, sizeof(line), " seq=%lld accel_z_mps2=%.3f gyro_z_radps=%.4f",
+                    static_cast<long long>(m.header.seq), static_cast<double>(m.accel_mps2[2]),
+                    static_cast<double>(m.gyro_radps[2]));
+      ev << line;
+    } else if (e->channel == "MEGA_STATE") {
+      mega_state_t m{};
+      m.decode(e->data, 0, e->datalen);
+      keep = every_tenth(m.header.seq);
+      std::snprintf(line, sizeof(line), " seq=%lld state=%s duty=%.3f battery_main_v=%.2f",
+                    static_cast<long long>(m.header.seq), m.firmware_state_name.c_str(),
+                    static_cast<double>(m.motor_duty), static_cast<double>(m.battery_main_v));
+      ev << line;
     } else if (e->channel == "RUN_INFO") {
       run_info_t info;
       info.decode(e->data, 0, e->datalen);
-      out << " mode=" << info.mode << " seed=" << info.seed << " config=" << info.config_name
-          << " clock=" << info.clock;
+      ev << " mode=" << info.mode << " seed=" << info.seed << " config=" << info.config_name
+         << " clock=" << info.clock;
     } else {
-      out << " bytes=" << e->datalen;
+      ev << " bytes=" << e->datalen;
     }
-    out << "\n";
+    if (keep) out << ev.str() << "\n";
   }
   return out.str();
 }
@@ -273,6 +329,30 @@ TEST(AutopilotLcmTest, LcmLogplayerReplaysALogToSubscribers) {
   while (std::chrono::steady_clock::now() < until && h.uptimes.size() < 3) lcm.handleTimeout(100);
   player.Wait(5.0);
   EXPECT_EQ(h.uptimes, (std::vector<std::int64_t>{1'000'000, 2'000'000, 3'000'000}));
+}
+
+// The simulator runs the world, the vehicle under the scripted command, every simulated device
+// and every real driver: telemetry shows each sensor channel at its nominal rate.
+TEST(AutopilotSimTest, TelemetryShowsEverySensorChannelAtItsNominalRate) {
+  const std::string path = Temp("rates.lcm");
+  ASSERT_TRUE(SimToLog("6", path));
+  const Log log = ReadLog(path);
+  ASSERT_GE(log.stats.size(), 5u);
+  const runtime_stats_t& s = log.stats[4];  // the window from 4 to 5 s
+  std::map<std::string, channel_stats_t> by_name;
+  for (const auto& c : s.channels) by_name[c.name] = c;
+  const std::vector<std::pair<std::string, double>> nominal = {
+      {"SCAN", 7.0},           {"IMU", 100.0},           {"MEGA_STATE", 100.0},
+      {"GNSS_FIX", 5.0},       {"SIM_TRUTH", 10.0},      {"LIDAR_STATS", 1.0},
+      {"GNSS_STATS", 1.0},     {"LINK_STATS", 1.0},      {"SAFETY_STATUS", 100.0},
+      {"DRIVE_COMMAND", 50.0}, {"CONTROL_COMMAND", 50.0}};
+  for (const auto& [name, rate] : nominal) {
+    ASSERT_EQ(by_name.count(name), 1u) << name;
+    EXPECT_NEAR(by_name[name].rate_hz, rate, rate * 0.15 + 0.01) << name;
+    EXPECT_DOUBLE_EQ(by_name[name].nominal_rate_hz, rate) << name;
+  }
+  EXPECT_EQ(by_name["LIDAR_RX"].dropped, 0);
+  EXPECT_EQ(by_name["LINK_RX"].dropped, 0);
 }
 
 TEST(AutopilotSimTest, TheSeedIsRecorded) {

@@ -1,0 +1,198 @@
+#include "sensor_graph.hpp"
+
+#include "autopilot/drivers/net_source.hpp"
+#include "autopilot/drivers/serial_port.hpp"
+#include "autopilot/sim/simulation.hpp"
+#include "autopilot/sim_truth_t.hpp"
+#include "autopilot/telemetry/lcm_encoder.hpp"
+#include "byte_io.hpp"
+#include "sensor_drivers.hpp"
+#include "task_table.hpp"
+
+namespace autopilot::app {
+
+namespace {
+
+template <class T>
+core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
+  return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
+}
+
+core::FifoChannel<ByteChunk>* Bytes(core::ChannelRegistry* reg, const char* name) {
+  // Deep enough for a second of any device's chunks between two driver steps.
+  return &reg->AddFifo<ByteChunk>(ChannelSpecOf(name), 4096);
+}
+
+}  // namespace
+
+struct SensorGraph::Impl {
+  const core::Clock* clock = nullptr;
+  std::vector<std::string> notes;
+  std::unique_ptr<ByteIo> lidar_io, gnss_io, link_io;
+  std::unique_ptr<LidarDriver> lidar;
+  std::unique_ptr<GnssDriver> gnss;
+  std::unique_ptr<LinkDriver> link;
+  // sim
+  std::unique_ptr<sim::Simulation> simulation;
+  core::FifoChannel<ByteChunk>* lidar_rx = nullptr;
+  core::FifoChannel<ByteChunk>* lidar_tx = nullptr;
+  core::FifoChannel<ByteChunk>* gnss_rx = nullptr;
+  core::FifoChannel<ByteChunk>* link_rx = nullptr;
+  core::FifoChannel<ByteChunk>* link_tx = nullptr;
+  core::LatestChannel<autopilot::sim_truth_t>* truth = nullptr;
+  core::LatestChannel<autopilot::drive_command_t>* control = nullptr;
+  std::vector<ScriptSegment> script;
+  std::int64_t sim_steps = 0;
+
+  void SimStep(core::TaskContext& ctx) {
+    while (auto m = lidar_tx->Pop()) simulation->HostToLidar(m->payload.bytes, m->payload.time_us);
+    while (auto m = link_tx->Pop()) simulation->HostToLink(m->payload.bytes, m->payload.time_us);
+    sim::DeviceBytes out;
+    simulation->Step(ctx.now_us, &out);
+    const auto forward = [](std::vector<sim::BytesAt>& from, core::FifoChannel<ByteChunk>* to) {
+      for (auto& c : from) to->Publish(c.time_us, ByteChunk{c.time_us, std::move(c.bytes)});
+    };
+    forward(out.lidar, lidar_rx);
+    forward(out.gnss, gnss_rx);
+    forward(out.link, link_rx);
+    if (sim_steps++ % 10 == 0) {  // 10 Hz ground truth
+      const sim::VehicleState& v = simulation->vehicle();
+      autopilot::sim_truth_t t{};
+      t.x_m = v.x_m;
+      t.y_m = v.y_m;
+      t.yaw_rad = v.yaw_rad;
+      t.speed_mps = static_cast<float>(v.speed_mps);
+      t.steering_rad = static_cast<float>(v.steering_rad);
+      t.on_drivable = simulation->on_drivable();
+      t.collided = simulation->collision().collided;
+      t.collision_with = simulation->collision().with;
+      t.num_pedestrians = static_cast<std::int32_t>(simulation->world().pedestrians().size());
+      truth->Publish(ctx.now_us, std::move(t));
+    }
+  }
+
+  // The keyboard-free test command: each segment held for its duration, then zero.
+  void ScriptStep(core::TaskContext& ctx) {
+    double t = core::ToSeconds(ctx.now_us);
+    autopilot::drive_command_t c{};
+    for (const ScriptSegment& s : script) {
+      if (t < s.duration_s) {
+        c.enabled = true;
+        c.speed_mps = static_cast<float>(s.speed_mps);
+        c.steering_rad = static_cast<float>(s.steering_rad);
+        break;
+      }
+      t -= s.duration_s;
+    }
+    if (!c.enabled) c.reason = "script finished";
+    control->Publish(ctx.now_us, std::move(c));
+  }
+};
+
+SensorGraph::SensorGraph(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SensorGraph::~SensorGraph() = default;
+const std::vector<std::string>& SensorGraph::notes() const { return impl_->notes; }
+
+core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
+    bool simulate, const AppConfig& config, std::uint64_t seed, const core::Clock& clock,
+    core::ChannelRegistry* registry, core::LatestChannel<autopilot::drive_command_t>* drive,
+    core::LatestChannel<autopilot::drive_command_t>* control) {
+  auto g = std::make_unique<Impl>();
+  g->clock = &clock;
+  g->control = control;
+  auto site = sim::LoadSite(config.site_path);
+  if (!site.ok()) return site.status();
+  const GeoOriginDeg origin{site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m};
+
+  if (simulate) {
+    sim::SimulationOptions so = config.sim;
+    so.seed = seed;
+    auto simulation = sim::Simulation::Create(so);
+    if (!simulation.ok()) return simulation.status();
+    g->simulation = std::move(simulation).value();
+    g->lidar_rx = Bytes(registry, kLidarRx);
+    g->lidar_tx = Bytes(registry, kLidarTx);
+    g->gnss_rx = Bytes(registry, kGnssRx);
+    auto* gnss_tx = Bytes(registry, kGnssTx);
+    g->link_rx = Bytes(registry, kLinkRx);
+    g->link_tx = Bytes(registry, kLinkTx);
+    g->lidar_io = std::make_unique<ChannelByteIo>(g->lidar_rx, g->lidar_tx);
+    g->gnss_io = std::make_unique<ChannelByteIo>(g->gnss_rx, gnss_tx);
+    g->link_io = std::make_unique<ChannelByteIo>(g->link_rx, g->link_tx);
+    g->truth = Logged<autopilot::sim_truth_t>(registry, kSimTruth);
+    g->script = config.script;
+  } else {
+    // The robot's devices. A device missing at start is not fatal: its source keeps retrying,
+    // and the safety supervisor keeps the robot still while its channel is silent.
+    const auto open = [&](std::unique_ptr<drivers::ByteSource> source, auto* typed) {
+      const core::Status s = typed->Open();
+      if (!s.ok()) g->notes.push_back(source->Describe() + ": " + s.message() + " (retrying)");
+      return std::make_unique<SourceByteIo>(std::move(source));
+    };
+    {
+      drivers::SerialPortOptions o;
+      o.path = config.lidar.port;
+      o.baud = config.lidar.baud;
+      o.dtr = drivers::DtrAtOpen::kAssert;  // the X4's adapter powers the motor from DTR
+      auto port = std::make_unique<drivers::SerialPort>(o, clock);
+      auto* raw = port.get();
+      g->lidar_io = open(std::move(port), raw);
+    }
+    {
+      drivers::SerialPortOptions o;
+      o.path = config.link.port;
+      o.baud = config.link.baud;
+      auto port = std::make_unique<drivers::SerialPort>(o, clock);
+      auto* raw = port.get();
+      g->link_io = open(std::move(port), raw);
+    }
+    if (config.gnss.kind == "tcp") {
+      drivers::TcpClientOptions o;
+      o.host = config.gnss.host;
+      o.port = config.gnss.net_port;
+      auto src = std::make_unique<drivers::TcpClientSource>(o, clock);
+      auto* raw = src.get();
+      g->gnss_io = open(std::move(src), raw);
+    } else if (config.gnss.kind == "udp") {
+      drivers::UdpSourceOptions o;
+      o.port = config.gnss.net_port;
+      auto src = std::make_unique<drivers::UdpSource>(o, clock);
+      auto* raw = src.get();
+      g->gnss_io = open(std::move(src), raw);
+    } else {
+      drivers::SerialPortOptions o;
+      o.path = config.gnss.port;
+      o.baud = config.gnss.baud;
+      auto port = std::make_unique<drivers::SerialPort>(o, clock);
+      auto* raw = port.get();
+      g->gnss_io = open(std::move(port), raw);
+    }
+  }
+
+  g->lidar = std::make_unique<LidarDriver>(
+      g->lidar_io.get(), drivers::X4ParserOptions{}, drivers::X4ScanAssemblerOptions{},
+      Logged<autopilot::scan_t>(registry, kScan),
+      Logged<autopilot::driver_stats_t>(registry, kLidarStats));
+  g->gnss = std::make_unique<GnssDriver>(g->gnss_io.get(), drivers::NmeaParserOptions{}, origin,
+                                         Logged<autopilot::gnss_fix_t>(registry, kGnssFix),
+                                         Logged<autopilot::driver_stats_t>(registry, kGnssStats));
+  g->link = std::make_unique<LinkDriver>(g->link_io.get(), drive,
+                                         Logged<autopilot::imu_t>(registry, kImu),
+                                         Logged<autopilot::mega_state_t>(registry, kMegaState),
+                                         Logged<autopilot::driver_stats_t>(registry, kLinkStats));
+  return std::unique_ptr<SensorGraph>(new SensorGraph(std::move(g)));
+}
+
+core::TaskStep SensorGraph::StepFor(const std::string& task) {
+  Impl* g = impl_.get();
+  if (task == kLidarTask) return [g](core::TaskContext& ctx) { g->lidar->Step(ctx); };
+  if (task == kGnssTask) return [g](core::TaskContext& ctx) { g->gnss->Step(ctx); };
+  if (task == kLinkTask) return [g](core::TaskContext& ctx) { g->link->Step(ctx); };
+  if (task == kSimDevicesTask && g->simulation)
+    return [g](core::TaskContext& ctx) { g->SimStep(ctx); };
+  if (task == kSimScriptTask && g->simulation)
+    return [g](core::TaskContext& ctx) { g->ScriptStep(ctx); };
+  return {};
+}
+
+}  // namespace autopilot::app

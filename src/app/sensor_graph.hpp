@@ -1,0 +1,40 @@
+#pragma once
+// The devices side of the task graph: the sensor channels, the driver shells and their byte
+// sources (serial ports and network on the robot; the simulator's devices in `autopilot sim`),
+// the simulator itself, and its scripted test command.
+// Thread-safety: built at start-up; each step is called by its own task.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "app_config.hpp"
+#include "autopilot/core/channel_registry.hpp"
+#include "autopilot/core/status.hpp"
+#include "autopilot/core/task.hpp"
+#include "autopilot/drive_command_t.hpp"
+
+namespace autopilot::app {
+
+class SensorGraph {
+ public:
+  // `simulate`: devices are the simulator's (seeded with `seed`); else the robot's from config.
+  static core::StatusOr<std::unique_ptr<SensorGraph>> Create(
+      bool simulate, const AppConfig& config, std::uint64_t seed, const core::Clock& clock,
+      core::ChannelRegistry* registry, core::LatestChannel<autopilot::drive_command_t>* drive,
+      core::LatestChannel<autopilot::drive_command_t>* control);
+  ~SensorGraph();
+
+  // The step of a task of the table this graph runs, or an empty function.
+  core::TaskStep StepFor(const std::string& task);
+  // Start-up notes for the operator ("lidar /dev/ttyUSB0: not found, retrying every 1 s").
+  const std::vector<std::string>& notes() const;
+
+ private:
+  struct Impl;
+  explicit SensorGraph(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace autopilot::app
