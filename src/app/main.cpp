@@ -5,9 +5,14 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
+#include <iostream>
 #include <string>
 
 #include "autopilot.hpp"
+#include "autopilot/drivers/link_decode.hpp"
+#include "autopilot/drivers/nmea_decode.hpp"
+#include "autopilot/drivers/ydlidar_decode.hpp"
 #include "service.hpp"
 
 #ifndef AUTOPILOT_CONFIG_DIR
@@ -93,6 +98,22 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
 
+  CLI::App* decode = app.add_subcommand(
+      "decode",
+      "Run a raw byte capture through a real driver and print what it decodes (field debugging)");
+  decode->require_subcommand(1);
+  std::string capture;
+  const char* kinds[][2] = {
+      {"nmea", "NMEA 0183 from the GNSS: one JSON line per fix epoch, then counters"},
+      {"ydlidar", "YDLIDAR X4 bytes: one JSON line per scan, then counters"},
+      {"link", "Mega link frames (either direction): one JSON line per frame, then counters"}};
+  std::vector<CLI::App*> decoders;
+  for (const auto& [name, help] : kinds) {
+    CLI::App* d = decode->add_subcommand(name, help);
+    d->add_option("FILE", capture, "Raw capture (\"-\" = standard input)")->required();
+    decoders.push_back(d);
+  }
+
   bool lcm_url_given = false;
   try {
     app.parse(argc, argv);
@@ -101,6 +122,22 @@ int main(int argc, char** argv) {
     }
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  }
+
+  if (decode->parsed()) {
+    std::ifstream file;
+    std::istream* in = &std::cin;
+    if (capture != "-") {
+      file.open(capture, std::ios::binary);
+      if (!file) {
+        std::fprintf(stderr, "autopilot: cannot open capture %s\n", capture.c_str());
+        return 2;
+      }
+      in = &file;
+    }
+    if (decoders[0]->parsed()) return autopilot::drivers::DecodeNmea(*in, std::cout);
+    if (decoders[1]->parsed()) return autopilot::drivers::DecodeYdlidar(*in, std::cout);
+    return autopilot::drivers::DecodeLink(*in, std::cout);
   }
 
   LaunchOptions launch;

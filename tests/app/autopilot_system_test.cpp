@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/drivers/ydlidar_x4_emitter.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
 #include "autopilot/mega_state_t.hpp"
@@ -501,6 +502,64 @@ TEST(AutopilotServiceTest, NotifiesReadyAndFeedsTheWatchdogWhileAlive) {
     return m.find("WATCHDOG=1") != std::string::npos;
   });
   EXPECT_GE(pings, 4) << "1.5 s of run at one ping per 0.2 s";
+}
+
+}  // namespace
+}  // namespace autopilot
+
+namespace autopilot {
+namespace {
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+TEST(AutopilotDecodeTest, NmeaCaptureThroughTheRealDriver) {
+  const auto r =
+      RunProgram({kBin, "decode", "nmea",
+                  std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/gnss_neo_m8n/neo-m8n.log"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto lines = Lines(r.out);
+  ASSERT_EQ(lines.size(), 25u);
+  EXPECT_EQ(lines.back(), "sentences=293 fixes=24 bad_checksum=0 skipped_bytes=162");
+  // The first epoch is a lone GLL (no date yet); the next carries RMC's date.
+  EXPECT_NE(lines[1].find("\"time\":\"2015-03-18T17:19:26.000Z\""), std::string::npos) << lines[1];
+}
+
+TEST(AutopilotDecodeTest, YdlidarCaptureFromTheEmitter) {
+  drivers::X4Emitter emitter;
+  std::vector<drivers::X4Chunk> chunks;
+  emitter.OnHostBytes(drivers::EncodeX4Command(drivers::X4Command::kStartScan), 0, &chunks);
+  emitter.Advance(
+      1'000'000, [](double) { return 2.5; }, &chunks);
+  std::string bytes;
+  for (const auto& c : chunks) bytes.append(c.bytes.begin(), c.bytes.end());
+  bytes.insert(bytes.size() / 2, "garbage in the middle");
+  const std::string path = Temp("x4.bin");
+  std::ofstream(path, std::ios::binary) << bytes;
+  const auto r = RunProgram({kBin, "decode", "ydlidar", path});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto lines = Lines(r.out);
+  ASSERT_GE(lines.size(), 6u);
+  EXPECT_NE(lines[1].find("\"min_range_m\":2.4"), std::string::npos) << lines[1];
+  EXPECT_NE(lines.back().find("resyncs=1"), std::string::npos) << lines.back();
+}
+
+TEST(AutopilotDecodeTest, LinkCaptureAndAMissingFile) {
+  const auto r = RunProgram(
+      {kBin, "decode", "link",
+       std::string(AUTOPILOT_SOURCE_DIR) + "/tests/drivers/link/corpus/telemetry_stream"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto lines = Lines(r.out);
+  ASSERT_EQ(lines.size(), 6u);
+  EXPECT_EQ(lines.back().rfind("frames=5 bad_crc=0", 0), 0u) << lines.back();
+  const auto missing = RunProgram({kBin, "decode", "link", Temp("nope.bin")});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("nope.bin"), std::string::npos);
+  EXPECT_NE(RunProgram({kBin, "decode", "gps", "x"}).exit_code, 0);
 }
 
 }  // namespace
