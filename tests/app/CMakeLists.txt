@@ -18,3 +18,9 @@ target_compile_definitions(autopilot_system_test PRIVATE
   DECODE_CHECK_DIR="${PROJECT_BINARY_DIR}/tools/lcm_decode"
   JAVA_BIN="${Java_JAVA_EXECUTABLE}"
   LCM_LOGPLAYER="${LCM_LOGPLAYER}")
+
+autopilot_add_test(lidar_pty_test
+  SOURCES lidar_pty_test.cpp
+  LABELS unit
+  DEPS autopilot::app)
+target_include_directories(lidar_pty_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
