@@ -564,3 +564,50 @@ TEST(AutopilotDecodeTest, LinkCaptureAndAMissingFile) {
 
 }  // namespace
 }  // namespace autopilot
+
+namespace autopilot {
+namespace {
+
+// Fault injection from the sim config: the lidar goes silent for 2 s. The safety supervisor
+// names it, the drive gate commands zero, and driving resumes when the scans come back.
+TEST(AutopilotFaultTest, SilentLidarStopsTheRobotWithAReadableReason) {
+  std::string config = ReadBytes(kSimConfig);
+  const auto set = [&](const std::string& from, const std::string& to) {
+    const auto at = config.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    config.replace(at, from.size(), to);
+  };
+  set("lidar_silent_from_s = -1.0", "lidar_silent_from_s = 4.0");
+  set("lidar_silent_for_s = 0.0", "lidar_silent_for_s = 2.0");
+  set("settings = \"../maps/campus/site.toml\"",
+      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  const std::string config_path = Temp("silent_lidar.toml");
+  std::ofstream(config_path) << config;
+  const std::string log_path = Temp("silent_lidar.lcm");
+  const auto r = RunProgram({kBin, "sim", "--config", config_path, "--duration", "9", "--speed",
+                             "0", "--log", log_path, "--lcm-url", ""});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  lcm::LogFile f(log_path, "r");
+  bool saw_reason = false;
+  std::int64_t enabled_during = 0;
+  std::int64_t enabled_after = 0;
+  while (const lcm::LogEvent* e = f.readNextEvent()) {
+    if (e->channel == "SAFETY_STATUS") {
+      safety_status_t s{};
+      s.decode(e->data, 0, e->datalen);
+      if (s.reason.rfind("SCAN silent for", 0) == 0) saw_reason = true;
+    } else if (e->channel == "DRIVE_COMMAND") {
+      drive_command_t d{};
+      d.decode(e->data, 0, e->datalen);
+      const double t = core::ToSeconds(d.header.publish_time_us);
+      if (t > 4.6 && t < 6.0 && d.enabled) ++enabled_during;
+      if (t > 6.5 && t < 8.0 && d.enabled) ++enabled_after;
+    }
+  }
+  EXPECT_TRUE(saw_reason);
+  EXPECT_EQ(enabled_during, 0);
+  EXPECT_GT(enabled_after, 10);
+}
+
+}  // namespace
+}  // namespace autopilot
