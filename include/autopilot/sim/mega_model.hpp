@@ -48,6 +48,10 @@ struct MegaModelOptions {
   double battery_internal_ohm = 0.05;
   double idle_current_a = 0.8;   // Jetson and sensors from the main pack
   double motor_current_a = 3.0;  // at full duty
+  // Fault: the IMU's values freeze (the same counts repeated, a stuck sensor) in
+  // [imu_freeze_from_s, imu_freeze_from_s + imu_freeze_for_s) of the model's time; < 0 = never.
+  double imu_freeze_from_s = -1.0;
+  double imu_freeze_for_s = 0.0;
   core::Status Validate() const;
 };
 
@@ -102,6 +106,8 @@ class MegaModel {
   double gyro_bias_dps_[3] = {0, 0, 0};
   double accel_bias_g_[3] = {0, 0, 0};
   double used_mah_ = 0.0;
+  core::TimeUs first_step_us_ = -1;
+  link::Telemetry last_imu_{};  // the counts a frozen IMU repeats
   double last_duty_ = 0.0;
 };
 

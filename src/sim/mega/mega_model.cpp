@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 namespace autopilot::sim {
 
@@ -209,8 +210,20 @@ VehicleCommand MegaModel::Step(core::TimeUs now_us, const VehicleState& truth,
     out.steering_rad = command_.steering_mrad * 1e-3;
   }
   last_duty_ = std::clamp(out.speed_mps / options_.max_speed_mps, -1.0, 1.0);
+  if (first_step_us_ < 0) first_step_us_ = now_us;
   if (now_us >= next_telemetry_us_) {
     link::Telemetry t = Sense(now_us, truth, in, dt_s);
+    const double t_s = core::ToSeconds(now_us - first_step_us_);
+    if (options_.imu_freeze_from_s >= 0 && t_s >= options_.imu_freeze_from_s &&
+        t_s < options_.imu_freeze_from_s + options_.imu_freeze_for_s) {
+      std::copy(std::begin(last_imu_.accel_raw), std::end(last_imu_.accel_raw),
+                std::begin(t.accel_raw));
+      std::copy(std::begin(last_imu_.gyro_raw), std::end(last_imu_.gyro_raw),
+                std::begin(t.gyro_raw));
+      std::copy(std::begin(last_imu_.mag_raw), std::end(last_imu_.mag_raw), std::begin(t.mag_raw));
+    } else {
+      last_imu_ = t;
+    }
     t.state = state_;
     t.faults = faults_;
     t.last_command_seq = last_command_seq_;

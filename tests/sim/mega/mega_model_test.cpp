@@ -152,6 +152,25 @@ TEST(MegaModelTest, IrCurveRoundTripsAndFoldsBackBelowFourCentimetres) {
   EXPECT_NEAR(sum / 200, 200.0, 5.0);
 }
 
+TEST(MegaModelTest, AFrozenImuRepeatsItsCountsForTheWindow) {
+  MegaModelOptions o;
+  o.imu_freeze_from_s = 0.5;
+  o.imu_freeze_for_s = 0.3;
+  Rig r;
+  r.mega = MegaModel(o, 42);
+  std::vector<std::int16_t> gz;
+  for (int i = 0; i < 100; ++i) {
+    r.Step();
+    gz.push_back(r.LastTelemetry().gyro_raw[2]);
+  }
+  // Steps 50..79 repeat step 49's counts exactly; outside the window the noise moves them.
+  for (int i = 50; i < 80; ++i) EXPECT_EQ(gz[static_cast<std::size_t>(i)], gz[49]) << i;
+  int changes = 0;
+  for (int i = 81; i < 100; ++i)
+    changes += gz[static_cast<std::size_t>(i)] != gz[static_cast<std::size_t>(i) - 1];
+  EXPECT_GT(changes, 10);
+}
+
 TEST(MegaModelTest, GarbageFromTheHostIsCountedAndIgnored) {
   Rig r;
   const std::uint8_t junk[] = {0x12, 0x00, 0x55, 0x99, 0x03, 0x00, 0xff, 0x00};
