@@ -15,6 +15,10 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # maps (OSM files) and geodesy
   libosmium2-dev libgeographiclib-dev
+  # the Mega firmware (avr-libc) and its hardware-in-the-loop tests in simavr
+  gcc-avr binutils-avr avr-libc simavr libsimavr-dev libelf-dev
+  # HMAC of authenticated operator commands
+  libssl-dev
   # libFuzzer targets of the parsers
   clang libclang-rt-14-dev
   # strict config (TOML) and the command line
