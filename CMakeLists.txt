@@ -35,6 +35,10 @@ add_subdirectory(src/planning)
 add_subdirectory(src/perception)
 add_subdirectory(src/calibration)
 add_subdirectory(src/app)
+# The Mega firmware (avr-gcc) and its host-built core; guarded while it is being written.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLists.txt)
+  add_subdirectory(firmware)
+endif()
 
 if(AUTOPILOT_BUILD_TESTS)
   add_subdirectory(tests)
