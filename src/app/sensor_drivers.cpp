@@ -9,6 +9,8 @@ namespace autopilot::app {
 
 namespace {
 constexpr float kDegToRad = static_cast<float>(M_PI / 180.0);
+// The X4 line is never quiet this long while scanning (a packet every ~8 ms).
+constexpr core::DurationUs kQuietUs = 50'000;
 // Three periods of the 50 Hz drive gate.
 constexpr core::DurationUs kDriveCommandMaxAgeUs = 60'000;
 }  // namespace
@@ -47,6 +49,11 @@ void LidarDriver::Step(core::TaskContext& ctx) {
   for (const ByteChunk& c : chunks_) {
     parser_.Feed(c.bytes, c.time_us, &packets_);
     last_bytes_us_ = c.time_us;
+  }
+  // A packet held for the next one's timing (see X4PacketParser) is released when the line
+  // goes quiet: the motor stopped, the device was unplugged.
+  if (chunks_.empty() && parser_.buffered_bytes() == 0 && ctx.now_us - last_bytes_us_ > kQuietUs) {
+    parser_.Flush(&packets_);
   }
   for (const auto& p : packets_) assembler_.AddPacket(p, &done_);
   for (const drivers::X4Scan& s : done_) {
