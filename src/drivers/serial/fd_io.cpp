@@ -5,6 +5,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <ctime>
 #include <system_error>
@@ -115,6 +116,26 @@ WriteOutcome WriteUntil(int fd, std::span<const std::uint8_t> data, core::TimeUs
     }
   }
   return out;
+}
+
+bool ReopenDue(const core::Clock& clock, core::TimeUs next_attempt_us, core::TimeUs deadline_us) {
+  const core::DurationUs wait_us = next_attempt_us - clock.NowUs();
+  if (wait_us <= 0) return true;
+  SleepUs(std::min(wait_us, deadline_us - RealNowUs()));
+  return clock.NowUs() >= next_attempt_us;
+}
+
+WriteVerdict JudgeWrite(const WriteOutcome& out, const char* what) {
+  WriteVerdict v;
+  if (out.error != 0) {
+    const IoStatus s = IsGoneError(out.error) ? IoStatus::kClosed : IoStatus::kError;
+    v.result = {out.bytes, s};
+    v.lose_with = s;
+    v.error = std::string(what) + ": " + ErrnoText(out.error);
+    return v;
+  }
+  v.result = {out.bytes, out.timed_out ? IoStatus::kTimeout : IoStatus::kData};
+  return v;
 }
 
 }  // namespace autopilot::drivers::internal

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "autopilot/core/time.hpp"
+#include "autopilot/drivers/byte_source.hpp"
 
 namespace autopilot::drivers::internal {
 
@@ -36,5 +37,18 @@ struct WriteOutcome {
 // send(MSG_NOSIGNAL) when `is_socket` so a closed peer gives EPIPE instead of SIGPIPE.
 WriteOutcome WriteUntil(int fd, std::span<const std::uint8_t> data, core::TimeUs deadline_us,
                         bool is_socket);
+
+// A lost source's wait for its next reopen attempt at `next_attempt_us` (on `clock`, which may
+// be virtual), sleeping at most until `deadline_us` (RealNowUs time). True when it is due now.
+bool ReopenDue(const core::Clock& clock, core::TimeUs next_attempt_us, core::TimeUs deadline_us);
+
+// The IoResult of a write, and the status to lose the source with when it failed (kData and
+// kTimeout: keep it). `what` names the call in the error text ("write", "send").
+struct WriteVerdict {
+  IoResult result;
+  IoStatus lose_with = IoStatus::kData;
+  std::string error;
+};
+WriteVerdict JudgeWrite(const WriteOutcome& out, const char* what);
 
 }  // namespace autopilot::drivers::internal

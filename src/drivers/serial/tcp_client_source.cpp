@@ -159,11 +159,7 @@ IoResult TcpClientSource::ReadSome(std::span<std::uint8_t> buf, core::DurationUs
       internal::RealNowUs() + std::max<core::DurationUs>(timeout_us, 0);
   if (fd_ < 0) {
     if (state() != SourceState::kReopening) return {0, IoStatus::kClosed};
-    const core::DurationUs wait_us = next_attempt_us_ - clock_.NowUs();
-    if (wait_us > 0) {
-      internal::SleepUs(std::min(wait_us, deadline_us - internal::RealNowUs()));
-      if (clock_.NowUs() < next_attempt_us_) return {0, IoStatus::kClosed};
-    }
+    if (!internal::ReopenDue(clock_, next_attempt_us_, deadline_us)) return {0, IoStatus::kClosed};
     if (core::Status started = StartConnect(); !started.ok()) {
       Fail(started.message());
       return {0, IoStatus::kClosed};
@@ -210,12 +206,9 @@ IoResult TcpClientSource::Write(std::span<const std::uint8_t> data, core::Durati
       internal::RealNowUs() + std::max<core::DurationUs>(timeout_us, 0);
   const internal::WriteOutcome out = internal::WriteUntil(fd_, data, deadline_us, true);
   CountOut(out.bytes);
-  if (out.error != 0) {
-    const bool gone = internal::IsGoneError(out.error);
-    Lose(gone ? IoStatus::kClosed : IoStatus::kError, "send: " + ErrnoText(out.error));
-    return {out.bytes, gone ? IoStatus::kClosed : IoStatus::kError};
-  }
-  return {out.bytes, out.timed_out ? IoStatus::kTimeout : IoStatus::kData};
+  const internal::WriteVerdict v = internal::JudgeWrite(out, "send");
+  if (v.lose_with != IoStatus::kData) Lose(v.lose_with, v.error);
+  return v.result;
 }
 
 void TcpClientSource::Close() {

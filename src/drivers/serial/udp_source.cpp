@@ -123,11 +123,7 @@ IoResult UdpSource::ReadSome(std::span<std::uint8_t> buf, core::DurationUs timeo
       internal::RealNowUs() + std::max<core::DurationUs>(timeout_us, 0);
   if (fd_ < 0) {
     if (state() != SourceState::kReopening) return {0, IoStatus::kClosed};
-    const core::DurationUs wait_us = next_attempt_us_ - clock_.NowUs();
-    if (wait_us > 0) {
-      internal::SleepUs(std::min(wait_us, deadline_us - internal::RealNowUs()));
-      if (clock_.NowUs() < next_attempt_us_) return {0, IoStatus::kClosed};
-    }
+    if (!internal::ReopenDue(clock_, next_attempt_us_, deadline_us)) return {0, IoStatus::kClosed};
     if (core::Status bound = TryBind(); !bound.ok()) {
       CountOpenFailure();
       SetLastError(bound.message());
