@@ -80,21 +80,26 @@ int main(int argc, char** argv) {
       "autopilot: campus delivery robot autopilot (one process, fixed-rate tasks, LCM telemetry)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "autopilot 0.1.0");
-  Flags f;
+  // One set of flags per subcommand: CLI11 writes an option's default into its variable when
+  // the option is declared, so shared variables would take the last subcommand's defaults.
+  Flags sim_flags;
+  Flags run_flags;
+  Flags replay_flags;
 
   CLI::App* sim =
       app.add_subcommand("sim", "Run the task graph on the virtual clock in simulation");
-  AddCommon(sim, &f, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
-  sim->add_option("--seed", f.seed, "Seed of every random draw of the simulation")->default_val(1);
+  AddCommon(sim, &sim_flags, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
+  sim->add_option("--seed", sim_flags.seed, "Seed of every random draw of the simulation")
+      ->default_val(1);
 
   CLI::App* run =
       app.add_subcommand("run", "Drive the robot: steady clock, real devices (systemd service)");
-  AddCommon(run, &f, AUTOPILOT_CONFIG_DIR "/robot.toml", false);
+  AddCommon(run, &run_flags, AUTOPILOT_CONFIG_DIR "/robot.toml", false);
 
   CLI::App* replay =
       app.add_subcommand("replay", "Play an LCM log through the pipeline on the virtual clock");
-  AddCommon(replay, &f, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
-  replay->add_option("LOG", f.replay_log, "LCM log to replay")
+  AddCommon(replay, &replay_flags, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
+  replay->add_option("LOG", replay_flags.replay_log, "LCM log to replay")
       ->required()
       ->check(CLI::ExistingFile);
 
@@ -142,6 +147,9 @@ int main(int argc, char** argv) {
 
   LaunchOptions launch;
   launch.mode = sim->parsed() ? Mode::kSim : run->parsed() ? Mode::kRun : Mode::kReplay;
+  Flags& f = launch.mode == Mode::kSim   ? sim_flags
+             : launch.mode == Mode::kRun ? run_flags
+                                         : replay_flags;
   if (launch.mode == Mode::kReplay && replay->count("--speed") == 0)
     f.speed = 0.0;  // replay: fast by default
   launch.config_path = f.config;

@@ -126,26 +126,21 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     // and the safety supervisor keeps the robot still while its channel is silent.
     const auto open = [&](std::unique_ptr<drivers::ByteSource> source, auto* typed) {
       const core::Status s = typed->Open();
-      if (!s.ok()) g->notes.push_back(source->Describe() + ": " + s.message() + " (retrying)");
+      if (!s.ok()) g->notes.push_back(s.message() + " (retrying)");
       return std::make_unique<SourceByteIo>(std::move(source));
     };
-    {
+    const auto serial = [&](const std::string& path, int baud, drivers::DtrAtOpen dtr) {
       drivers::SerialPortOptions o;
-      o.path = config.lidar.port;
-      o.baud = config.lidar.baud;
-      o.dtr = drivers::DtrAtOpen::kAssert;  // the X4's adapter powers the motor from DTR
+      o.path = path;
+      o.baud = baud;
+      o.dtr = dtr;
       auto port = std::make_unique<drivers::SerialPort>(o, clock);
       auto* raw = port.get();
-      g->lidar_io = open(std::move(port), raw);
-    }
-    {
-      drivers::SerialPortOptions o;
-      o.path = config.link.port;
-      o.baud = config.link.baud;
-      auto port = std::make_unique<drivers::SerialPort>(o, clock);
-      auto* raw = port.get();
-      g->link_io = open(std::move(port), raw);
-    }
+      return open(std::move(port), raw);
+    };
+    // The X4's USB adapter powers the lidar's motor from DTR.
+    g->lidar_io = serial(config.lidar.port, config.lidar.baud, drivers::DtrAtOpen::kAssert);
+    g->link_io = serial(config.link.port, config.link.baud, drivers::DtrAtOpen::kUnchanged);
     if (config.gnss.kind == "tcp") {
       drivers::TcpClientOptions o;
       o.host = config.gnss.host;
@@ -160,12 +155,7 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
       auto* raw = src.get();
       g->gnss_io = open(std::move(src), raw);
     } else {
-      drivers::SerialPortOptions o;
-      o.path = config.gnss.port;
-      o.baud = config.gnss.baud;
-      auto port = std::make_unique<drivers::SerialPort>(o, clock);
-      auto* raw = port.get();
-      g->gnss_io = open(std::move(port), raw);
+      g->gnss_io = serial(config.gnss.port, config.gnss.baud, drivers::DtrAtOpen::kUnchanged);
     }
   }
 

@@ -365,7 +365,8 @@ TEST(AutopilotSimTest, TheSeedIsRecorded) {
 }
 
 // SIGINT/SIGTERM: drive output to zero first, then the tasks, then the log; within a second.
-void ExpectOrderlyStop(const std::vector<std::string>& argv, const std::string& log_path, int sig) {
+void ExpectOrderlyStop(const std::vector<std::string>& argv, const std::string& log_path, int sig,
+                       const std::string& config_name) {
   Subprocess p(argv);
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   const auto asked = std::chrono::steady_clock::now();
@@ -379,16 +380,19 @@ void ExpectOrderlyStop(const std::vector<std::string>& argv, const std::string& 
   ASSERT_FALSE(log.drive.empty());
   EXPECT_FALSE(log.drive.back().enabled);
   EXPECT_GE(log.stats.size(), 2u);  // at 1 s and the final one
+  ASSERT_EQ(log.info.size(), 1u);
+  EXPECT_EQ(log.info[0].config_name, config_name);  // each subcommand's own default config
 }
 
 TEST(AutopilotStopTest, SigtermStopsSimInOrderWithinOneSecond) {
   const std::string path = Temp("stop_sim.lcm");
-  ExpectOrderlyStop({kBin, "sim", "--speed", "1", "--log", path, "--lcm-url", ""}, path, SIGTERM);
+  ExpectOrderlyStop({kBin, "sim", "--speed", "1", "--log", path, "--lcm-url", ""}, path, SIGTERM,
+                    "sim.toml");
 }
 
 TEST(AutopilotStopTest, SigintStopsRunInOrderWithinOneSecond) {
   const std::string path = Temp("stop_run.lcm");
-  ExpectOrderlyStop({kBin, "run", "--log", path, "--lcm-url", ""}, path, SIGINT);
+  ExpectOrderlyStop({kBin, "run", "--log", path, "--lcm-url", ""}, path, SIGINT, "robot.toml");
 }
 
 TEST(AutopilotLcmTest, TelemetryReachesASubscriberOnLoopback) {
