@@ -12,5 +12,7 @@ autopilot_lcm_types(autopilot_msgs JAR autopilot_msgs
     imu_t.lcm
     mega_state_t.lcm
     driver_stats_t.lcm
-    sim_truth_t.lcm)
+    sim_truth_t.lcm
+    operator_command_t.lcm
+    estop_t.lcm)
 add_library(autopilot::msgs ALIAS autopilot_msgs)
