@@ -102,6 +102,19 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   c.safety.required = {"SCAN", "IMU", "MEGA_STATE"};
   r.Read("safety.required", &c.safety.required);
   r.Read("safety.stale_after_periods", &c.safety.stale_after_periods, 1.5, 100.0);
+  safety::SupervisorOptions& sv = c.supervisor;
+  sv.inputs = c.safety;
+  r.Read("safety.auto_arm", &sv.auto_arm);
+  bool check_ekf = true;
+  r.Read("safety.check_ekf", &check_ekf);
+  if (!check_ekf) sv.ekf_unhealthy.action = safety::Action::kNone;
+  r.Read("safety.max_speed_mps", &sv.max_speed_mps, 0.01, 10.0);
+  r.Read("safety.creep_speed_mps", &sv.creep_speed_mps, 0.01, 10.0);
+  r.Read("safety.battery_low_v", &sv.battery_low_v, 0.1, 100.0);
+  r.Read("safety.battery_critical_v", &sv.battery_critical_v, 0.1, 100.0);
+  r.Read("safety.gnss_min_sats", &sv.gnss_min_sats, 0, 64);
+  r.Read("safety.gnss_max_hdop", &sv.gnss_max_hdop, 0.1, 100.0);
+  if (const core::Status s = sv.Validate(); !s.ok()) r.AddError("safety", s.message());
   AUTOPILOT_RETURN_IF_ERROR(r.Finish());
   return c;
 }

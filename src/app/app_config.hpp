@@ -9,6 +9,7 @@
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
 #include "autopilot/safety/input_check.hpp"
+#include "autopilot/safety/supervisor.hpp"
 #include "autopilot/sim/simulation.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
@@ -53,6 +54,7 @@ struct AppConfig {
   GnssSourceConfig gnss;
   // both
   safety::InputCheckOptions safety;
+  safety::SupervisorOptions supervisor;
   std::string site_path;  // the site's settings (origin of the ENU frame)
   telemetry::LcmSinkOptions sink;
   telemetry::TelemetryOptions telemetry;

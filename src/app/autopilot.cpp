@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -13,14 +14,14 @@
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/runner.hpp"
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/run_info_t.hpp"
-#include "autopilot/safety/input_check.hpp"
+#include "autopilot/safety/supervisor.hpp"
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
-#include "link_protocol_names.hpp"
 #include "replay_source.hpp"
 #include "sensor_graph.hpp"
 #include "task_table.hpp"
@@ -86,6 +87,7 @@ control::DriveInput FromSafety(const core::MessagePtr<autopilot::safety_status_t
   in.valid = m->header.valid;
   in.publish_time_us = m->header.publish_time_us;
   in.allowed = m->payload.drive_allowed;
+  in.speed_limit_mps = m->payload.speed_limit_mps;
   in.reason = m->payload.reason;
   return in;
 }
@@ -105,6 +107,8 @@ struct Autopilot::Parts {
   std::unique_ptr<SensorGraph> sensors;
   std::vector<const core::ChannelBase*> safety_inputs;
   core::LatestChannel<autopilot::mega_state_t>* mega_state = nullptr;
+  core::LatestChannel<autopilot::gnss_fix_t>* gnss_fix = nullptr;
+  std::optional<safety::Supervisor> supervisor;
   core::LatestChannel<autopilot::drive_command_t>* control_command = nullptr;
   core::LatestChannel<autopilot::safety_status_t>* safety_status = nullptr;
   core::LatestChannel<autopilot::drive_command_t>* drive_command = nullptr;
@@ -126,31 +130,55 @@ struct Autopilot::Parts {
     PublishDrive(d, ctx.now_us);
   }
 
-  // Inputs fresh and valid (their nominal rates from the registry), and the firmware not
-  // holding a latched stop.
+  // The supervisor's inputs, gathered at this one boundary: every required channel's age against
+  // its nominal rate, the firmware (MEGA_STATE), GNSS (GNSS_FIX), the controller's request
+  // (CONTROL_COMMAND) and the runner's liveness.
   void SafetyStep(core::TaskContext& ctx) {
-    std::vector<safety::InputHealth> inputs;
-    inputs.reserve(safety_inputs.size());
+    safety::SupervisorInputs in;
+    in.now_us = ctx.now_us;
+    in.inputs.reserve(safety_inputs.size());
     for (const core::ChannelBase* c : safety_inputs) {
       const core::ChannelCounters k = c->counters();
-      inputs.push_back(
+      in.inputs.push_back(
           {c->name(), c->spec().nominal_rate_hz, k.last_publish_time_us, k.last_valid});
     }
-    safety::Verdict v = safety::CheckInputs(config.safety, inputs, ctx.now_us);
-    if (mega_state != nullptr) {
-      if (const auto m = mega_state->Latest();
-          m && m->payload.firmware_state == link::kStopLatched) {
-        v.failing.push_back("firmware: stop latched (faults " +
-                            FaultNames(static_cast<std::uint8_t>(m->payload.faults)) + ")");
-        v.allowed = false;
-        if (v.reason.empty()) v.reason = v.failing.back();
-      }
+    if (const auto m = mega_state ? mega_state->Latest() : nullptr) {
+      in.firmware.state = m->payload.firmware_state;
+      in.firmware.faults = static_cast<std::uint8_t>(m->payload.faults);
+      in.firmware.hello_received = m->payload.hello_received;
+      in.firmware.protocol_version = m->payload.protocol_version;
+      std::sscanf(m->payload.firmware_version.c_str(), "%d.%d.%d", &in.firmware.version_major,
+                  &in.firmware.version_minor, &in.firmware.version_patch);
+      in.battery_main_v = m->payload.battery_main_v;
     }
+    if (const auto g = gnss_fix ? gnss_fix->Latest() : nullptr) {
+      in.gnss.fix_quality = g->payload.has_fix ? g->payload.quality : 0;
+      in.gnss.sats_used = g->payload.sats_used;
+      in.gnss.hdop = g->payload.hdop;
+    }
+    if (const auto c = control_command->Latest(); c && c->payload.enabled) {
+      in.commanded_speed_mps = c->payload.speed_mps;
+    }
+    // The runner names the first task that stopped: "task lidar_driver has not completed ...".
+    if (const core::Status alive = runner->CheckAlive();
+        !alive.ok() && alive.code() == core::StatusCode::kUnavailable) {
+      const std::string& m = alive.message();
+      const std::size_t a = m.find(' ') + 1;
+      in.stopped_tasks.push_back(m.substr(a, m.find(' ', a) - a));
+    }
+    const safety::SupervisorVerdict v = supervisor->Step(in);
     autopilot::safety_status_t out{};
-    out.drive_allowed = v.allowed;
+    out.drive_allowed = v.drive_allowed;
+    out.action = safety::ActionName(v.action);
+    out.speed_limit_mps = static_cast<float>(v.speed_limit_mps);
+    out.armed = v.armed;
+    out.ready = v.ready;
+    out.clear_firmware_latch = v.clear_firmware_latch;
+    out.readiness = v.readiness;
+    out.num_readiness = static_cast<std::int32_t>(out.readiness.size());
     out.reason = v.reason;
-    out.num_checks = static_cast<std::int32_t>(v.failing.size());
-    out.failing = std::move(v.failing);
+    out.failing = v.reasons;
+    out.num_checks = static_cast<std::int32_t>(out.failing.size());
     safety_status->Publish(ctx.now_us, std::move(out));
   }
 
@@ -221,8 +249,9 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
                                                             p->runner.get(), p->sink.get());
   const bool simulate = launch.mode == Mode::kSim;
   if (launch.mode != Mode::kReplay) {
-    auto sensors = SensorGraph::Create(simulate, p->config, static_cast<std::uint64_t>(launch.seed),
-                                       *p->clock, &reg, p->drive_command, p->control_command);
+    auto sensors =
+        SensorGraph::Create(simulate, p->config, static_cast<std::uint64_t>(launch.seed), *p->clock,
+                            &reg, p->drive_command, p->control_command, p->safety_status);
     if (!sensors.ok()) return sensors.status();
     p->sensors = std::move(sensors).value();
     for (const auto& note : p->sensors->notes())
@@ -236,6 +265,11 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
       p->safety_inputs.push_back(c);
     }
     p->mega_state = reg.FindLatest<autopilot::mega_state_t>(kMegaState);
+    p->gnss_fix = reg.FindLatest<autopilot::gnss_fix_t>(kGnssFix);
+    auto supervisor = safety::Supervisor::Create(p->config.supervisor);
+    if (!supervisor.ok())
+      return core::InvalidArgumentError(p->config.path + ": " + supervisor.status().message());
+    p->supervisor.emplace(std::move(supervisor).value());
   }
 
   Parts* parts = p.get();

@@ -141,10 +141,11 @@ void GnssDriver::Step(core::TaskContext& ctx) {
 }
 
 LinkDriver::LinkDriver(ByteIo* io, core::LatestChannel<autopilot::drive_command_t>* drive,
+                       const core::LatestChannel<autopilot::safety_status_t>* safety,
                        core::LatestChannel<autopilot::imu_t>* imu,
                        core::LatestChannel<autopilot::mega_state_t>* state,
                        core::LatestChannel<autopilot::driver_stats_t>* stats)
-    : io_(io), drive_(drive), imu_(imu), state_(state), stats_("link", stats) {}
+    : io_(io), drive_(drive), safety_(safety), imu_(imu), state_(state), stats_("link", stats) {}
 
 void LinkDriver::Step(core::TaskContext& ctx) {
   chunks_.clear();
@@ -152,6 +153,7 @@ void LinkDriver::Step(core::TaskContext& ctx) {
   messages_.clear();
   for (const ByteChunk& c : chunks_) decoder_.Feed(c.bytes, c.time_us, &messages_);
   for (const drivers::LinkMessage& m : messages_) {
+    if (const auto* h = std::get_if<link::Hello>(&m.payload)) hello_ = *h;
     const auto* t = std::get_if<link::Telemetry>(&m.payload);
     if (t == nullptr) continue;
     autopilot::imu_t imu{};
@@ -178,6 +180,14 @@ void LinkDriver::Step(core::TaskContext& ctx) {
     s.loop_time_max_us = t->loop_time_max_us;
     s.rx_bad_frames = t->rx_bad_frames;
     s.last_command_seq = t->last_command_seq;
+    s.hello_received = hello_.has_value();
+    s.protocol_version = hello_ ? static_cast<std::int8_t>(hello_->protocol_version) : -1;
+    if (hello_) {
+      s.firmware_version = std::to_string(hello_->firmware_major) + "." +
+                           std::to_string(hello_->firmware_minor) + "." +
+                           std::to_string(hello_->firmware_patch);
+      s.reset_cause = static_cast<std::int8_t>(hello_->reset_cause);
+    }
     state_->Publish(m.receive_time_us, std::move(s));
   }
   // The command out: the gate's latest while it is fresh, else zero and disarm. A stalled gate
@@ -188,6 +198,12 @@ void LinkDriver::Step(core::TaskContext& ctx) {
     cmd.speed_mmps = static_cast<std::int16_t>(std::lround(d->payload.speed_mps * 1000.0f));
     cmd.steering_mrad = static_cast<std::int16_t>(std::lround(d->payload.steering_rad * 1000.0f));
     cmd.flags = link::kDriveArm;
+  }
+  // The supervisor asks once per verdict to clear a latched stop (its condition is gone).
+  if (const auto v = safety_ ? safety_->Latest() : nullptr;
+      v && v->payload.clear_firmware_latch && v->header.seq != last_clear_seq_) {
+    last_clear_seq_ = v->header.seq;
+    io_->Write(drivers::EncodeLinkFrame(link::ClearLatch{0xff}, tx_seq_++), ctx.now_us);
   }
   io_->Write(drivers::EncodeLinkFrame(cmd, tx_seq_++), ctx.now_us);
   const auto& k = decoder_.counters();

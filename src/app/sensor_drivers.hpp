@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "byte_io.hpp"
 
@@ -89,6 +91,7 @@ class GnssDriver {
 class LinkDriver {
  public:
   LinkDriver(ByteIo* io, core::LatestChannel<autopilot::drive_command_t>* drive,
+             const core::LatestChannel<autopilot::safety_status_t>* safety,
              core::LatestChannel<autopilot::imu_t>* imu,
              core::LatestChannel<autopilot::mega_state_t>* state,
              core::LatestChannel<autopilot::driver_stats_t>* stats);
@@ -100,6 +103,9 @@ class LinkDriver {
   ByteIo* io_;
   drivers::LinkDecoder decoder_;
   core::LatestChannel<autopilot::drive_command_t>* drive_;
+  const core::LatestChannel<autopilot::safety_status_t>* safety_;
+  std::int64_t last_clear_seq_ = -1;  // the safety verdict whose latch clear was sent
+  std::optional<link::Hello> hello_;
   core::LatestChannel<autopilot::imu_t>* imu_;
   core::LatestChannel<autopilot::mega_state_t>* state_;
   StatsPublisher stats_;

@@ -96,7 +96,8 @@ const std::vector<std::string>& SensorGraph::notes() const { return impl_->notes
 core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     bool simulate, const AppConfig& config, std::uint64_t seed, const core::Clock& clock,
     core::ChannelRegistry* registry, core::LatestChannel<autopilot::drive_command_t>* drive,
-    core::LatestChannel<autopilot::drive_command_t>* control) {
+    core::LatestChannel<autopilot::drive_command_t>* control,
+    const core::LatestChannel<autopilot::safety_status_t>* safety) {
   auto g = std::make_unique<Impl>();
   g->clock = &clock;
   g->control = control;
@@ -166,7 +167,7 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
   g->gnss = std::make_unique<GnssDriver>(g->gnss_io.get(), drivers::NmeaParserOptions{}, origin,
                                          Logged<autopilot::gnss_fix_t>(registry, kGnssFix),
                                          Logged<autopilot::driver_stats_t>(registry, kGnssStats));
-  g->link = std::make_unique<LinkDriver>(g->link_io.get(), drive,
+  g->link = std::make_unique<LinkDriver>(g->link_io.get(), drive, safety,
                                          Logged<autopilot::imu_t>(registry, kImu),
                                          Logged<autopilot::mega_state_t>(registry, kMegaState),
                                          Logged<autopilot::driver_stats_t>(registry, kLinkStats));

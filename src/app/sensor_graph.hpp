@@ -14,6 +14,7 @@
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/safety_status_t.hpp"
 
 namespace autopilot::app {
 
@@ -23,7 +24,8 @@ class SensorGraph {
   static core::StatusOr<std::unique_ptr<SensorGraph>> Create(
       bool simulate, const AppConfig& config, std::uint64_t seed, const core::Clock& clock,
       core::ChannelRegistry* registry, core::LatestChannel<autopilot::drive_command_t>* drive,
-      core::LatestChannel<autopilot::drive_command_t>* control);
+      core::LatestChannel<autopilot::drive_command_t>* control,
+      const core::LatestChannel<autopilot::safety_status_t>* safety);
   ~SensorGraph();
 
   // The step of a task of the table this graph runs, or an empty function.

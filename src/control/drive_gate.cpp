@@ -62,7 +62,8 @@ DriveDecision Decide(const DriveGateOptions& options, const DriveInput& command,
     d.reason = "control command not finite";
     return d;
   }
-  const auto max_speed = static_cast<float>(options.max_speed_mps);
+  auto max_speed = static_cast<float>(options.max_speed_mps);
+  if (safety.speed_limit_mps >= 0.0f) max_speed = std::min(max_speed, safety.speed_limit_mps);
   const auto max_steer = static_cast<float>(options.max_steering_rad);
   d.enabled = true;
   d.speed_mps = std::clamp(command.speed_mps, -max_speed, max_speed);

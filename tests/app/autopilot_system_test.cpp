@@ -165,7 +165,7 @@ TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
   EXPECT_EQ(telemetry->activations, 50);
   EXPECT_EQ(log.events.at("DRIVE_COMMAND"), 251);  // and one zero command at the stop
   // Zero until the safety supervisor sees every input, then the scripted test command.
-  EXPECT_EQ(log.drive.front().reason, "safety: SCAN never published");
+  EXPECT_EQ(log.drive.front().reason, "safety: firmware version unknown: no Hello from the firmware");
   EXPECT_FALSE(log.drive.front().enabled);
   EXPECT_GT(
       std::count_if(log.drive.begin(), log.drive.end(), [](const auto& d) { return d.enabled; }),
@@ -599,7 +599,7 @@ TEST(AutopilotFaultTest, SilentLidarStopsTheRobotWithAReadableReason) {
     if (e->channel == "SAFETY_STATUS") {
       safety_status_t s{};
       s.decode(e->data, 0, e->datalen);
-      if (s.reason.rfind("SCAN silent for", 0) == 0) saw_reason = true;
+      if (s.reason.rfind("lidar lost: SCAN silent for", 0) == 0) saw_reason = true;
     } else if (e->channel == "DRIVE_COMMAND") {
       drive_command_t d{};
       d.decode(e->data, 0, e->datalen);

@@ -64,6 +64,15 @@ TEST(DriveGateTest, CommandsZeroAndSaysWhy) {
   }
 }
 
+TEST(DriveGateTest, ClampsToTheSupervisorsSpeedLimit) {
+  DriveInput creep = Fresh(1'000'000, true);
+  creep.speed_limit_mps = 0.3f;
+  const DriveDecision d =
+      Decide(DriveGateOptions{}, Fresh(1'000'000, true, -1.0f), creep, 1'000'000, false);
+  EXPECT_TRUE(d.enabled);
+  EXPECT_FLOAT_EQ(d.speed_mps, -0.3f);
+}
+
 TEST(DriveGateTest, OptionsValidate) {
   DriveGateOptions o;
   EXPECT_TRUE(o.Validate().ok());

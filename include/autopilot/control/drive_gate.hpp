@@ -29,6 +29,7 @@ struct DriveInput {
   bool allowed = false;
   float speed_mps = 0.0f;
   float steering_rad = 0.0f;
+  float speed_limit_mps = -1.0f;  // safety verdict: the supervisor's limit; < 0 = none
   std::string reason;
 };
 
