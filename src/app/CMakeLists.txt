@@ -3,6 +3,7 @@ autopilot_add_module(app
     app_config.cpp
     autopilot.cpp
     byte_io.cpp
+    operator_input.cpp
     replay_source.cpp
     sensor_drivers.cpp
     sensor_graph.cpp

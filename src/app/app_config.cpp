@@ -102,6 +102,8 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   c.safety.required = {"SCAN", "IMU", "MEGA_STATE"};
   r.Read("safety.required", &c.safety.required);
   r.Read("safety.stale_after_periods", &c.safety.stale_after_periods, 1.5, 100.0);
+  r.Read("safety.operator_key_file", &c.operator_key_file);
+  c.operator_key_file = resolve(c.operator_key_file);
   safety::SupervisorOptions& sv = c.supervisor;
   sv.inputs = c.safety;
   r.Read("safety.auto_arm", &sv.auto_arm);

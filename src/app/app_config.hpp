@@ -55,7 +55,8 @@ struct AppConfig {
   // both
   safety::InputCheckOptions safety;
   safety::SupervisorOptions supervisor;
-  std::string site_path;  // the site's settings (origin of the ENU frame)
+  std::string operator_key_file;  // HMAC key of operator commands; "" = none accepted
+  std::string site_path;          // the site's settings (origin of the ENU frame)
   telemetry::LcmSinkOptions sink;
   telemetry::TelemetryOptions telemetry;
   control::DriveGateOptions drive_gate;

@@ -17,11 +17,13 @@
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/run_info_t.hpp"
+#include "autopilot/safety/operator_commands.hpp"
 #include "autopilot/safety/supervisor.hpp"
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
+#include "operator_input.hpp"
 #include "replay_source.hpp"
 #include "sensor_graph.hpp"
 #include "task_table.hpp"
@@ -109,6 +111,46 @@ struct Autopilot::Parts {
   core::LatestChannel<autopilot::mega_state_t>* mega_state = nullptr;
   core::LatestChannel<autopilot::gnss_fix_t>* gnss_fix = nullptr;
   std::optional<safety::Supervisor> supervisor;
+  core::FifoChannel<autopilot::estop_t>* estops = nullptr;
+  core::FifoChannel<autopilot::operator_command_t>* commands = nullptr;
+  std::unique_ptr<OperatorInput> operator_input;
+  std::optional<safety::CommandAuthenticator> authenticator;
+  safety::EstopLatch estop;
+  std::int64_t commands_accepted = 0;
+  std::int64_t commands_rejected = 0;
+  std::string last_command_result;
+
+  // The operator's e-stop (always honoured) and commands (honoured when authenticated).
+  safety::OperatorRequests TakeOperatorInput() {
+    safety::OperatorRequests requests;
+    while (const auto e = estops->Pop()) estop.Apply(e->payload.engage, e->payload.source);
+    while (const auto c = commands->Pop()) {
+      const auto& m = c->payload;
+      if (!authenticator) {
+        ++commands_rejected;
+        last_command_result = "rejected: no operator key configured (safety.operator_key_file)";
+        continue;
+      }
+      // The signature's time window is on the wall clock, read here in the shell.
+      const auto wall_us = std::chrono::duration_cast<std::chrono::microseconds>(
+                               std::chrono::system_clock::now().time_since_epoch())
+                               .count();
+      const safety::CommandDecision d =
+          authenticator->Check({m.command, m.argument, m.counter, m.time_us, m.hmac}, wall_us);
+      if (!d.accepted) {
+        ++commands_rejected;
+        last_command_result = "rejected: " + d.reason;
+        continue;
+      }
+      ++commands_accepted;
+      last_command_result = std::string(safety::CommandKindName(d.kind)) + " accepted";
+      requests.arm |= d.kind == safety::CommandKind::kArm;
+      requests.disarm |= d.kind == safety::CommandKind::kDisarm;
+      requests.resume |= d.kind == safety::CommandKind::kResume;
+      // goal and calibrate reach the mission and calibration layers (issues 6 and 8).
+    }
+    return requests;
+  }
   core::LatestChannel<autopilot::drive_command_t>* control_command = nullptr;
   core::LatestChannel<autopilot::safety_status_t>* safety_status = nullptr;
   core::LatestChannel<autopilot::drive_command_t>* drive_command = nullptr;
@@ -136,6 +178,9 @@ struct Autopilot::Parts {
   void SafetyStep(core::TaskContext& ctx) {
     safety::SupervisorInputs in;
     in.now_us = ctx.now_us;
+    in.requests = TakeOperatorInput();
+    in.estop_engaged = estop.engaged();
+    in.estop_source = estop.source();
     in.inputs.reserve(safety_inputs.size());
     for (const core::ChannelBase* c : safety_inputs) {
       const core::ChannelCounters k = c->counters();
@@ -174,6 +219,9 @@ struct Autopilot::Parts {
     out.armed = v.armed;
     out.ready = v.ready;
     out.clear_firmware_latch = v.clear_firmware_latch;
+    out.commands_accepted = commands_accepted;
+    out.commands_rejected = commands_rejected;
+    out.last_command_result = last_command_result;
     out.readiness = v.readiness;
     out.num_readiness = static_cast<std::int32_t>(out.readiness.size());
     out.reason = v.reason;
@@ -270,6 +318,25 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     if (!supervisor.ok())
       return core::InvalidArgumentError(p->config.path + ": " + supervisor.status().message());
     p->supervisor.emplace(std::move(supervisor).value());
+    p->estops = &reg.AddFifo<autopilot::estop_t>(Spec(kEstopReceived), 64,
+                                                 telemetry::LcmEncoder<autopilot::estop_t>());
+    p->commands = &reg.AddFifo<autopilot::operator_command_t>(
+        Spec(kOperatorCommandReceived), 64, telemetry::LcmEncoder<autopilot::operator_command_t>());
+    if (!p->config.operator_key_file.empty()) {
+      auto key = safety::HmacKey::LoadFile(p->config.operator_key_file);
+      if (!key.ok()) {
+        return core::InvalidArgumentError(p->config.path +
+                                          ": safety.operator_key_file: " + key.status().message());
+      }
+      auto auth = safety::CommandAuthenticator::Create({}, std::move(key).value());
+      if (!auth.ok()) return auth.status();
+      p->authenticator.emplace(std::move(auth).value());
+    }
+    if (!p->config.sink.lcm_url.empty()) {
+      auto input = OperatorInput::Start(p->config.sink.lcm_url, *p->clock, p->estops, p->commands);
+      if (!input.ok()) return input.status();
+      p->operator_input = std::move(input).value();
+    }
   }
 
   Parts* parts = p.get();

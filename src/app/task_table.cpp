@@ -52,6 +52,8 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kGnssStats, "autopilot.driver_stats_t", 1.0, true},
       {kLinkStats, "autopilot.driver_stats_t", 1.0, true},
       {kSimTruth, "autopilot.sim_truth_t", 10.0, true},
+      {kEstopReceived, "autopilot.estop_t", 0.0, true},
+      {kOperatorCommandReceived, "autopilot.operator_command_t", 0.0, true},
       {kLidarRx, "app.ByteChunk", 0.0, false},
       {kLidarTx, "app.ByteChunk", 0.0, false},
       {kGnssRx, "app.ByteChunk", 0.0, false},

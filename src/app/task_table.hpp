@@ -21,6 +21,12 @@ inline constexpr const char* kLidarStats = "LIDAR_STATS";
 inline constexpr const char* kGnssStats = "GNSS_STATS";
 inline constexpr const char* kLinkStats = "LINK_STATS";
 inline constexpr const char* kSimTruth = "SIM_TRUTH";
+// The operator's e-stop and commands: the LCM channels the robot listens on, and the channels of
+// what it received (logged under their own names, so the robot never hears its own log echo).
+inline constexpr const char* kEstop = "ESTOP";
+inline constexpr const char* kOperatorCommand = "OPERATOR_COMMAND";
+inline constexpr const char* kEstopReceived = "ESTOP_RECEIVED";
+inline constexpr const char* kOperatorCommandReceived = "OPERATOR_COMMAND_RECEIVED";
 // Bytes between the simulated devices and the drivers (sim only, not logged).
 inline constexpr const char* kLidarRx = "LIDAR_RX";
 inline constexpr const char* kLidarTx = "LIDAR_TX";

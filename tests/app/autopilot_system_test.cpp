@@ -19,9 +19,11 @@
 
 #include "autopilot/drive_command_t.hpp"
 #include "autopilot/drivers/ydlidar_x4_emitter.hpp"
+#include "autopilot/estop_t.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/operator_command_t.hpp"
 #include "autopilot/run_info_t.hpp"
 #include "autopilot/runtime_stats_t.hpp"
 #include "autopilot/safety_status_t.hpp"
@@ -165,7 +167,8 @@ TEST(AutopilotSimTest, SameSeedGivesByteIdenticalLogWithTaskStatistics) {
   EXPECT_EQ(telemetry->activations, 50);
   EXPECT_EQ(log.events.at("DRIVE_COMMAND"), 251);  // and one zero command at the stop
   // Zero until the safety supervisor sees every input, then the scripted test command.
-  EXPECT_EQ(log.drive.front().reason, "safety: firmware version unknown: no Hello from the firmware");
+  EXPECT_EQ(log.drive.front().reason,
+            "safety: firmware version unknown: no Hello from the firmware");
   EXPECT_FALSE(log.drive.front().enabled);
   EXPECT_GT(
       std::count_if(log.drive.begin(), log.drive.end(), [](const auto& d) { return d.enabled; }),
@@ -611,6 +614,60 @@ TEST(AutopilotFaultTest, SilentLidarStopsTheRobotWithAReadableReason) {
   EXPECT_TRUE(saw_reason);
   EXPECT_EQ(enabled_during, 0);
   EXPECT_GT(enabled_after, 10);
+}
+
+}  // namespace
+}  // namespace autopilot
+
+namespace autopilot {
+namespace {
+
+// The operator's e-stop over LCM is honoured without authentication; a command without a valid
+// HMAC is rejected and counted.
+TEST(AutopilotOperatorTest, EstopOverLcmStopsTheRobotAndUnsignedCommandsAreRejected) {
+  const std::string url = "udpm://239.255.76.97:7697?ttl=0";
+  const std::string log_path = Temp("estop.lcm");
+  Subprocess p(
+      {kBin, "sim", "--speed", "1", "--duration", "6", "--lcm-url", url, "--log", log_path});
+  lcm::LCM lcm(url);
+  ASSERT_TRUE(lcm.good());
+  std::this_thread::sleep_for(std::chrono::milliseconds(4500));  // armed and driving by now
+  operator_command_t unsigned_arm{};
+  unsigned_arm.command = "arm";
+  unsigned_arm.counter = 1;
+  lcm.publish("OPERATOR_COMMAND", &unsigned_arm);
+  estop_t stop{};
+  stop.engage = true;
+  stop.source = "test pendant";
+  lcm.publish("ESTOP", &stop);
+  ASSERT_EQ(p.Wait(10.0).exit_code, 0);
+
+  lcm::LogFile f(log_path, "r");
+  std::int64_t estop_at = -1;
+  bool drove_before = false;
+  std::int64_t enabled_after = 0;
+  std::int64_t rejected = 0;
+  std::string last_result;
+  while (const lcm::LogEvent* e = f.readNextEvent()) {
+    if (e->channel == "SAFETY_STATUS") {
+      safety_status_t s{};
+      s.decode(e->data, 0, e->datalen);
+      if (estop_at < 0 && s.reason == "e-stop engaged by test pendant")
+        estop_at = s.header.publish_time_us;
+      rejected = s.commands_rejected;
+      last_result = s.last_command_result;
+    } else if (e->channel == "DRIVE_COMMAND") {
+      drive_command_t d{};
+      d.decode(e->data, 0, e->datalen);
+      if (estop_at < 0 && d.enabled) drove_before = true;
+      if (estop_at >= 0 && d.header.publish_time_us > estop_at && d.enabled) ++enabled_after;
+    }
+  }
+  EXPECT_TRUE(drove_before);
+  ASSERT_GE(estop_at, 0) << "the e-stop never showed in SAFETY_STATUS";
+  EXPECT_EQ(enabled_after, 0);
+  EXPECT_EQ(rejected, 1);
+  EXPECT_EQ(last_result, "rejected: no operator key configured (safety.operator_key_file)");
 }
 
 }  // namespace

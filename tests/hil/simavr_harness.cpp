@@ -13,6 +13,7 @@ extern "C" {
 #include <sim_avr.h>
 #include <sim_cycle_timers.h>
 #include <sim_elf.h>
+#include <sim_io.h>
 #include <sim_irq.h>
 }
 
@@ -28,6 +29,8 @@ constexpr std::uint16_t kTccr4b = 0xA1;
 constexpr std::uint16_t kIcr4l = 0xA6;
 constexpr std::uint16_t kOcr4al = 0xA8;
 constexpr std::uint16_t kTwsr = 0xB9;
+constexpr std::uint16_t kTwcr = 0xBC;
+constexpr std::uint8_t kTwint = 1 << 7;
 constexpr std::uint16_t kUcsr0b = 0xC1;
 constexpr std::uint8_t kRxen = 1 << 4;
 constexpr std::uint8_t kPorf = 1 << 0;
@@ -156,6 +159,8 @@ core::Status SimavrHarness::Load() {
                           this);
   avr_irq_register_notify(avr_io_getirq(avr_, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_STATUS), OnTwiStatus,
                           this);
+  // Registered after the TWI's own TWCR handler, so it runs after it (libsimavr chains them).
+  avr_register_io_write(avr_, kTwcr, OnTwcrWrite, this);
   ConfigurePeripherals();
   avr_->data[kMcusr] = kPorf;
   SampleMotor();
@@ -471,6 +476,15 @@ void SimavrHarness::OnTwiStatus(avr_irq_t* /*irq*/, std::uint32_t value, void* p
     self->avr_->data[kTwsr] = static_cast<std::uint8_t>((self->avr_->data[kTwsr] & 0x07) | fixed);
     ++self->counters_.twi_status_fixes;
   }
+}
+
+void SimavrHarness::OnTwcrWrite(avr_t* avr, std::uint16_t /*addr*/, std::uint8_t value,
+                                void* param) {
+  // Data sheet: writing TWINT = 1 clears it, and the unit sets it again when the next status is
+  // in TWSR. libsimavr 1.6 leaves it set, so a master polling TWINT reads the previous status.
+  if ((value & kTwint) == 0 || (avr->data[kTwcr] & kTwint) == 0) return;
+  avr->data[kTwcr] = static_cast<std::uint8_t>(avr->data[kTwcr] & ~kTwint);
+  ++static_cast<SimavrHarness*>(param)->counters_.twi_twint_clears;
 }
 
 void SimavrHarness::OnTwi(avr_irq_t* /*irq*/, std::uint32_t value, void* param) {

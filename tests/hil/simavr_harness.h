@@ -75,6 +75,7 @@ struct HarnessCounters {
   std::int64_t servo_reply_bytes_lost = 0;  // the firmware still had PG5 high
   std::int64_t twi_unknown_address = 0;
   std::int64_t twi_status_fixes = 0;  // libsimavr 1.6's SLA+W status corrected
+  std::int64_t twi_twint_clears = 0;  // libsimavr 1.6's TWINT cleared on a write of one
   std::int64_t resets = 0;            // external resets by the harness
 };
 
@@ -139,6 +140,7 @@ class SimavrHarness {
   static void OnServoByte(avr_irq_t* irq, std::uint32_t value, void* param);
   static void OnTwi(avr_irq_t* irq, std::uint32_t value, void* param);
   static void OnTwiStatus(avr_irq_t* irq, std::uint32_t value, void* param);
+  static void OnTwcrWrite(avr_t* avr, std::uint16_t addr, std::uint8_t value, void* param);
   static std::uint64_t OnEventTimer(avr_t* avr, std::uint64_t when, void* param);
 
   struct TimedReply {
