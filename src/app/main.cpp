@@ -2,18 +2,23 @@
 
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <lcm/lcm-cpp.hpp>
 #include <string>
+#include <thread>
 
 #include "autopilot.hpp"
 #include "autopilot/drivers/link_decode.hpp"
 #include "autopilot/drivers/nmea_decode.hpp"
 #include "autopilot/drivers/ydlidar_decode.hpp"
+#include "autopilot/estop_t.hpp"
 #include "service.hpp"
+#include "task_table.hpp"
 
 #ifndef AUTOPILOT_CONFIG_DIR
 #define AUTOPILOT_CONFIG_DIR "config"
@@ -119,6 +124,17 @@ int main(int argc, char** argv) {
     decoders.push_back(d);
   }
 
+  CLI::App* estop =
+      app.add_subcommand("estop", "Send the operator e-stop over LCM (no key needed)");
+  bool estop_release = false;
+  std::string estop_url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string estop_source = "autopilot estop";
+  estop->add_flag("--release", estop_release,
+                  "Release the e-stop (driving again needs an authenticated resume)");
+  estop->add_option("--lcm-url", estop_url, "LCM provider URL of the robot")->capture_default_str();
+  estop->add_option("--source", estop_source, "Who sends it, shown in the robot's reason")
+      ->capture_default_str();
+
   bool lcm_url_given = false;
   try {
     app.parse(argc, argv);
@@ -127,6 +143,27 @@ int main(int argc, char** argv) {
     }
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  }
+
+  if (estop->parsed()) {
+    lcm::LCM lcm(estop_url);
+    if (!lcm.good()) {
+      std::fprintf(stderr, "autopilot: cannot open LCM provider '%s'\n", estop_url.c_str());
+      return 2;
+    }
+    autopilot::estop_t m{};
+    m.engage = !estop_release;
+    m.source = estop_source;
+    // Three copies 20 ms apart: UDP multicast may drop one; the robot latches on the first.
+    for (int i = 0; i < 3; ++i) {
+      if (lcm.publish(autopilot::app::kEstop, &m) != 0) {
+        std::fprintf(stderr, "autopilot: publishing the e-stop failed\n");
+        return 1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    std::printf("e-stop %s sent on %s\n", m.engage ? "engage" : "release", estop_url.c_str());
+    return 0;
   }
 
   if (decode->parsed()) {

@@ -636,10 +636,9 @@ TEST(AutopilotOperatorTest, EstopOverLcmStopsTheRobotAndUnsignedCommandsAreRejec
   unsigned_arm.command = "arm";
   unsigned_arm.counter = 1;
   lcm.publish("OPERATOR_COMMAND", &unsigned_arm);
-  estop_t stop{};
-  stop.engage = true;
-  stop.source = "test pendant";
-  lcm.publish("ESTOP", &stop);
+  // The operator's tool: `autopilot estop`.
+  const auto sent = RunProgram({kBin, "estop", "--lcm-url", url, "--source", "test pendant"});
+  EXPECT_EQ(sent.exit_code, 0) << sent.err;
   ASSERT_EQ(p.Wait(10.0).exit_code, 0);
 
   lcm::LogFile f(log_path, "r");
