@@ -23,6 +23,7 @@ const char* FirmwareOptions::Validate() const {
   if (const char* e = safety.Validate()) return e;
   if (const char* e = link.Validate()) return e;
   if (const char* e = motor.Validate()) return e;
+  if (sensor_age_max_us > 5000) return "sensor_age_max_us must be in [0, 5000]";
   return bump.Validate();
 }
 
@@ -33,6 +34,7 @@ FirmwareCore::FirmwareCore(const FirmwareOptions& options, const Calibration& ca
       motor_(options.motor),
       bump_(options.bump),
       calibration_(calibration.Validate() == nullptr ? calibration : Calibration()),
+      sensor_age_max_us_(options.sensor_age_max_us > 5000 ? 5000 : options.sensor_age_max_us),
       reset_cause_(reset_cause) {
   if (reset_cause & kMcusrWatchdogReset) safety_.RaiseFault(link::kFaultWatchdogReset);
 }
@@ -43,13 +45,22 @@ void FirmwareCore::OnLinkBytes(const uint8_t* bytes, size_t n, uint32_t now_us) 
   }
 }
 
+void FirmwareCore::OnLinkBytes(const uint8_t* bytes, const uint32_t* times_us, size_t n) {
+  for (size_t i = 0; i < n; ++i) {
+    if (receiver_.Feed(bytes[i], times_us[i])) Handle(receiver_.message(), times_us[i]);
+  }
+}
+
 void FirmwareCore::Handle(const HostMessage& m, uint32_t now_us) {
   switch (m.type) {
     case link::kDriveCommand:
       safety_.OnDriveCommand(m.drive, m.seq, now_us);
       break;
     case link::kClearLatch:
-      safety_.OnClearLatch(m.clear.faults);
+      // Judged at the next tick whose readings postdate the request (see Control): the
+      // conditions of the last tick may predate it (the obstacle gone in between).
+      pending_clear_ = static_cast<uint8_t>(pending_clear_ | m.clear.faults);
+      pending_clear_us_ = now_us;
       break;
     case link::kSetConfig:
       safety_.OnSetConfig(m.config);
@@ -82,6 +93,11 @@ Actuation FirmwareCore::Control(uint32_t now_us, const SensorInputs& in) {
   ir_mm_[1] = IrMmFromAdc(in.adc[board::kAdcIrCentre]);
   ir_mm_[2] = IrMmFromAdc(in.adc[board::kAdcIrRight]);
   safety_.Step(now_us, bump_pressed_, ir_mm_);
+  if (pending_clear_ != 0 && static_cast<int32_t>(now_us - pending_clear_us_) >=
+                                 static_cast<int32_t>(sensor_age_max_us_)) {
+    safety_.OnClearLatch(pending_clear_);
+    pending_clear_ = 0;
+  }
   const link::DriveCommand& c = safety_.command();
   const bool armed = safety_.armed();
   Actuation out;

@@ -70,6 +70,10 @@ struct FirmwareOptions {
   LinkReceiverOptions link;
   MotorOptions motor;
   BumpDebounceOptions bump;
+  // The oldest a SensorInputs reading can be at its tick (the shell's ADC round robin: 7
+  // channels of 104 us). A ClearLatch is judged at the first tick at least this long after its
+  // frame, on readings taken after the request, [0, 5000].
+  uint16_t sensor_age_max_us = 1000;
   const char* Validate() const;
 };
 
@@ -80,9 +84,14 @@ class FirmwareCore {
 
   // Bytes from the host at `now_us`; handles every message they complete.
   void OnLinkBytes(const uint8_t* bytes, size_t n, uint32_t now_us);
+  // The same with each byte's own receive time (the UART ISR's clock): a message counts from
+  // its frame's last byte, however late the loop handles it (the failsafe timeout, seq resync).
+  void OnLinkBytes(const uint8_t* bytes, const uint32_t* times_us, size_t n);
   // Between ticks: the failsafe timeout alone. True when the motor must stop now.
   bool CheckTimeout(uint32_t now_us);
-  // One control tick.
+  // One control tick. A ClearLatch received at least sensor_age_max_us before `now_us` is
+  // applied here, after the latching conditions are evaluated on these inputs: it clears the
+  // asked bits whose condition is gone at this tick (SafetyMachine::OnClearLatch).
   Actuation Control(uint32_t now_us, const SensorInputs& in);
   // Frames into `out` (link::kMaxFrame bytes); return their length.
   size_t BuildHello(uint8_t* out);
@@ -108,6 +117,9 @@ class FirmwareCore {
   BumpDebouncer bump_;
   Calibration calibration_;
   bool calibration_changed_ = false;
+  uint16_t sensor_age_max_us_;
+  uint8_t pending_clear_ = 0;  // ClearLatch bits not yet judged
+  uint32_t pending_clear_us_ = 0;
   uint8_t reset_cause_;
   uint16_t tx_seq_ = 0;
   LoopStats loop_stats_;

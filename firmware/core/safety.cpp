@@ -58,7 +58,10 @@ void SafetyMachine::OnSetConfig(const link::SetConfig& config) {
 bool SafetyMachine::CheckTimeout(uint32_t now_us) {
   if (state_ != link::kArmed) return false;
   const uint32_t timeout_us = static_cast<uint32_t>(options_.failsafe_timeout_ms) * 1000u;
-  if (have_command_ && static_cast<uint32_t>(now_us - last_command_us_) < timeout_us) return false;
+  // Signed: a command stamped with a byte time later than `now_us` (read after the caller took
+  // its clock) is fresh, not 71 minutes old.
+  const int32_t age_us = static_cast<int32_t>(now_us - last_command_us_);
+  if (have_command_ && age_us < static_cast<int32_t>(timeout_us)) return false;
   state_ = link::kFailsafe;
   faults_ = static_cast<uint8_t>(faults_ | link::kFaultLinkTimeout);
   // Forget the command: FAILSAFE must never resume on it.

@@ -25,16 +25,23 @@ uint32_t Micros();
 
 // UART0, the link.
 void LinkUartInit();
-size_t LinkRead(uint8_t* out, size_t cap);
+// Up to `cap` received bytes, each with its receive time (Micros() in the RX interrupt).
+size_t LinkRead(uint8_t* out, uint32_t* times_us, size_t cap);
 bool LinkWrite(const uint8_t* data, size_t n);  // false (dropped) when it does not fit
 uint16_t LinkTxDropped();
 uint16_t LinkRxOverruns();
 
 // UART2, the Dynamixel bus; direction pin per board.h.
 void DxlUartInit();
+// Half duplex: DxlSend drives PG5 high and the UDRE ISR feeds the bytes; the TX-complete ISR of
+// the last byte turns the bus round (PG5 low, receiver on). TXC is cleared right after the last
+// byte is written to UDR2 and TXCIE2 armed only then, so the turn-round never depends on an
+// interrupt for a flag that was already set. DxlIdle also turns round once the packet's wire
+// time plus a slack has passed without TXC (counted in DxlTxTimeouts), so the bus never stalls.
 bool DxlIdle();  // nothing being transmitted
 void DxlSend(const uint8_t* data, size_t n);
 bool DxlRead(uint8_t* byte);
+uint16_t DxlTxTimeouts();
 
 // TWI at board::kTwiHz.
 void TwiInit();

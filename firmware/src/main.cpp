@@ -1,6 +1,8 @@
 // The Arduino Mega 2560 firmware: a fixed-rate loop (Timer1, 200 Hz control, 100 Hz telemetry)
-// around FirmwareCore. Between ticks it drains the link, runs the Dynamixel transactions and
-// checks the failsafe timeout, so a stop is never later than one poll.
+// around FirmwareCore. Between ticks it drains the link (each byte with its receive time from
+// the UART interrupt), runs the Dynamixel transactions and checks the failsafe timeout; within a
+// tick the timeout is checked again after each long step (IMU, Control, telemetry), so a stop is
+// never later than one of those steps (Control, the longest, ~1.6 ms in simavr) after the timeout.
 // Reset: motor off until the host arms; MCUSR goes into Hello.reset_cause; the watchdog (120 ms)
 // resets a hung loop.
 #include <avr/interrupt.h>
@@ -59,6 +61,11 @@ bool ImuRead(fw::ImuReading* imu) {
   return true;
 }
 
+// The failsafe timeout alone, at the clock now: motor off at once when it trips.
+void PollFailsafe(fw::FirmwareCore* core) {
+  if (core->CheckTimeout(hal::Micros())) hal::MotorApply(fw::MotorOutput());
+}
+
 fw::FirmwareOptions MakeOptions() {
   fw::FirmwareOptions o;
   return o;
@@ -110,13 +117,15 @@ int main() {
   uint32_t handled_ticks = hal::Ticks();
   uint8_t telemetry_phase = 0;
   uint8_t rx[16];
+  uint32_t rx_us[sizeof(rx)];
   uint8_t dxl_tx[fw::dxl::kMaxPacket];
 
   for (;;) {
     wdt_reset();
+    const size_t n = hal::LinkRead(rx, rx_us, sizeof(rx));
+    if (n > 0) core.OnLinkBytes(rx, rx_us, n);
+    // The clock after the read: no byte handled here is later than `now_us`.
     const uint32_t now_us = hal::Micros();
-    const size_t n = hal::LinkRead(rx, sizeof(rx));
-    if (n > 0) core.OnLinkBytes(rx, n, now_us);
     if (core.CheckTimeout(now_us)) hal::MotorApply(fw::MotorOutput());
 
     uint8_t b;
@@ -143,11 +152,13 @@ int main() {
       imu_retry = 0;
       in.imu.ok = ImuInit() && ImuRead(&in.imu);
     }
+    PollFailsafe(&core);  // after each long step: TWI here, then Control, then the telemetry
     in.servo = servo.readback();
     in.servo_fault = servo.fault();
 
     const fw::Actuation a = core.Control(t0_us, in);
     hal::MotorApply(a.motor);
+    PollFailsafe(&core);  // Control judged the timeout at t0_us, ~1.6 ms ago at worst
     servo.StartCycle(a.servo_goal_ticks, t0_us);
 
     if (core.TakeCalibrationChanged()) {
@@ -162,6 +173,7 @@ int main() {
       telemetry_phase = 0;
       hal::LinkWrite(frame, core.BuildTelemetry(hal::Micros(), frame));
     }
+    PollFailsafe(&core);
 
     const uint32_t loop_us = hal::Micros() - t0_us;
     const bool late = hal::Ticks() != handled_ticks;

@@ -20,6 +20,10 @@ constexpr uint16_t kDxlUbrr =
     static_cast<uint16_t>(board::kCpuHz / (8ul * board::kDynamixelBaud) - 1);
 static_assert(board::kCpuHz % (8ul * link::kBaud) == 0, "link baud exact");
 static_assert(board::kCpuHz % (8ul * board::kDynamixelBaud) == 0, "Dynamixel baud exact");
+// One 8N1 byte on the Dynamixel bus, rounded up; the slack covers ISR latency before TXC.
+constexpr uint32_t kDxlByteUs =
+    (10ul * 1000000ul + board::kDynamixelBaud - 1) / board::kDynamixelBaud;
+constexpr uint32_t kDxlTurnRoundSlackUs = 100;
 
 // Power-of-two rings; an 8-bit index is written by one side only.
 template <uint16_t kSize>
@@ -46,12 +50,18 @@ struct Ring {
 };
 
 Ring<128> g_link_rx;
+// Each received byte's time (Micros() in the RX ISR), by its ring slot: the failsafe timeout
+// counts from a frame's last byte, not from when the main loop gets to it.
+volatile uint32_t g_link_rx_us[128];
 Ring<256> g_link_tx;
 Ring<64> g_dxl_rx;
 uint8_t g_dxl_tx[32];
 volatile uint8_t g_dxl_tx_size = 0;
 volatile uint8_t g_dxl_tx_next = 0;
 volatile bool g_dxl_sending = false;
+uint32_t g_dxl_tx_start_us = 0;  // written with interrupts off, read by the main loop only
+uint32_t g_dxl_tx_bound_us = 0;
+uint16_t g_dxl_tx_timeouts = 0;
 volatile uint16_t g_link_rx_overruns = 0;
 uint16_t g_link_tx_dropped = 0;
 
@@ -66,15 +76,22 @@ void DxlDirTransmit(bool transmit) {
 }  // namespace
 
 void LinkUartInit() {
-  UBRR0 = kLinkUbrr;
+  // U2X before UBRR: the rate is the same on the chip, and simavr derives its byte time from
+  // UBRR with the U2X bit it sees at that write.
   UCSR0A = _BV(U2X0);
+  UBRR0 = kLinkUbrr;
   UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);  // 8N1
   UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
 }
 
-size_t LinkRead(uint8_t* out, size_t cap) {
+size_t LinkRead(uint8_t* out, uint32_t* times_us, size_t cap) {
   size_t n = 0;
-  while (n < cap && g_link_rx.Pop(&out[n])) ++n;
+  for (; n < cap; ++n) {
+    // The ISR writes the slot's time before it publishes the slot (head), so it is complete.
+    const uint8_t slot = g_link_rx.tail;
+    if (!g_link_rx.Pop(&out[n])) break;
+    times_us[n] = g_link_rx_us[slot];
+  }
   return n;
 }
 
@@ -103,24 +120,52 @@ uint16_t LinkRxOverruns() {
 void DxlUartInit() {
   DDRG |= _BV(board::kDynamixelDirBit);
   DxlDirTransmit(false);
+  UCSR2A = _BV(U2X2);  // before UBRR, as for UART0
   UBRR2 = kDxlUbrr;
-  UCSR2A = _BV(U2X2);
   UCSR2C = _BV(UCSZ21) | _BV(UCSZ20);
   UCSR2B = _BV(RXEN2) | _BV(TXEN2) | _BV(RXCIE2);
 }
 
-bool DxlIdle() { return !g_dxl_sending; }
+namespace {
+
+// Turns the bus round to receive: the last byte has left the shift register (or the bound for it
+// has passed). Called from the TXC ISR, or from DxlIdle with interrupts off.
+void DxlTurnRound() {
+  DxlDirTransmit(false);
+  UCSR2B = static_cast<uint8_t>((UCSR2B & ~(_BV(TXCIE2) | _BV(UDRIE2))) | _BV(RXEN2) | _BV(RXCIE2));
+  g_dxl_sending = false;
+}
+
+}  // namespace
+
+bool DxlIdle() {
+  if (!g_dxl_sending) return true;
+  // Backstop for a TXC interrupt that never comes: the packet's wire time has certainly passed.
+  const uint32_t now_us = Micros();
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+    if (g_dxl_sending && now_us - g_dxl_tx_start_us > g_dxl_tx_bound_us) {
+      DxlTurnRound();
+      if (g_dxl_tx_timeouts != 0xffff) ++g_dxl_tx_timeouts;
+    }
+  }
+  return !g_dxl_sending;
+}
+
+uint16_t DxlTxTimeouts() { return g_dxl_tx_timeouts; }
 
 void DxlSend(const uint8_t* data, size_t n) {
   if (n == 0 || n > sizeof(g_dxl_tx) || g_dxl_sending) return;
   for (size_t i = 0; i < n; ++i) g_dxl_tx[i] = data[i];
+  const uint32_t now_us = Micros();
   ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
     g_dxl_tx_size = static_cast<uint8_t>(n);
     g_dxl_tx_next = 0;
     g_dxl_sending = true;
+    g_dxl_tx_start_us = now_us;
+    g_dxl_tx_bound_us = static_cast<uint32_t>(n + 2) * kDxlByteUs + kDxlTurnRoundSlackUs;
     // Receiver off while we drive the bus: no echo of our own packet.
-    UCSR2B = static_cast<uint8_t>((UCSR2B & ~(_BV(RXEN2) | _BV(RXCIE2))) | _BV(UDRIE2));
-    UCSR2A = static_cast<uint8_t>(UCSR2A | _BV(TXC2));  // clear a stale TXC
+    UCSR2B =
+        static_cast<uint8_t>((UCSR2B & ~(_BV(RXEN2) | _BV(RXCIE2) | _BV(TXCIE2))) | _BV(UDRIE2));
     DxlDirTransmit(true);
   }
 }
@@ -134,8 +179,10 @@ bool DxlRead(uint8_t* byte) { return g_dxl_rx.Pop(byte); }
 namespace hal = autopilot::firmware::hal;
 
 ISR(USART0_RX_vect) {
+  const uint32_t now_us = hal::Micros();
   const uint8_t status = UCSR0A;
   const uint8_t b = UDR0;
+  hal::g_link_rx_us[hal::g_link_rx.head] = now_us;  // the slot Push fills, if it has room
   // A framing error byte is still passed on: the frame's CRC rejects it.
   if ((status & _BV(DOR0)) || !hal::g_link_rx.Push(b)) ++hal::g_link_rx_overruns;
 }
@@ -155,17 +202,19 @@ ISR(USART2_RX_vect) {
 }
 
 ISR(USART2_UDRE_vect) {
-  if (hal::g_dxl_tx_next < hal::g_dxl_tx_size) {
-    UDR2 = hal::g_dxl_tx[hal::g_dxl_tx_next];
-    hal::g_dxl_tx_next = static_cast<uint8_t>(hal::g_dxl_tx_next + 1);
-  } else {
-    // Last byte in the shift register: turn the bus round when it has left (TXC).
-    UCSR2B = static_cast<uint8_t>((UCSR2B & ~_BV(UDRIE2)) | _BV(TXCIE2));
+  const uint8_t next = hal::g_dxl_tx_next;
+  if (next >= hal::g_dxl_tx_size) {  // nothing queued (not reached: the last byte stops UDRIE)
+    UCSR2B = static_cast<uint8_t>(UCSR2B & ~_BV(UDRIE2));
+    return;
   }
+  UDR2 = hal::g_dxl_tx[next];
+  hal::g_dxl_tx_next = static_cast<uint8_t>(next + 1);
+  if (next + 1 < hal::g_dxl_tx_size) return;
+  // The last byte is in UDR2: it cannot have left for a byte time, so a TXC still set now is the
+  // previous byte's. Clear it (write one; FE/DOR/UPE written zero, U2X kept) and only then arm
+  // TXCIE, so the TX interrupt comes from this byte's TXC edge, not from a flag already set.
+  UCSR2A = static_cast<uint8_t>(_BV(TXC2) | _BV(U2X2));
+  UCSR2B = static_cast<uint8_t>((UCSR2B & ~_BV(UDRIE2)) | _BV(TXCIE2));
 }
 
-ISR(USART2_TX_vect) {
-  hal::DxlDirTransmit(false);
-  UCSR2B = static_cast<uint8_t>((UCSR2B & ~_BV(TXCIE2)) | _BV(RXEN2) | _BV(RXCIE2));
-  hal::g_dxl_sending = false;
-}
+ISR(USART2_TX_vect) { hal::DxlTurnRound(); }

@@ -99,6 +99,54 @@ TEST_F(FirmwareCoreTest, ReplayedCommandDoesNotExtendTheTimeout) {
   EXPECT_EQ(Telemetry(200'000).rx_bad_frames, 1);
 }
 
+TEST_F(FirmwareCoreTest, TimeoutCountsFromTheFramesLastByteNotFromItsHandling) {
+  const auto f = Frame(link::DriveCommand{500, 0, link::kDriveArm}, seq_++);
+  // Received over 200 us ending at 1'000 (the UART ISR's times), handled 3 ms later.
+  std::vector<uint32_t> times(f.size());
+  for (size_t i = 0; i < f.size(); ++i) {
+    times[i] = static_cast<uint32_t>(1'000 - 20 * (f.size() - 1 - i));
+  }
+  core_.OnLinkBytes(f.data(), times.data(), f.size());
+  EXPECT_EQ(core_.safety().state(), link::kArmed);
+  EXPECT_FALSE(core_.CheckTimeout(999));  // a clock read before the last byte: not stale
+  EXPECT_FALSE(core_.CheckTimeout(1'000 + 199'999));
+  EXPECT_TRUE(core_.CheckTimeout(1'000 + 200'000));
+}
+
+TEST_F(FirmwareCoreTest, ClearLatchIsJudgedOnTheFirstReadingsAfterTheRequest) {
+  constexpr uint16_t kAdcAt80mm = 302;  // 1.48 V on the SHARP curve
+  in_.adc[board::kAdcIrCentre] = kAdcAt80mm;
+  Send(link::DriveCommand{300, 0, link::kDriveArm}, 0);
+  core_.Control(0, in_);
+  ASSERT_EQ(core_.safety().state(), link::kStopLatched);
+  ASSERT_TRUE(core_.faults() & link::kFaultIrCentre);
+  // Still near when asked: the next tick keeps the latch, and the request is used up.
+  Send(link::ClearLatch{link::kFaultIrCentre}, 2'000);
+  core_.Control(5'000, in_);
+  EXPECT_EQ(core_.safety().state(), link::kStopLatched);
+  in_.adc[board::kAdcIrCentre] = 0;  // gone
+  core_.Control(10'000, in_);
+  EXPECT_EQ(core_.safety().state(), link::kStopLatched);
+  // Asked right as it went (the last tick's readings may predate it): not judged on a tick less
+  // than sensor_age_max_us after the request, then cleared on fresh readings.
+  in_.adc[board::kAdcIrCentre] = kAdcAt80mm;
+  core_.Control(15'000, in_);
+  in_.adc[board::kAdcIrCentre] = 0;
+  Send(link::ClearLatch{link::kFaultIrCentre}, 19'600);
+  core_.Control(20'000, in_);
+  EXPECT_EQ(core_.safety().state(), link::kStopLatched);
+  core_.Control(25'000, in_);
+  EXPECT_EQ(core_.safety().state(), link::kDisarmed);
+  EXPECT_EQ(core_.faults() & link::kFaultIrCentre, 0);
+}
+
+TEST(FirmwareOptionsTest, SensorAgeIsBounded) {
+  FirmwareOptions o;
+  EXPECT_EQ(o.Validate(), nullptr);
+  o.sensor_age_max_us = 5001;
+  EXPECT_NE(o.Validate(), nullptr);
+}
+
 TEST_F(FirmwareCoreTest, BumpLatchThroughTheDebounce) {
   Send(link::DriveCommand{500, 0, link::kDriveArm}, 0);
   in_.bump_raw_pressed = true;

@@ -99,16 +99,14 @@ TEST_F(FirmwareHil, BootSaysHelloThenTelemetryAt100HzDisarmed) {
   EXPECT_NEAR(Last().battery_aux_mv, 12000, 100);
 }
 
-// Known failing (see README.md): the firmware reports kFaultImu under simavr 1.6's TWI.
-TEST_F(FirmwareHil, DISABLED_ImuReadsTheModelsOneG) {
+TEST_F(FirmwareHil, ImuReadsTheModelsOneG) {
   Run(1000000);
   // The IMU model's 1 g on z at the firmware's +-4 g range; the IMU fault is clear.
   EXPECT_NEAR(Last().accel_raw[2], 8192, 2);
   EXPECT_EQ(Last().faults & link::kFaultImu, 0);
 }
 
-// Known failing (see README.md): the servo bus stalls after its first packet (TXC interrupt).
-TEST_F(FirmwareHil, DISABLED_DriveCommandSetsServoGoal) {
+TEST_F(FirmwareHil, DriveCommandSetsServoGoal) {
   Run(300000);
   Calibrate();
   DriveFor(600000, 750, 200);
@@ -143,23 +141,31 @@ TEST_F(FirmwareHil, SilenceStopsTheMotorWithin200msAndCentresSteering) {
   Calibrate();
   DriveFor(600000, 750, 300);
   ASSERT_GT(sim_->motor().signed_duty_permille(), 400);
-  // The last command's last byte reaches the firmware at the end of its frame on the wire.
-  Drive(750, 300);
-  const core::TimeUs sent_us = sim_->now_us();
+  // The last command's last byte reaches the firmware one byte time (10 bits at the link rate)
+  // per byte after the frame starts on the wire; the timeout counts from that byte.
+  const auto last = drivers::EncodeLinkFrame(
+      link::DriveCommand{750, 300, static_cast<std::uint8_t>(link::kDriveArm)}, seq_++);
+  const core::TimeUs start_us = sim_->now_us();
+  sim_->SendToFirmware(last);
+  const core::TimeUs last_byte_us =
+      start_us + static_cast<core::TimeUs>(last.size()) * 10 * 1000000 / HarnessOptions{}.link_baud;
   Run(400000);
   const auto& trace = sim_->motor_trace();
   std::optional<core::TimeUs> stop_us;
   for (const MotorSample& s : trace) {
-    if (s.time_us > sent_us && s.output.signed_duty_permille() == 0 && !stop_us) {
+    if (s.time_us > last_byte_us && s.output.signed_duty_permille() == 0 && !stop_us) {
       stop_us = s.time_us;
     }
   }
   ASSERT_TRUE(stop_us.has_value());
-  const core::DurationUs latency_us = *stop_us - sent_us;
-  std::printf("failsafe: motor off %.1f ms after the last frame was sent\n",
+  const core::DurationUs latency_us = *stop_us - last_byte_us;
+  std::printf("failsafe: motor off %.2f ms after the last frame's last byte\n",
               static_cast<double>(latency_us) * 1e-3);
-  EXPECT_GE(latency_us, 190000);         // not before the timeout
-  EXPECT_LE(latency_us, 200000 + 5000);  // frame time on the wire + one poll
+  // Not before the 200 ms timeout (less simavr's UART receive delay and the 50 us motor
+  // sampling), and at most the tick's longest step between two checks after it (Control,
+  // ~1.6 ms in simavr: 200.1-201.7 ms over the tick phases; this phase gives ~200.1 ms).
+  EXPECT_GE(latency_us, 195000);
+  EXPECT_LE(latency_us, 202000);
   EXPECT_EQ(Last().state, link::kFailsafe);
   EXPECT_NE(Last().faults & link::kFaultLinkTimeout, 0);
 }
@@ -191,8 +197,7 @@ TEST_F(FirmwareHil, BumpLatchesAStopThatClearsOnlyWhenAskedAndReleased) {
   EXPECT_GT(sim_->motor().signed_duty_permille(), 0);
 }
 
-// Known failing (see README.md): the IR latch does not clear once the object is gone.
-TEST_F(FirmwareHil, DISABLED_IrAlarmLatchesOnlyWhenDrivingTowardsIt) {
+TEST_F(FirmwareHil, IrAlarmLatchesOnlyWhenDrivingTowardsIt) {
   Run(300000);
   sim_->SetIrRangeM(1, 0.08);  // 80 mm < the 120 mm threshold, centre sensor
   DriveFor(200000, -300, 0);   // reversing away from it: no latch
@@ -261,8 +266,7 @@ TEST_F(FirmwareHil, AfterResetTheHostResyncsAndStaysDisarmedUntilArmed) {
   EXPECT_GT(sim_->motor().signed_duty_permille(), 0);
 }
 
-// Known failing (see README.md): needs the IMU and servo traffic above to run.
-TEST_F(FirmwareHil, DISABLED_LoopKeepsItsRateWithServoAndImuTraffic) {
+TEST_F(FirmwareHil, LoopKeepsItsRateWithServoAndImuTraffic) {
   Run(300000);
   const auto imu_before = sim_->imu().counters().transactions;
   const auto servo_before = sim_->servo().counters().packets_for_me;

@@ -118,6 +118,9 @@ TEST_F(HarnessTest, ImuAnswersOnTwi) {
   EXPECT_EQ(be(0), 4096);  // 0.5 g at +-4 g (8192 LSB/g)
   EXPECT_EQ(be(1), -2048);
   EXPECT_EQ(be(2), 8192);
+  // Both libsimavr 1.6 TWI quirks were met and corrected (SLA+W status, TWINT left set).
+  EXPECT_GT(harness_->counters().twi_status_fixes, 0);
+  EXPECT_GT(harness_->counters().twi_twint_clears, 0);
 }
 
 TEST_F(HarnessTest, MagnetometerOnlyInBypassAndInItsOwnAxes) {

@@ -16,6 +16,7 @@
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/time.hpp"
 #include "autopilot/drivers/link.hpp"
+#include "autopilot/sim/mega_device.hpp"
 #include "autopilot/sim/vehicle.hpp"
 
 namespace autopilot::sim {
@@ -55,24 +56,18 @@ struct MegaModelOptions {
   core::Status Validate() const;
 };
 
-// What the world gives the Mega's sensors at one instant.
-struct MegaSensorInputs {
-  double ir_range_m[3] = {-1, -1, -1};  // left, centre, right; < 0 = nothing within 1 m
-  bool bump = false;                    // footprint touching something
-};
-
-class MegaModel {
+class MegaModel final : public MegaDevice {
  public:
   MegaModel(const MegaModelOptions& options, std::uint64_t seed);
 
   // Bytes the host wrote since the last call (drive commands, config, latch clears).
-  void ReceiveFromHost(std::span<const std::uint8_t> bytes, core::TimeUs now_us);
+  void ReceiveFromHost(std::span<const std::uint8_t> bytes, core::TimeUs now_us) override;
   // One control cycle at `now_us`: the command the firmware gives the motor and the servo.
   // Appends a telemetry frame to `to_host` when one is due.
   VehicleCommand Step(core::TimeUs now_us, const VehicleState& truth, const MegaSensorInputs& in,
-                      std::vector<std::uint8_t>* to_host);
+                      std::vector<std::uint8_t>* to_host) override;
 
-  std::uint8_t state() const { return state_; }
+  std::uint8_t state() const override { return state_; }
   std::uint8_t faults() const { return faults_; }
   const drivers::LinkCounters& rx_counters() const { return decoder_.counters(); }
   // The sensors' truth for round-trip tests.

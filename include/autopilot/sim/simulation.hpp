@@ -77,7 +77,10 @@ struct CollisionReport {
 
 class Simulation {
  public:
-  static core::StatusOr<std::unique_ptr<Simulation>> Create(const SimulationOptions& options);
+  // `mega`: the device standing in for the Mega (the real firmware in simavr); null = the
+  // built-in MegaModel.
+  static core::StatusOr<std::unique_ptr<Simulation>> Create(
+      const SimulationOptions& options, std::unique_ptr<MegaDevice> mega = nullptr);
 
   // Bytes the drivers wrote to the devices.
   void HostToLidar(std::span<const std::uint8_t> bytes, core::TimeUs now_us);
@@ -89,10 +92,10 @@ class Simulation {
   const World& world() const { return world_; }
   const CollisionReport& collision() const { return collision_; }
   bool on_drivable() const { return on_drivable_; }
-  std::uint8_t firmware_state() const { return mega_.state(); }
+  std::uint8_t firmware_state() const { return mega_->state(); }
 
  private:
-  Simulation(const SimulationOptions& options, World world);
+  Simulation(const SimulationOptions& options, World world, std::unique_ptr<MegaDevice> mega);
   void StepLidar(core::TimeUs now_us, DeviceBytes* out);
   void StepGnss(core::TimeUs now_us, DeviceBytes* out);
   void AddGarbage(double rate_per_s, double dt_s, core::TimeUs now_us, std::vector<BytesAt>* out);
@@ -101,7 +104,7 @@ class Simulation {
   SimulationOptions options_;
   World world_;
   Vehicle vehicle_;
-  MegaModel mega_;
+  std::unique_ptr<MegaDevice> mega_;
   drivers::X4Emitter lidar_;
   GnssReceiverModel gnss_;
   std::mt19937_64 rng_;

@@ -45,7 +45,8 @@ core::Status SimulationOptions::Validate() const {
   return core::Status::Ok();
 }
 
-core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationOptions& options) {
+core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationOptions& options,
+                                                               std::unique_ptr<MegaDevice> mega) {
   AUTOPILOT_RETURN_IF_ERROR(options.Validate());
   auto site = LoadSite(options.site_path);
   if (!site.ok()) return site.status();
@@ -116,15 +117,17 @@ core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationO
       return core::FailedPreconditionError(
           "the map has no service or residential road to start on");
   }
-  return std::unique_ptr<Simulation>(new Simulation(o, std::move(world).value()));
+  if (!mega) mega = std::make_unique<MegaModel>(o.mega, SubSeed(o.seed, 1));
+  return std::unique_ptr<Simulation>(new Simulation(o, std::move(world).value(), std::move(mega)));
 }
 
-Simulation::Simulation(const SimulationOptions& options, World world)
+Simulation::Simulation(const SimulationOptions& options, World world,
+                       std::unique_ptr<MegaDevice> mega)
     : options_(options),
       world_(std::move(world)),
       vehicle_(options.vehicle, VehicleState{options.start_x_m, options.start_y_m,
                                              options.start_yaw_rad, 0, 0, 0, 0}),
-      mega_(options.mega, SubSeed(options.seed, 1)),
+      mega_(std::move(mega)),
       lidar_(options.lidar),
       gnss_(options.gnss),
       rng_(SubSeed(options.seed, 4)) {}
@@ -134,7 +137,7 @@ void Simulation::HostToLidar(std::span<const std::uint8_t> bytes, core::TimeUs n
 }
 
 void Simulation::HostToLink(std::span<const std::uint8_t> bytes, core::TimeUs now_us) {
-  mega_.ReceiveFromHost(bytes, now_us);
+  mega_->ReceiveFromHost(bytes, now_us);
 }
 
 MegaSensorInputs Simulation::SenseForMega() const {
@@ -259,7 +262,7 @@ void Simulation::Step(core::TimeUs now_us, DeviceBytes* out) {
 
   // The Mega: its control cycle and telemetry.
   std::vector<std::uint8_t> link_bytes;
-  command_ = mega_.Step(now_us, vehicle_.state(), SenseForMega(), &link_bytes);
+  command_ = mega_->Step(now_us, vehicle_.state(), SenseForMega(), &link_bytes);
   if (!InWindow(t_s, options_.faults.link_silent_from_s, options_.faults.link_silent_for_s) &&
       !link_bytes.empty()) {
     out->link.push_back(BytesAt{now_us, std::move(link_bytes)});
