@@ -11,7 +11,7 @@ autopilot_add_module(app
     task_table.cpp
   PUBLIC_DEPS autopilot::core autopilot::control autopilot::safety autopilot::telemetry autopilot::sim
               autopilot::drivers_link autopilot::drivers_nmea autopilot::drivers_ydlidar
-              autopilot::drivers_serial
+              autopilot::drivers_serial autopilot::sim_hil
   PRIVATE_DEPS PkgConfig::SYSTEMD ${GeographicLib_LIBRARIES})
 target_include_directories(autopilot_app SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 

@@ -297,9 +297,9 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
                                                             p->runner.get(), p->sink.get());
   const bool simulate = launch.mode == Mode::kSim;
   if (launch.mode != Mode::kReplay) {
-    auto sensors =
-        SensorGraph::Create(simulate, p->config, static_cast<std::uint64_t>(launch.seed), *p->clock,
-                            &reg, p->drive_command, p->control_command, p->safety_status);
+    auto sensors = SensorGraph::Create(simulate, p->config, static_cast<std::uint64_t>(launch.seed),
+                                       launch.firmware_elf, *p->clock, &reg, p->drive_command,
+                                       p->control_command, p->safety_status);
     if (!sensors.ok()) return sensors.status();
     p->sensors = std::move(sensors).value();
     for (const auto& note : p->sensors->notes())

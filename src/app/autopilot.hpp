@@ -27,6 +27,7 @@ struct LaunchOptions {
   std::string log_path;
   std::optional<std::string> lcm_url;  // overrides the config's telemetry.lcm_url
   std::string replay_log;              // replay only
+  std::string firmware_elf;            // sim only: run this Mega firmware in simavr
 };
 
 struct RunSummary {

@@ -38,6 +38,7 @@ struct Flags {
   std::string log_dir;
   std::string lcm_url;
   std::string replay_log;
+  std::string firmware_elf;
 };
 
 void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool virtual_clock) {
@@ -94,6 +95,9 @@ int main(int argc, char** argv) {
   CLI::App* sim =
       app.add_subcommand("sim", "Run the task graph on the virtual clock in simulation");
   AddCommon(sim, &sim_flags, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
+  sim->add_option("--firmware", sim_flags.firmware_elf,
+                  "Run this Mega firmware ELF in simavr instead of the built-in Mega model")
+      ->check(CLI::ExistingFile);
   sim->add_option("--seed", sim_flags.seed, "Seed of every random draw of the simulation")
       ->default_val(1);
 
@@ -205,6 +209,7 @@ int main(int argc, char** argv) {
   }
   if (lcm_url_given) launch.lcm_url = f.lcm_url;
   launch.replay_log = f.replay_log;
+  launch.firmware_elf = f.firmware_elf;
 
   if (launch.mode == Mode::kSim && launch.speed == 0.0 && launch.duration_s == 0.0) {
     std::fprintf(stderr, "autopilot: sim --speed 0 runs as fast as it can: give --duration\n");

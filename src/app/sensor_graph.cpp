@@ -6,6 +6,7 @@
 #include "autopilot/sim_truth_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "byte_io.hpp"
+#include "firmware_mega.h"
 #include "sensor_drivers.hpp"
 #include "task_table.hpp"
 
@@ -94,8 +95,9 @@ SensorGraph::~SensorGraph() = default;
 const std::vector<std::string>& SensorGraph::notes() const { return impl_->notes; }
 
 core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
-    bool simulate, const AppConfig& config, std::uint64_t seed, const core::Clock& clock,
-    core::ChannelRegistry* registry, core::LatestChannel<autopilot::drive_command_t>* drive,
+    bool simulate, const AppConfig& config, std::uint64_t seed, const std::string& firmware_elf,
+    const core::Clock& clock, core::ChannelRegistry* registry,
+    core::LatestChannel<autopilot::drive_command_t>* drive,
     core::LatestChannel<autopilot::drive_command_t>* control,
     const core::LatestChannel<autopilot::safety_status_t>* safety) {
   auto g = std::make_unique<Impl>();
@@ -108,7 +110,15 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
   if (simulate) {
     sim::SimulationOptions so = config.sim;
     so.seed = seed;
-    auto simulation = sim::Simulation::Create(so);
+    std::unique_ptr<sim::MegaDevice> mega;
+    if (!firmware_elf.empty()) {
+      // The steering servo: 750 ticks per rad either side of 2048 (the firmware's default
+      // calibration, as the built-in model).
+      auto fw = sim::FirmwareMega::Create(firmware_elf, so.mega.max_speed_mps, 1.0 / 750.0);
+      if (!fw.ok()) return fw.status();
+      mega = std::move(fw).value();
+    }
+    auto simulation = sim::Simulation::Create(so, std::move(mega));
     if (!simulation.ok()) return simulation.status();
     g->simulation = std::move(simulation).value();
     g->lidar_rx = Bytes(registry, kLidarRx);

@@ -20,10 +20,12 @@ namespace autopilot::app {
 
 class SensorGraph {
  public:
-  // `simulate`: devices are the simulator's (seeded with `seed`); else the robot's from config.
+  // `simulate`: devices are the simulator's (seeded with `seed`; the Mega is `firmware_elf` in
+  // simavr when given); else the robot's from config.
   static core::StatusOr<std::unique_ptr<SensorGraph>> Create(
-      bool simulate, const AppConfig& config, std::uint64_t seed, const core::Clock& clock,
-      core::ChannelRegistry* registry, core::LatestChannel<autopilot::drive_command_t>* drive,
+      bool simulate, const AppConfig& config, std::uint64_t seed, const std::string& firmware_elf,
+      const core::Clock& clock, core::ChannelRegistry* registry,
+      core::LatestChannel<autopilot::drive_command_t>* drive,
       core::LatestChannel<autopilot::drive_command_t>* control,
       const core::LatestChannel<autopilot::safety_status_t>* safety);
   ~SensorGraph();

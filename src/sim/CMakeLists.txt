@@ -1,4 +1,4 @@
-foreach(part world gnss vehicle mega simulation)
+foreach(part world gnss vehicle mega simulation hil)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

@@ -17,7 +17,11 @@ target_compile_definitions(autopilot_system_test PRIVATE
   MSGS_JAR="${PROJECT_BINARY_DIR}/autopilot_msgs.jar"
   DECODE_CHECK_DIR="${PROJECT_BINARY_DIR}/tools/lcm_decode"
   JAVA_BIN="${Java_JAVA_EXECUTABLE}"
-  LCM_LOGPLAYER="${LCM_LOGPLAYER}")
+  LCM_LOGPLAYER="${LCM_LOGPLAYER}"
+  AUTOPILOT_FIRMWARE_ELF_PATH="${AUTOPILOT_FIRMWARE_ELF}")
+if(TARGET autopilot_firmware)
+  add_dependencies(autopilot_system_test autopilot_firmware)
+endif()
 
 autopilot_add_test(lidar_pty_test
   SOURCES lidar_pty_test.cpp

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
@@ -667,6 +668,47 @@ TEST(AutopilotOperatorTest, EstopOverLcmStopsTheRobotAndUnsignedCommandsAreRejec
   EXPECT_EQ(enabled_after, 0);
   EXPECT_EQ(rejected, 1);
   EXPECT_EQ(last_result, "rejected: no operator key configured (safety.operator_key_file)");
+}
+
+}  // namespace
+}  // namespace autopilot
+
+namespace autopilot {
+namespace {
+
+// The real firmware in the loop: the ELF of the normal build runs in simavr in place of the
+// simulator's Mega model, and the robot drives under the scripted command through it.
+TEST(AutopilotFirmwareTest, SimRunsTheRealFirmwareInTheLoop) {
+  const std::string elf = AUTOPILOT_FIRMWARE_ELF_PATH;
+  if (elf.empty() || !std::filesystem::exists(elf))
+    GTEST_SKIP() << "no firmware ELF (avr-gcc missing)";
+  const std::string log_path = Temp("firmware_sim.lcm");
+  const auto r = RunProgram({kBin, "sim", "--firmware", elf, "--duration", "10", "--speed", "0",
+                             "--log", log_path, "--lcm-url", ""},
+                            120.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  lcm::LogFile f(log_path, "r");
+  std::string version;
+  bool armed_seen = false;
+  double max_speed = 0.0;
+  bool collided = false;
+  while (const lcm::LogEvent* e = f.readNextEvent()) {
+    if (e->channel == "MEGA_STATE") {
+      mega_state_t m{};
+      m.decode(e->data, 0, e->datalen);
+      version = m.firmware_version;
+      armed_seen |= m.firmware_state_name == "armed";
+    } else if (e->channel == "SIM_TRUTH") {
+      sim_truth_t t{};
+      t.decode(e->data, 0, e->datalen);
+      max_speed = std::max(max_speed, static_cast<double>(t.speed_mps));
+      collided |= t.collided;
+    }
+  }
+  EXPECT_EQ(version, "0.1.0");  // the firmware's own Hello
+  EXPECT_TRUE(armed_seen);
+  EXPECT_GT(max_speed, 0.25);  // the firmware's PWM drove the simulated motor
+  EXPECT_FALSE(collided);
 }
 
 }  // namespace

@@ -1,27 +1,12 @@
-# Hardware-in-the-loop: the firmware ELF in libsimavr with device models (see README.md).
-find_path(SIMAVR_INCLUDE_DIR sim_avr.h PATH_SUFFIXES simavr)
-find_library(SIMAVR_LIBRARY simavr)
-find_library(LIBELF_LIBRARY elf)
+# Hardware-in-the-loop: the firmware ELF in libsimavr with device models (src/sim/hil, see
+# README.md).
 find_program(AVR_GCC avr-gcc)
 
-# The models are plain C++ and always tested.
+# The models are plain C++.
 autopilot_add_test(hil_models_test
-  SOURCES models_test.cpp dynamixel_model.cpp mpu9250_model.cpp
+  SOURCES models_test.cpp
   LABELS unit
-  DEPS autopilot::core)
-target_include_directories(hil_models_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-
-if(NOT SIMAVR_INCLUDE_DIR OR NOT SIMAVR_LIBRARY OR NOT LIBELF_LIBRARY)
-  message(STATUS "HIL: libsimavr/libelf not found, HIL harness and tests not built")
-  return()
-endif()
-
-autopilot_add_module(hil_harness
-  SOURCES simavr_harness.cpp dynamixel_model.cpp mpu9250_model.cpp
-  PUBLIC_DEPS autopilot::core)
-target_include_directories(autopilot_hil_harness PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_include_directories(autopilot_hil_harness SYSTEM PRIVATE ${SIMAVR_INCLUDE_DIR})
-target_link_libraries(autopilot_hil_harness PRIVATE ${SIMAVR_LIBRARY} ${LIBELF_LIBRARY})
+  DEPS autopilot::sim_hil)
 
 # The probe firmware that brings the harness up without the real firmware.
 set(HIL_PROBE_ELF "")
@@ -40,7 +25,7 @@ endif()
 autopilot_add_test(hil_harness_test
   SOURCES harness_test.cpp
   LABELS hil
-  DEPS autopilot::hil_harness)
+  DEPS autopilot::sim_hil)
 target_compile_definitions(hil_harness_test PRIVATE AUTOPILOT_HIL_PROBE_ELF="${HIL_PROBE_ELF}")
 if(AVR_GCC)
   add_dependencies(hil_harness_test hil_probe_firmware)
@@ -53,7 +38,7 @@ endif()
 autopilot_add_test(hil_firmware_test
   SOURCES firmware_hil_test.cpp
   LABELS hil
-  DEPS autopilot::hil_harness autopilot::drivers_link)
+  DEPS autopilot::sim_hil autopilot::drivers_link)
 target_compile_definitions(hil_firmware_test PRIVATE
   AUTOPILOT_FIRMWARE_ELF_PATH="${AUTOPILOT_FIRMWARE_ELF}")
 if(TARGET autopilot_firmware)
