@@ -13,6 +13,9 @@ const char* SafetyOptions::Validate() const {
   if (failsafe_timeout_ms < kMinFailsafeTimeoutMs || failsafe_timeout_ms > kMaxFailsafeTimeoutMs) {
     return "failsafe_timeout_ms must be in [50, 1000]";
   }
+  if (actuation_margin_us > 10000) {
+    return "actuation_margin_us must be in [0, 10000]";
+  }
   if (ir_stop_mm < kMinIrStopMm || ir_stop_mm > kMaxIrStopMm) {
     return "ir_stop_mm must be in [40, 300]";
   }
@@ -57,7 +60,8 @@ void SafetyMachine::OnSetConfig(const link::SetConfig& config) {
 
 bool SafetyMachine::CheckTimeout(uint32_t now_us) {
   if (state_ != link::kArmed) return false;
-  const uint32_t timeout_us = static_cast<uint32_t>(options_.failsafe_timeout_ms) * 1000u;
+  const uint32_t timeout_us =
+      static_cast<uint32_t>(options_.failsafe_timeout_ms) * 1000u - options_.actuation_margin_us;
   // Signed: a command stamped with a byte time later than `now_us` (read after the caller took
   // its clock) is fresh, not 71 minutes old.
   const int32_t age_us = static_cast<int32_t>(now_us - last_command_us_);

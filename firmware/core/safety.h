@@ -27,6 +27,9 @@ constexpr uint8_t kLatchingFaults =
 
 struct SafetyOptions {
   uint16_t failsafe_timeout_ms = 200;  // no valid drive command this long -> FAILSAFE, [50, 1000]
+  // The check trips this long before the timeout, so that the motor is off by the timeout
+  // whatever the loop is doing when it falls (one control computation, ~1.6 ms), us, [0, 10000].
+  uint16_t actuation_margin_us = 2000;
   uint16_t ir_stop_mm = 120;  // IR nearer than this while driving forward -> stop, [40, 300]
   // nullptr when valid, else the reason.
   const char* Validate() const;

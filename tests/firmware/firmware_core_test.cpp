@@ -77,13 +77,13 @@ TEST_F(FirmwareCoreTest, DrivesWhenArmedThenFailsafeStopsAndCentres) {
   EXPECT_EQ(a.motor.mode, kMotorForward);
   EXPECT_EQ(a.motor.duty_permille, 390);  // ramping 10 permille per tick
   EXPECT_EQ(a.servo_goal_ticks, 2048 + 150);
-  EXPECT_FALSE(core_.CheckTimeout(t_cmd + 199'999));
-  EXPECT_TRUE(core_.CheckTimeout(t_cmd + 200'000));
-  a = core_.Control(t_cmd + 200'000, in_);
+  EXPECT_FALSE(core_.CheckTimeout(t_cmd + 197'999));
+  EXPECT_TRUE(core_.CheckTimeout(t_cmd + 198'000));
+  a = core_.Control(t_cmd + 198'000, in_);
   EXPECT_EQ(a.motor.duty_permille, 0);
   EXPECT_EQ(a.motor.enable_permille, 0);
   EXPECT_EQ(a.servo_goal_ticks, 2048);
-  const link::Telemetry tm = Telemetry(t_cmd + 200'000);
+  const link::Telemetry tm = Telemetry(t_cmd + 198'000);
   EXPECT_EQ(tm.state, link::kFailsafe);
   EXPECT_TRUE(tm.faults & link::kFaultLinkTimeout);
   EXPECT_EQ(tm.motor_duty_permille, 0);
@@ -95,8 +95,8 @@ TEST_F(FirmwareCoreTest, ReplayedCommandDoesNotExtendTheTimeout) {
   const auto f = Frame(link::DriveCommand{500, 0, link::kDriveArm}, 40);
   core_.OnLinkBytes(f.data(), f.size(), 0);
   core_.OnLinkBytes(f.data(), f.size(), 150'000);  // the same frame again
-  EXPECT_TRUE(core_.CheckTimeout(200'000));
-  EXPECT_EQ(Telemetry(200'000).rx_bad_frames, 1);
+  EXPECT_TRUE(core_.CheckTimeout(198'000));
+  EXPECT_EQ(Telemetry(198'000).rx_bad_frames, 1);
 }
 
 TEST_F(FirmwareCoreTest, TimeoutCountsFromTheFramesLastByteNotFromItsHandling) {
@@ -109,8 +109,8 @@ TEST_F(FirmwareCoreTest, TimeoutCountsFromTheFramesLastByteNotFromItsHandling) {
   core_.OnLinkBytes(f.data(), times.data(), f.size());
   EXPECT_EQ(core_.safety().state(), link::kArmed);
   EXPECT_FALSE(core_.CheckTimeout(999));  // a clock read before the last byte: not stale
-  EXPECT_FALSE(core_.CheckTimeout(1'000 + 199'999));
-  EXPECT_TRUE(core_.CheckTimeout(1'000 + 200'000));
+  EXPECT_FALSE(core_.CheckTimeout(1'000 + 197'999));
+  EXPECT_TRUE(core_.CheckTimeout(1'000 + 198'000));
 }
 
 TEST_F(FirmwareCoreTest, ClearLatchIsJudgedOnTheFirstReadingsAfterTheRequest) {

@@ -33,9 +33,9 @@ TEST(SafetyMachine, FailsafeExactlyAtTheTimeoutAndNotBefore) {
   SafetyMachine s(SafetyOptions{});
   const uint32_t t0 = 4'000'000'000u;  // across the 32-bit wrap of the clock
   s.OnDriveCommand(Armed(800), 1, t0);
-  EXPECT_FALSE(s.CheckTimeout(t0 + 199'999));
+  EXPECT_FALSE(s.CheckTimeout(t0 + 197'999));
   EXPECT_EQ(s.state(), link::kArmed);
-  EXPECT_TRUE(s.CheckTimeout(t0 + 200'000));
+  EXPECT_TRUE(s.CheckTimeout(t0 + 198'000));
   EXPECT_EQ(s.state(), link::kFailsafe);
   EXPECT_TRUE(s.faults() & link::kFaultLinkTimeout);
   EXPECT_FALSE(s.CheckTimeout(t0 + 300'000));  // trips once
@@ -68,8 +68,9 @@ TEST(SafetyMachine, SetConfigIsClamped) {
   EXPECT_EQ(s.options().ir_stop_mm, 300);
   s.OnSetConfig(link::SetConfig{500, 150});
   s.OnDriveCommand(Armed(100), 1, 0);
-  EXPECT_FALSE(s.CheckTimeout(499'999));
-  EXPECT_TRUE(s.CheckTimeout(500'000));
+  // A 500 ms timeout trips the actuation margin (2 ms) early: the motor is off by 500 ms.
+  EXPECT_FALSE(s.CheckTimeout(497'999));
+  EXPECT_TRUE(s.CheckTimeout(498'000));
 }
 
 TEST(SafetyMachine, BumpLatchesUntilClearedAndGone) {

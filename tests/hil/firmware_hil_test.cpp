@@ -161,11 +161,11 @@ TEST_F(FirmwareHil, SilenceStopsTheMotorWithin200msAndCentresSteering) {
   const core::DurationUs latency_us = *stop_us - last_byte_us;
   std::printf("failsafe: motor off %.2f ms after the last frame's last byte\n",
               static_cast<double>(latency_us) * 1e-3);
-  // Not before the 200 ms timeout (less simavr's UART receive delay and the 50 us motor
-  // sampling), and at most the tick's longest step between two checks after it (Control,
-  // ~1.6 ms in simavr: 200.1-201.7 ms over the tick phases; this phase gives ~200.1 ms).
-  EXPECT_GE(latency_us, 195000);
-  EXPECT_LE(latency_us, 202000);
+  // The check trips the firmware's actuation margin (2 ms) before the 200 ms timeout, so the
+  // motor is off by 200 ms whatever the loop is doing (the longest step between two checks is
+  // one Control, ~1.6 ms in simavr): within 200 ms of the last byte, and not much before.
+  EXPECT_GE(latency_us, 197000);
+  EXPECT_LE(latency_us, 200000);
   EXPECT_EQ(Last().state, link::kFailsafe);
   EXPECT_NE(Last().faults & link::kFaultLinkTimeout, 0);
 }
