@@ -16,7 +16,8 @@ autopilot_add_module(app
 target_include_directories(autopilot_app SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 
 add_executable(autopilot main.cpp)
-target_link_libraries(autopilot PRIVATE autopilot::app autopilot::msgs CLI11::CLI11)
+target_link_libraries(autopilot PRIVATE autopilot::app autopilot::msgs autopilot::estimation_landmarks
+                                        autopilot::estimation_carmen CLI11::CLI11)
 target_include_directories(autopilot PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(autopilot PRIVATE AUTOPILOT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 autopilot_set_warnings(autopilot)

@@ -16,6 +16,8 @@
 #include "autopilot/drivers/link_decode.hpp"
 #include "autopilot/drivers/nmea_decode.hpp"
 #include "autopilot/drivers/ydlidar_decode.hpp"
+#include "autopilot/estimation/carmen_eval.hpp"
+#include "autopilot/estimation/landmark_eval.hpp"
 #include "autopilot/estop_t.hpp"
 #include "service.hpp"
 #include "task_table.hpp"
@@ -128,6 +130,35 @@ int main(int argc, char** argv) {
     decoders.push_back(d);
   }
 
+  CLI::App* eval =
+      app.add_subcommand("eval", "Evaluate an estimator on a dataset and print its error figures");
+  eval->require_subcommand(1);
+  std::string eval_dir;
+  std::string eval_out;
+  CLI::App* eval_landmarks = eval->add_subcommand(
+      "landmarks",
+      "The thesis's landmark EKF on a dataset folder (range/bearing to known landmarks)");
+  eval_landmarks
+      ->add_option("--dir", eval_dir,
+                   "Dataset folder (inputs_measurements.csv, landmarks.csv, params.csv)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  eval_landmarks->add_option("--out", eval_out, "Write the estimate to this CSV");
+  std::string carmen_log;
+  std::string carmen_relations;
+  int carmen_max_scans = 0;
+  CLI::App* eval_icp = eval->add_subcommand(
+      "icp", "ICP odometry on a CARMEN log against its relation file (Kuemmerle 2009)");
+  eval_icp->add_option("--carmen", carmen_log, "CARMEN log (FLASER lines)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  eval_icp
+      ->add_option("--relations", carmen_relations, "Relations file (t1 t2 x y z roll pitch yaw)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  eval_icp->add_option("--max-scans", carmen_max_scans, "Use only the first N scans; 0 = all")
+      ->check(CLI::NonNegativeNumber);
+
   CLI::App* estop =
       app.add_subcommand("estop", "Send the operator e-stop over LCM (no key needed)");
   bool estop_release = false;
@@ -147,6 +178,13 @@ int main(int argc, char** argv) {
     }
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  }
+
+  if (eval->parsed()) {
+    if (eval_landmarks->parsed())
+      return autopilot::estimation::EvalLandmarks(eval_dir, eval_out, std::cout);
+    return autopilot::estimation::EvalIcpCarmen(carmen_log, carmen_relations, std::cout,
+                                                carmen_max_scans);
   }
 
   if (estop->parsed()) {

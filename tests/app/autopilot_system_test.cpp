@@ -713,3 +713,64 @@ TEST(AutopilotFirmwareTest, SimRunsTheRealFirmwareInTheLoop) {
 
 }  // namespace
 }  // namespace autopilot
+
+namespace autopilot {
+namespace {
+
+// "key=value key=value" of a last line into numbers.
+std::map<std::string, double> Figures(const std::string& line) {
+  std::map<std::string, double> out;
+  std::istringstream in(line);
+  for (std::string kv; in >> kv;) {
+    const auto eq = kv.find('=');
+    if (eq != std::string::npos) out[kv.substr(0, eq)] = std::stod(kv.substr(eq + 1));
+  }
+  return out;
+}
+
+TEST(AutopilotEvalTest, LandmarksOnTheCommittedFigureEight) {
+  const std::string out_csv = Temp("est.csv");
+  const auto r = RunProgram({kBin, "eval", "landmarks", "--dir",
+                             std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/landmarks_figure8",
+                             "--out", out_csv});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const auto lines = Lines(r.out);
+  ASSERT_FALSE(lines.empty());
+  const auto f = Figures(lines.back());
+  // Thresholds: 8 landmarks, r_var 0.01 m^2, b_var 0.001 rad^2, 20 % dropouts.
+  EXPECT_LT(f.at("rmse_pos_m"), 0.06);
+  EXPECT_LT(f.at("rmse_th_rad"), 0.025);
+  EXPECT_EQ(Lines(ReadBytes(out_csv)).size(), 802u);  // header + 801 steps
+  EXPECT_NE(RunProgram({kBin, "eval", "landmarks", "--dir", Temp("")}).exit_code,
+            0);  // no files there
+}
+
+TEST(AutopilotEvalTest, IcpOnTheCommittedSyntheticCarmenLog) {
+  const std::string dir = std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/carmen_synthetic_room";
+  const auto r = RunProgram(
+      {kBin, "eval", "icp", "--carmen", dir + "/room.clf", "--relations", dir + "/room.relations"},
+      120.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const auto f = Figures(Lines(r.out).back());
+  EXPECT_LT(f.at("icp_trans_m"), 0.006);
+  EXPECT_LT(f.at("icp_rot_deg"), 0.1);
+  EXPECT_LT(f.at("icp_trans_m"), 0.5 * f.at("odom_trans_m"));
+}
+
+// The real MIT CSAIL log (Kuemmerle et al. 2009), when ../shared/data is there: the first 300
+// scans, to keep the test fast; the README quotes the whole log.
+TEST(AutopilotEvalTest, IcpOnTheMitCsailLogWhenPresent) {
+  const std::string dir = std::string(AUTOPILOT_SOURCE_DIR) + "/../shared/data/carmen/mit-csail";
+  if (!std::filesystem::exists(dir + "/mit-csail.clf"))
+    GTEST_SKIP() << "../shared/data not present";
+  const auto r = RunProgram({kBin, "eval", "icp", "--carmen", dir + "/mit-csail.clf", "--relations",
+                             dir + "/mit-csail.relations", "--max-scans", "300"},
+                            120.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const auto f = Figures(Lines(r.out).back());
+  EXPECT_LT(f.at("icp_rot_deg"), f.at("odom_rot_deg"));
+  EXPECT_LT(f.at("icp_trans_m"), f.at("odom_trans_m"));
+}
+
+}  // namespace
+}  // namespace autopilot

@@ -1,0 +1,3 @@
+autopilot_add_module(estimation_carmen
+  SOURCES carmen_eval.cpp
+  PUBLIC_DEPS autopilot::core autopilot::estimation)

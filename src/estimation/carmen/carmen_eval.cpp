@@ -1,0 +1,443 @@
+#include "autopilot/estimation/carmen_eval.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <istream>
+#include <numeric>
+#include <ostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace autopilot::estimation {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+double WrapAngle(double a_rad) { return std::atan2(std::sin(a_rad), std::cos(a_rad)); }
+
+// Reads one line of at most `max_chars` characters into `line`. Returns false at end of input;
+// sets `too_long` (and discards the rest of the line) when the line is longer.
+bool ReadBoundedLine(std::istream& in, std::int64_t max_chars, std::string& line, bool& too_long) {
+  line.clear();
+  too_long = false;
+  std::streambuf* buf = in.rdbuf();
+  if (buf == nullptr) return false;
+  bool any = false;
+  for (;;) {
+    const int c = buf->sbumpc();
+    if (c == std::char_traits<char>::eof()) return any;
+    any = true;
+    if (c == '\n') return true;
+    if (too_long) continue;
+    if (static_cast<std::int64_t>(line.size()) >= max_chars) {
+      too_long = true;
+      line.clear();
+      continue;
+    }
+    line.push_back(static_cast<char>(c));
+  }
+}
+
+// Splits on blanks without copying.
+void Tokenize(std::string_view line, std::vector<std::string_view>& tokens) {
+  tokens.clear();
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && line[i] != ' ' && line[i] != '\t' && line[i] != '\r') ++i;
+    if (i > start) tokens.push_back(line.substr(start, i - start));
+  }
+}
+
+// Parses a whole token as a finite double.
+bool ParseDouble(std::string_view token, double& value) {
+  if (token.empty() || token.size() > 64) return false;
+  char buf[65];
+  token.copy(buf, token.size());
+  buf[token.size()] = '\0';
+  char* end = nullptr;
+  value = std::strtod(buf, &end);
+  return end == buf + token.size() && std::isfinite(value);
+}
+
+bool ParseInt(std::string_view token, int max_value, int& value) {
+  double d = 0.0;
+  if (!ParseDouble(token, d) || d < 0.0 || d > max_value || d != std::floor(d)) return false;
+  value = static_cast<int>(d);
+  return true;
+}
+
+// FLASER n r1..rn x y theta odom_x odom_y odom_theta ipc_timestamp ipc_hostname logger_timestamp
+bool ParseFlaser(const std::vector<std::string_view>& t, int max_readings, CarmenScan& scan) {
+  int n = 0;
+  if (t.size() < 2 || !ParseInt(t[1], max_readings, n)) return false;
+  const std::size_t count = static_cast<std::size_t>(n);
+  if (t.size() != 2 + count + 9) return false;
+  scan.ranges_m.resize(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    if (!ParseDouble(t[2 + i], scan.ranges_m[i])) return false;
+  }
+  const std::size_t p = 2 + count;
+  return ParseDouble(t[p], scan.laser_pose.x_m) && ParseDouble(t[p + 1], scan.laser_pose.y_m) &&
+         ParseDouble(t[p + 2], scan.laser_pose.yaw_rad) &&
+         ParseDouble(t[p + 3], scan.odom_pose.x_m) && ParseDouble(t[p + 4], scan.odom_pose.y_m) &&
+         ParseDouble(t[p + 5], scan.odom_pose.yaw_rad) && ParseDouble(t[p + 6], scan.ipc_time_s) &&
+         ParseDouble(t[p + 8], scan.logger_time_s);
+}
+
+// ODOM x y theta tv rv accel ipc_timestamp ipc_hostname logger_timestamp
+bool ParseOdom(const std::vector<std::string_view>& t, CarmenOdom& odom) {
+  double unused = 0.0;
+  return t.size() == 10 && ParseDouble(t[1], odom.pose.x_m) && ParseDouble(t[2], odom.pose.y_m) &&
+         ParseDouble(t[3], odom.pose.yaw_rad) && ParseDouble(t[4], unused) &&
+         ParseDouble(t[5], unused) && ParseDouble(t[6], unused) &&
+         ParseDouble(t[7], odom.ipc_time_s) && ParseDouble(t[9], unused);
+}
+
+struct Stats {
+  double mean = 0.0;
+  double std = 0.0;
+};
+
+Stats MeanStd(const std::vector<double>& v) {
+  Stats s;
+  if (v.empty()) return s;
+  s.mean = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+  if (v.size() < 2) return s;
+  double sq = 0.0;
+  for (double x : v) sq += (x - s.mean) * (x - s.mean);
+  s.std = std::sqrt(sq / static_cast<double>(v.size() - 1));
+  return s;
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double idx = q * static_cast<double>(v.size() - 1);
+  return v[static_cast<std::size_t>(std::lround(idx))];
+}
+
+// Adds points every `spacing_m` between consecutive points closer than `max_gap_m`; the count
+// is bounded by (max_gap_m / spacing_m + 1) per input point.
+std::vector<Eigen::Vector2d> Resample(const std::vector<Eigen::Vector2d>& points, double spacing_m,
+                                      double max_gap_m) {
+  if (spacing_m <= 0.0 || points.size() < 2) return points;
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(points.size() * 4);
+  for (std::size_t i = 0; i + 1 < points.size(); ++i) {
+    out.push_back(points[i]);
+    const Eigen::Vector2d d = points[i + 1] - points[i];
+    const double gap_m = d.norm();
+    if (gap_m >= max_gap_m || gap_m <= spacing_m) continue;
+    const int steps = static_cast<int>(gap_m / spacing_m);
+    for (int k = 1; k < steps; ++k) {
+      out.push_back(points[i] + d * (static_cast<double>(k) / static_cast<double>(steps)));
+    }
+  }
+  out.push_back(points.back());
+  return out;
+}
+
+}  // namespace
+
+core::Status CarmenParseOptions::Validate() const {
+  if (max_readings < 1 || max_readings > 100000) {
+    return core::InvalidArgumentError("max_readings must be in [1, 100000]");
+  }
+  if (max_line_chars < 64 || max_line_chars > 100000000) {
+    return core::InvalidArgumentError("max_line_chars must be in [64, 1e8]");
+  }
+  if (max_scans < 0) return core::InvalidArgumentError("max_scans must be >= 0");
+  return core::Status::Ok();
+}
+
+CarmenLog ParseCarmenLog(std::istream& in, const CarmenParseOptions& options) {
+  CarmenLog log;
+  std::string line;
+  std::vector<std::string_view> tokens;
+  bool too_long = false;
+  while (ReadBoundedLine(in, options.max_line_chars, line, too_long)) {
+    if (too_long) {
+      ++log.malformed_lines;
+      continue;
+    }
+    Tokenize(line, tokens);
+    if (tokens.empty() || tokens[0].front() == '#') {
+      ++log.ignored_lines;
+    } else if (tokens[0] == "FLASER") {
+      CarmenScan scan;
+      if (ParseFlaser(tokens, options.max_readings, scan)) {
+        log.scans.push_back(std::move(scan));
+        if (options.max_scans > 0 && static_cast<int>(log.scans.size()) >= options.max_scans) break;
+      } else {
+        ++log.malformed_lines;
+      }
+    } else if (tokens[0] == "ODOM") {
+      CarmenOdom odom;
+      if (ParseOdom(tokens, odom)) {
+        log.odom.push_back(odom);
+      } else {
+        ++log.malformed_lines;
+      }
+    } else {
+      ++log.ignored_lines;
+    }
+  }
+  return log;
+}
+
+RelationSet ParseRelations(std::istream& in) {
+  RelationSet set;
+  std::string line;
+  std::vector<std::string_view> tokens;
+  bool too_long = false;
+  while (ReadBoundedLine(in, 4096, line, too_long)) {
+    if (too_long) {
+      ++set.malformed_lines;
+      continue;
+    }
+    Tokenize(line, tokens);
+    if (tokens.empty() || tokens[0].front() == '#') continue;
+    double v[8] = {};
+    bool ok = tokens.size() == 8;
+    for (std::size_t i = 0; ok && i < 8; ++i) ok = ParseDouble(tokens[i], v[i]);
+    if (!ok) {
+      ++set.malformed_lines;
+      continue;
+    }
+    set.relations.push_back({v[0], v[1], {v[2], v[3], v[7]}});
+  }
+  return set;
+}
+
+Pose2d Compose(const Pose2d& a, const Pose2d& b) {
+  const double c = std::cos(a.yaw_rad);
+  const double s = std::sin(a.yaw_rad);
+  return {a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m,
+          WrapAngle(a.yaw_rad + b.yaw_rad)};
+}
+
+Pose2d Between(const Pose2d& a, const Pose2d& b) {
+  const double c = std::cos(a.yaw_rad);
+  const double s = std::sin(a.yaw_rad);
+  const double dx = b.x_m - a.x_m;
+  const double dy = b.y_m - a.y_m;
+  return {c * dx + s * dy, -s * dx + c * dy, WrapAngle(b.yaw_rad - a.yaw_rad)};
+}
+
+core::Status ScanGeometry::Validate() const {
+  if (!(fov_rad > 0.0 && fov_rad <= 2.0 * kPi)) {
+    return core::InvalidArgumentError("fov_rad must be in (0, 2 pi]");
+  }
+  if (!(min_range_m >= 0.0 && min_range_m < max_range_m)) {
+    return core::InvalidArgumentError("min_range_m must be in [0, max_range_m)");
+  }
+  if (!(max_range_m <= 1000.0)) return core::InvalidArgumentError("max_range_m must be <= 1000");
+  return core::Status::Ok();
+}
+
+std::vector<Eigen::Vector2d> ScanToPoints(const CarmenScan& scan, const ScanGeometry& geometry) {
+  std::vector<Eigen::Vector2d> points;
+  const std::size_t n = scan.ranges_m.size();
+  if (n == 0) return points;
+  points.reserve(n);
+  const double step_rad = n > 1 ? geometry.fov_rad / static_cast<double>(n - 1) : 0.0;
+  const double start_rad = n > 1 ? -0.5 * geometry.fov_rad : 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = scan.ranges_m[i];
+    if (!std::isfinite(r) || r < geometry.min_range_m || r >= geometry.max_range_m) continue;
+    const double a = start_rad + step_rad * static_cast<double>(i);
+    points.emplace_back(r * std::cos(a), r * std::sin(a));
+  }
+  return points;
+}
+
+core::Status IcpOdometry::Options::Validate() const {
+  AUTOPILOT_RETURN_IF_ERROR(icp.Validate());
+  AUTOPILOT_RETURN_IF_ERROR(geometry.Validate());
+  if (!(key_distance_m >= 0.0 && key_distance_m <= 100.0)) {
+    return core::InvalidArgumentError("key_distance_m must be in [0, 100]");
+  }
+  if (!(key_angle_rad >= 0.0 && key_angle_rad <= kPi)) {
+    return core::InvalidArgumentError("key_angle_rad must be in [0, pi]");
+  }
+  if (!(key_resample_spacing_m >= 0.0 && key_resample_spacing_m <= 1.0)) {
+    return core::InvalidArgumentError("key_resample_spacing_m must be in [0, 1]");
+  }
+  if (!(key_max_gap_m > 0.0 && key_max_gap_m <= 10.0)) {
+    return core::InvalidArgumentError("key_max_gap_m must be in (0, 10]");
+  }
+  return core::Status::Ok();
+}
+
+core::StatusOr<IcpOdometry> IcpOdometry::Create(const Options& options) {
+  AUTOPILOT_RETURN_IF_ERROR(options.Validate());
+  core::StatusOr<IcpMatcher> matcher = IcpMatcher::Create(options.icp);
+  if (!matcher.ok()) return matcher.status();
+  return IcpOdometry(options, std::move(matcher).value());
+}
+
+IcpOdometry::Step IcpOdometry::Add(const CarmenScan& scan) {
+  Step step;
+  std::vector<Eigen::Vector2d> points = ScanToPoints(scan, options_.geometry);
+  if (scans_ == 0) {
+    ++scans_;
+    step.pose = scan.odom_pose;
+    step.icp_valid = true;
+    key_points_ = Resample(points, options_.key_resample_spacing_m, options_.key_max_gap_m);
+    key_pose_ = last_pose_ = scan.odom_pose;
+    last_odom_pose_ = scan.odom_pose;
+    return step;
+  }
+  ++scans_;
+  // Prediction: the previous estimate moved by the odometry increment.
+  const Pose2d predicted = Compose(last_pose_, Between(last_odom_pose_, scan.odom_pose));
+  last_odom_pose_ = scan.odom_pose;
+  const IcpResult match = matcher_.Match(key_points_, points, Between(key_pose_, predicted));
+  if (match.valid) {
+    step.pose = Compose(key_pose_, match.reference_from_current);
+    step.icp_valid = true;
+  } else {
+    step.pose = predicted;
+    step.reason = match.reason;
+    ++fallbacks_;
+  }
+  last_pose_ = step.pose;
+  const Pose2d from_key = Between(key_pose_, step.pose);
+  const bool every_scan = options_.key_distance_m <= 0.0 && options_.key_angle_rad <= 0.0;
+  // A scan too sparse to match keeps the old key, so the next scan is matched across the gap;
+  // any other failed match retires the key, whose view no longer agrees with the scan.
+  const bool usable = static_cast<int>(points.size()) >= options_.icp.min_points;
+  if (usable && (every_scan || !match.valid ||
+                 std::hypot(from_key.x_m, from_key.y_m) >= options_.key_distance_m ||
+                 std::abs(from_key.yaw_rad) >= options_.key_angle_rad)) {
+    key_points_ = Resample(points, options_.key_resample_spacing_m, options_.key_max_gap_m);
+    key_pose_ = step.pose;
+  }
+  return step;
+}
+
+RelationError ComputeRelationError(const std::vector<double>& times_s,
+                                   const std::vector<Pose2d>& poses,
+                                   const std::vector<Relation>& relations, double tolerance_s) {
+  RelationError result;
+  const std::size_t n = std::min(times_s.size(), poses.size());
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(),
+            [&times_s](std::size_t a, std::size_t b) { return times_s[a] < times_s[b]; });
+  // Index of the pose whose time is closest to t, or n when none is within the tolerance.
+  auto closest = [&](double t) -> std::size_t {
+    auto it = std::lower_bound(order.begin(), order.end(), t,
+                               [&times_s](std::size_t i, double v) { return times_s[i] < v; });
+    std::size_t best = n;
+    double best_dt = tolerance_s;
+    if (it != order.end() && std::abs(times_s[*it] - t) <= best_dt) {
+      best = *it;
+      best_dt = std::abs(times_s[*it] - t);
+    }
+    if (it != order.begin() && std::abs(times_s[*(it - 1)] - t) <= best_dt) best = *(it - 1);
+    return best;
+  };
+  std::vector<double> trans_m;
+  std::vector<double> rot_deg;
+  for (const Relation& rel : relations) {
+    const std::size_t i1 = closest(rel.t1_s);
+    const std::size_t i2 = closest(rel.t2_s);
+    if (i1 == n || i2 == n) {
+      ++result.unmatched;
+      continue;
+    }
+    const Pose2d est = Between(poses[i1], poses[i2]);
+    const Pose2d err = Between(rel.pose, est);  // rel^-1 * est.
+    trans_m.push_back(std::hypot(err.x_m, err.y_m));
+    rot_deg.push_back(std::abs(WrapAngle(err.yaw_rad)) * 180.0 / kPi);
+  }
+  result.used = static_cast<int>(trans_m.size());
+  const Stats t = MeanStd(trans_m);
+  const Stats r = MeanStd(rot_deg);
+  result.trans_mean_m = t.mean;
+  result.trans_std_m = t.std;
+  result.rot_mean_deg = r.mean;
+  result.rot_std_deg = r.std;
+  return result;
+}
+
+int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ostream& out,
+                  int max_scans) {
+  std::ifstream clf_in(clf);
+  if (!clf_in) {
+    out << "error: cannot open CARMEN log " << clf << "\n";
+    return 1;
+  }
+  std::ifstream rel_in(relations);
+  if (!rel_in) {
+    out << "error: cannot open relations file " << relations << "\n";
+    return 1;
+  }
+  CarmenParseOptions parse_options;
+  parse_options.max_scans = std::max(0, max_scans);
+  const CarmenLog log = ParseCarmenLog(clf_in, parse_options);
+  const RelationSet rel = ParseRelations(rel_in);
+  out << "log: " << log.scans.size() << " scans, " << log.odom.size() << " odom, "
+      << log.malformed_lines << " malformed lines\n";
+  out << "relations: " << rel.relations.size() << " read, " << rel.malformed_lines
+      << " malformed lines\n";
+  if (log.scans.empty()) {
+    out << "error: no FLASER scans in " << clf << "\n";
+    return 1;
+  }
+
+  core::StatusOr<IcpOdometry> odometry = IcpOdometry::Create(IcpOdometry::Options{});
+  if (!odometry.ok()) {
+    out << "error: " << odometry.status().ToString() << "\n";
+    return 1;
+  }
+  std::vector<double> times_s;
+  std::vector<Pose2d> icp_poses;
+  std::vector<Pose2d> odom_poses;
+  std::vector<double> step_ms;
+  for (const CarmenScan& scan : log.scans) {
+    // Wall time per scan is a figure of this tool, not an input of the core.
+    const auto start = std::chrono::steady_clock::now();
+    const IcpOdometry::Step step = odometry->Add(scan);
+    const auto stop = std::chrono::steady_clock::now();
+    step_ms.push_back(std::chrono::duration<double, std::milli>(stop - start).count());
+    times_s.push_back(scan.ipc_time_s);
+    icp_poses.push_back(step.pose);
+    odom_poses.push_back(scan.laser_pose);
+  }
+  const RelationError icp = ComputeRelationError(times_s, icp_poses, rel.relations);
+  const RelationError odo = ComputeRelationError(times_s, odom_poses, rel.relations);
+  out << "icp: " << odometry->scans() << " scans, " << odometry->fallbacks()
+      << " fell back to odometry\n";
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "icp time per scan: p50=%.3f ms p99=%.3f ms max=%.3f ms\n",
+                Percentile(step_ms, 0.5), Percentile(step_ms, 0.99),
+                *std::max_element(step_ms.begin(), step_ms.end()));
+  out << buf;
+  out << "relations used: " << icp.used << ", unmatched: " << icp.unmatched << "\n";
+  if (icp.used == 0) {
+    out << "error: no relation matched the scans' timestamps\n";
+    return 1;
+  }
+  std::snprintf(buf, sizeof buf,
+                "icp:  trans %.4f +- %.4f m  rot %.4f +- %.4f deg\n"
+                "odom: trans %.4f +- %.4f m  rot %.4f +- %.4f deg\n",
+                icp.trans_mean_m, icp.trans_std_m, icp.rot_mean_deg, icp.rot_std_deg,
+                odo.trans_mean_m, odo.trans_std_m, odo.rot_mean_deg, odo.rot_std_deg);
+  out << buf;
+  std::snprintf(buf, sizeof buf,
+                "icp_trans_m=%.4f icp_rot_deg=%.4f odom_trans_m=%.4f odom_rot_deg=%.4f\n",
+                icp.trans_mean_m, icp.rot_mean_deg, odo.trans_mean_m, odo.rot_mean_deg);
+  out << buf;
+  return 0;
+}
+
+}  // namespace autopilot::estimation
