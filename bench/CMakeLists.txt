@@ -11,3 +11,9 @@ target_compile_definitions(parse_bench PRIVATE AUTOPILOT_SOURCE_DIR="${PROJECT_S
 autopilot_set_warnings(parse_bench)
 add_test(NAME parse_bench COMMAND parse_bench 5)
 set_tests_properties(parse_bench PROPERTIES LABELS bench)
+
+add_executable(estimation_bench estimation_bench.cpp)
+target_link_libraries(estimation_bench PRIVATE autopilot::estimation autopilot::estimation_landmarks)
+autopilot_set_warnings(estimation_bench)
+add_test(NAME estimation_bench COMMAND estimation_bench 50)
+set_tests_properties(estimation_bench PROPERTIES LABELS bench)
