@@ -12,10 +12,12 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <span>
 #include <string>
 
+#include "autopilot/core/status.hpp"
 #include "autopilot/core/time.hpp"
 
 namespace autopilot::drivers {
@@ -69,6 +71,12 @@ class ByteSource {
   ByteSourceCounters counters() const;
 
  protected:
+  // A lost source's reopen attempt (state kReopening): once `*next_attempt_us` on `clock` is due
+  // (waiting at most until `deadline_us`, real time), calls `open`; a failure is counted and
+  // recorded and the next attempt is `retry_us` later. True when the source is open afterwards.
+  bool ReopenWhenDue(const core::Clock& clock, core::TimeUs deadline_us,
+                     core::TimeUs* next_attempt_us, core::DurationUs retry_us,
+                     const std::function<core::Status()>& open);
   void SetState(SourceState state) { state_.store(state, std::memory_order_release); }
   void SetLastError(std::string error);
   void CountIn(std::size_t n) { Add(bytes_in_, n); }

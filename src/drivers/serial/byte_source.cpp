@@ -2,6 +2,8 @@
 
 #include <utility>
 
+#include "fd_io.hpp"
+
 namespace autopilot::drivers {
 
 const char* IoStatusName(IoStatus status) {
@@ -49,6 +51,21 @@ ByteSourceCounters ByteSource::counters() const {
   c.errors = errors_.load(std::memory_order_relaxed);
   c.open_failures = open_failures_.load(std::memory_order_relaxed);
   return c;
+}
+
+bool ByteSource::ReopenWhenDue(const core::Clock& clock, core::TimeUs deadline_us,
+                               core::TimeUs* next_attempt_us, core::DurationUs retry_us,
+                               const std::function<core::Status()>& open) {
+  if (state() != SourceState::kReopening) return false;
+  if (!internal::ReopenDue(clock, *next_attempt_us, deadline_us)) return false;
+  if (const core::Status opened = open(); !opened.ok()) {
+    CountOpenFailure();
+    SetLastError(opened.message());
+    *next_attempt_us = clock.NowUs() + retry_us;
+    return false;
+  }
+  CountReopen();
+  return true;
 }
 
 }  // namespace autopilot::drivers

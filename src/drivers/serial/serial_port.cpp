@@ -107,16 +107,10 @@ IoResult SerialPort::ReadSome(std::span<std::uint8_t> buf, core::DurationUs time
   if (buf.empty()) return {0, IoStatus::kTimeout};
   const core::TimeUs deadline_us =
       internal::RealNowUs() + std::max<core::DurationUs>(timeout_us, 0);
-  if (fd_ < 0) {
-    if (state() != SourceState::kReopening) return {0, IoStatus::kClosed};
-    if (!internal::ReopenDue(clock_, next_attempt_us_, deadline_us)) return {0, IoStatus::kClosed};
-    if (core::Status opened = TryOpen(); !opened.ok()) {
-      CountOpenFailure();
-      SetLastError(opened.message());
-      next_attempt_us_ = clock_.NowUs() + core::FromSeconds(options_.reopen_period_s);
-      return {0, IoStatus::kClosed};
-    }
-    CountReopen();
+  if (fd_ < 0 &&
+      !ReopenWhenDue(clock_, deadline_us, &next_attempt_us_,
+                     core::FromSeconds(options_.reopen_period_s), [this] { return TryOpen(); })) {
+    return {0, IoStatus::kClosed};
   }
   const int revents = internal::WaitFd(fd_, POLLIN, deadline_us);
   if (revents < 0) {
