@@ -16,11 +16,24 @@ autopilot_add_module(app
 target_include_directories(autopilot_app SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 
 add_executable(autopilot main.cpp)
-target_link_libraries(autopilot PRIVATE autopilot::app autopilot::msgs autopilot::estimation_landmarks
-                                        autopilot::estimation_carmen CLI11::CLI11)
+target_link_libraries(autopilot PRIVATE autopilot::app autopilot::msgs CLI11::CLI11)
 target_include_directories(autopilot PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(autopilot PRIVATE AUTOPILOT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 autopilot_set_warnings(autopilot)
 # GCC 12 reports a null dereference inside CLI11's inlined string splitting (a false positive
 # in a system header that -isystem cannot silence once inlined).
 set_source_files_properties(main.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+
+# autopilot_add_command(<commands/file.cpp> <module targets...>): a tool subcommand joins the
+# binary with the modules it runs; its Add...Commands function is listed in commands/commands.hpp.
+function(autopilot_add_command source)
+  target_sources(autopilot PRIVATE ${source})
+  target_link_libraries(autopilot PRIVATE ${ARGN})
+  set_source_files_properties(${source} PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+endfunction()
+
+autopilot_add_command(commands/decode_command.cpp
+  autopilot::drivers_link autopilot::drivers_nmea autopilot::drivers_ydlidar)
+autopilot_add_command(commands/eval_estimation_command.cpp
+  autopilot::estimation_landmarks autopilot::estimation_carmen)
+autopilot_add_command(commands/estop_command.cpp)

@@ -1,24 +1,15 @@
-// autopilot: the one binary. `autopilot sim | run | replay`, see --help.
+// autopilot: the one binary. `autopilot sim | run | replay` and the tool subcommands, see --help.
 
 #include <CLI/CLI.hpp>
 #include <atomic>
-#include <chrono>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
-#include <fstream>
-#include <iostream>
-#include <lcm/lcm-cpp.hpp>
+#include <optional>
 #include <string>
-#include <thread>
 
 #include "autopilot.hpp"
-#include "autopilot/drivers/link_decode.hpp"
-#include "autopilot/drivers/nmea_decode.hpp"
-#include "autopilot/drivers/ydlidar_decode.hpp"
-#include "autopilot/estimation/carmen_eval.hpp"
-#include "autopilot/estimation/landmark_eval.hpp"
-#include "autopilot/estop_t.hpp"
+#include "commands/commands.hpp"
 #include "service.hpp"
 #include "task_table.hpp"
 
@@ -114,61 +105,13 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
 
-  CLI::App* decode = app.add_subcommand(
-      "decode",
-      "Run a raw byte capture through a real driver and print what it decodes (field debugging)");
-  decode->require_subcommand(1);
-  std::string capture;
-  const char* kinds[][2] = {
-      {"nmea", "NMEA 0183 from the GNSS: one JSON line per fix epoch, then counters"},
-      {"ydlidar", "YDLIDAR X4 bytes: one JSON line per scan, then counters"},
-      {"link", "Mega link frames (either direction): one JSON line per frame, then counters"}};
-  std::vector<CLI::App*> decoders;
-  for (const auto& [name, help] : kinds) {
-    CLI::App* d = decode->add_subcommand(name, help);
-    d->add_option("FILE", capture, "Raw capture (\"-\" = standard input)")->required();
-    decoders.push_back(d);
-  }
-
+  // Tool subcommands (decode, eval, estop, ...): commands/commands.hpp lists them.
   CLI::App* eval =
       app.add_subcommand("eval", "Evaluate an estimator on a dataset and print its error figures");
   eval->require_subcommand(1);
-  std::string eval_dir;
-  std::string eval_out;
-  CLI::App* eval_landmarks = eval->add_subcommand(
-      "landmarks",
-      "The thesis's landmark EKF on a dataset folder (range/bearing to known landmarks)");
-  eval_landmarks
-      ->add_option("--dir", eval_dir,
-                   "Dataset folder (inputs_measurements.csv, landmarks.csv, params.csv)")
-      ->required()
-      ->check(CLI::ExistingDirectory);
-  eval_landmarks->add_option("--out", eval_out, "Write the estimate to this CSV");
-  std::string carmen_log;
-  std::string carmen_relations;
-  int carmen_max_scans = 0;
-  CLI::App* eval_icp = eval->add_subcommand(
-      "icp", "ICP odometry on a CARMEN log against its relation file (Kuemmerle 2009)");
-  eval_icp->add_option("--carmen", carmen_log, "CARMEN log (FLASER lines)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  eval_icp
-      ->add_option("--relations", carmen_relations, "Relations file (t1 t2 x y z roll pitch yaw)")
-      ->required()
-      ->check(CLI::ExistingFile);
-  eval_icp->add_option("--max-scans", carmen_max_scans, "Use only the first N scans; 0 = all")
-      ->check(CLI::NonNegativeNumber);
-
-  CLI::App* estop =
-      app.add_subcommand("estop", "Send the operator e-stop over LCM (no key needed)");
-  bool estop_release = false;
-  std::string estop_url = "udpm://239.255.76.67:7667?ttl=0";
-  std::string estop_source = "autopilot estop";
-  estop->add_flag("--release", estop_release,
-                  "Release the e-stop (driving again needs an authenticated resume)");
-  estop->add_option("--lcm-url", estop_url, "LCM provider URL of the robot")->capture_default_str();
-  estop->add_option("--source", estop_source, "Who sends it, shown in the robot's reason")
-      ->capture_default_str();
+  std::optional<int> tool_exit;
+  const autopilot::app::CommandContext commands{&app, eval, &tool_exit};
+  for (auto add : autopilot::app::kAddCommands) add(commands);
 
   bool lcm_url_given = false;
   try {
@@ -180,49 +123,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
 
-  if (eval->parsed()) {
-    if (eval_landmarks->parsed())
-      return autopilot::estimation::EvalLandmarks(eval_dir, eval_out, std::cout);
-    return autopilot::estimation::EvalIcpCarmen(carmen_log, carmen_relations, std::cout,
-                                                carmen_max_scans);
-  }
-
-  if (estop->parsed()) {
-    lcm::LCM lcm(estop_url);
-    if (!lcm.good()) {
-      std::fprintf(stderr, "autopilot: cannot open LCM provider '%s'\n", estop_url.c_str());
-      return 2;
-    }
-    autopilot::estop_t m{};
-    m.engage = !estop_release;
-    m.source = estop_source;
-    // Three copies 20 ms apart: UDP multicast may drop one; the robot latches on the first.
-    for (int i = 0; i < 3; ++i) {
-      if (lcm.publish(autopilot::app::kEstop, &m) != 0) {
-        std::fprintf(stderr, "autopilot: publishing the e-stop failed\n");
-        return 1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    std::printf("e-stop %s sent on %s\n", m.engage ? "engage" : "release", estop_url.c_str());
-    return 0;
-  }
-
-  if (decode->parsed()) {
-    std::ifstream file;
-    std::istream* in = &std::cin;
-    if (capture != "-") {
-      file.open(capture, std::ios::binary);
-      if (!file) {
-        std::fprintf(stderr, "autopilot: cannot open capture %s\n", capture.c_str());
-        return 2;
-      }
-      in = &file;
-    }
-    if (decoders[0]->parsed()) return autopilot::drivers::DecodeNmea(*in, std::cout);
-    if (decoders[1]->parsed()) return autopilot::drivers::DecodeYdlidar(*in, std::cout);
-    return autopilot::drivers::DecodeLink(*in, std::cout);
-  }
+  if (tool_exit.has_value()) return *tool_exit;
 
   LaunchOptions launch;
   launch.mode = sim->parsed() ? Mode::kSim : run->parsed() ? Mode::kRun : Mode::kReplay;

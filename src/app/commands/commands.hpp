@@ -1,0 +1,19 @@
+// Every tool subcommand's registration function; main.cpp calls them in this order (the order
+// of `autopilot --help`). One line per command file in this folder.
+#pragma once
+
+#include "command.hpp"
+
+namespace autopilot::app {
+
+void AddDecodeCommands(const CommandContext& ctx);
+void AddEvalEstimationCommands(const CommandContext& ctx);
+void AddEstopCommand(const CommandContext& ctx);
+
+inline constexpr void (*kAddCommands[])(const CommandContext&) = {
+    AddDecodeCommands,
+    AddEvalEstimationCommands,
+    AddEstopCommand,
+};
+
+}  // namespace autopilot::app
