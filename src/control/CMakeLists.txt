@@ -1,4 +1,5 @@
 autopilot_add_module(control
   SOURCES
     drive_gate.cpp
-  PUBLIC_DEPS autopilot::core)
+    path_follower.cpp
+  PUBLIC_DEPS autopilot::core Eigen3::Eigen)

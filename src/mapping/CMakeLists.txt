@@ -1,5 +1,12 @@
 autopilot_add_module(mapping
   SOURCES
     occupancy_window.cpp
-  PUBLIC_DEPS autopilot::core Eigen3::Eigen
-  PRIVATE_DEPS autopilot::dep_octomap)
+    local_costmap.cpp
+    costmap_message.cpp
+  PUBLIC_DEPS autopilot::core autopilot::msgs Eigen3::Eigen
+  PRIVATE_DEPS autopilot::dep_octomap autopilot::dep_opencv)
+
+# The OSM map and router (issue 6), guarded while it is being written.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/route/CMakeLists.txt)
+  add_subdirectory(route)
+endif()

@@ -1,6 +1,7 @@
 autopilot_lcm_types(autopilot_msgs JAR autopilot_msgs
   TYPES
     header_t.lcm
+    costmap_t.lcm
     task_stats_t.lcm
     channel_stats_t.lcm
     runtime_stats_t.lcm
@@ -14,5 +15,8 @@ autopilot_lcm_types(autopilot_msgs JAR autopilot_msgs
     driver_stats_t.lcm
     sim_truth_t.lcm
     operator_command_t.lcm
-    estop_t.lcm)
+    estop_t.lcm
+    estimator_source_t.lcm
+    pose_estimate_t.lcm
+    lidar_odometry_t.lcm)
 add_library(autopilot::msgs ALIAS autopilot_msgs)

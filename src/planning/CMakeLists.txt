@@ -1,4 +1,7 @@
 autopilot_add_module(planning
-  SOURCES geometric_planner.cpp
-  PUBLIC_DEPS autopilot::core Eigen3::Eigen
-  PRIVATE_DEPS autopilot::dep_ompl)
+  SOURCES
+    geometric_planner.cpp
+    local_planner.cpp
+    mission.cpp
+  PUBLIC_DEPS autopilot::core autopilot::mapping Eigen3::Eigen
+  PRIVATE_DEPS autopilot::dep_ompl autopilot::dep_opencv)

@@ -2,3 +2,8 @@ autopilot_add_test(control_test
   SOURCES drive_gate_test.cpp
   LABELS unit
   DEPS autopilot::control)
+
+autopilot_add_test(control_path_follower_test
+  SOURCES path_follower_test.cpp
+  LABELS unit
+  DEPS autopilot::control autopilot::sim_vehicle)

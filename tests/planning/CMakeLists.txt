@@ -2,3 +2,18 @@ autopilot_add_test(planning_test
   SOURCES geometric_planner_test.cpp
   LABELS unit
   DEPS autopilot::planning)
+
+autopilot_add_test(planning_local_planner_test
+  SOURCES local_planner_test.cpp
+  LABELS unit
+  DEPS autopilot::planning)
+
+autopilot_add_test(planning_mission_test
+  SOURCES mission_test.cpp
+  LABELS unit
+  DEPS autopilot::planning)
+
+autopilot_add_test(planning_navigation_loop_test
+  SOURCES navigation_loop_test.cpp
+  LABELS unit
+  DEPS autopilot::planning autopilot::control autopilot::sim_vehicle)

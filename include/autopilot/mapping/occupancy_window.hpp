@@ -23,22 +23,9 @@
 #include <vector>
 
 #include "autopilot/core/status.hpp"
+#include "autopilot/mapping/scan_types.hpp"
 
 namespace autopilot::mapping {
-
-// Pose of the lidar in the map frame.
-struct SensorPose2d {
-  double x_m = 0.0;
-  double y_m = 0.0;
-  double yaw_rad = 0.0;
-  double z_m = 0.2;  // height of the scan plane above map z = 0
-};
-
-// One lidar revolution: beam i at angles_rad[i] (sensor frame) measured ranges_m[i].
-struct LidarScan {
-  std::vector<float> angles_rad;
-  std::vector<float> ranges_m;
-};
 
 // Row-major 2D grid as in ROS nav_msgs/OccupancyGrid: cell (col, row) covers
 // [origin_x_m + col * resolution_m, + resolution_m) x [origin_y_m + row * resolution_m, ...),
