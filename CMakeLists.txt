@@ -34,6 +34,10 @@ add_subdirectory(src/mapping)
 add_subdirectory(src/planning)
 add_subdirectory(src/perception)
 add_subdirectory(src/calibration)
+# The 360-degree catadioptric camera's unwarp; guarded while it is being written.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/omni/CMakeLists.txt)
+  add_subdirectory(src/omni)
+endif()
 add_subdirectory(src/app)
 # The Mega firmware (avr-gcc) and its host-built core; guarded while it is being written.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLists.txt)

@@ -1,5 +1,8 @@
-// ICP time per scan for 360- and 720-point scans (MRPT CICP through IcpMatcher) and the landmark
-// EKF's predict and update cost. Prints p50/p99/max; not a test: usage `estimation_bench [runs]`.
+// ICP time per scan for 360- and 720-point scans (MRPT CICP through IcpMatcher), the lidar
+// odometry's time per scan (deskew + ICP + degeneracy check), the landmark EKF's predict and update
+// cost, and the robot EKF's (MRPT CKalmanFilterCapable) cost per input: IMU predict, each update,
+// and late inputs that re-propagate the history. Prints p50/p99/max; not a test: usage
+// `estimation_bench [runs]`.
 
 #include <algorithm>
 #include <chrono>
@@ -11,6 +14,8 @@
 
 #include "autopilot/estimation/icp_matcher.hpp"
 #include "autopilot/estimation/landmark_ekf.hpp"
+#include "autopilot/estimation/lidar_odometry.hpp"
+#include "autopilot/estimation/robot_ekf.hpp"
 
 namespace {
 
@@ -50,8 +55,131 @@ std::vector<Eigen::Vector2d> RoomScan(int n, double x, double y, double yaw, std
 
 void Print(const char* name, std::vector<double> us) {
   std::sort(us.begin(), us.end());
-  std::printf("%-36s n=%5zu  p50 %9.2f us  p99 %9.2f us  max %9.2f us\n", name, us.size(),
+  std::printf("%-46s n=%5zu  p50 %9.2f us  p99 %9.2f us  max %9.2f us\n", name, us.size(),
               us[us.size() / 2], us[std::min(us.size() - 1, us.size() * 99 / 100)], us.back());
+}
+
+double Us(Clock::time_point t0) {
+  return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+}
+
+// The robot EKF over a synthetic 100 Hz IMU stream with 5 Hz GNSS, 20 Hz speed and 7 Hz ICP, all
+// in order; then the same with GNSS 1 s and 10 s late (each late fix re-applies 100 / 1000 IMU
+// samples and the updates between).
+void BenchRobotEkf(int runs) {
+  for (const double gnss_delay_s : {0.0, 1.0, 10.0}) {
+    RobotEkf::Options o;
+    o.origin_lat_deg = 47.0;
+    o.origin_lon_deg = 8.0;
+    auto made = RobotEkf::Create(o);
+    if (!made.ok()) return;
+    RobotEkf& ekf = **made;
+    RobotEkf::Vector6 x0 = RobotEkf::Vector6::Zero();
+    x0(3) = 1.0;
+    (void)ekf.Reset(0, x0, RobotEkf::Matrix6::Identity() * 0.01);
+    std::vector<double> imu_us, mag_us, gnss_us, speed_us, rel_us;
+    std::vector<GnssSample> pending;
+    const int steps = std::max(2000, runs * 40);
+    for (int k = 1; k <= steps; ++k) {
+      const int64_t t = int64_t{k} * 10000;
+      const double ts = static_cast<double>(t) * 1e-6;
+      ImuSample imu;
+      imu.t_us = t;
+      imu.gyro_z_radps = 0.1 * std::sin(0.3 * ts);
+      if (gnss_delay_s == 0.0 && k % 10 == 0) {
+        // A magnetometer reading that passes its checks: the field seen at the filter's yaw.
+        const double a = M_PI / 2 - ekf.Latest().yaw_rad;
+        imu.has_mag = true;
+        imu.mag_x_ut = 48.0 * std::cos(1.13) * std::cos(a);
+        imu.mag_y_ut = 48.0 * std::cos(1.13) * std::sin(a);
+        imu.mag_z_ut = -48.0 * std::sin(1.13);
+      }
+      auto t0 = Clock::now();
+      ekf.AddImu(imu);
+      (imu.has_mag ? mag_us : imu_us).push_back(Us(t0));
+      if (k % 5 == 1) {
+        SpeedSample sp;
+        sp.t_us = t - 500;
+        sp.speed_mps = 1.0;
+        t0 = Clock::now();
+        ekf.AddSpeed(sp);
+        speed_us.push_back(Us(t0));
+      }
+      if (k % 14 == 0) {
+        RelativePoseSample r;
+        r.t0_us = t - 140000;
+        r.t1_us = t;
+        r.dx_m = 0.14;
+        r.covariance = Eigen::Vector3d(1e-4, 1e-4, 1e-5).asDiagonal();
+        t0 = Clock::now();
+        ekf.AddRelativePose(r);
+        rel_us.push_back(Us(t0));
+      }
+      if (k % 20 == 3) {
+        const Eigen::Vector2d p =
+            ekf.Estimate(t - 2000).valid
+                ? Eigen::Vector2d(ekf.Estimate(t - 2000).x_m, ekf.Estimate(t - 2000).y_m)
+                : Eigen::Vector2d::Zero();
+        GnssSample g;
+        g.t_us = t - 2000;
+        g.lat_deg = 47.0 + p.y() / 111195.0;
+        g.lon_deg = 8.0 + p.x() / (111195.0 * std::cos(47.0 * M_PI / 180.0));
+        g.fix_quality = 1;
+        g.satellites = 9;
+        g.hdop = 1.0;
+        pending.push_back(g);
+      }
+      while (!pending.empty() &&
+             pending.front().t_us + static_cast<int64_t>(gnss_delay_s * 1e6) <= t) {
+        t0 = Clock::now();
+        ekf.AddGnss(pending.front());
+        gnss_us.push_back(Us(t0));
+        pending.erase(pending.begin());
+      }
+    }
+    char name[96];
+    if (gnss_delay_s == 0.0) {
+      Print("robot ekf imu predict (AddImu)", imu_us);
+      Print("robot ekf imu predict + magnetometer update", mag_us);
+      Print("robot ekf speed update (0.5 ms late)", speed_us);
+      Print("robot ekf relative pose (icp) update", rel_us);
+      Print("robot ekf gnss update (2 ms late)", gnss_us);
+    } else {
+      std::snprintf(name, sizeof(name), "robot ekf gnss %.0f s late (re-propagate)", gnss_delay_s);
+      Print(name, gnss_us);
+      std::snprintf(name, sizeof(name), "robot ekf imu predict with gnss %.0f s late",
+                    gnss_delay_s);
+      Print(name, imu_us);
+    }
+  }
+}
+
+// Lidar odometry per scan: 7 Hz scans of a moving robot, 140 ms revolution with per-point times.
+void BenchLidarOdometry(int runs, std::mt19937_64* rng) {
+  for (const int n : {360, 720}) {
+    auto made = LidarOdometry::Create(LidarOdometry::Options{});
+    if (!made.ok()) return;
+    LidarOdometry& lo = **made;
+    std::vector<double> us;
+    int invalid = 0;
+    for (int i = 0; i < runs; ++i) {
+      const double x = 0.07 * (i % 20);
+      LidarScan scan;
+      scan.t_us = int64_t{i + 1} * 142857;
+      for (const Eigen::Vector2d& p : RoomScan(n, x - 2.0, 0.0, 0.0, rng)) {
+        scan.points.push_back({p.x(), p.y(), scan.t_us - 70000});
+      }
+      if (i % 20 == 0) lo.Restart();
+      const auto t0 = Clock::now();
+      const LidarOdometryResult r = lo.Process(scan, MotionPrior{true, 0.5, 0.0});
+      if (i % 20 == 0) continue;  // The keyscan-only call.
+      us.push_back(Us(t0));
+      invalid += r.valid ? 0 : 1;
+    }
+    char name[64];
+    std::snprintf(name, sizeof(name), "lidar odometry %d-point scans (%d invalid)", n, invalid);
+    Print(name, us);
+  }
 }
 
 }  // namespace
@@ -100,5 +228,7 @@ int main(int argc, char** argv) {
   }
   Print("landmark ekf predict", predict_us);
   Print("landmark ekf range/bearing update", update_us);
+  BenchLidarOdometry(runs, &rng);
+  BenchRobotEkf(runs);
   return 0;
 }

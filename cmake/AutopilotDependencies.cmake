@@ -34,7 +34,7 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 # The heavy libraries.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(PCL 1.12 REQUIRED COMPONENTS common filters sample_consensus segmentation)
 find_package(ompl REQUIRED)
 find_package(mrpt-slam REQUIRED)

@@ -3,15 +3,18 @@ autopilot_add_module(app
     app_config.cpp
     autopilot.cpp
     byte_io.cpp
+    estimation_graph.cpp
     operator_input.cpp
     replay_source.cpp
     sensor_drivers.cpp
     sensor_graph.cpp
     service.cpp
     task_table.cpp
+    trajectory_metrics.cpp
   PUBLIC_DEPS autopilot::core autopilot::control autopilot::safety autopilot::telemetry autopilot::sim
               autopilot::drivers_link autopilot::drivers_nmea autopilot::drivers_ydlidar
-              autopilot::drivers_serial autopilot::sim_hil
+              autopilot::drivers_serial autopilot::sim_hil autopilot::estimation_robot
+              autopilot::estimation
   PRIVATE_DEPS PkgConfig::SYSTEMD ${GeographicLib_LIBRARIES})
 target_include_directories(autopilot_app SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 
@@ -37,3 +40,16 @@ autopilot_add_command(commands/decode_command.cpp
 autopilot_add_command(commands/eval_estimation_command.cpp
   autopilot::estimation_landmarks autopilot::estimation_carmen)
 autopilot_add_command(commands/estop_command.cpp)
+autopilot_add_command(commands/eval_trajectory_command.cpp)
+autopilot_add_command(commands/route_command.cpp autopilot::mapping_route_tool autopilot::sim_world)
+set_source_files_properties(commands/route_command.cpp PROPERTIES
+  COMPILE_DEFINITIONS AUTOPILOT_MAPS_DIR="${PROJECT_SOURCE_DIR}/maps")
+autopilot_add_command(commands/segment_command.cpp autopilot::perception_enet)
+autopilot_add_command(commands/calibrate_command.cpp autopilot::calibration_tools)
+autopilot_add_command(commands/omni_command.cpp autopilot::omni_tool)
+
+# Navigation (issue 6): the mission's shells and its report picture.
+target_sources(autopilot_app PRIVATE navigation_graph.cpp mission_report.cpp)
+target_link_libraries(autopilot_app PUBLIC autopilot::mapping autopilot::mapping_route
+                      autopilot::mapping_route_tool autopilot::planning autopilot::sim_world
+                      PRIVATE autopilot::dep_opencv)

@@ -51,6 +51,8 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("sim.start_place", &so.start_place);
   r.Read("sim.gnss_rate_hz", &so.gnss_rate_hz, 1.0, 10.0);
   r.Read("sim.gnss_baud", &so.gnss_baud, 4800, 921600);
+  r.Read("sim.gnss_horizontal_cep_m", &so.gnss.horizontal_cep_m, 0.01, 100.0);
+  r.Read("sim.gnss_bias_time_constant_s", &so.gnss.bias_time_constant_s, 1.0, 7200.0);
   r.Read("sim.gnss_time_to_first_fix_s", &so.gnss.time_to_first_fix_s, 0.0, 3600.0);
   so.gnss.time_known_s = std::min(so.gnss.time_known_s, so.gnss.time_to_first_fix_s);
   r.Read("sim.lidar_scan_frequency_hz", &so.lidar.scan_frequency_hz, 5.0, 12.0);
@@ -99,6 +101,52 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("gnss.host", &c.gnss.host);
   r.Read("gnss.net_port", &c.gnss.net_port, 1, 65535);
 
+  EstimationConfig& est = c.estimation;
+  r.Read("sim.faults.lidar_odometry_delay_s", &est.lidar_odometry_delay_s, 0.0, 60.0);
+  r.Read("estimation.use_magnetometer", &est.use_magnetometer);
+  est.ekf.use_magnetometer = est.use_magnetometer;
+  r.Read("estimation.mag_initialises_heading", &est.ekf.mag_initialises_heading);
+  r.Read("estimation.mag_hard_iron_x_ut", &est.mag_hard_iron_ut[0], -1000.0, 1000.0);
+  r.Read("estimation.mag_hard_iron_y_ut", &est.mag_hard_iron_ut[1], -1000.0, 1000.0);
+  r.Read("estimation.mag_hard_iron_z_ut", &est.mag_hard_iron_ut[2], -1000.0, 1000.0);
+  double declination_deg = est.ekf.mag_declination_rad * 180.0 / M_PI;
+  double inclination_deg = est.ekf.mag_expected_inclination_rad * 180.0 / M_PI;
+  r.Read("estimation.mag_declination_deg", &declination_deg, -180.0, 180.0);
+  r.Read("estimation.mag_inclination_deg", &inclination_deg, -90.0, 90.0);
+  est.ekf.mag_declination_rad = declination_deg * M_PI / 180.0;
+  est.ekf.mag_expected_inclination_rad = inclination_deg * M_PI / 180.0;
+  r.Read("estimation.mag_field_norm_ut", &est.ekf.mag_expected_norm_ut, 1.0, 1000.0);
+  r.Read("estimation.gnss_antenna_x_m", &est.ekf.gnss_antenna_x_m, -5.0, 5.0);
+  r.Read("estimation.gnss_antenna_y_m", &est.ekf.gnss_antenna_y_m, -5.0, 5.0);
+  r.Read("estimation.gnss_min_satellites", &est.ekf.gnss_min_satellites, 0, 64);
+  r.Read("estimation.gnss_max_hdop", &est.ekf.gnss_max_hdop, 0.1, 99.0);
+  r.Read("estimation.max_delay_s", &est.ekf.max_delay_s, 0.1, 60.0);
+  r.Read("estimation.zero_velocity_after_s", &est.zero_velocity_after_s, 0.1, 10.0);
+  r.Read("estimation.zero_velocity_stddev_mps", &est.zero_velocity_stddev_mps, 0.001, 1.0);
+  r.Read("estimation.heading_init_min_speed_mps", &est.ekf.heading_init_min_speed_mps, 0.05, 50.0);
+  r.Read("estimation.heading_init_baseline_m", &est.ekf.heading_init_baseline_m, 0.1, 1000.0);
+
+  NavigationConfig& nav = c.navigation;
+  r.Read("navigation.mission_timeout_s", &nav.mission_timeout_s, 1.0, 1e5);
+  r.Read("navigation.max_speed_mps", &nav.max_speed_mps, 0.05, 5.0);
+  r.Read("navigation.arrival_tolerance_m", &nav.arrival_tolerance_m, 0.05, 5.0);
+  r.Read("navigation.look_ahead_m", &nav.look_ahead_m, 1.0, 50.0);
+  r.Read("navigation.costmap_window_m", &nav.costmap_window_m, 4.0, 100.0);
+  r.Read("navigation.costmap_resolution_m", &nav.costmap_resolution_m, 0.02, 0.5);
+  r.Read("navigation.lidar_x_m", &nav.lidar_x_m, -2.0, 2.0);
+  r.Read("navigation.blocked_confirm_s", &nav.blocked_confirm_s, 0.0, 60.0);
+  r.Read("navigation.failsafe_timeout_s", &nav.failsafe_timeout_s, 0.1, 600.0);
+  r.Read("navigation.max_reroutes", &nav.max_reroutes, 0, 100);
+  r.Read("navigation.sim_pedestrians_yield", &nav.sim_pedestrians_yield);
+  r.Read("navigation.campaign_min_route_m", &nav.campaign_min_route_m, 1.0, 1e4);
+  r.Read("navigation.campaign_max_route_m", &nav.campaign_max_route_m, 1.0, 1e4);
+  r.Read("navigation.campaign_obstacles", &nav.campaign_obstacles, 0, 20);
+  r.Read("navigation.campaign_mission_timeout_s", &nav.campaign_mission_timeout_s, 1.0, 1e5);
+  r.Read("navigation.campaign_gnss_outage_s", &nav.campaign_gnss_outage_s, 0.0, 60.0);
+  if (nav.campaign_max_route_m < nav.campaign_min_route_m) {
+    r.AddError("navigation.campaign_max_route_m", "must be >= navigation.campaign_min_route_m");
+  }
+
   c.safety.required = {"SCAN", "IMU", "MEGA_STATE"};
   r.Read("safety.required", &c.safety.required);
   r.Read("safety.stale_after_periods", &c.safety.stale_after_periods, 1.5, 100.0);
@@ -109,7 +157,11 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("safety.auto_arm", &sv.auto_arm);
   bool check_ekf = true;
   r.Read("safety.check_ekf", &check_ekf);
-  if (!check_ekf) sv.ekf_unhealthy.action = safety::Action::kNone;
+  if (!check_ekf) {
+    sv.ekf_unhealthy.action = safety::Action::kNone;
+    sv.ekf_no_heading.action = safety::Action::kNone;
+  }
+  r.Read("safety.ekf_max_position_std_m", &sv.ekf_max_position_std_m, 0.01, 100.0);
   r.Read("safety.max_speed_mps", &sv.max_speed_mps, 0.01, 10.0);
   r.Read("safety.creep_speed_mps", &sv.creep_speed_mps, 0.01, 10.0);
   r.Read("safety.battery_low_v", &sv.battery_low_v, 0.1, 100.0);

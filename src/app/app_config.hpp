@@ -8,6 +8,7 @@
 #include "autopilot/control/drive_gate.hpp"
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
+#include "autopilot/estimation/robot_ekf.hpp"
 #include "autopilot/safety/input_check.hpp"
 #include "autopilot/safety/supervisor.hpp"
 #include "autopilot/sim/simulation.hpp"
@@ -43,6 +44,41 @@ struct GnssSourceConfig {
   int net_port = 10110;
 };
 
+// [estimation]: the EKF (its origin is the site's) and the inputs' calibration.
+struct EstimationConfig {
+  estimation::RobotEkf::Options ekf;
+  bool use_magnetometer = true;
+  double mag_hard_iron_ut[3] = {0.0, 0.0, 0.0};  // subtracted from the raw field, base_link axes
+  // Zero-velocity updates: the motor without duty this long means the car stands, s, [0.1, 10];
+  // the speed measured then is 0 with this standard deviation, m/s, (0, 1].
+  double zero_velocity_after_s = 0.5;
+  double zero_velocity_stddev_mps = 0.02;
+  // Sim fault (sim.faults.lidar_odometry_delay_s): each lidar odometry result reaches the EKF
+  // this late, with its own sample times: a source lagging by seconds. s, [0, 60].
+  double lidar_odometry_delay_s = 0.0;
+};
+
+// [navigation]: the delivery mission (routing, costmap, local planner, path follower).
+struct NavigationConfig {
+  double mission_timeout_s = 600.0;   // a mission not arrived by then fails, s, (0, 1e5]
+  double max_speed_mps = 1.0;         // the path follower's cruise, (0, 5]
+  double arrival_tolerance_m = 0.3;   // estimate this close to the route's end and stopped, (0, 5]
+  double look_ahead_m = 6.0;          // local planner horizon, (0.5, 50]
+  double costmap_window_m = 12.0;     // local costmap edge, [4, 100]
+  double costmap_resolution_m = 0.1;  // [0.02, 0.5]
+  double lidar_x_m = 0.12;            // lidar centre ahead of the rear axle (base_link), m
+  double blocked_confirm_s = 3.0;     // kBlocked this long (not a passing pedestrian): re-route
+  double failsafe_timeout_s = 20.0;   // driving refused by safety this long: the mission fails
+  int max_reroutes = 5;               // [0, 100]
+  bool sim_pedestrians_yield = true;  // sim with a goal: pedestrians give way to the robot
+  // `autopilot sim --campaign N`: deliveries between named places this far apart by route.
+  double campaign_min_route_m = 15.0;         // (0, 1e4]
+  double campaign_max_route_m = 90.0;         // [min, 1e4]
+  int campaign_obstacles = 2;                 // boxes placed on each route, [0, 20]
+  double campaign_mission_timeout_s = 120.0;  // replaces mission_timeout_s in a campaign
+  double campaign_gnss_outage_s = 4.0;  // one GNSS outage of this length per mission, 0 = none
+};
+
 struct AppConfig {
   std::string path;
   // sim
@@ -60,6 +96,8 @@ struct AppConfig {
   telemetry::LcmSinkOptions sink;
   telemetry::TelemetryOptions telemetry;
   control::DriveGateOptions drive_gate;
+  EstimationConfig estimation;
+  NavigationConfig navigation;
   // [tasks.<name>] priority / cpu, for the tasks of `table` only.
   std::map<std::string, TaskOverride> tasks;
 };

@@ -15,14 +15,18 @@
 #include "autopilot/core/runner.hpp"
 #include "autopilot/drive_command_t.hpp"
 #include "autopilot/gnss_fix_t.hpp"
+#include "autopilot/imu_t.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/run_info_t.hpp"
 #include "autopilot/safety/operator_commands.hpp"
 #include "autopilot/safety/supervisor.hpp"
 #include "autopilot/safety_status_t.hpp"
+#include "autopilot/scan_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
+#include "estimation_graph.hpp"
+#include "navigation_graph.hpp"
 #include "operator_input.hpp"
 #include "replay_source.hpp"
 #include "sensor_graph.hpp"
@@ -94,6 +98,20 @@ control::DriveInput FromSafety(const core::MessagePtr<autopilot::safety_status_t
   return in;
 }
 
+// A logged input channel of `autopilot replay`: registered here, fed by the replay source.
+template <class T>
+void AddReplayInput(ReplaySource* replay, core::ChannelRegistry* reg, const char* name) {
+  auto* channel = &reg->AddLatest<T>(Spec(name), telemetry::LcmEncoder<T>());
+  replay->AddDecoder(name, [channel](const void* data, int size) {
+    T m;
+    if (m.decode(data, 0, size) < 0) return false;
+    const core::TimeUs sample_us = m.header.sample_time_us;
+    const bool valid = m.header.valid;
+    channel->Publish(sample_us, std::move(m), valid);
+    return true;
+  });
+}
+
 }  // namespace
 
 struct Autopilot::Parts {
@@ -107,6 +125,9 @@ struct Autopilot::Parts {
   std::unique_ptr<telemetry::TelemetryTask> telemetry;
   std::unique_ptr<ReplaySource> replay;
   std::unique_ptr<SensorGraph> sensors;
+  std::unique_ptr<EstimationGraph> estimation;
+  std::unique_ptr<NavigationGraph> navigation;  // with a goal only
+  const core::LatestChannel<autopilot::pose_estimate_t>* pose = nullptr;
   std::vector<const core::ChannelBase*> safety_inputs;
   core::LatestChannel<autopilot::mega_state_t>* mega_state = nullptr;
   core::LatestChannel<autopilot::gnss_fix_t>* gnss_fix = nullptr;
@@ -201,7 +222,19 @@ struct Autopilot::Parts {
       in.gnss.sats_used = g->payload.sats_used;
       in.gnss.hdop = g->payload.hdop;
     }
-    if (const auto c = control_command->Latest(); c && c->payload.enabled) {
+    // The EKF's health; a stale estimate is not a converged one.
+    if (const auto e = pose ? pose->Latest() : nullptr) {
+      const bool fresh = ctx.now_us - e->header.publish_time_us <= core::FromSeconds(0.2);
+      in.ekf.converged = fresh && e->payload.converged;
+      in.ekf.heading_only =
+          fresh && e->payload.position_initialised && !e->payload.heading_initialised;
+      in.ekf.position_std_m = e->payload.position_std_m;
+      in.ekf.reason = fresh ? e->payload.status : "EKF output stale";
+      if (fresh) in.measured_speed_mps = e->payload.speed_mps;
+    }
+    // What reaches the motor (the drive gate's output): a request the gate holds back is no
+    // evidence of a stuck robot.
+    if (const auto c = drive_command->Latest(); c && c->payload.enabled) {
       in.commanded_speed_mps = c->payload.speed_mps;
     }
     // The runner names the first task that stopped: "task lidar_driver has not completed ...".
@@ -254,6 +287,17 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
       SameFile(launch.log_path, launch.replay_log)) {
     return core::InvalidArgumentError("--log " + launch.log_path + " is the log being replayed");
   }
+  // A campaign's mission: its start, its obstacles and its GNSS outage.
+  if (!launch.start_place.empty()) p->config.sim.start_place = launch.start_place;
+  p->config.sim.placed_boxes = launch.placed_boxes;
+  if (launch.mission_timeout_s > 0)
+    p->config.navigation.mission_timeout_s = launch.mission_timeout_s;
+  if (!launch.goal.empty())
+    p->config.sim.pedestrians_yield = p->config.navigation.sim_pedestrians_yield;
+  if (launch.gnss_outage_from_s >= 0) {
+    p->config.sim.gnss.faults.silent_from_s = launch.gnss_outage_from_s;
+    p->config.sim.gnss.faults.silent_for_s = launch.gnss_outage_for_s;
+  }
   AUTOPILOT_RETURN_IF_ERROR(p->config.drive_gate.Validate());
   AUTOPILOT_RETURN_IF_ERROR(p->config.telemetry.Validate());
 
@@ -277,6 +321,12 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     auto replay = ReplaySource::Open(launch.replay_log, &reg);
     if (!replay.ok()) return replay.status();
     p->replay = std::move(replay).value();
+    // The drivers' outputs are the replay's inputs: decoded into their channels, with the
+    // logged sample times, for the estimation tasks.
+    AddReplayInput<autopilot::scan_t>(p->replay.get(), &reg, kScan);
+    AddReplayInput<autopilot::imu_t>(p->replay.get(), &reg, kImu);
+    AddReplayInput<autopilot::gnss_fix_t>(p->replay.get(), &reg, kGnssFix);
+    AddReplayInput<autopilot::mega_state_t>(p->replay.get(), &reg, kMegaState);
   }
   auto sink = telemetry::LcmSink::Create(p->config.sink);
   if (!sink.ok()) {
@@ -339,9 +389,38 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     }
   }
 
+  // UTC at the process clock's zero: the simulator's own; on the robot, the (NTP-synced) system
+  // clock's offset from the steady clock now.
+  core::TimeUs utc_at_zero_us = p->config.sim.gnss.utc_at_zero_us;
+  if (launch.mode == Mode::kRun) {
+    utc_at_zero_us = std::chrono::duration_cast<std::chrono::microseconds>(
+                         std::chrono::system_clock::now().time_since_epoch())
+                         .count() -
+                     p->clock->NowUs();
+  }
+  auto estimation = EstimationGraph::Create(p->config, utc_at_zero_us, &reg);
+  if (!estimation.ok()) return estimation.status();
+  p->estimation = std::move(estimation).value();
+  p->pose = p->estimation->pose();
+
   Parts* parts = p.get();
+  if (!launch.goal.empty()) {
+    NavigationLaunch nl;
+    nl.goal = launch.goal;
+    nl.report_png = launch.report_png;
+    nl.simulate = simulate;
+    nl.seed = static_cast<std::uint64_t>(launch.seed);
+    nl.placed_boxes = launch.placed_boxes;
+    auto navigation = NavigationGraph::Create(p->config, nl, &reg, p->pose, p->control_command,
+                                              [parts] { parts->runner->RequestStop(); });
+    if (!navigation.ok()) return navigation.status();
+    p->navigation = std::move(navigation).value();
+  }
   for (const TaskRow& row : TaskTable()) {
     if (row.sim_only && !simulate) continue;
+    // Navigation rows run with a mission; then the controller, not the script, drives.
+    if (row.navigation && !parts->navigation) continue;
+    if (row.spec.name == kSimScriptTask && parts->navigation) continue;
     if (row.device && launch.mode == Mode::kReplay) continue;
     core::TaskSpec spec = row.spec;
     const TaskOverride& o = parts->config.tasks.at(spec.name);
@@ -354,8 +433,10 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
       step = [parts](core::TaskContext& ctx) { parts->telemetry->Step(ctx); };
     } else if (spec.name == kSafetyTask) {
       step = [parts](core::TaskContext& ctx) { parts->SafetyStep(ctx); };
-    } else if (parts->sensors) {
-      step = parts->sensors->StepFor(spec.name);
+    } else {
+      if (parts->estimation) step = parts->estimation->StepFor(spec.name);
+      if (!step && parts->navigation) step = parts->navigation->StepFor(spec.name);
+      if (!step && parts->sensors) step = parts->sensors->StepFor(spec.name);
     }
     if (!step) return core::InternalError("task " + spec.name + " has no step in the wiring");
     AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, std::move(step)}));
@@ -393,12 +474,18 @@ RunSummary Autopilot::Run() {
     std::printf("replay: %s, %.3f s of log\n", p.launch.replay_log.c_str(),
                 core::ToSeconds(p.replay->log_span_us()));
     for (const auto& [name, s] : p.replay->summary()) {
-      std::printf("  %-20s %8lld events %10lld bytes  %s\n", name.c_str(),
+      std::printf("  %-20s %8lld events %10lld bytes  %s", name.c_str(),
                   static_cast<long long>(s.events), static_cast<long long>(s.bytes),
-                  s.recomputed ? "recomputed" : "forwarded");
+                  s.decoded      ? "decoded (input)"
+                  : s.recomputed ? "recomputed"
+                                 : "forwarded");
+      if (s.undecodable > 0)
+        std::printf(", %lld undecodable", static_cast<long long>(s.undecodable));
+      std::printf("\n");
     }
   }
   RunSummary summary;
+  if (p.navigation) summary.mission = p.navigation->Finish(now);
   summary.virtual_end_us = now;
   summary.encoded = p.telemetry->encoded();
   summary.logged = p.sink->counters().logged;

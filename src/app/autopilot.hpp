@@ -12,6 +12,7 @@
 
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/time.hpp"
+#include "autopilot/sim/world.hpp"
 
 namespace autopilot::app {
 
@@ -28,12 +29,33 @@ struct LaunchOptions {
   std::optional<std::string> lcm_url;  // overrides the config's telemetry.lcm_url
   std::string replay_log;              // replay only
   std::string firmware_elf;            // sim only: run this Mega firmware in simavr
+  // The delivery mission (navigation tasks run only with a goal): "lat,lon" or a place name.
+  std::string goal;
+  std::string report_png;  // mission report picture
+  // sim only, for campaigns: the start place, boxes on the route, one GNSS outage.
+  std::string start_place;
+  std::vector<sim::PlacedBox> placed_boxes;
+  double gnss_outage_from_s = -1.0;
+  double gnss_outage_for_s = 0.0;
+  double mission_timeout_s = 0.0;  // > 0 replaces navigation.mission_timeout_s
+};
+
+// How a mission ended (Run() with a goal).
+struct MissionSummary {
+  bool arrived = false;
+  std::string line;  // "mission=arrived distance_m=..." / "mission=failed reason=..."
+  double distance_m = 0.0;
+  double time_s = 0.0;
+  int collisions = 0;
+  double min_clearance_m = -1.0;
+  double goal_error_m = -1.0;  // sim: truth distance to the route's end
 };
 
 struct RunSummary {
   core::TimeUs virtual_end_us = 0;
-  std::int64_t encoded = 0;  // messages telemetry encoded
-  std::int64_t logged = 0;   // events written to the log
+  std::int64_t encoded = 0;               // messages telemetry encoded
+  std::int64_t logged = 0;                // events written to the log
+  std::optional<MissionSummary> mission;  // with a goal
 };
 
 class Autopilot {

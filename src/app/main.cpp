@@ -8,8 +8,10 @@
 #include <optional>
 #include <string>
 
+#include "app_config.hpp"
 #include "autopilot.hpp"
 #include "commands/commands.hpp"
+#include "navigation_graph.hpp"
 #include "service.hpp"
 #include "task_table.hpp"
 
@@ -32,7 +34,18 @@ struct Flags {
   std::string lcm_url;
   std::string replay_log;
   std::string firmware_elf;
+  std::string goal;
+  std::string report;
+  int campaign = 0;
 };
+
+void AddMission(CLI::App* cmd, Flags* f) {
+  cmd->add_option("--goal", f->goal,
+                  "Deliver to this place of the site's map (a name, or \"lat,lon\"): route from "
+                  "the estimated position, drive, stop at the goal; then exit (0: arrived)");
+  cmd->add_option("--report", f->report,
+                  "With --goal: write the mission report picture (map, route, driven path) here");
+}
 
 void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool virtual_clock) {
   cmd->add_option("--config", f->config, "Config file (TOML), read strictly")
@@ -72,6 +85,55 @@ std::string NewLogPath(const std::string& dir, const char* mode) {
   return path;
 }
 
+// `autopilot sim --campaign N`: one process, N missions one after the other, each a fresh
+// pilot on its own virtual clock.
+int RunCampaign(const LaunchOptions& base, int count) {
+  auto config = autopilot::app::LoadAppConfig(base.config_path, autopilot::app::TaskSpecs());
+  if (!config.ok()) {
+    std::fprintf(stderr, "autopilot: %s\n", config.status().ToString().c_str());
+    return 2;
+  }
+  auto missions =
+      autopilot::app::PlanCampaign(*config, count, static_cast<std::uint64_t>(base.seed));
+  if (!missions.ok()) {
+    std::fprintf(stderr, "autopilot: campaign: %s\n", missions.status().ToString().c_str());
+    return 2;
+  }
+  int arrived = 0;
+  int collisions = 0;
+  for (int i = 0; i < count; ++i) {
+    const autopilot::app::CampaignMission& m = (*missions)[static_cast<std::size_t>(i)];
+    LaunchOptions launch = base;
+    launch.seed = base.seed * 1000 + i;
+    launch.goal = m.goal_place;
+    launch.start_place = m.start_place;
+    launch.placed_boxes = m.boxes;
+    launch.gnss_outage_from_s = m.gnss_outage_from_s;
+    launch.gnss_outage_for_s = m.gnss_outage_for_s;
+    launch.mission_timeout_s = config->navigation.campaign_mission_timeout_s;
+    if (!base.log_path.empty()) launch.log_path = base.log_path + "." + std::to_string(i);
+    if (!base.report_png.empty())
+      launch.report_png = base.report_png + "." + std::to_string(i) + ".png";
+    auto pilot = autopilot::app::Autopilot::Create(launch);
+    std::string line;
+    if (!pilot.ok()) {
+      line = "mission=failed reason=\"" + pilot.status().ToString() + "\"";
+    } else {
+      const autopilot::app::RunSummary s = (*pilot)->Run();
+      if (s.mission) {
+        line = s.mission->line;
+        arrived += s.mission->arrived ? 1 : 0;
+        collisions += s.mission->collisions;
+      }
+    }
+    std::printf("%d start=\"%s\" goal=\"%s\" route_m=%.1f boxes=%zu %s\n", i, m.start_place.c_str(),
+                m.goal_place.c_str(), m.route_length_m, m.boxes.size(), line.c_str());
+    std::fflush(stdout);
+  }
+  std::printf("arrived=%d/%d collisions=%d\n", arrived, count, collisions);
+  return arrived == count && collisions == 0 ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -93,10 +155,17 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   sim->add_option("--seed", sim_flags.seed, "Seed of every random draw of the simulation")
       ->default_val(1);
+  AddMission(sim, &sim_flags);
+  sim->add_option("--campaign", sim_flags.campaign,
+                  "Run this many deliveries between random named places (seeded by --seed), with "
+                  "obstacles on the routes and a GNSS outage each; prints one line per mission")
+      ->check(CLI::Range(1, 10000))
+      ->excludes("--goal");
 
   CLI::App* run =
       app.add_subcommand("run", "Drive the robot: steady clock, real devices (systemd service)");
   AddCommon(run, &run_flags, AUTOPILOT_CONFIG_DIR "/robot.toml", false);
+  AddMission(run, &run_flags);
 
   CLI::App* replay =
       app.add_subcommand("replay", "Play an LCM log through the pipeline on the virtual clock");
@@ -149,8 +218,12 @@ int main(int argc, char** argv) {
   if (lcm_url_given) launch.lcm_url = f.lcm_url;
   launch.replay_log = f.replay_log;
   launch.firmware_elf = f.firmware_elf;
+  launch.goal = f.goal;
+  launch.report_png = f.report;
 
-  if (launch.mode == Mode::kSim && launch.speed == 0.0 && launch.duration_s == 0.0) {
+  if (f.campaign > 0) return RunCampaign(launch, f.campaign);
+  if (launch.mode == Mode::kSim && launch.speed == 0.0 && launch.duration_s == 0.0 &&
+      launch.goal.empty()) {
     std::fprintf(stderr, "autopilot: sim --speed 0 runs as fast as it can: give --duration\n");
     return 2;
   }
@@ -195,5 +268,10 @@ int main(int argc, char** argv) {
                autopilot::app::ModeName(launch.mode),
                autopilot::core::ToSeconds(summary.virtual_end_us),
                static_cast<long long>(summary.encoded), static_cast<long long>(summary.logged));
+  if (summary.mission) {
+    std::printf("%s\n", summary.mission->line.c_str());
+    std::fflush(stdout);
+    return summary.mission->arrived ? 0 : 1;
+  }
   return 0;
 }

@@ -24,6 +24,10 @@ core::StatusOr<std::unique_ptr<ReplaySource>> ReplaySource::Open(const std::stri
   return std::unique_ptr<ReplaySource>(new ReplaySource(std::move(impl), registry));
 }
 
+void ReplaySource::AddDecoder(const std::string& channel, ReplayDecoder decoder) {
+  decoders_[channel] = std::move(decoder);
+}
+
 void ReplaySource::Step(core::TaskContext& ctx) {
   if (finished_) return;
   if (start_us_ < 0) start_us_ = ctx.now_us;
@@ -45,6 +49,12 @@ void ReplaySource::Step(core::TaskContext& ctx) {
     ReplayChannelSummary& s = summary_[e.channel];
     ++s.events;
     s.bytes += e.datalen;
+    if (const auto d = decoders_.find(e.channel); d != decoders_.end()) {
+      s.decoded = true;
+      if (!d->second(e.data, e.datalen)) ++s.undecodable;
+      impl_->pending = nullptr;
+      continue;
+    }
     s.recomputed = registry_->Find(e.channel) != nullptr;
     if (!s.recomputed) {
       const auto* data = static_cast<const std::uint8_t*>(e.data);

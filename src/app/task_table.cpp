@@ -20,6 +20,15 @@ const std::vector<TaskRow>& TaskTable() {
       {{kDriveGateTask, PeriodFromRateUs(50.0), "", 1'000, 80, -1}, false, false},
       {{kLidarTask, PeriodFromRateUs(100.0), "", 2'000, 70, -1}, false, true},
       {{kGnssTask, PeriodFromRateUs(100.0), "", 1'000, 60, -1}, false, true},
+      // Estimation: the EKF runs on each IMU sample (100 Hz), lidar odometry on each scan.
+      {{kEkfTask, 0, kImu, 2'000, 75, -1}, false, false},
+      {{kLidarOdometryTask, 0, kScan, 60'000, 40, -1}, false, false},
+      // Navigation (with a mission only): costmap and local plan at 10 Hz, the path follower at
+      // 50 Hz publishing CONTROL_COMMAND, the mission (router, state machine) at 10 Hz.
+      {{kCostmapTask, PeriodFromRateUs(10.0), "", 30'000, 35, -1}, false, false, true},
+      {{kLocalPlannerTask, PeriodFromRateUs(10.0), "", 50'000, 30, -1}, false, false, true},
+      {{kPathControllerTask, PeriodFromRateUs(50.0), "", 2'000, 65, -1}, false, false, true},
+      {{kMissionTask, PeriodFromRateUs(10.0), "", 20'000, 20, -1}, false, false, true},
       {{kSimScriptTask, PeriodFromRateUs(50.0), "", 200, 50, -1}, true, false},
       {{kTelemetryTask, PeriodFromRateUs(10.0), "", 20'000, 10, -1}, false, false},
   };
@@ -52,6 +61,9 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kGnssStats, "autopilot.driver_stats_t", 1.0, true},
       {kLinkStats, "autopilot.driver_stats_t", 1.0, true},
       {kSimTruth, "autopilot.sim_truth_t", 10.0, true},
+      {kPoseEstimate, "autopilot.pose_estimate_t", 100.0, true},
+      {kLidarOdometry, "autopilot.lidar_odometry_t", 7.0, true},
+      {kCostmap, "autopilot.costmap_t", 10.0, true},
       {kEstopReceived, "autopilot.estop_t", 0.0, true},
       {kOperatorCommandReceived, "autopilot.operator_command_t", 0.0, true},
       {kLidarRx, "app.ByteChunk", 0.0, false},

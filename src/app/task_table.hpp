@@ -21,6 +21,9 @@ inline constexpr const char* kLidarStats = "LIDAR_STATS";
 inline constexpr const char* kGnssStats = "GNSS_STATS";
 inline constexpr const char* kLinkStats = "LINK_STATS";
 inline constexpr const char* kSimTruth = "SIM_TRUTH";
+inline constexpr const char* kPoseEstimate = "POSE_ESTIMATE";
+inline constexpr const char* kLidarOdometry = "LIDAR_ODOMETRY";
+inline constexpr const char* kCostmap = "COSTMAP";
 // The operator's e-stop and commands: the LCM channels the robot listens on, and the channels of
 // what it received (logged under their own names, so the robot never hears its own log echo).
 inline constexpr const char* kEstop = "ESTOP";
@@ -44,14 +47,21 @@ inline constexpr const char* kLidarTask = "lidar_driver";
 inline constexpr const char* kGnssTask = "gnss_driver";
 inline constexpr const char* kSimScriptTask = "sim_script";
 inline constexpr const char* kTelemetryTask = "telemetry";
+inline constexpr const char* kLidarOdometryTask = "lidar_odometry";
+inline constexpr const char* kEkfTask = "ekf";
 inline constexpr const char* kReplayTask = "replay_source";
+inline constexpr const char* kCostmapTask = "costmap";
+inline constexpr const char* kLocalPlannerTask = "local_planner";
+inline constexpr const char* kPathControllerTask = "path_controller";
+inline constexpr const char* kMissionTask = "mission";
 
 // Every row; `sim_only` rows run only in `autopilot sim`; `device` rows need the devices (or
-// their simulation) and do not run in replay.
+// their simulation) and do not run in replay (it plays their logged outputs instead).
 struct TaskRow {
   core::TaskSpec spec;
   bool sim_only = false;
   bool device = false;
+  bool navigation = false;  // runs only with a mission (--goal, --campaign)
 };
 const std::vector<TaskRow>& TaskTable();
 std::vector<core::TaskSpec> TaskSpecs();  // all rows, for the config's [tasks.*]

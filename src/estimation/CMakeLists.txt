@@ -4,7 +4,7 @@ autopilot_add_module(estimation
   PRIVATE_DEPS mrpt::slam)
 
 # Parts written in parallel (issue 5); each folder joins the build once it has a CMakeLists.txt.
-foreach(part landmarks carmen)
+foreach(part landmarks carmen robot)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

@@ -60,7 +60,7 @@ const char* FaultName(Fault fault) {
       "ESTOP",          "CONFIG_INVALID",   "TASK_STOPPED",     "BUMP_IR",
       "FIRMWARE_FAULT", "FIRMWARE_VERSION", "BATTERY_CRITICAL", "LINK_LOSS",
       "STUCK",          "LIDAR_LOSS",       "INPUT_LOSS",       "EKF_UNHEALTHY",
-      "CAMERA_LOSS",    "GNSS_LOSS",        "BATTERY_LOW"};
+      "EKF_NO_HEADING", "CAMERA_LOSS",      "GNSS_LOSS",        "BATTERY_LOW"};
   const std::size_t i = Index(fault);
   return i < kNumFaults ? kNames[i] : "?";
 }
@@ -91,6 +91,8 @@ const FaultPolicy& SupervisorOptions::PolicyFor(Fault fault) const {
       return input_loss;
     case Fault::kEkfUnhealthy:
       return ekf_unhealthy;
+    case Fault::kEkfNoHeading:
+      return ekf_no_heading;
     case Fault::kCameraLoss:
       return camera_loss;
     case Fault::kGnssLoss:
@@ -264,8 +266,11 @@ void Supervisor::Evaluate(const SupervisorInputs& in, core::TimeUs now,
   }
 
   // EKF: unknown std with a converged flag is accepted; a known one must be small.
-  if (!in.ekf.converged) {
-    set(Fault::kEkfUnhealthy, "EKF not converged");
+  if (!in.ekf.converged && in.ekf.heading_only) {
+    set(Fault::kEkfNoHeading, "EKF has no heading yet: " + in.ekf.reason);
+  } else if (!in.ekf.converged) {
+    set(Fault::kEkfUnhealthy, in.ekf.reason.empty() ? std::string("EKF not converged")
+                                                    : "EKF not converged: " + in.ekf.reason);
   } else if (in.ekf.position_std_m > options_.ekf_max_position_std_m) {
     std::snprintf(line, sizeof(line), "EKF position std %.2f m > %.2f m", in.ekf.position_std_m,
                   options_.ekf_max_position_std_m);
@@ -308,12 +313,12 @@ SupervisorVerdict Supervisor::Step(const SupervisorInputs& in) {
   }
 
   SupervisorVerdict out;
-  // Readiness: every enabled raw condition (stuck aside: it needs motion), and any STOP or WAIT
-  // still clearing.
+  // Readiness: every enabled raw condition (stuck and no heading aside: they need motion), and any
+  // STOP or WAIT still clearing.
   for (std::size_t i = 0; i < kNumFaults; ++i) {
     const Fault f = static_cast<Fault>(i);
     const Action a = options_.PolicyFor(f).action;
-    if (a == Action::kNone || f == Fault::kStuck) continue;
+    if (a == Action::kNone || f == Fault::kStuck || f == Fault::kEkfNoHeading) continue;
     const Track& t = tracks_[i];
     if (t.present) {
       out.readiness.push_back(t.reason);

@@ -28,3 +28,28 @@ autopilot_add_test(lidar_pty_test
   LABELS unit
   DEPS autopilot::app)
 target_include_directories(lidar_pty_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
+
+autopilot_add_test(trajectory_metrics_test
+  SOURCES trajectory_metrics_test.cpp
+  LABELS unit
+  DEPS autopilot::app)
+target_include_directories(trajectory_metrics_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
+
+# The state estimator in the whole task graph, scored against the simulator's truth.
+autopilot_add_test(estimation_system_test
+  SOURCES estimation_system_test.cpp subprocess.cpp
+  LABELS system
+  DEPS autopilot::app
+  TIMEOUT 300)
+add_dependencies(estimation_system_test autopilot)
+target_include_directories(estimation_system_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
+target_compile_definitions(estimation_system_test PRIVATE AUTOPILOT_BIN="$<TARGET_FILE:autopilot>")
+
+# The delivery mission (issue 6) through the binary: --goal, --campaign, --report, COSTMAP.
+autopilot_add_test(navigation_system_test
+  SOURCES navigation_system_test.cpp subprocess.cpp
+  LABELS system
+  DEPS autopilot::msgs
+  TIMEOUT 600)
+add_dependencies(navigation_system_test autopilot)
+target_compile_definitions(navigation_system_test PRIVATE AUTOPILOT_BIN="$<TARGET_FILE:autopilot>")

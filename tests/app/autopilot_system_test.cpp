@@ -23,8 +23,10 @@
 #include "autopilot/estop_t.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
+#include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/operator_command_t.hpp"
+#include "autopilot/pose_estimate_t.hpp"
 #include "autopilot/run_info_t.hpp"
 #include "autopilot/runtime_stats_t.hpp"
 #include "autopilot/safety_status_t.hpp"
@@ -209,7 +211,7 @@ TEST(AutopilotReplayTest, RefusesToOverwriteTheLogItReplays) {
 std::string Summarize(const std::string& path) {
   std::ostringstream out;
   lcm::LogFile f(path, "r");
-  char line[256];
+  char line[320];
   const auto every_tenth = [](std::int64_t seq) { return seq % 10 == 0; };
   while (const lcm::LogEvent* e = f.readNextEvent()) {
     std::ostringstream ev;
@@ -282,6 +284,26 @@ std::string Summarize(const std::string& path) {
       std::snprintf(line, sizeof(line), " seq=%lld state=%s duty=%.3f battery_main_v=%.2f",
                     static_cast<long long>(m.header.seq), m.firmware_state_name.c_str(),
                     static_cast<double>(m.motor_duty), static_cast<double>(m.battery_main_v));
+      ev << line;
+    } else if (e->channel == "POSE_ESTIMATE") {
+      pose_estimate_t m;
+      m.decode(e->data, 0, e->datalen);
+      keep = every_tenth(m.header.seq);
+      std::snprintf(line, sizeof(line),
+                    " seq=%lld x_m=%.3f y_m=%.3f yaw_rad=%.4f speed_mps=%.3f std_m=%.3f "
+                    "converged=%d status=\"%s\"",
+                    static_cast<long long>(m.header.seq), m.x_m, m.y_m, m.yaw_rad,
+                    static_cast<double>(m.speed_mps), static_cast<double>(m.position_std_m),
+                    m.converged ? 1 : 0, m.status.c_str());
+      ev << line;
+    } else if (e->channel == "LIDAR_ODOMETRY") {
+      lidar_odometry_t m;
+      m.decode(e->data, 0, e->datalen);
+      std::snprintf(
+          line, sizeof(line),
+          " seq=%lld valid=%d dx_m=%.4f dy_m=%.4f dyaw_rad=%.5f keyscan=%d quality=\"%s\"",
+          static_cast<long long>(m.header.seq), m.header.valid ? 1 : 0, m.dx_m, m.dy_m, m.dyaw_rad,
+          m.new_keyscan ? 1 : 0, m.quality.c_str());
       ev << line;
     } else if (e->channel == "RUN_INFO") {
       run_info_t info;

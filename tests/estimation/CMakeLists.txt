@@ -3,7 +3,7 @@ autopilot_add_test(estimation_test
   LABELS unit
   DEPS autopilot::estimation)
 
-foreach(part landmarks carmen)
+foreach(part landmarks carmen robot)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

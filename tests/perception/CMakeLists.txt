@@ -8,3 +8,21 @@ autopilot_add_test(perception_road_mask_test
   SOURCES road_mask_test.cpp
   LABELS unit
   DEPS autopilot::perception autopilot::dep_torch)
+
+if(TARGET autopilot::perception_enet)
+  # The ENet tests see the network's private headers (libtorch) through the internal target.
+  autopilot_add_test(perception_enet_test
+    SOURCES enet_test.cpp
+    LABELS unit
+    DEPS autopilot::perception_enet_internal)
+  autopilot_add_test(perception_road_segmenter_test
+    SOURCES road_segmenter_test.cpp
+    LABELS unit
+    DEPS autopilot::perception_enet_internal)
+endif()
+if(TARGET autopilot::perception_enet)
+  autopilot_add_test(perception_segmentation_eval_test
+    SOURCES segmentation_eval_test.cpp
+    LABELS unit
+    DEPS autopilot::perception_enet_internal)
+endif()

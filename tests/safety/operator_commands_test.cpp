@@ -170,7 +170,7 @@ TEST(OperatorCommandsTest, EstopStopsAndOnlyAnAuthenticResumeReleases) {
   SupervisorInputs in;
   in.firmware = {true, 1, 0, 1, 0, 1, 0};
   in.gnss = {1, 9, 0.9};
-  in.ekf = {true, 0.3};
+  in.ekf = {true, 0.3, "", false};
   core::TimeUs t = 0;
   auto step = [&](const OperatorCommand* c) {
     t += 10'000;

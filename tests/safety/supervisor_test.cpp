@@ -29,7 +29,7 @@ class Rig {
                   {"CAMERA", 30.0, 0, true}};
     in_.firmware = {true, 1, 0, 1, 0, /*state=*/1, /*faults=*/0};
     in_.gnss = {1, 9, 0.9};
-    in_.ekf = {true, 0.3};
+    in_.ekf = {true, 0.3, "", false};
     in_.battery_main_v = 24.0;
     in_.commanded_speed_mps = 0.5;
     in_.measured_speed_mps = 0.5;
@@ -104,6 +104,28 @@ TEST(SupervisorTest, StaysDisarmedUntilArmedAndDisarmIsHonoured) {
   v = rig.Step();
   EXPECT_FALSE(v.armed);
   EXPECT_EQ(v.reason, "not armed");
+}
+
+// An estimator with its position but no heading (no trusted magnetometer) learns the heading from
+// the GNSS course once moving: the robot may arm and creep, never wait for a heading it cannot get
+// at rest. Without a position it waits.
+TEST(SupervisorTest, NoHeadingYetCreepsInsteadOfWaiting) {
+  Rig rig;
+  rig.in().ekf = {false, 0.8, "no heading yet: drive 4.0 m above 0.4 m/s with GNSS", true};
+  rig.Run(2.0);
+  SupervisorVerdict v = rig.Arm();
+  EXPECT_TRUE(v.ready) << (v.readiness.empty() ? "" : v.readiness[0]);
+  EXPECT_TRUE(v.drive_allowed);
+  EXPECT_EQ(v.action, Action::kCreep);
+  EXPECT_NE(v.reason.find("EKF has no heading yet"), std::string::npos) << v.reason;
+  EXPECT_DOUBLE_EQ(v.speed_limit_mps, 0.3);
+  rig.in().ekf = {true, 0.8, "", false};  // the heading arrives: the limit lifts
+  rig.Run(1.0);
+  v = rig.Step();
+  EXPECT_EQ(v.action, Action::kNone);
+  rig.in().ekf = {false, 1000.0, "no position yet", false};
+  rig.Run(1.0);
+  EXPECT_EQ(rig.Step().action, Action::kWait);
 }
 
 TEST(SupervisorTest, ReadinessNamesEveryFailingCheckAndRefusesToArm) {

@@ -49,6 +49,7 @@ enum class Fault : std::uint8_t {
   kLidarLoss,        // lidar channel silent/invalid
   kInputLoss,        // another required input silent/invalid
   kEkfUnhealthy,     // EKF not converged or position std too large
+  kEkfNoHeading,     // EKF has its position but no heading yet (it needs motion to learn it)
   kCameraLoss,       // camera channel silent/invalid
   kGnssLoss,         // no usable GNSS fix
   kBatteryLow,       // main pack below battery_low_v
@@ -109,6 +110,8 @@ struct SupervisorOptions {
   FaultPolicy lidar_loss{Action::kWait, 0.0, 1.0};
   FaultPolicy input_loss{Action::kWait, 0.0, 0.5};
   FaultPolicy ekf_unhealthy{Action::kWait, 0.5, 2.0};
+  // Not a readiness check: the GNSS course gives the heading only once the robot moves, slowly.
+  FaultPolicy ekf_no_heading{Action::kCreep, 0.0, 0.5};
   FaultPolicy camera_loss{Action::kCreep, 0.5, 2.0};
   FaultPolicy gnss_loss{Action::kCreep, 2.0, 5.0};
   FaultPolicy battery_low{Action::kReturnToStart, 5.0, 30.0};
@@ -134,10 +137,13 @@ struct GnssStatus {
   double hdop = -1.0;  // < 0 = not reported
 };
 
-// Placeholder until the localization issue fills it; the defaults mean "not converged".
+// The state estimator's health (POSE_ESTIMATE); the defaults mean "not converged".
 struct EkfStatus {
   bool converged = false;
   double position_std_m = std::numeric_limits<double>::quiet_NaN();  // NaN = unknown
+  std::string reason;  // why not converged, from the estimator ("no heading yet: ...")
+  // Position known, heading not yet (no trusted magnetometer): CREEP instead of WAIT.
+  bool heading_only = false;
 };
 
 // Authenticated operator requests that reached this step (see operator_commands.hpp).
@@ -154,7 +160,7 @@ struct SupervisorInputs {
   GnssStatus gnss;
   EkfStatus ekf;
   double battery_main_v = std::numeric_limits<double>::quiet_NaN();  // NaN = unknown
-  double commanded_speed_mps = 0.0;  // what the controller asks, before the drive gate
+  double commanded_speed_mps = 0.0;  // what the drive gate passes to the motor
   double measured_speed_mps = std::numeric_limits<double>::quiet_NaN();  // NaN = unknown
   std::vector<std::string> stopped_tasks;  // names of tasks that stopped running
   bool estop_engaged = false;

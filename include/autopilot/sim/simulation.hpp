@@ -66,6 +66,11 @@ struct SimulationOptions {
   double lidar_ahead_m = 0.12;     // lidar centre ahead of the rear axle
   double antenna_height_m = 0.35;  // GNSS antenna above ground
   DeviceFaultOptions faults;
+  // Obstacles placed where the caller says (World::Options::placed_boxes); empty by default.
+  std::vector<PlacedBox> placed_boxes;
+  // Pedestrians give way to the vehicle (World::SetKeepOut around its footprint); off by default.
+  bool pedestrians_yield = false;
+  double pedestrian_yield_margin_m = 0.4;  // beyond the footprint's circumscribed circle
   core::Status Validate() const;
 };
 

@@ -110,6 +110,17 @@ struct DrivableSegment {
   int way_index = -1;  // into way_types()
 };
 
+// An obstacle placed where the caller says (a campaign's parked obstacle on a route): a box of
+// length_m (along yaw_rad) x width_m x height_m centred at (x_m, y_m), solid like a parked car.
+struct PlacedBox {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
+  double length_m = 0.5;  // (0, 20]
+  double width_m = 0.5;   // (0, 5]
+  double height_m = 1.0;  // (0, 10]
+};
+
 struct WorldStats {
   int highway_ways = 0;
   int drivable_segments = 0;
@@ -125,6 +136,7 @@ struct WorldStats {
   int kerbs = 0;
   int bins = 0;
   int pedestrians = 0;
+  int placed_boxes = 0;           // of Options::placed_boxes; one on a building is skipped
   double highway_length_m = 0.0;  // sum over drivable segments
 };
 
@@ -141,6 +153,9 @@ class World {
     int bins = 30;           // [0, 10000], at way edges
     int kerbs = 20;          // [0, 10000], kerb stones just off road edges
     int pedestrians = 10;    // [0, 10000]
+    // Placed before the seeded obstacles (which then keep clear of them), as kParkedCar
+    // solids; at most 1000. Empty by default: the seeded world is unchanged.
+    std::vector<PlacedBox> placed_boxes;
 
     double parked_car_length_m = 4.4;       // (0, 20]
     double parked_car_width_m = 1.8;        // (0, 5]
@@ -180,6 +195,10 @@ class World {
   // --- pedestrians ---------------------------------------------------------------------------
   // Advances the pedestrians by dt_s (>= 0; negative or non-finite does nothing).
   void Step(double dt_s);
+  // Pedestrians that would step closer into this circle (plus their own radius) wait instead:
+  // people giving way to the robot. Unset (the default) they walk blind, and their positions
+  // depend only on the total time stepped; set, they depend on the circle over time too.
+  void SetKeepOut(std::optional<Circle> keep_out) { keep_out_ = keep_out; }
   double time_s() const { return time_s_; }
   // Pedestrian i as a circle at the current time.
   const std::vector<Circle>& pedestrians() const { return pedestrian_circles_; }
@@ -231,6 +250,7 @@ class World {
   std::vector<Walker> walkers_;
   std::vector<Circle> pedestrian_circles_;
   double time_s_ = 0.0;
+  std::optional<Circle> keep_out_;
 };
 
 // World options from a site's settings and a seed.

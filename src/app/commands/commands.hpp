@@ -9,11 +9,21 @@ namespace autopilot::app {
 void AddDecodeCommands(const CommandContext& ctx);
 void AddEvalEstimationCommands(const CommandContext& ctx);
 void AddEstopCommand(const CommandContext& ctx);
+void AddEvalTrajectoryCommand(const CommandContext& ctx);
+void AddRouteCommands(const CommandContext& ctx);
+void AddSegmentCommands(const CommandContext& ctx);
+void AddCalibrateCommands(const CommandContext& ctx);
+void AddOmniCommand(const CommandContext& ctx);
 
 inline constexpr void (*kAddCommands[])(const CommandContext&) = {
     AddDecodeCommands,
     AddEvalEstimationCommands,
     AddEstopCommand,
+    AddEvalTrajectoryCommand,
+    AddRouteCommands,
+    AddSegmentCommands,
+    AddCalibrateCommands,
+    AddOmniCommand,
 };
 
 }  // namespace autopilot::app

@@ -50,7 +50,8 @@ core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationO
   AUTOPILOT_RETURN_IF_ERROR(options.Validate());
   auto site = LoadSite(options.site_path);
   if (!site.ok()) return site.status();
-  const World::Options wo = WorldOptionsFromSite(*site, options.seed);
+  World::Options wo = WorldOptionsFromSite(*site, options.seed);
+  wo.placed_boxes = options.placed_boxes;
   AUTOPILOT_RETURN_IF_ERROR(wo.Validate());
   auto world = World::FromOsmFile(site->map_path, wo);
   if (!world.ok()) return world.status();
@@ -239,6 +240,16 @@ void Simulation::Step(core::TimeUs now_us, DeviceBytes* out) {
   const double t_s = core::ToSeconds(now_us - start_us_);
 
   // Physics from the last step to now under the command the firmware gave then.
+  if (options_.pedestrians_yield) {
+    const VehicleState& v = vehicle_.state();
+    const VehicleOptions& vo = options_.vehicle;
+    const double ahead = 0.5 * vo.length_m - vo.rear_overhang_m;
+    Circle keep_out;
+    keep_out.centre = {v.x_m + ahead * std::cos(v.yaw_rad), v.y_m + ahead * std::sin(v.yaw_rad)};
+    keep_out.radius_m =
+        0.5 * std::hypot(vo.length_m, vo.width_m) + options_.pedestrian_yield_margin_m;
+    world_.SetKeepOut(keep_out);
+  }
   world_.Step(dt_s);
   if (!collision_.collided) {
     vehicle_.Step(command_, dt_s);

@@ -197,6 +197,12 @@ core::Status World::Options::Validate() const {
   for (int n : {parked_cars, bins, kerbs, pedestrians}) {
     check(n >= 0 && n <= 10000, "an obstacle or pedestrian count not in [0, 10000]");
   }
+  check(placed_boxes.size() <= 1000, "more than 1000 placed_boxes");
+  for (const PlacedBox& b : placed_boxes) {
+    check(Finite({b.x_m, b.y_m, b.yaw_rad}) && b.length_m > 0 && b.length_m <= 20 &&
+              b.width_m > 0 && b.width_m <= 5 && b.height_m > 0 && b.height_m <= 10,
+          "a placed box is not finite or out of range");
+  }
   check(parked_car_length_m > 0 && parked_car_length_m <= 20, "parked_car_length_m");
   check(parked_car_width_m > 0 && parked_car_width_m <= 5, "parked_car_width_m");
   check(parked_car_height_m > 0 && parked_car_height_m <= 10, "parked_car_height_m");
@@ -279,7 +285,20 @@ Geo World::ToGeo(const Enu& enu) const {
 
 void World::Step(double dt_s) {
   if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return;
-  for (Walker& w : walkers_) AdvanceWalker(*static_, dt_s, &w);
+  for (Walker& w : walkers_) {
+    if (!keep_out_) {
+      AdvanceWalker(*static_, dt_s, &w);
+      continue;
+    }
+    Walker next = w;
+    AdvanceWalker(*static_, dt_s, &next);
+    const Point2 c = keep_out_->centre;
+    const double r = keep_out_->radius_m + static_->options.pedestrian_radius_m;
+    const double d0 = Norm(Sub(w.Position(), c));
+    const double d1 = Norm(Sub(next.Position(), c));
+    if (d1 < r && d1 < d0) continue;  // waits for the robot
+    w = std::move(next);
+  }
   time_s_ += dt_s;
   RefreshCircles();
 }

@@ -85,7 +85,8 @@ struct Placer {
     }
     return true;
   }
-  bool Accept(const std::vector<Point2>& ring, Point2 centre, double radius, HitKind kind) {
+  bool Accept(const std::vector<Point2>& ring, Point2 centre, double radius, HitKind kind,
+              double height_m = -1.0) {
     if (StaticSolidOverlapping(*s, ring) >= 0 || !FreeOfPlaced(ring, centre, radius)) {
       return false;
     }
@@ -95,8 +96,9 @@ struct Placer {
     Solid solid;
     solid.kind = kind;
     solid.ring = ring;
-    solid.height_m =
+    const double default_height_m =
         kind == HitKind::kParkedCar ? s->options.parked_car_height_m : s->options.kerb_height_m;
+    solid.height_m = height_m > 0 ? height_m : default_height_m;
     s->solids.push_back(std::move(solid));
     return true;
   }
@@ -126,6 +128,16 @@ void PlaceObstacles(World::Static* s) {
     *dir = Scale(Sub(seg.b, seg.a), 1.0 / *len);
     *normal = {-dir->y_m, dir->x_m};
   };
+
+  // The caller's boxes first; the seeded obstacles keep clear of them.
+  for (const PlacedBox& b : o.placed_boxes) {
+    const Point2 c{b.x_m, b.y_m};
+    const auto ring = Rectangle(c, b.yaw_rad, b.length_m, b.width_m);
+    if (placer.Accept(ring, c, 0.5 * std::hypot(b.length_m, b.width_m), HitKind::kParkedCar,
+                      b.height_m)) {
+      ++s->stats.placed_boxes;
+    }
+  }
 
   // Parked cars: half in parking areas when the map has some, the rest along service roads.
   const double car_radius = 0.5 * std::hypot(o.parked_car_length_m, o.parked_car_width_m);

@@ -1,0 +1,331 @@
+#include "estimation_graph.hpp"
+
+#include <GeographicLib/LocalCartesian.hpp>
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <optional>
+#include <vector>
+
+#include "autopilot/estimation/lidar_odometry.hpp"
+#include "autopilot/estimation/robot_ekf.hpp"
+#include "autopilot/gnss_fix_t.hpp"
+#include "autopilot/imu_t.hpp"
+#include "autopilot/lidar_odometry_t.hpp"
+#include "autopilot/mega_state_t.hpp"
+#include "autopilot/scan_t.hpp"
+#include "autopilot/sim/site.hpp"
+#include "autopilot/telemetry/lcm_encoder.hpp"
+#include "task_table.hpp"
+
+namespace autopilot::app {
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+
+// Receiver UTC -> process clock. A fix is stamped with the time it was measured: its UTC minus
+// the process clock's UTC offset (the host's clock is NTP-synced on the robot; the simulator's is
+// exact). A receiver that lags then shows as late fixes the EKF fuses at their time, or drops past
+// its horizon. Without UTC, or with a host clock far off the receiver's (an unsynced host: more
+// than `max_offset_us` apart), the arrival time is all there is, and the fix is counted.
+class GnssClock {
+ public:
+  GnssClock(core::TimeUs utc_at_zero_us, core::TimeUs max_offset_us)
+      : utc_at_zero_us_(utc_at_zero_us), max_offset_us_(max_offset_us) {}
+  core::TimeUs SampleTime(core::TimeUs arrival_us, core::TimeUs utc_us) {
+    if (utc_us <= 0 || utc_at_zero_us_ <= 0) return arrival_us;
+    const core::TimeUs measured_us = utc_us - utc_at_zero_us_;
+    if (std::abs(arrival_us - measured_us) > max_offset_us_) {
+      ++unsynced_;
+      return arrival_us;
+    }
+    return measured_us;
+  }
+  std::int64_t unsynced() const { return unsynced_; }
+
+ private:
+  core::TimeUs utc_at_zero_us_;
+  core::TimeUs max_offset_us_;
+  std::int64_t unsynced_ = 0;
+};
+
+template <class T>
+core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
+  return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
+}
+
+}  // namespace
+
+struct EstimationGraph::Impl {
+  EstimationConfig config;
+  std::unique_ptr<estimation::RobotEkf> ekf;
+  GeographicLib::LocalCartesian enu;
+  GnssClock gnss_clock{0, 0};
+
+  const core::LatestChannel<autopilot::imu_t>* imu = nullptr;
+  const core::LatestChannel<autopilot::gnss_fix_t>* gnss = nullptr;
+  const core::LatestChannel<autopilot::scan_t>* scan = nullptr;
+  const core::LatestChannel<autopilot::mega_state_t>* mega = nullptr;
+  core::LatestChannel<autopilot::lidar_odometry_t>* odometry = nullptr;
+  core::LatestChannel<autopilot::pose_estimate_t>* pose = nullptr;
+  // Lidar odometry, and its results waiting out the sim's delay fault.
+  std::unique_ptr<estimation::LidarOdometry> lidar;
+  std::deque<autopilot::lidar_odometry_t> delayed;
+  std::int64_t scan_seq = -1;
+  std::int64_t imu_seq = -1;
+  std::int64_t mega_seq = -1;
+  // Zero-velocity updates: the motor has had no duty since this time (-1: it is driving).
+  core::TimeUs motor_idle_since_us = -1;
+  core::TimeUs last_zero_speed_us = -1;
+  std::int64_t gnss_seq = -1;
+  std::int64_t odometry_seq = -1;
+
+  void EkfStep(core::TaskContext& ctx);
+  void LidarOdometryStep(core::TaskContext& ctx);
+  void FuseImu(const autopilot::imu_t& m, core::TimeUs t_us);
+  void FuseGnss(const autopilot::gnss_fix_t& m, core::TimeUs t_us);
+  void FuseOdometry(const autopilot::lidar_odometry_t& m);
+  void PublishPose(core::TimeUs now_us);
+};
+
+void EstimationGraph::Impl::FuseImu(const autopilot::imu_t& m, core::TimeUs t_us) {
+  estimation::ImuSample s;
+  s.t_us = t_us;
+  s.gyro_z_radps = m.gyro_radps[2];
+  s.accel_x_mps2 = m.accel_mps2[0];
+  s.accel_y_mps2 = m.accel_mps2[1];
+  s.accel_z_mps2 = m.accel_mps2[2];
+  s.has_mag = config.use_magnetometer;
+  s.mag_x_ut = m.mag_ut[0] - config.mag_hard_iron_ut[0];
+  s.mag_y_ut = m.mag_ut[1] - config.mag_hard_iron_ut[1];
+  s.mag_z_ut = m.mag_ut[2] - config.mag_hard_iron_ut[2];
+  ekf->AddImu(s);
+}
+
+void EstimationGraph::Impl::FuseGnss(const autopilot::gnss_fix_t& m, core::TimeUs t_us) {
+  estimation::GnssSample s;
+  s.t_us = t_us;
+  s.lat_deg = m.lat_deg;
+  s.lon_deg = m.lon_deg;
+  s.alt_m = m.alt_msl_m;  // geoid separation unknown here; it moves ENU up/down, not across
+  s.fix_quality = m.has_fix ? m.quality : 0;
+  s.satellites = m.sats_used;
+  s.hdop = m.hdop < 0 ? 99.0 : m.hdop;
+  s.has_rmc = !m.rmc_status.empty();
+  s.rmc_valid = m.rmc_status == "A";
+  s.rmc_mode = m.rmc_mode.empty() ? '\0' : m.rmc_mode[0];  // '\0': not reported
+  s.has_velocity = m.has_velocity && m.course_deg >= 0.0f;
+  s.speed_mps = m.speed_mps;
+  s.course_rad = m.course_deg * kDegToRad;
+  ekf->AddGnss(s);
+}
+
+void EstimationGraph::Impl::FuseOdometry(const autopilot::lidar_odometry_t& m) {
+  estimation::RelativePoseSample s;
+  s.t0_us = m.from_time_us;
+  s.t1_us = m.header.sample_time_us;
+  s.dx_m = m.dx_m;
+  s.dy_m = m.dy_m;
+  s.dyaw_rad = m.dyaw_rad;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) s.covariance(r, c) = m.covariance[3 * r + c];
+  }
+  ekf->AddRelativePose(s, estimation::EkfSource::kRelativePose);
+}
+
+// Triggered by each IMU sample: the newest GNSS epoch and lidar odometry are fused first (at
+// their own sample times: the filter re-propagates when they are older than the IMU), then the
+// IMU, then the estimate at the IMU's time is published.
+void EstimationGraph::Impl::EkfStep(core::TaskContext& ctx) {
+  if (const auto g = gnss->Latest(); g && g->header.seq != gnss_seq) {
+    gnss_seq = g->header.seq;
+    FuseGnss(g->payload, gnss_clock.SampleTime(g->header.sample_time_us, g->payload.utc_time_us));
+  }
+  if (const auto o = odometry->Latest(); o && o->header.seq != odometry_seq) {
+    odometry_seq = o->header.seq;
+    if (o->header.valid) FuseOdometry(o->payload);
+  }
+  // The motor without duty for a while: the car stands (a zero-velocity update at 10 Hz keeps the
+  // speed, and with it the position, from drifting at rest when nothing else measures it).
+  if (const auto s = mega ? mega->Latest() : nullptr; s && s->header.seq != mega_seq) {
+    mega_seq = s->header.seq;
+    const core::TimeUs t = s->header.sample_time_us;
+    if (!s->header.valid || std::abs(s->payload.motor_duty) > 0.005f) {
+      motor_idle_since_us = -1;
+    } else if (motor_idle_since_us < 0) {
+      motor_idle_since_us = t;
+    } else if (t - motor_idle_since_us >= core::FromSeconds(config.zero_velocity_after_s) &&
+               t - last_zero_speed_us >= core::FromSeconds(0.1)) {
+      last_zero_speed_us = t;
+      ekf->AddSpeed({t, 0.0, config.zero_velocity_stddev_mps * config.zero_velocity_stddev_mps});
+    }
+  }
+  if (const auto m = imu->Latest(); m && m->header.seq != imu_seq) {
+    imu_seq = m->header.seq;
+    if (m->header.valid) FuseImu(m->payload, m->header.sample_time_us);
+  }
+  ekf->AdvanceTo(ctx.now_us);  // silence of every source is measured against the task's clock
+  PublishPose(ctx.now_us);
+}
+
+void EstimationGraph::Impl::PublishPose(core::TimeUs now_us) {
+  const estimation::EkfEstimate e = ekf->Latest();
+  const estimation::EkfHealth h = ekf->Health();
+  autopilot::pose_estimate_t out{};
+  out.x_m = e.x_m;
+  out.y_m = e.y_m;
+  out.yaw_rad = e.yaw_rad;
+  double lat = 0, lon = 0, alt = 0;
+  enu.Reverse(e.x_m, e.y_m, 0.0, lat, lon, alt);
+  out.lat_deg = lat;
+  out.lon_deg = lon;
+  out.speed_mps = static_cast<float>(e.speed_mps);
+  out.yaw_rate_radps = static_cast<float>(e.yaw_rate_radps);
+  out.gyro_bias_radps = static_cast<float>(e.gyro_bias_radps);
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.covariance[3 * r + c] = static_cast<float>(e.covariance(r, c));
+  }
+  out.position_std_m = static_cast<float>(h.position_stddev_m);
+  out.yaw_std_rad = static_cast<float>(h.heading_stddev_rad);
+  out.speed_std_mps = static_cast<float>(std::sqrt(std::max(0.0, e.covariance(3, 3))));
+  out.position_initialised = h.position_initialised;
+  out.heading_initialised = h.heading_initialised;
+  out.converged = h.converged;
+  out.status = h.converged ? "converged" : h.reason;
+  for (const estimation::EkfSourceHealth& s : h.sources) {
+    autopilot::estimator_source_t src{};
+    src.name = estimation::EkfSourceName(s.source);
+    src.in_use = s.in_use;
+    src.accepted = s.counters.accepted;
+    src.gated = s.counters.gated;
+    src.rejected_quality = s.counters.rejected_quality;
+    src.too_old = s.counters.too_old + s.counters.rejected_clock;
+    src.out_of_order = s.counters.out_of_order;
+    src.last_nis =
+        s.counters.accepted + s.counters.gated > 0 ? static_cast<float>(s.last_nis) : -1.0f;
+    src.test_ratio =
+        s.counters.accepted + s.counters.gated > 0 ? static_cast<float>(s.last_nis_ratio) : -1.0f;
+    src.delay_s = static_cast<float>(s.lag_mean_s);
+    if (s.lagging) {
+      char note[96];
+      std::snprintf(note, sizeof(note), "lagging %.1f s behind the IMU: fused late", s.lag_mean_s);
+      src.note = note;
+    }
+    out.sources.push_back(std::move(src));
+  }
+  out.num_sources = static_cast<std::int32_t>(out.sources.size());
+  const bool valid = e.valid && h.converged;
+  pose->Publish(e.valid ? e.t_us : now_us, std::move(out), valid);
+}
+
+// Triggered by each scan: its samples (each with its own time) deskewed along the newest
+// estimate's speed and yaw rate and matched to the keyscan; degenerate matches come out with
+// their weak direction inflated, failed ones as valid = false with the reason.
+void EstimationGraph::Impl::LidarOdometryStep(core::TaskContext& ctx) {
+  const auto m = scan->Latest();
+  if (m && m->header.seq != scan_seq) {
+    scan_seq = m->header.seq;
+    const autopilot::scan_t& in = m->payload;
+    estimation::LidarScan points;
+    const core::TimeUs start_us = m->header.sample_time_us;
+    const std::size_t n =
+        std::min({in.angle_rad.size(), in.range_m.size(), in.time_offset_us.size()});
+    points.t_us = n > 0 ? start_us + in.time_offset_us[n - 1] : start_us;
+    points.points.reserve(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = in.range_m[i];
+      if (!(r > 0.0) || !std::isfinite(r)) continue;
+      points.points.push_back({r * std::cos(in.angle_rad[i]), r * std::sin(in.angle_rad[i]),
+                               start_us + in.time_offset_us[i]});
+    }
+    estimation::MotionPrior prior;
+    if (const auto p = pose->Latest(); p && p->header.valid) {
+      prior.valid = true;
+      prior.speed_mps = p->payload.speed_mps;
+      prior.yaw_rate_radps = p->payload.yaw_rate_radps;
+    }
+    if (!m->header.valid || !in.complete) {
+      lidar->Restart();  // a cut revolution: start again from the next whole one
+    } else {
+      const estimation::LidarOdometryResult r = lidar->Process(points, prior);
+      if (r.valid || !r.reason.empty()) {
+        autopilot::lidar_odometry_t out{};
+        out.from_time_us = r.increment.t0_us;
+        out.dx_m = r.increment.dx_m;
+        out.dy_m = r.increment.dy_m;
+        out.dyaw_rad = r.increment.dyaw_rad;
+        for (int i = 0; i < 3; ++i) {
+          for (int j = 0; j < 3; ++j)
+            out.covariance[3 * i + j] = static_cast<float>(r.increment.covariance(i, j));
+        }
+        out.goodness = static_cast<float>(r.overlap);
+        out.iterations = r.icp_iterations;
+        out.num_points = static_cast<std::int32_t>(points.points.size());
+        out.degenerate = r.degenerate;
+        out.new_keyscan = r.new_keyscan;
+        out.quality =
+            r.valid ? (r.degenerate ? "degenerate: weak direction inflated" : "ok") : r.reason;
+        out.header.sample_time_us = r.valid ? r.increment.t1_us : points.t_us;
+        out.header.valid = r.valid;
+        delayed.push_back(std::move(out));
+      }
+    }
+  }
+  // Results leave in order once their delay (the sim's lagging-source fault) has passed.
+  const core::TimeUs delay_us = core::FromSeconds(config.lidar_odometry_delay_s);
+  while (!delayed.empty() && delayed.front().header.sample_time_us + delay_us <= ctx.now_us) {
+    autopilot::lidar_odometry_t out = std::move(delayed.front());
+    delayed.pop_front();
+    const core::TimeUs sample = out.header.sample_time_us;
+    const bool valid = out.header.valid;
+    odometry->Publish(sample, std::move(out), valid);
+  }
+}
+
+EstimationGraph::EstimationGraph(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+EstimationGraph::~EstimationGraph() = default;
+
+core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
+    const AppConfig& config, core::TimeUs utc_at_zero_us, core::ChannelRegistry* registry) {
+  auto g = std::make_unique<Impl>();
+  g->gnss_clock = GnssClock(utc_at_zero_us, core::FromSeconds(60.0));
+  g->config = config.estimation;
+  // The ENU origin is the site's, as for the GNSS driver and the simulator.
+  auto site = sim::LoadSite(config.site_path);
+  if (!site.ok()) return site.status();
+  g->config.ekf.origin_lat_deg = site->origin.lat_deg;
+  g->config.ekf.origin_lon_deg = site->origin.lon_deg;
+  g->config.ekf.origin_alt_m = site->origin.alt_m;
+  auto ekf = estimation::RobotEkf::Create(g->config.ekf);
+  if (!ekf.ok())
+    return core::InvalidArgumentError(config.path + ": [estimation]: " + ekf.status().message());
+  g->ekf = std::move(ekf).value();
+  g->enu.Reset(g->config.ekf.origin_lat_deg, g->config.ekf.origin_lon_deg,
+               g->config.ekf.origin_alt_m);
+  g->imu = registry->FindLatest<autopilot::imu_t>(kImu);
+  g->gnss = registry->FindLatest<autopilot::gnss_fix_t>(kGnssFix);
+  g->scan = registry->FindLatest<autopilot::scan_t>(kScan);
+  g->mega = registry->FindLatest<autopilot::mega_state_t>(kMegaState);
+  if (!g->imu || !g->gnss || !g->scan)
+    return core::InternalError("estimation needs the IMU, GNSS_FIX and SCAN channels");
+  auto lidar = estimation::LidarOdometry::Create({});
+  if (!lidar.ok()) return lidar.status();
+  g->lidar = std::move(lidar).value();
+  g->odometry = Logged<autopilot::lidar_odometry_t>(registry, kLidarOdometry);
+  g->pose = Logged<autopilot::pose_estimate_t>(registry, kPoseEstimate);
+  return std::unique_ptr<EstimationGraph>(new EstimationGraph(std::move(g)));
+}
+
+core::TaskStep EstimationGraph::StepFor(const std::string& task) {
+  Impl* g = impl_.get();
+  if (task == kEkfTask) return [g](core::TaskContext& ctx) { g->EkfStep(ctx); };
+  if (task == kLidarOdometryTask) return [g](core::TaskContext& ctx) { g->LidarOdometryStep(ctx); };
+  return {};
+}
+
+const core::LatestChannel<autopilot::pose_estimate_t>* EstimationGraph::pose() const {
+  return impl_->pose;
+}
+
+}  // namespace autopilot::app

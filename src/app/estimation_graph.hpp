@@ -1,0 +1,41 @@
+#pragma once
+// The estimation side of the task graph: the lidar odometry task (SCAN -> LIDAR_ODOMETRY) and
+// the EKF task (IMU, GNSS_FIX, LIDAR_ODOMETRY -> POSE_ESTIMATE), thin shells around the cores in
+// src/estimation. Message conversion to and from the cores' types happens here and nowhere else.
+// Thread-safety: built at start-up; each step is called by its own task; the two tasks share
+// nothing but channels.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "app_config.hpp"
+#include "autopilot/core/channel_registry.hpp"
+#include "autopilot/core/status.hpp"
+#include "autopilot/core/task.hpp"
+#include "autopilot/pose_estimate_t.hpp"
+
+namespace autopilot::app {
+
+class EstimationGraph {
+ public:
+  // Registers LIDAR_ODOMETRY and POSE_ESTIMATE in `registry`; SCAN, IMU and GNSS_FIX must exist
+  // already (the sensor graph's, or the replay's). The ENU origin is the site's.
+  // `utc_at_zero_us`: UTC (unix us) at the process clock's zero, to stamp GNSS fixes with their
+  // measurement time; 0 = unknown (fixes keep their arrival times).
+  static core::StatusOr<std::unique_ptr<EstimationGraph>> Create(const AppConfig& config,
+                                                                 core::TimeUs utc_at_zero_us,
+                                                                 core::ChannelRegistry* registry);
+  ~EstimationGraph();
+
+  // The step of a task of the table this graph runs, or an empty function.
+  core::TaskStep StepFor(const std::string& task);
+  const core::LatestChannel<autopilot::pose_estimate_t>* pose() const;
+
+ private:
+  struct Impl;
+  explicit EstimationGraph(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace autopilot::app

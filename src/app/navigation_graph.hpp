@@ -1,0 +1,78 @@
+#pragma once
+// The navigation side of the task graph (issue 6), thin shells around the cores:
+//   costmap (10 Hz): SCAN + MEGA_STATE IR + POSE_ESTIMATE -> mapping::LocalCostmap -> COSTMAP;
+//   local_planner (10 Hz): route + pose + costmap -> planning::LocalPlanner;
+//   path_controller (50 Hz): the plan -> control::PathFollower -> CONTROL_COMMAND (the drive
+//     gate clamps it to the safety supervisor's verdict);
+//   mission (10 Hz): planning::Mission fed with the goal (once the estimate has converged), the
+//     router's answers (mapping::Router over the site's OSM map), the planner's kBlocked (the
+//     edge is blocked in the router and the route found again), the follower's arrival and the
+//     supervisor's refusals; it ends the run when the mission ends.
+// Navigation reads POSE_ESTIMATE only. In `autopilot sim` the mission's scoring line (distance
+// driven, collisions, least clearance) is taken from SIM_TRUTH and a copy of the simulated
+// world, never used to drive.
+// Thread-safety: built at start-up; each step is called by its own task; the tasks share their
+// state under one mutex. Deterministic on the virtual clock (the OMPL fallback is bounded by
+// iterations, see local_planner.hpp).
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "app_config.hpp"
+#include "autopilot.hpp"
+#include "autopilot/core/channel_registry.hpp"
+#include "autopilot/core/status.hpp"
+#include "autopilot/core/task.hpp"
+#include "autopilot/drive_command_t.hpp"
+#include "autopilot/pose_estimate_t.hpp"
+#include "autopilot/sim/world.hpp"
+
+namespace autopilot::app {
+
+struct NavigationLaunch {
+  std::string goal;                          // "lat,lon" or a place name of the site's map
+  std::string report_png;                    // "" = no picture
+  bool simulate = false;                     // score from SIM_TRUTH and the simulated world
+  std::uint64_t seed = 1;                    // the simulated world's (for the scoring copy)
+  std::vector<sim::PlacedBox> placed_boxes;  // the simulated world's extra obstacles
+};
+
+class NavigationGraph {
+ public:
+  // Registers COSTMAP; POSE_ESTIMATE, SCAN, MEGA_STATE, SAFETY_STATUS (and SIM_TRUTH in sim)
+  // must exist. `finished` is called once, from the mission task, when the mission ends.
+  static core::StatusOr<std::unique_ptr<NavigationGraph>> Create(
+      const AppConfig& config, const NavigationLaunch& launch, core::ChannelRegistry* registry,
+      const core::LatestChannel<autopilot::pose_estimate_t>* pose,
+      core::LatestChannel<autopilot::drive_command_t>* control, std::function<void()> finished);
+  ~NavigationGraph();
+
+  core::TaskStep StepFor(const std::string& task);
+  // After the run: the outcome (a run stopped before the mission ended is a failure), and the
+  // report picture when asked for.
+  MissionSummary Finish(core::TimeUs now_us);
+
+ private:
+  struct Impl;
+  explicit NavigationGraph(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// `autopilot sim --campaign N`: N deliveries between named places of the site whose route is
+// campaign_min_route_m..campaign_max_route_m long, each with campaign_obstacles boxes on its
+// route (beside its centre line, passable) and a GNSS outage, drawn from `seed`.
+struct CampaignMission {
+  std::string start_place;
+  std::string goal_place;
+  double route_length_m = 0.0;
+  std::vector<sim::PlacedBox> boxes;
+  double gnss_outage_from_s = -1.0;
+  double gnss_outage_for_s = 0.0;
+};
+core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const AppConfig& config, int count,
+                                                          std::uint64_t seed);
+
+}  // namespace autopilot::app

@@ -1,0 +1,22 @@
+# The map and the router (issue 6): OSM files, the routable graph, places, A*.
+# boost::geometry (header-only) gives the R-tree of edge segments; PCL usually found it already.
+if(NOT TARGET Boost::headers)
+  find_package(Boost 1.74 REQUIRED)
+endif()
+autopilot_add_module(mapping_route
+  SOURCES
+    osm_map.cpp
+    places.cpp
+    route_graph.cpp
+    router.cpp
+  PUBLIC_DEPS autopilot::core
+  PRIVATE_DEPS autopilot::dep_osmium Boost::headers ${GeographicLib_LIBRARIES})
+target_include_directories(autopilot_mapping_route SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
+
+# `autopilot places` / `autopilot route` behind the command file: JSON and the PNG (OpenCV).
+autopilot_add_module(mapping_route_tool
+  SOURCES
+    route_png.cpp
+    route_tool.cpp
+  PUBLIC_DEPS autopilot::mapping_route
+  PRIVATE_DEPS autopilot::dep_opencv)

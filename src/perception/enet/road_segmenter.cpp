@@ -1,0 +1,127 @@
+#include "autopilot/perception/road_segmenter.hpp"
+
+#include <ATen/Parallel.h>
+#include <c10/core/InferenceMode.h>
+
+#include <exception>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <utility>
+
+#include "autopilot/perception/road_mask.hpp"
+#include "enet_model.hpp"
+#include "enet_training.hpp"
+
+namespace autopilot::perception {
+
+struct RoadSegmenter::Impl {
+  enet::Enet model{nullptr};
+  RoadMask road_mask;
+};
+
+core::Status RoadSegmenter::Options::Validate() const {
+  auto bad = [](const std::string& what) {
+    return core::InvalidArgumentError("perception::RoadSegmenter::Options: " + what);
+  };
+  if (model_path.empty()) return bad("model_path is empty");
+  for (int side : {input_width_px, input_height_px}) {
+    if (side < 8 || side > 4096 || side % 8 != 0) {
+      return bad("input size " + std::to_string(input_width_px) + "x" +
+                 std::to_string(input_height_px) + " must be in [8, 4096] and divisible by 8");
+    }
+  }
+  if (road_class_index < 0) return bad("road_class_index is negative");
+  if (!(road_probability_threshold >= 0.0F && road_probability_threshold <= 1.0F)) {
+    return bad("road_probability_threshold must be in [0, 1]");
+  }
+  if (intra_op_threads < 1 || intra_op_threads > 64) {
+    return bad("intra_op_threads must be in [1, 64]");
+  }
+  return core::Status::Ok();
+}
+
+core::StatusOr<RoadSegmenter> RoadSegmenter::Create(const Options& options) {
+  AUTOPILOT_RETURN_IF_ERROR(options.Validate());
+  auto model = enet::LoadEnet(options.model_path);
+  if (!model.ok()) return model.status();
+  if (options.road_class_index >= model.value()->classes()) {
+    return core::InvalidArgumentError(
+        "road_class_index " + std::to_string(options.road_class_index) + " but '" +
+        options.model_path + "' has " + std::to_string(model.value()->classes()) + " classes");
+  }
+  RoadMask::Options mask_options;
+  mask_options.road_class_indices = {options.road_class_index};
+  mask_options.road_probability_threshold = options.road_probability_threshold;
+  mask_options.intra_op_threads = options.intra_op_threads;
+  auto road_mask = RoadMask::Create(mask_options);
+  if (!road_mask.ok()) return road_mask.status();
+  try {
+    enet::Enet net = std::move(model).value();
+    net->eval();
+    if (options.fold_batch_norm) net->FoldBatchNorm();
+    if (options.channels_last) net->ToMemoryFormat(torch::MemoryFormat::ChannelsLast);
+    auto impl = std::make_unique<Impl>(Impl{net, std::move(road_mask).value()});
+    return RoadSegmenter(options, std::move(impl));
+  } catch (const std::exception& e) {
+    return core::InternalError(std::string("RoadSegmenter: preparing the model: ") + e.what());
+  }
+}
+
+RoadSegmenter::RoadSegmenter(const Options& options, std::unique_ptr<Impl> impl)
+    : options_(options), impl_(std::move(impl)) {}
+RoadSegmenter::RoadSegmenter(RoadSegmenter&&) noexcept = default;
+RoadSegmenter& RoadSegmenter::operator=(RoadSegmenter&&) noexcept = default;
+RoadSegmenter::~RoadSegmenter() = default;
+
+int RoadSegmenter::classes() const { return static_cast<int>(impl_->model->classes()); }
+
+core::StatusOr<RoadSegmentation> RoadSegmenter::Segment(const RgbImageView& frame) {
+  if (frame.width < 1 || frame.height < 1 || frame.width > 16384 || frame.height > 16384) {
+    return core::InvalidArgumentError("RoadSegmenter: frame size " + std::to_string(frame.width) +
+                                      "x" + std::to_string(frame.height) + " is not usable");
+  }
+  const std::size_t expected =
+      static_cast<std::size_t>(frame.width) * static_cast<std::size_t>(frame.height) * 3;
+  if (frame.rgb.size() != expected) {
+    return core::InvalidArgumentError(
+        "RoadSegmenter: frame buffer has " + std::to_string(frame.rgb.size()) + " bytes, " +
+        std::to_string(frame.width) + "x" + std::to_string(frame.height) + " RGB needs " +
+        std::to_string(expected));
+  }
+  try {
+    if (at::get_num_threads() != options_.intra_op_threads) {
+      at::set_num_threads(options_.intra_op_threads);
+    }
+    c10::InferenceMode inference_mode;
+    const cv::Mat in(frame.height, frame.width, CV_8UC3, const_cast<uint8_t*>(frame.rgb.data()));
+    cv::Mat resized;
+    const cv::Size net_size(options_.input_width_px, options_.input_height_px);
+    if (in.size() == net_size) {
+      resized = in;
+    } else {
+      const bool shrink = net_size.width < in.cols && net_size.height < in.rows;
+      cv::resize(in, resized, net_size, 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
+    }
+    torch::Tensor x = enet::NormalizeRgb(resized.ptr<uint8_t>(), resized.rows, resized.cols);
+    if (options_.channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
+    const torch::Tensor logits = impl_->model->forward(x).contiguous();
+    const LogitsShape shape{static_cast<int>(logits.size(1)), static_cast<int>(logits.size(2)),
+                            static_cast<int>(logits.size(3))};
+    const std::span<const float> values(logits.data_ptr<float>(),
+                                        static_cast<std::size_t>(logits.numel()));
+    auto mask = impl_->road_mask.Compute(values, shape, frame.width, frame.height);
+    if (!mask.ok()) return mask.status();
+    RoadSegmentation out;
+    out.sample_time_us = frame.sample_time_us;
+    out.width = frame.width;
+    out.height = frame.height;
+    out.mask = std::move(mask.value().mask);
+    out.mean_road_confidence = mask.value().mean_road_confidence;
+    out.road_pixel_count = mask.value().road_pixel_count;
+    return out;
+  } catch (const std::exception& e) {
+    return core::InternalError(std::string("RoadSegmenter: inference failed: ") + e.what());
+  }
+}
+
+}  // namespace autopilot::perception

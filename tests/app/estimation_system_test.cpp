@@ -1,0 +1,258 @@
+// The state estimator in the whole task graph: `autopilot sim` drives a 3.2 m circle on the campus
+// for ~3 minutes, and the log's POSE_ESTIMATE is scored against SIM_TRUTH (ATE, RPE) with the raw
+// GNSS fixes as the baseline. The simulated receiver: 2.5 m CEP at open sky, a wandering bias
+// (Gauss-Markov, 120 s) plus white noise, multipath steps; the IMU: MPU9250 noise and a gyro
+// bias of up to 1 deg/s; the lidar: the X4 over the simulated world.
+// Thresholds are stated in each test; figures are printed for the README.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <lcm/lcm-cpp.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "autopilot/pose_estimate_t.hpp"
+#include "subprocess.hpp"
+#include "trajectory_metrics.hpp"
+
+namespace autopilot {
+namespace {
+
+using app::CompareFixes;
+using app::CompareTrajectories;
+using app::ErrorStats;
+using app::LoggedTrajectories;
+using app::PoseSample;
+using app::TrajectoryMetrics;
+using app::TrajectoryMetricsOptions;
+using testing::RunProgram;
+
+const std::string kBin = AUTOPILOT_BIN;
+const std::string kSimConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml";
+constexpr double kRunS = 180.0;
+
+std::string Temp(const std::string& name) { return ::testing::TempDir() + "/" + name; }
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// sim.toml with the circle script and `edits` (exact "key = value" replacements) applied.
+std::string CircleConfig(const std::string& name,
+                         const std::vector<std::pair<std::string, std::string>>& edits) {
+  std::string config = ReadText(kSimConfig);
+  const auto set = [&](const std::string& from, const std::string& to) {
+    const auto at = config.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) config.replace(at, from.size(), to);
+  };
+  set("settings = \"../maps/campus/site.toml\"",
+      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  // Still 4 s, 8 m east, then a right-hand circle of 3.2 m radius (steering -0.08 rad) at 0.8
+  // m/s: clear of the buildings around the start for the whole run.
+  const auto script_at = config.find("script = [");
+  const auto script_end = config.find(']', script_at);
+  config.replace(script_at, script_end + 1 - script_at,
+                 "script = [\"4 0 0\", \"10 0.8 0\", \"170 0.8 -0.08\"]");
+  for (const auto& [from, to] : edits) set(from, to);
+  const std::string path = Temp(name + ".toml");
+  std::ofstream(path) << config;
+  return path;
+}
+
+struct SimRun {
+  LoggedTrajectories log;
+  std::vector<autopilot::pose_estimate_t> poses;
+};
+
+SimRun SimCircle(const std::string& name,
+                 const std::vector<std::pair<std::string, std::string>>& edits = {}) {
+  SimRun run;
+  const std::string config = CircleConfig(name, edits);
+  const std::string log_path = Temp(name + ".lcm");
+  const auto r = RunProgram({kBin, "sim", "--config", config, "--duration", std::to_string(kRunS),
+                             "--speed", "0", "--log", log_path, "--lcm-url", ""},
+                            240.0);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  auto logged = app::ReadLoggedTrajectories(log_path);
+  EXPECT_TRUE(logged.ok()) << logged.status().ToString();
+  if (logged.ok()) run.log = std::move(logged).value();
+  lcm::LogFile f(log_path, "r");
+  while (const lcm::LogEvent* e = f.readNextEvent()) {
+    if (e->channel != "POSE_ESTIMATE") continue;
+    autopilot::pose_estimate_t m;
+    if (m.decode(e->data, 0, e->datalen) > 0) run.poses.push_back(std::move(m));
+  }
+  return run;
+}
+
+TrajectoryMetricsOptions Window(double from_s, double to_s) {
+  TrajectoryMetricsOptions o;
+  o.from_s = from_s;
+  o.to_s = to_s;
+  return o;
+}
+
+void Print(const char* what, const TrajectoryMetrics& m, const ErrorStats& gnss) {
+  std::printf(
+      "[ figures  ] %s: ATE rmse %.3f m (p95 %.3f, max %.3f), heading rmse %.2f deg, RPE(1 s) "
+      "%.3f m / %.2f deg; raw GNSS rmse %.3f m (p95 %.3f); %lld of %lld not converged\n",
+      what, m.ate_m.rmse, m.ate_m.p95, m.ate_m.max, m.ate_yaw_rad.rmse * 180.0 / M_PI,
+      m.rpe_trans_m.rmse, m.rpe_yaw_rad.rmse * 180.0 / M_PI, gnss.rmse, gnss.p95,
+      static_cast<long long>(m.invalid_estimates), static_cast<long long>(m.truth_samples));
+}
+
+const autopilot::estimator_source_t* Source(const autopilot::pose_estimate_t& p,
+                                            const std::string& name) {
+  for (const auto& s : p.sources) {
+    if (s.name == name) return &s;
+  }
+  return nullptr;
+}
+
+// The largest step of the estimate between consecutive outputs (a smooth estimate has none).
+double LargestStepM(const std::vector<PoseSample>& track, double from_s, double to_s) {
+  double largest = 0.0;
+  for (std::size_t i = 1; i < track.size(); ++i) {
+    const double t = core::ToSeconds(track[i].t_us);
+    if (t < from_s || t > to_s) continue;
+    largest = std::max(
+        largest, std::hypot(track[i].x_m - track[i - 1].x_m, track[i].y_m - track[i - 1].y_m));
+  }
+  return largest;
+}
+
+double PositionStdAt(const SimRun& run, double t_s) {
+  double out = std::nan("");
+  for (const auto& p : run.poses) {
+    if (core::ToSeconds(p.header.sample_time_us) > t_s) break;
+    out = p.position_std_m;
+  }
+  return out;
+}
+
+// Scored from 30 s: the first seconds are the warm start, arming and the first metres.
+constexpr double kFromS = 30.0;
+
+TEST(EstimationSimTest, EkfBeatsRawGnssWithTheDefaultReceiver) {
+  // The default receiver's error is mostly a bias that wanders over minutes: fusion cannot
+  // remove what stays constant over the run, only the noise and the multipath steps. Thresholds:
+  // ATE below 0.95x the raw GNSS RMSE and its p95 below the raw p95; heading within 2 deg RMS; the
+  // 1 s motion within 0.3 m; converged at 99 % of the scored samples.
+  const SimRun run = SimCircle("ekf_default");
+  const auto w = Window(kFromS, kRunS);
+  const TrajectoryMetrics m = CompareTrajectories(run.log.estimate, run.log.truth, w);
+  const ErrorStats gnss = CompareFixes(run.log.fixes, run.log.truth, w);
+  Print("default receiver", m, gnss);
+  ASSERT_GT(m.ate_m.count, 1000);
+  EXPECT_LT(m.invalid_estimates, m.truth_samples / 100);
+  EXPECT_LT(m.ate_m.rmse, 0.95 * gnss.rmse);
+  EXPECT_LT(m.ate_m.p95, gnss.p95);
+  EXPECT_LT(m.ate_yaw_rad.rmse, 2.0 * M_PI / 180.0);
+  EXPECT_LT(m.rpe_trans_m.rmse, 0.3);
+}
+
+TEST(EstimationSimTest, EkfHalvesTheErrorOfAFastDecorrelatingReceiver) {
+  // The same 2.5 m CEP with a bias that decorrelates in 10 s (a phone-grade receiver): the EKF
+  // averages it over many fixes. Threshold: ATE below 0.7x the raw GNSS RMSE.
+  const SimRun run = SimCircle(
+      "ekf_fast_bias", {{"gnss_bias_time_constant_s = 120.0", "gnss_bias_time_constant_s = 10.0"}});
+  const auto w = Window(kFromS, kRunS);
+  const TrajectoryMetrics m = CompareTrajectories(run.log.estimate, run.log.truth, w);
+  const ErrorStats gnss = CompareFixes(run.log.fixes, run.log.truth, w);
+  Print("10 s bias", m, gnss);
+  ASSERT_GT(m.ate_m.count, 1000);
+  EXPECT_LT(m.ate_m.rmse, 0.7 * gnss.rmse);
+}
+
+TEST(EstimationSimTest, SixtySecondGnssOutageGrowsSmoothlyAndRecovers) {
+  // No GNSS from 60 to 120 s: IMU and lidar odometry carry the estimate. Thresholds: it stays
+  // converged (98 % of the samples); no step between consecutive outputs over 0.3 m during the outage (smooth); its
+  // error grows by less than 3 m over the outage; its position std grows during the outage and
+  // shrinks again once GNSS is back (below its end-of-outage value 30 s later: the first fixes
+  // back are a jump the gate holds off, then takes with inflated noise); after it, the error is
+  // the receiver's again (within 1.1x the raw GNSS RMSE). The supervisor holds the robot (WAIT)
+  // while the position std exceeds 1 m, from the end of the outage on.
+  const SimRun run =
+      SimCircle("ekf_outage", {{"gnss_silent_from_s = -1.0", "gnss_silent_from_s = 60.0"},
+                               {"gnss_silent_for_s = 0.0", "gnss_silent_for_s = 60.0"}});
+  const TrajectoryMetrics before =
+      CompareTrajectories(run.log.estimate, run.log.truth, Window(50.0, 60.0));
+  const TrajectoryMetrics during =
+      CompareTrajectories(run.log.estimate, run.log.truth, Window(60.0, 120.0));
+  const TrajectoryMetrics after =
+      CompareTrajectories(run.log.estimate, run.log.truth, Window(130.0, kRunS));
+  const ErrorStats gnss_after = CompareFixes(run.log.fixes, run.log.truth, Window(130.0, kRunS));
+  Print("outage: before", before, CompareFixes(run.log.fixes, run.log.truth, Window(50.0, 60.0)));
+  Print("outage: during", during, ErrorStats{});
+  Print("outage: after", after, gnss_after);
+  ASSERT_GT(during.ate_m.count, 500);
+  EXPECT_LT(during.invalid_estimates, during.truth_samples / 50);
+  EXPECT_LT(during.ate_m.max - before.ate_m.mean, 3.0);
+  const double step_during = LargestStepM(run.log.estimate, 60.0, 120.0);
+  const double step_back = LargestStepM(run.log.estimate, 120.0, 150.0);
+  const double std_before = PositionStdAt(run, 59.0);
+  const double std_end = PositionStdAt(run, 120.0);
+  const double std_back = PositionStdAt(run, 150.0);
+  std::printf(
+      "[ figures  ] outage: largest output step %.3f m during, %.3f m when GNSS returns; position "
+      "std %.2f m at 59 s, %.2f m at 120 s, %.2f m at 150 s\n",
+      step_during, step_back, std_before, std_end, std_back);
+  EXPECT_LT(step_during, 0.3);
+  EXPECT_GT(std_end, 1.5 * std_before);
+  EXPECT_LT(std_back, std_end);
+  EXPECT_LT(after.ate_m.rmse, 1.1 * gnss_after.rmse);
+}
+
+TEST(EstimationSimTest, LidarOdometryTenSecondsLateIsFusedAtItsTime) {
+  // Every lidar odometry result reaches the EKF 10 s after its scan (a lagging source, inside
+  // the 12 s horizon). Thresholds: converged at 99 % of the samples, ATE below the raw GNSS RMSE,
+  // the source reported lagging by 9-11 s with its samples fused out of order, none dropped.
+  const SimRun run = SimCircle("ekf_lidar_late",
+                               {{"lidar_odometry_delay_s = 0.0", "lidar_odometry_delay_s = 10.0"}});
+  const auto w = Window(kFromS, kRunS);
+  const TrajectoryMetrics m = CompareTrajectories(run.log.estimate, run.log.truth, w);
+  const ErrorStats gnss = CompareFixes(run.log.fixes, run.log.truth, w);
+  Print("lidar 10 s late", m, gnss);
+  ASSERT_GT(m.ate_m.count, 1000);
+  EXPECT_LT(m.invalid_estimates, m.truth_samples / 100);
+  EXPECT_LT(m.ate_m.rmse, gnss.rmse);
+  ASSERT_FALSE(run.poses.empty());
+  const auto* lidar = Source(run.poses.back(), "relative_pose");
+  ASSERT_NE(lidar, nullptr);
+  EXPECT_GT(lidar->delay_s, 9.0);
+  EXPECT_LT(lidar->delay_s, 11.0);
+  EXPECT_GT(lidar->accepted, 500);  // one per keyscan step, ~4 per second
+  EXPECT_GT(lidar->out_of_order, 500);
+  EXPECT_EQ(lidar->too_old, 0);
+  EXPECT_NE(lidar->note.find("lagging"), std::string::npos) << lidar->note;
+}
+
+TEST(EstimationSimTest, GnssTenSecondsLateIsFusedAtItsMeasurementTime) {
+  // The receiver delivers every epoch 10 s late (with its measurement's UTC): the fixes are
+  // stamped with their measurement time and fused by re-propagation. Thresholds: converged at
+  // 99 % of the samples after 30 s, ATE below the raw GNSS RMSE, the source reported lagging.
+  const SimRun run = SimCircle("ekf_gnss_late", {{"gnss_delay_s = 0.0", "gnss_delay_s = 10.0"}});
+  const auto w = Window(kFromS, kRunS);
+  const TrajectoryMetrics m = CompareTrajectories(run.log.estimate, run.log.truth, w);
+  const ErrorStats gnss = CompareFixes(run.log.fixes, run.log.truth, w);
+  Print("GNSS 10 s late", m, gnss);
+  ASSERT_GT(m.ate_m.count, 1000);
+  EXPECT_LT(m.invalid_estimates, m.truth_samples / 100);
+  EXPECT_LT(m.ate_m.rmse, gnss.rmse);
+  ASSERT_FALSE(run.poses.empty());
+  const auto* g = Source(run.poses.back(), "gnss_position");
+  ASSERT_NE(g, nullptr);
+  EXPECT_GT(g->delay_s, 9.0);
+  EXPECT_GT(g->accepted, 500);
+}
+
+}  // namespace
+}  // namespace autopilot

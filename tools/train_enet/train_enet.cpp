@@ -1,0 +1,334 @@
+// train_enet: trains ENet (road / not road) on CamVid, with checkpoints every epoch and --resume.
+//
+//   train_enet --data ../shared/data/camvid --work train/enet --epochs 200 --export
+//   models/enet_road.pt train_enet --work train/enet --resume            (continues from the last
+//   finished epoch)
+//
+// Deterministic for a given seed and thread count: every epoch reseeds the data-order and
+// augmentation RNG and libtorch's generator from (seed, epoch), so an interrupted run resumed
+// from its checkpoint repeats the same epochs. The checkpoint holds the model, the Adam state,
+// the next epoch and the best validation IoU; the RNG state is a function of (seed, epoch).
+
+#include <ATen/Parallel.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <numeric>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "enet_model.hpp"
+#include "enet_training.hpp"
+
+namespace fs = std::filesystem;
+namespace enet = autopilot::perception::enet;
+
+namespace {
+
+struct Args {
+  std::string data_dir = "../shared/data/camvid";
+  std::string work_dir = "train/enet";
+  std::string export_path;  // copy of the best weights (by validation road IoU)
+  int width_px = 240;
+  int height_px = 176;
+  int batch = 4;
+  int epochs = 200;
+  double lr = 5e-4;
+  double weight_decay = 2e-4;
+  uint64_t seed = 1;
+  int threads = 2;
+  int road_class = 3;
+  int void_class = 11;
+  int max_steps = 0;  // per epoch, 0 = all (for timing runs)
+  int max_val = 0;    // validation images, 0 = all
+  bool resume = false;
+};
+
+struct Dataset {
+  std::vector<cv::Mat> rgb;
+  std::vector<cv::Mat> labels;
+  std::vector<std::string> names;
+};
+
+// Reads every PNG of image_dir with a label of the same name in label_dir. Unreadable or
+// mismatched pairs are counted and skipped.
+Dataset LoadSplit(const fs::path& image_dir, const fs::path& label_dir, const Args& args) {
+  Dataset d;
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(image_dir)) {
+    if (e.path().extension() == ".png") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  int skipped = 0;
+  for (const auto& f : files) {
+    const cv::Mat bgr = cv::imread(f.string(), cv::IMREAD_COLOR);
+    cv::Mat lab = cv::imread((label_dir / f.filename()).string(), cv::IMREAD_UNCHANGED);
+    if (bgr.empty() || lab.empty() || lab.type() != CV_8UC1 || lab.size() != bgr.size()) {
+      std::cerr << "skipping " << f << ": unreadable image or label, or sizes differ\n";
+      ++skipped;
+      continue;
+    }
+    cv::Mat rgb;
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    enet::RemapRoadLabels(&lab, args.road_class, args.void_class);
+    d.rgb.push_back(rgb);
+    d.labels.push_back(lab);
+    d.names.push_back(f.filename().string());
+  }
+  std::cerr << image_dir << ": " << d.rgb.size() << " pairs, " << skipped << " skipped\n";
+  return d;
+}
+
+struct State {
+  int next_epoch = 0;
+  double best_iou = -1.0;
+  int best_epoch = -1;
+  std::vector<std::pair<std::string, std::string>> settings;  // as written by WriteState
+};
+
+// The settings a resumed run must share with the run it continues (determinism, shapes).
+std::vector<std::pair<std::string, std::string>> Settings(const Args& a) {
+  auto str = [](auto v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+  };
+  return {{"seed", str(a.seed)},
+          {"width_px", str(a.width_px)},
+          {"height_px", str(a.height_px)},
+          {"batch", str(a.batch)},
+          {"lr", str(a.lr)},
+          {"weight_decay", str(a.weight_decay)}};
+}
+
+bool ReadState(const fs::path& path, State* s) {
+  std::ifstream in(path);
+  std::string key;
+  while (in >> key) {
+    if (key == "next_epoch") {
+      in >> s->next_epoch;
+    } else if (key == "best_iou") {
+      in >> s->best_iou;
+    } else if (key == "best_epoch") {
+      in >> s->best_epoch;
+    } else {
+      std::string value;
+      in >> value;
+      s->settings.emplace_back(key, value);
+    }
+  }
+  return !in.bad() && s->next_epoch > 0;
+}
+
+void WriteState(const fs::path& path, const State& s, const Args& a) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    out << "next_epoch " << s.next_epoch << "\nbest_iou " << s.best_iou << "\nbest_epoch "
+        << s.best_epoch << "\n";
+    for (const auto& [k, v] : Settings(a)) out << k << ' ' << v << "\n";
+    out << "threads " << a.threads << "\n";
+  }
+  fs::rename(tmp, path);
+}
+
+void Progress(bool tty, int epoch, int step, int steps, double loss, double seconds) {
+  const int width = 30;
+  const int filled = steps == 0 ? width : step * width / steps;
+  if (!tty && step != steps && step % std::max(1, steps / 10) != 0) return;
+  std::fprintf(stderr, "%sepoch %3d [%.*s%*s] %3d/%d loss %.4f %.1f s/step", tty ? "\r" : "", epoch,
+               filled, "##############################", width - filled, "", step, steps, loss,
+               step == 0 ? 0.0 : seconds / step);
+  std::fprintf(stderr, tty && step != steps ? "" : "\n");
+  std::fflush(stderr);
+}
+
+enet::RoadCounts Validate(enet::Enet& model, const Dataset& val, const Args& args) {
+  torch::NoGradGuard no_grad;
+  model->eval();
+  enet::RoadCounts counts;
+  const std::size_t n =
+      args.max_val > 0
+          ? std::min<std::size_t>(val.rgb.size(), static_cast<std::size_t>(args.max_val))
+          : val.rgb.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    cv::Mat rgb;
+    cv::Mat lab;
+    cv::resize(val.rgb[i], rgb, {args.width_px, args.height_px}, 0, 0, cv::INTER_AREA);
+    cv::resize(val.labels[i], lab, {args.width_px, args.height_px}, 0, 0, cv::INTER_NEAREST_EXACT);
+    const enet::Batch b = enet::MakeBatch({rgb}, {lab});
+    const torch::Tensor road = model->forward(b.input).argmax(1).eq(1);
+    counts.Add(enet::CountRoad(road, b.target));
+  }
+  return counts;
+}
+
+int Run(const Args& args) {
+  if (args.width_px % 8 != 0 || args.height_px % 8 != 0) {
+    std::cerr << "--width and --height must be divisible by 8\n";
+    return 2;
+  }
+  const fs::path data(args.data_dir);
+  const fs::path work(args.work_dir);
+  fs::create_directories(work);
+  at::set_num_threads(args.threads);
+
+  const fs::path model_ckpt = work / "checkpoint_model.pt";
+  const fs::path optim_ckpt = work / "checkpoint_optim.pt";
+  const fs::path state_file = work / "state.txt";
+  const fs::path best_path = work / "best_model.pt";
+
+  torch::manual_seed(args.seed);
+  enet::Enet model(enet::EnetOptions{});
+  State state;
+  if (args.resume) {
+    if (!ReadState(state_file, &state)) {
+      std::cerr << "--resume: no finished epoch in " << state_file << "\n";
+      return 2;
+    }
+    for (const auto& [k, v] : Settings(args)) {
+      for (const auto& [sk, sv] : state.settings) {
+        if (sk == k && sv != v) {
+          std::cerr << "--resume: " << k << " is " << v << " but the run in " << work << " used "
+                    << sv << "; resume with the run's settings (" << state_file << ")\n";
+          return 2;
+        }
+      }
+    }
+    auto loaded = enet::LoadEnet(model_ckpt.string());
+    if (!loaded.ok()) {
+      std::cerr << loaded.status().ToString() << "\n";
+      return 2;
+    }
+    model = loaded.value();
+  }
+  torch::optim::Adam optimizer(model->parameters(),
+                               torch::optim::AdamOptions(args.lr).weight_decay(args.weight_decay));
+  if (args.resume) {
+    torch::load(optimizer, optim_ckpt.string());
+    std::cerr << "resumed at epoch " << state.next_epoch << ", best val road IoU " << state.best_iou
+              << " (epoch " << state.best_epoch << ")\n";
+  }
+  std::cerr << "ENet, " << enet::CountParameters(*model) << " parameters, " << args.width_px << "x"
+            << args.height_px << ", batch " << args.batch << ", lr " << args.lr << ", "
+            << at::get_num_threads() << " threads\n";
+
+  const Dataset train = LoadSplit(data / "train", data / "trainannot", args);
+  const Dataset val = LoadSplit(data / "val", data / "valannot", args);
+  if (train.rgb.empty() || val.rgb.empty()) {
+    std::cerr << "no training or validation pairs under " << data << "\n";
+    return 2;
+  }
+  enet::AugmentOptions aug;
+  aug.out_width_px = args.width_px;
+  aug.out_height_px = args.height_px;
+
+  std::ofstream log(work / "log.csv", std::ios::app);
+  if (state.next_epoch == 0) {
+    log << "epoch,train_loss,train_ce,train_dice,val_road_iou,val_precision,val_recall,seconds\n";
+  }
+  const bool tty = isatty(fileno(stderr)) != 0;
+  const int steps_per_epoch = static_cast<int>(train.rgb.size()) / args.batch;
+  const int steps =
+      args.max_steps > 0 ? std::min(args.max_steps, steps_per_epoch) : steps_per_epoch;
+
+  for (int epoch = state.next_epoch; epoch < args.epochs; ++epoch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    // Everything random in an epoch is a function of (seed, epoch): resume repeats it exactly.
+    const auto epoch_u = static_cast<uint64_t>(epoch);
+    std::mt19937_64 rng(args.seed * uint64_t{1000003} + epoch_u);
+    torch::manual_seed(args.seed * uint64_t{7919} + epoch_u);
+    std::vector<std::size_t> order(train.rgb.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::shuffle(order.begin(), order.end(), rng);
+
+    double loss_sum = 0.0;
+    double ce_sum = 0.0;
+    double dice_sum = 0.0;
+    Progress(tty, epoch, 0, steps, 0.0, 0.0);
+    for (int s = 0; s < steps; ++s) {
+      std::vector<cv::Mat> imgs(static_cast<std::size_t>(args.batch));
+      std::vector<cv::Mat> labs(static_cast<std::size_t>(args.batch));
+      for (int b = 0; b < args.batch; ++b) {
+        const std::size_t i = order[static_cast<std::size_t>(s * args.batch + b)];
+        const auto bi = static_cast<std::size_t>(b);
+        enet::Augment(train.rgb[i], train.labels[i], aug, rng, &imgs[bi], &labs[bi]);
+      }
+      const enet::LossParts loss = enet::TrainStep(model, optimizer, enet::MakeBatch(imgs, labs));
+      loss_sum += loss.total.item<double>();
+      ce_sum += loss.cross_entropy.item<double>();
+      dice_sum += loss.dice.item<double>();
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      Progress(tty, epoch, s + 1, steps, loss_sum / (s + 1), secs);
+    }
+    const enet::RoadCounts val_counts = Validate(model, val, args);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double iou = val_counts.Iou();
+    std::fprintf(
+        stderr, "epoch %3d loss %.4f val road IoU %.4f precision %.4f recall %.4f (%.0f s)\n",
+        epoch, loss_sum / steps, iou, val_counts.Precision(), val_counts.Recall(), seconds);
+    log << epoch << ',' << loss_sum / steps << ',' << ce_sum / steps << ',' << dice_sum / steps
+        << ',' << iou << ',' << val_counts.Precision() << ',' << val_counts.Recall() << ','
+        << seconds << std::endl;
+
+    enet::SaveEnet(model, model_ckpt.string());
+    {
+      const fs::path tmp = optim_ckpt.string() + ".tmp";
+      torch::save(optimizer, tmp.string());
+      fs::rename(tmp, optim_ckpt);
+    }
+    if (iou > state.best_iou) {
+      state.best_iou = iou;
+      state.best_epoch = epoch;
+      enet::SaveEnet(model, best_path.string());
+      if (!args.export_path.empty()) enet::SaveEnet(model, args.export_path);
+      std::fprintf(stderr, "new best val road IoU %.4f at epoch %d\n", iou, epoch);
+    }
+    state.next_epoch = epoch + 1;
+    WriteState(state_file, state, args);  // last: a crash before it repeats this epoch
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  CLI::App app{"Train ENet (road / not road) on CamVid"};
+  app.add_option("--data", args.data_dir, "CamVid folder (train/, trainannot/, val/, valannot/)");
+  app.add_option("--work", args.work_dir, "Working folder: checkpoints, state.txt, log.csv");
+  app.add_option("--export", args.export_path, "Also write the best weights here");
+  app.add_option("--width", args.width_px, "Training crop width, px, divisible by 8");
+  app.add_option("--height", args.height_px, "Training crop height, px, divisible by 8");
+  app.add_option("--batch", args.batch, "Images per step")->check(CLI::PositiveNumber);
+  app.add_option("--epochs", args.epochs, "Last epoch + 1")->check(CLI::PositiveNumber);
+  app.add_option("--lr", args.lr, "Adam learning rate")->check(CLI::PositiveNumber);
+  app.add_option("--weight-decay", args.weight_decay, "Adam L2 weight decay");
+  app.add_option("--seed", args.seed, "Seed of data order, augmentation and initialisation");
+  app.add_option("--threads", args.threads, "libtorch intra-op threads")->check(CLI::Range(1, 64));
+  app.add_option("--road-class", args.road_class, "Label index of road");
+  app.add_option("--void-class", args.void_class, "Label index ignored by loss and IoU; -1: none");
+  app.add_option("--max-steps", args.max_steps, "Steps per epoch, 0 = all (timing)");
+  app.add_option("--max-val", args.max_val, "Validation images, 0 = all");
+  app.add_flag("--resume", args.resume, "Continue from the checkpoint in --work");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return Run(args);
+  } catch (const std::exception& e) {
+    std::cerr << "train_enet: " << e.what() << "\n";
+    return 1;
+  }
+}
