@@ -4,9 +4,36 @@
 #include <filesystem>
 #include <sstream>
 
+#include "autopilot/calibration/calibration_file.hpp"
 #include "autopilot/core/config.hpp"
 
 namespace autopilot::app {
+
+namespace {
+
+// The calibration tools' file: read strictly by its own reader; what the autopilot uses of it
+// today is the magnetometer (the EKF's heading at rest).
+core::Status ApplyCalibration(AppConfig* c) {
+  auto file = core::ConfigFile::Load(c->calibration_path);
+  if (!file.ok()) {
+    return core::Status(file.status().code(),
+                        c->path + ": calibration.file: " + file.status().message());
+  }
+  auto cal = calibration::ReadCalibrationFile(*file);
+  if (!cal.ok()) return cal.status();
+  if (const auto& m = cal->magnetometer) {
+    EstimationConfig& est = c->estimation;
+    for (int i = 0; i < 3; ++i) est.mag_hard_iron_ut[i] = m->hard_iron_ut[i];
+    for (int i = 0; i < 9; ++i) est.mag_soft_iron[i] = m->soft_iron(i / 3, i % 3);
+    if (m->field_strength_ut > 0.0) est.ekf.mag_expected_norm_ut = m->field_strength_ut;
+    est.use_magnetometer = true;
+    est.ekf.use_magnetometer = true;
+    est.ekf.mag_initialises_heading = true;
+  }
+  return core::Status::Ok();
+}
+
+}  // namespace
 
 core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
                                         const std::vector<core::TaskSpec>& table) {
@@ -169,7 +196,10 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("safety.gnss_min_sats", &sv.gnss_min_sats, 0, 64);
   r.Read("safety.gnss_max_hdop", &sv.gnss_max_hdop, 0.1, 100.0);
   if (const core::Status s = sv.Validate(); !s.ok()) r.AddError("safety", s.message());
+  r.Read("calibration.file", &c.calibration_path);
+  c.calibration_path = resolve(c.calibration_path);
   AUTOPILOT_RETURN_IF_ERROR(r.Finish());
+  if (!c.calibration_path.empty()) AUTOPILOT_RETURN_IF_ERROR(ApplyCalibration(&c));
   return c;
 }
 

@@ -49,6 +49,8 @@ struct EstimationConfig {
   estimation::RobotEkf::Options ekf;
   bool use_magnetometer = true;
   double mag_hard_iron_ut[3] = {0.0, 0.0, 0.0};  // subtracted from the raw field, base_link axes
+  // Soft iron: the field is mag_soft_iron * (raw - hard iron); identity = none (row-major).
+  double mag_soft_iron[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
   // Zero-velocity updates: the motor without duty this long means the car stands, s, [0.1, 10];
   // the speed measured then is 0 with this standard deviation, m/s, (0, 1].
   double zero_velocity_after_s = 0.5;
@@ -97,6 +99,9 @@ struct AppConfig {
   telemetry::TelemetryOptions telemetry;
   control::DriveGateOptions drive_gate;
   EstimationConfig estimation;
+  // calibration.file: the calibration tools' file (`autopilot calibrate ... --out`), "" = none.
+  // Its [magnetometer] block replaces estimation.mag_* (and makes the heading known at rest).
+  std::string calibration_path;
   NavigationConfig navigation;
   // [tasks.<name>] priority / cpu, for the tasks of `table` only.
   std::map<std::string, TaskOverride> tasks;

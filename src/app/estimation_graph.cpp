@@ -97,9 +97,12 @@ void EstimationGraph::Impl::FuseImu(const autopilot::imu_t& m, core::TimeUs t_us
   s.accel_y_mps2 = m.accel_mps2[1];
   s.accel_z_mps2 = m.accel_mps2[2];
   s.has_mag = config.use_magnetometer;
-  s.mag_x_ut = m.mag_ut[0] - config.mag_hard_iron_ut[0];
-  s.mag_y_ut = m.mag_ut[1] - config.mag_hard_iron_ut[1];
-  s.mag_z_ut = m.mag_ut[2] - config.mag_hard_iron_ut[2];
+  double d[3];
+  for (int i = 0; i < 3; ++i) d[i] = m.mag_ut[i] - config.mag_hard_iron_ut[i];
+  const double* a = config.mag_soft_iron;
+  s.mag_x_ut = a[0] * d[0] + a[1] * d[1] + a[2] * d[2];
+  s.mag_y_ut = a[3] * d[0] + a[4] * d[1] + a[5] * d[2];
+  s.mag_z_ut = a[6] * d[0] + a[7] * d[1] + a[8] * d[2];
   ekf->AddImu(s);
 }
 

@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 
+#include "autopilot/calibration/calibration_file.hpp"
 #include "task_table.hpp"
 
 namespace autopilot::app {
@@ -46,6 +48,41 @@ TEST(AppConfigTest, ABadScriptSegmentIsNamed) {
 TEST(AppConfigTest, TableRowsAreValid) {
   for (const auto& row : TaskTable()) EXPECT_TRUE(row.spec.Validate().ok()) << row.spec.name;
   for (const auto& ch : ChannelTable()) EXPECT_FALSE(ch.type.empty()) << ch.name;
+}
+
+// The calibration tools' file reaches the estimator: the [magnetometer] block written by
+// `autopilot calibrate mag` replaces the config's hard iron and makes the heading known at rest;
+// a broken calibration file stops start-up naming it.
+TEST(AppConfigTest, CalibrationFileMagnetometerReachesTheEstimator) {
+  calibration::MagCorrection m;
+  m.hard_iron_ut = Eigen::Vector3d(12.0, -7.0, 30.0);
+  m.soft_iron = Eigen::Vector3d(1.1, 0.9, 1.0).asDiagonal();
+  m.field_strength_ut = 47.9;
+  const std::string cal =
+      std::filesystem::path(::testing::TempDir() + "/calibration.toml").lexically_normal().string();
+  std::ofstream(cal) << calibration::MagnetometerBlock(m, "test");
+  const std::string path = ::testing::TempDir() + "/with_calibration.toml";
+  std::ofstream(path) << "[calibration]\nfile = \"calibration.toml\"\n";
+  auto c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->calibration_path, cal);
+  EXPECT_NEAR(c->estimation.mag_hard_iron_ut[0], 12.0, 1e-6);
+  EXPECT_NEAR(c->estimation.mag_hard_iron_ut[2], 30.0, 1e-6);
+  EXPECT_NEAR(c->estimation.mag_soft_iron[0], 1.1, 1e-6);
+  EXPECT_NEAR(c->estimation.mag_soft_iron[4], 0.9, 1e-6);
+  EXPECT_NEAR(c->estimation.ekf.mag_expected_norm_ut, 47.9, 1e-6);
+  EXPECT_TRUE(c->estimation.ekf.use_magnetometer);
+  EXPECT_TRUE(c->estimation.ekf.mag_initialises_heading);
+
+  std::ofstream(cal) << "[magnetometer]\nhard_iron_x = 1.0\n";
+  auto bad = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find(cal), std::string::npos) << bad.status().message();
+  std::ofstream(path) << "[calibration]\nfile = \"missing.toml\"\n";
+  auto missing = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("calibration.file"), std::string::npos)
+      << missing.status().message();
 }
 
 }  // namespace

@@ -1,9 +1,9 @@
 #pragma once
 // The calibration file the calibration tools write (TOML, e.g. config/calibration.toml) and its
 // strict reader. One block per calibration, scalar keys with units in their names; a tool
-// writes only its own block, so blocks from several tools are concatenated into one file. The
-// app's robot.toml reader does not read these blocks (its strict reader would reject them as
-// unknown keys): they live in their own file, read with ReadCalibrationFile().
+// writes only its own block, so blocks from several tools are concatenated into one file. They
+// live in their own file, read with ReadCalibrationFile(); robot.toml names it (calibration.file)
+// and the app applies its [magnetometer] block to the estimator.
 //
 // Blocks: [camera] (intrinsics), [camera_lidar] (camera_from_lidar), [imu] (gyro bias and/or
 // accelerometer bias + transform), [magnetometer] (hard and soft iron), [steering] (servo
