@@ -11,16 +11,14 @@
 #include <string>
 #include <vector>
 
+#include "checks.hpp"
+
 namespace autopilot::calibration {
 namespace {
 
-bool InRange(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
+using internal::InRange;
 
-std::string Fmt(double v, int decimals = 2) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
-  return buf;
-}
+std::string Fmt(double v, int decimals = 2) { return internal::FormatFixed(v, decimals); }
 
 // Reprojection of one board corner with the full model (OpenCV's distortion plus skew):
 // intrinsics (fx fy cx cy skew k1 k2 p1 p2 k3), the view's angle-axis and translation.

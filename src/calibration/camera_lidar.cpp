@@ -12,16 +12,14 @@
 #include <string>
 #include <utility>
 
+#include "checks.hpp"
+
 namespace autopilot::calibration {
 namespace {
 
-bool InRange(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
+using internal::InRange;
 
-std::string Fmt(double v, int decimals = 3) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
-  return buf;
-}
+std::string Fmt(double v, int decimals = 3) { return internal::FormatFixed(v, decimals); }
 
 // The board plane in the camera frame, in Hesse form: unit normal and distance, n . x = d.
 struct Plane {

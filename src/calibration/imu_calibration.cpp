@@ -12,17 +12,14 @@
 #include <utility>
 
 #include "autopilot/calibration/sphere_fit.hpp"
+#include "checks.hpp"
 
 namespace autopilot::calibration {
 namespace {
 
-bool InRange(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
+using internal::InRange;
 
-std::string Fmt(double v, int decimals = 4) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
-  return buf;
-}
+std::string Fmt(double v, int decimals = 4) { return internal::FormatFixed(v, decimals); }
 
 // Running sums of a vector signal and its square, for window means and stds in O(1).
 struct PrefixSums {

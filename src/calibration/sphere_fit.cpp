@@ -10,10 +10,12 @@
 #include <string>
 #include <utility>
 
+#include "checks.hpp"
+
 namespace autopilot::calibration {
 namespace {
 
-bool InRange(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
+using internal::InRange;
 
 // Geometric residual of one sample: its distance to the sphere's surface, uT.
 struct SphereResidual {
