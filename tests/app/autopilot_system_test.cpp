@@ -394,7 +394,9 @@ TEST(AutopilotSimTest, TheSeedIsRecorded) {
 void ExpectOrderlyStop(const std::vector<std::string>& argv, const std::string& log_path, int sig,
                        const std::string& config_name) {
   Subprocess p(argv);
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  // Past the 1 s statistics even when loading the binary's libraries (libtorch, MRPT, PCL)
+  // takes a second on a loaded machine.
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   const auto asked = std::chrono::steady_clock::now();
   p.Signal(sig);
   const auto r = p.Wait(5.0);
