@@ -174,12 +174,12 @@ TEST(EstimationSimTest, EkfHalvesTheErrorOfAFastDecorrelatingReceiver) {
 
 TEST(EstimationSimTest, SixtySecondGnssOutageGrowsSmoothlyAndRecovers) {
   // No GNSS from 60 to 120 s: IMU and lidar odometry carry the estimate. Thresholds: it stays
-  // converged (98 % of the samples); no step between consecutive outputs over 0.3 m during the outage (smooth); its
-  // error grows by less than 3 m over the outage; its position std grows during the outage and
-  // shrinks again once GNSS is back (below its end-of-outage value 30 s later: the first fixes
-  // back are a jump the gate holds off, then takes with inflated noise); after it, the error is
-  // the receiver's again (within 1.1x the raw GNSS RMSE). The supervisor holds the robot (WAIT)
-  // while the position std exceeds 1 m, from the end of the outage on.
+  // converged (98 % of the samples); no step between consecutive outputs over 0.3 m during the
+  // outage (smooth); its error grows by less than 3 m over the outage; its position std grows
+  // during the outage and shrinks again once GNSS is back (below its end-of-outage value 30 s
+  // later: the first fixes back are a jump the gate holds off, then takes with inflated noise);
+  // after it, the error is the receiver's again (within 1.1x the raw GNSS RMSE). The supervisor
+  // holds the robot (WAIT) while the position std exceeds 1 m, from the end of the outage on.
   const SimRun run =
       SimCircle("ekf_outage", {{"gnss_silent_from_s = -1.0", "gnss_silent_from_s = 60.0"},
                                {"gnss_silent_for_s = 0.0", "gnss_silent_for_s = 60.0"}});
@@ -232,6 +232,7 @@ TEST(EstimationSimTest, LidarOdometryTenSecondsLateIsFusedAtItsTime) {
   EXPECT_GT(lidar->accepted, 500);  // one per keyscan step, ~4 per second
   EXPECT_GT(lidar->out_of_order, 500);
   EXPECT_EQ(lidar->too_old, 0);
+  EXPECT_TRUE(lidar->in_use);  // fused late is still in use
   EXPECT_NE(lidar->note.find("lagging"), std::string::npos) << lidar->note;
 }
 

@@ -166,7 +166,7 @@ struct EkfEstimate {
 struct EkfSourceHealth {
   EkfSource source = EkfSource::kImu;
   EkfSourceCounters counters;
-  bool in_use = false;             // Accepted a sample within Options::source_timeout_s of now.
+  bool in_use = false;  // Accepted a sample within source_timeout_s (+ its mean lag) of now.
   int64_t last_accepted_t_us = 0;  // 0 when never.
   double last_nis = 0.0;           // Normalised innovation squared of the last gated test.
   double last_nis_ratio = 0.0;     // last_nis / its gate threshold; > 1 means gated.

@@ -1131,7 +1131,10 @@ EkfHealth RobotEkf::Health() const {
   h.heading_stddev_rad = std::sqrt(std::max(0.0, s.p(kYaw, kYaw)));
   const int64_t timeout_us = static_cast<int64_t>(std::llround(o.source_timeout_s * 1e6));
   for (EkfSourceHealth& sh : h.sources) {
-    sh.in_use = sh.last_accepted_t_us > 0 && m.now_us - sh.last_accepted_t_us <= timeout_us;
+    // A source fused late (lagging but inside the horizon) is in use: its own mean lag is allowed.
+    const int64_t lag_us = static_cast<int64_t>(std::llround(std::max(0.0, sh.lag_mean_s) * 1e6));
+    sh.in_use =
+        sh.last_accepted_t_us > 0 && m.now_us - sh.last_accepted_t_us <= timeout_us + lag_us;
     if (sh.lagging) {
       char buf[96];
       std::snprintf(buf, sizeof(buf), "%s%s(lag %.1f s)", h.lagging_sources.empty() ? "" : ", ",
