@@ -19,6 +19,7 @@
 
 #include "autopilot/mapping/local_costmap.hpp"
 #include "autopilot/planning/local_planner.hpp"
+#include "bench_geometry.hpp"
 
 namespace {
 
@@ -29,9 +30,7 @@ using autopilot::mapping::SensorPose2d;
 
 constexpr double kMaxRange = 10.0;
 
-struct Seg {
-  double ax, ay, bx, by;
-};
+using Seg = autopilot::bench::Segment;
 struct Circle {
   double x, y, r;
 };
@@ -50,13 +49,7 @@ struct Yard {
     const double dy = std::sin(a);
     double best = 1e9;
     for (const Seg& s : segs) {
-      const double ex = s.bx - s.ax;
-      const double ey = s.by - s.ay;
-      const double den = dx * ey - dy * ex;
-      if (std::abs(den) < 1e-12) continue;
-      const double t = ((s.ax - x) * ey - (s.ay - y) * ex) / den;
-      const double u = ((s.ax - x) * dy - (s.ay - y) * dx) / den;
-      if (t > 0 && u >= 0 && u <= 1) best = std::min(best, t);
+      best = std::min(best, autopilot::bench::RayToSegmentM(x, y, dx, dy, s));
     }
     for (const Circle& c : trees) {
       const double fx = x - c.x;

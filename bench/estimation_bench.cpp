@@ -16,6 +16,7 @@
 #include "autopilot/estimation/landmark_ekf.hpp"
 #include "autopilot/estimation/lidar_odometry.hpp"
 #include "autopilot/estimation/robot_ekf.hpp"
+#include "bench_geometry.hpp"
 
 namespace {
 
@@ -24,9 +25,7 @@ using Clock = std::chrono::steady_clock;
 
 // A lidar in a 10 x 7 m room with two boxes: `n` beams over 360 deg from `pose`.
 std::vector<Eigen::Vector2d> RoomScan(int n, double x, double y, double yaw, std::mt19937_64* rng) {
-  struct Seg {
-    double ax, ay, bx, by;
-  };
+  using Seg = autopilot::bench::Segment;
   const Seg walls[] = {{-5, -3.5, 5, -3.5}, {5, -3.5, 5, 3.5}, {5, 3.5, -5, 3.5},
                        {-5, 3.5, -5, -3.5}, {1, 1, 2, 1},      {2, 1, 2, 2},
                        {-3, -2, -2.5, -1}};
@@ -38,13 +37,7 @@ std::vector<Eigen::Vector2d> RoomScan(int n, double x, double y, double yaw, std
     const double dy = std::sin(a);
     double best = 1e9;
     for (const Seg& s : walls) {
-      const double ex = s.bx - s.ax;
-      const double ey = s.by - s.ay;
-      const double den = dx * ey - dy * ex;
-      if (std::abs(den) < 1e-12) continue;
-      const double t = ((s.ax - x) * ey - (s.ay - y) * ex) / den;
-      const double u = ((s.ax - x) * dy - (s.ay - y) * dx) / den;
-      if (t > 0 && u >= 0 && u <= 1) best = std::min(best, t);
+      best = std::min(best, autopilot::bench::RayToSegmentM(x, y, dx, dy, s));
     }
     if (best > 10) continue;
     const double r = best + noise(*rng);
