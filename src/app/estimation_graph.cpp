@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "autopilot/estimation/lidar_odometry.hpp"
+#include "autopilot/estimation/odom_frame.hpp"
 #include "autopilot/estimation/robot_ekf.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
@@ -60,6 +61,7 @@ core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
 struct EstimationGraph::Impl {
   EstimationConfig config;
   std::unique_ptr<estimation::RobotEkf> ekf;
+  estimation::OdomFrame odom;
   GeographicLib::LocalCartesian enu;
   GnssClock gnss_clock{0, 0};
 
@@ -186,6 +188,10 @@ void EstimationGraph::Impl::PublishPose(core::TimeUs now_us) {
   out.speed_mps = static_cast<float>(e.speed_mps);
   out.yaw_rate_radps = static_cast<float>(e.yaw_rate_radps);
   out.gyro_bias_radps = static_cast<float>(e.gyro_bias_radps);
+  if (e.valid) odom.Update(e.t_us, e.speed_mps, e.yaw_rate_radps);
+  out.odom_x_m = odom.pose().x_m;
+  out.odom_y_m = odom.pose().y_m;
+  out.odom_yaw_rad = odom.pose().yaw_rad;
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) out.covariance[3 * r + c] = static_cast<float>(e.covariance(r, c));
   }

@@ -37,6 +37,7 @@ struct Flags {
   std::string goal;
   std::string report;
   int campaign = 0;
+  int campaign_only = -1;
 };
 
 void AddMission(CLI::App* cmd, Flags* f) {
@@ -87,7 +88,8 @@ std::string NewLogPath(const std::string& dir, const char* mode) {
 
 // `autopilot sim --campaign N`: one process, N missions one after the other, each a fresh
 // pilot on its own virtual clock.
-int RunCampaign(const LaunchOptions& base, int count) {
+// `only` >= 0 runs that mission alone (the same world, seed and obstacles as in the campaign).
+int RunCampaign(const LaunchOptions& base, int count, int only) {
   auto config = autopilot::app::LoadAppConfig(base.config_path, autopilot::app::TaskSpecs());
   if (!config.ok()) {
     std::fprintf(stderr, "autopilot: %s\n", config.status().ToString().c_str());
@@ -101,7 +103,10 @@ int RunCampaign(const LaunchOptions& base, int count) {
   }
   int arrived = 0;
   int collisions = 0;
+  int ran = 0;
   for (int i = 0; i < count; ++i) {
+    if (only >= 0 && i != only) continue;
+    ++ran;
     const autopilot::app::CampaignMission& m = (*missions)[static_cast<std::size_t>(i)];
     LaunchOptions launch = base;
     launch.seed = base.seed * 1000 + i;
@@ -130,8 +135,8 @@ int RunCampaign(const LaunchOptions& base, int count) {
                 m.goal_place.c_str(), m.route_length_m, m.boxes.size(), line.c_str());
     std::fflush(stdout);
   }
-  std::printf("arrived=%d/%d collisions=%d\n", arrived, count, collisions);
-  return arrived == count && collisions == 0 ? 0 : 1;
+  std::printf("arrived=%d/%d collisions=%d\n", arrived, ran, collisions);
+  return arrived == ran && collisions == 0 ? 0 : 1;
 }
 
 }  // namespace
@@ -161,6 +166,10 @@ int main(int argc, char** argv) {
                   "obstacles on the routes and a GNSS outage each; prints one line per mission")
       ->check(CLI::Range(1, 10000))
       ->excludes("--goal");
+  sim->add_option("--campaign-only", sim_flags.campaign_only,
+                  "With --campaign N: run only mission K (0-based) of those N, as in the campaign")
+      ->check(CLI::Range(0, 9999))
+      ->needs("--campaign");
 
   CLI::App* run =
       app.add_subcommand("run", "Drive the robot: steady clock, real devices (systemd service)");
@@ -221,7 +230,14 @@ int main(int argc, char** argv) {
   launch.goal = f.goal;
   launch.report_png = f.report;
 
-  if (f.campaign > 0) return RunCampaign(launch, f.campaign);
+  if (f.campaign > 0) {
+    if (f.campaign_only >= f.campaign) {
+      std::fprintf(stderr, "autopilot: --campaign-only %d: the campaign has missions 0..%d\n",
+                   f.campaign_only, f.campaign - 1);
+      return 2;
+    }
+    return RunCampaign(launch, f.campaign, f.campaign_only);
+  }
   if (launch.mode == Mode::kSim && launch.speed == 0.0 && launch.duration_s == 0.0 &&
       launch.goal.empty()) {
     std::fprintf(stderr, "autopilot: sim --speed 0 runs as fast as it can: give --duration\n");

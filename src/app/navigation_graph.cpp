@@ -12,6 +12,7 @@
 
 #include "autopilot/control/path_follower.hpp"
 #include "autopilot/costmap_t.hpp"
+#include "autopilot/estimation/odom_frame.hpp"
 #include "autopilot/mapping/costmap_message.hpp"
 #include "autopilot/mapping/local_costmap.hpp"
 #include "autopilot/mapping/osm_map.hpp"
@@ -262,6 +263,26 @@ std::vector<Vec2> RouteXy(const mapping::Route& route) {
   return xy;
 }
 
+// base_link in the odom frame (continuous; the costmap, local plan and control) and in the map
+// frame (GNSS-fused; the route and the goal), from one estimate.
+mapping::Pose2d OdomPose(const autopilot::pose_estimate_t& e) {
+  return {e.odom_x_m, e.odom_y_m, e.odom_yaw_rad};
+}
+estimation::OdomPose AsOdomPose(const mapping::Pose2d& p) { return {p.x_m, p.y_m, p.yaw_rad}; }
+
+// Map-frame points into the odom frame of the same estimate.
+std::vector<Vec2> MapToOdom(const autopilot::pose_estimate_t& e, const std::vector<Vec2>& pts) {
+  const estimation::OdomPose map{e.x_m, e.y_m, e.yaw_rad};
+  const estimation::OdomPose odom = AsOdomPose(OdomPose(e));
+  std::vector<Vec2> out;
+  out.reserve(pts.size());
+  for (const Vec2& p : pts) {
+    const estimation::Point2 q = estimation::TransferPoint(map, odom, {p.x(), p.y()});
+    out.emplace_back(q.x_m, q.y_m);
+  }
+  return out;
+}
+
 template <class T>
 core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
   return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
@@ -294,13 +315,13 @@ struct NavigationGraph::Impl {
   // Shared between the tasks.
   std::mutex mu;
   std::shared_ptr<const mapping::Costmap2d> latest_costmap;
-  std::deque<TimedPose> pose_history;  // the controller's, for scan times
+  std::deque<TimedPose> pose_history;  // the controller's odom poses, for scan times
   bool driving = false;
   std::vector<Vec2> route;  // the route being driven, map frame
   double route_length_m = 0.0;
   std::uint64_t route_id = 0;
   bool new_plan = false;
-  std::vector<Vec2> plan;
+  std::vector<Vec2> plan;  // odom frame
   bool plan_reaches_goal = false;
   double plan_free_m = std::numeric_limits<double>::infinity();
   double plan_odometer_m = 0.0;
@@ -356,7 +377,7 @@ struct NavigationGraph::Impl {
 void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   const auto e = Estimate(ctx.now_us);
   if (!e) return;
-  const mapping::Pose2d base{e->x_m, e->y_m, e->yaw_rad};
+  const mapping::Pose2d base = OdomPose(*e);
   costmap->Follow(base.x_m, base.y_m);
   if (const auto s = scan->Latest(); s && s->header.seq != scan_seq) {
     scan_seq = s->header.seq;
@@ -419,7 +440,9 @@ void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
   }
   const auto e = Estimate(ctx.now_us);
   if (!e || !grid || r.size() < 2) return;
-  auto plan_or = planner->Plan(r, {e->x_m, e->y_m, e->yaw_rad}, *grid);
+  // The costmap and the plan are in the odom frame: the route comes in through this estimate's
+  // map -> odom transform, so a GNSS correction moves the route, never the obstacles.
+  auto plan_or = planner->Plan(MapToOdom(*e, r), {e->odom_x_m, e->odom_y_m, e->odom_yaw_rad}, *grid);
   std::lock_guard<std::mutex> lock(mu);
   if (!plan_or.ok()) {
     ++plan_errors;
@@ -531,10 +554,10 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
   cmd.enabled = true;  // a held zero keeps the firmware's command watchdog fed
   std::lock_guard<std::mutex> lock(mu);
   if (e) {
-    const Vec2 here(e->x_m, e->y_m);
+    const Vec2 here(e->odom_x_m, e->odom_y_m);
     if (last_pose_xy) odometer_m += (here - *last_pose_xy).norm();
     last_pose_xy = here;
-    pose_history.push_back({e->header.sample_time_us, {e->x_m, e->y_m, e->yaw_rad}});
+    pose_history.push_back({e->header.sample_time_us, OdomPose(*e)});
     while (pose_history.size() > 60) pose_history.pop_front();
   }
   if (!mission_started && !done) {
@@ -556,7 +579,7 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
     follower->SetPath(plan);
     new_plan = false;
   }
-  control::FollowerState st{e->x_m, e->y_m, e->yaw_rad, e->speed_mps};
+  control::FollowerState st{e->odom_x_m, e->odom_y_m, e->odom_yaw_rad, e->speed_mps};
   control::FollowerObstacle ob;
   ob.distance_m = std::max(0.0, plan_free_m - (odometer_m - plan_odometer_m));
   const control::FollowerOutput out = follower->Update(st, ob, dt > 0 ? dt : 0.02);

@@ -13,3 +13,8 @@ autopilot_add_test(estimation_rawlog_replay_test
   SOURCES rawlog_replay_test.cpp
   LABELS replay
   DEPS autopilot::estimation_robot mrpt::slam)
+
+autopilot_add_test(estimation_odom_frame_test
+  SOURCES odom_frame_test.cpp
+  LABELS unit
+  DEPS autopilot::estimation_robot)
