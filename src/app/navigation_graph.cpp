@@ -21,6 +21,7 @@
 #include "autopilot/mapping/route_tool.hpp"
 #include "autopilot/mapping/router.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/planning/arc_check.hpp"
 #include "autopilot/planning/local_planner.hpp"
 #include "autopilot/planning/mission.hpp"
 #include "autopilot/safety_status_t.hpp"
@@ -352,6 +353,13 @@ struct NavigationGraph::Impl {
   core::TimeUs last_control_us = -1;
   std::optional<Vec2> last_pose_xy;
   std::string last_limit;
+  double last_steering_rad = 0.0;
+  // Recovery: the swept arc has held the car this long (-1: it has not); backing up since this
+  // odometer reading (-1: not backing up), with this steering.
+  core::TimeUs arc_held_since_us = -1;
+  double backup_from_m = -1.0;
+  double backup_steering_rad = 0.0;
+  int backups = 0;
   StepTimes costmap_times, planner_times, controller_times, mission_times;
   // Planner task statistics.
   int plans = 0, slid = 0, ompl = 0, blocked = 0, plan_errors = 0;
@@ -367,6 +375,8 @@ struct NavigationGraph::Impl {
   void PlannerStep(core::TaskContext& ctx);
   void ControllerStep(core::TaskContext& ctx);
   void AlignStep(double dt_s, autopilot::drive_command_t* cmd);
+  void BackupStep(core::TimeUs now_us, const planning::PathPose& odom,
+                  autopilot::drive_command_t* cmd);
   void MissionStep(core::TaskContext& ctx);
   void Act(const planning::MissionOutput& out, core::TimeUs now_us);
   bool Route(core::TimeUs now_us, std::string* why);
@@ -546,6 +556,35 @@ void NavigationGraph::Impl::AlignStep(double dt_s, autopilot::drive_command_t* c
   cmd->reason = "heading alignment: straight ahead";
 }
 
+// Backing up (recovery): slowly, steering the other way, while the rear's arc is clear, for at
+// most kBackupM; then the follower takes over again from a standstill.
+void NavigationGraph::Impl::BackupStep(core::TimeUs now_us, const planning::PathPose& odom,
+                                       autopilot::drive_command_t* cmd) {
+  constexpr double kBackupM = 0.6;
+  constexpr double kBackupSpeedMps = 0.25;
+  const double wheelbase = follower->options().wheelbase_m;
+  const double done_m = odometer_m - backup_from_m;
+  double rear_free = 0.0;
+  if (latest_costmap) {
+    rear_free = planning::ArcFreeDistance(*latest_costmap, odom,
+                                          std::tan(backup_steering_rad) / wheelbase, 0.5, false);
+  }
+  if (done_m >= kBackupM || rear_free < 0.3) {
+    std::fprintf(stderr, "navigation: t=%.1f s backed up %.2f m%s\n", core::ToSeconds(now_us),
+                 done_m, done_m >= kBackupM ? "" : " (the rear is blocked)");
+    backup_from_m = -1.0;
+    follower->SetPath(plan);
+    cmd->reason = "backed up";
+  } else {
+    cmd->speed_mps = static_cast<float>(-kBackupSpeedMps);
+    cmd->steering_rad = static_cast<float>(backup_steering_rad);
+    cmd->reason = "backing up: swept arc blocked";
+  }
+  last_limit = cmd->reason;
+  last_steering_rad = 0.0;
+  control->Publish(now_us, std::move(*cmd));
+}
+
 void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
   const double dt = last_control_us < 0 ? 0.02 : core::ToSeconds(ctx.now_us - last_control_us);
   last_control_us = ctx.now_us;
@@ -579,14 +618,49 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
     follower->SetPath(plan);
     new_plan = false;
   }
-  control::FollowerState st{e->odom_x_m, e->odom_y_m, e->odom_yaw_rad, e->speed_mps};
+  const planning::PathPose odom{e->odom_x_m, e->odom_y_m, e->odom_yaw_rad};
+  if (backup_from_m >= 0.0) {
+    BackupStep(ctx.now_us, odom, &cmd);
+    return;
+  }
+  control::FollowerState st{odom.x_m, odom.y_m, odom.yaw_rad, e->speed_mps};
   control::FollowerObstacle ob;
   ob.distance_m = std::max(0.0, plan_free_m - (odometer_m - plan_odometer_m));
+  // The arc the car is steering now, checked against the costmap over its braking distance: a
+  // car cutting a corner or turning onto its plan brakes before it touches anything.
+  const control::PathFollower::Options& fo = follower->options();
+  const double v = std::max(std::abs(static_cast<double>(e->speed_mps)), 0.3);
+  const double check_m = fo.stop_distance_m + v * v / (2.0 * fo.comfort_decel_mps2) + 0.4;
+  double arc_free_m = std::numeric_limits<double>::infinity();
+  if (latest_costmap) {
+    const double kappa = std::tan(last_steering_rad) / fo.wheelbase_m;
+    const double d = planning::ArcFreeDistance(*latest_costmap, odom, kappa, check_m, true);
+    if (d < check_m) arc_free_m = d;
+  }
+  ob.distance_m = std::min(ob.distance_m, arc_free_m);
   const control::FollowerOutput out = follower->Update(st, ob, dt > 0 ? dt : 0.02);
   cmd.speed_mps = static_cast<float>(out.speed_mps);
   cmd.steering_rad = static_cast<float>(out.steering_rad);
-  cmd.reason = out.limit;
-  last_limit = out.limit;
+  cmd.reason = arc_free_m < check_m && out.speed_mps < 0.05 ? "swept arc blocked" : out.limit;
+  last_limit = cmd.reason;
+  last_steering_rad = out.steering_rad;
+  // Held by the arc (not by the plan, not at the goal) for kArcHoldS: back up a little, steering
+  // the other way, so the next try meets the plan at a better angle (a three-point turn).
+  constexpr double kArcHoldS = 1.5;
+  const bool arc_holds = arc_free_m < fo.stop_distance_m + 0.15 && !plan.empty() &&
+                         out.distance_to_goal_m > 1.0 && std::abs(e->speed_mps) < 0.05;
+  if (!arc_holds) {
+    arc_held_since_us = -1;
+  } else if (arc_held_since_us < 0) {
+    arc_held_since_us = ctx.now_us;
+  } else if (ctx.now_us - arc_held_since_us >= core::FromSeconds(kArcHoldS)) {
+    arc_held_since_us = -1;
+    backup_from_m = odometer_m;
+    backup_steering_rad = -std::copysign(fo.max_steering_rad, out.steering_rad);
+    ++backups;
+    std::fprintf(stderr, "navigation: t=%.1f s swept arc blocked %.2f m ahead: backing up\n",
+                 core::ToSeconds(ctx.now_us), arc_free_m);
+  }
   control->Publish(ctx.now_us, std::move(cmd));
   // Arrived: the follower stopped at the end of a plan that ends at the route's end, or the
   // estimate is stopped within the tolerance of the route's end.
@@ -759,8 +833,9 @@ void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core
   }
   summary.line = line;
   std::fprintf(stderr,
-               "navigation: %d plans (%d slid, %d ompl, %d blocked, %d errors), %d re-routes\n",
-               plans, slid, ompl, blocked, plan_errors, mission->reroutes());
+               "navigation: %d plans (%d slid, %d ompl, %d blocked, %d errors), %d re-routes, "
+               "%d backups\n",
+               plans, slid, ompl, blocked, plan_errors, mission->reroutes(), backups);
   if (finished_callback) finished_callback();
 }
 

@@ -147,7 +147,13 @@ FollowerOutput PathFollower::Update(const FollowerState& state, const FollowerOb
   const double x_b = c * d.x() + s * d.y();  // target in base_link
   const double y_b = -s * d.x() + c * d.y();
   const double l2 = x_b * x_b + y_b * y_b;
-  const double curvature = l2 > 1e-9 ? 2.0 * y_b / l2 : 0.0;  // = 2 sin(alpha) / L_d
+  double curvature = l2 > 1e-9 ? 2.0 * y_b / l2 : 0.0;  // = 2 sin(alpha) / L_d
+  // A target behind the car (a path that starts the other way): 2 sin(alpha) / L_d vanishes as
+  // alpha nears pi, which would drive a wide circle; turn at full lock towards it instead (left
+  // when it is dead behind).
+  if (x_b < 0.0) {
+    curvature = std::copysign(std::tan(o.max_steering_rad) / o.wheelbase_m, y_b == 0.0 ? 1.0 : y_b);
+  }
   out.steering_rad =
       std::clamp(std::atan(o.wheelbase_m * curvature), -o.max_steering_rad, o.max_steering_rad);
 

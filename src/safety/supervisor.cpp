@@ -246,6 +246,11 @@ void Supervisor::Evaluate(const SupervisorInputs& in, core::TimeUs now,
   const bool has_fix = !gnss_channel_lost && g.fix_quality > 0 && g.fix_quality != 6;
   const bool enough_sats = g.sats_used >= options_.gnss_min_sats;
   const bool good_hdop = g.hdop < 0 || g.hdop <= options_.gnss_max_hdop;
+  // A fix with weak geometry while the EKF is converged and within its position limit is a
+  // reason to creep, not to refuse arming: the EKF's own check is the localisation readiness
+  // (beside buildings the HDOP can stay above the limit for minutes).
+  const bool ekf_good = in.ekf.converged && !(in.ekf.position_std_m > options_.ekf_max_position_std_m);
+  gnss_weak_but_localised_ = has_fix && ekf_good && !(enough_sats && good_hdop);
   if (has_fix && enough_sats && good_hdop) {
     last_good_fix_us_ = now;
   } else {
@@ -319,6 +324,7 @@ SupervisorVerdict Supervisor::Step(const SupervisorInputs& in) {
     const Fault f = static_cast<Fault>(i);
     const Action a = options_.PolicyFor(f).action;
     if (a == Action::kNone || f == Fault::kStuck || f == Fault::kEkfNoHeading) continue;
+    if (f == Fault::kGnssLoss && gnss_weak_but_localised_) continue;
     const Track& t = tracks_[i];
     if (t.present) {
       out.readiness.push_back(t.reason);

@@ -124,6 +124,24 @@ TEST(PathFollowerTest, StraightLineFromAnOffsetConverges) {
   EXPECT_LT(r.max_cross_track_m, 0.10);
 }
 
+// A path that starts the other way (the route leaves behind the car): it turns round at full
+// lock, not on the wide circle pure pursuit drives when its target is dead behind, and arrives.
+TEST(PathFollowerTest, PathBehindTheCarTurnsRoundAtFullLock) {
+  const PathFollower::Options o;
+  const auto path = Sample([](double t) { return Eigen::Vector2d(-t, 0.0); }, 0.0, 12.0, 48);
+  auto created = PathFollower::Create(o);
+  ASSERT_TRUE(created.ok());
+  PathFollower f = std::move(created).value();
+  f.SetPath(path);
+  const FollowerOutput first = f.Update({0.0, 0.0, 0.0, 0.0}, {}, kDt);
+  EXPECT_NEAR(std::abs(first.steering_rad), o.max_steering_rad, 1e-9);
+  const DriveRun r = Drive(path, {0.0, 0.0, 0.0}, o, nullptr, 60.0);
+  Print("behind", r);
+  EXPECT_TRUE(r.arrived);
+  EXPECT_LT(r.final_distance_m, 0.10);
+  EXPECT_LT(r.time_s, 30.0);  // 12 m and a half turn of ~1 m radius
+}
+
 TEST(PathFollowerTest, Circle) {
   const PathFollower::Options o;
   const double radius = 2.0;

@@ -17,3 +17,8 @@ autopilot_add_test(planning_navigation_loop_test
   SOURCES navigation_loop_test.cpp
   LABELS unit
   DEPS autopilot::planning autopilot::control autopilot::sim_vehicle)
+
+autopilot_add_test(planning_arc_check_test
+  SOURCES arc_check_test.cpp
+  LABELS unit
+  DEPS autopilot::planning)

@@ -128,6 +128,35 @@ TEST(SupervisorTest, NoHeadingYetCreepsInsteadOfWaiting) {
   EXPECT_EQ(rig.Step().action, Action::kWait);
 }
 
+// Beside buildings the HDOP can stay above the limit for minutes: with the EKF converged and
+// within its position limit the weak fix lets the robot arm and creep; with the EKF unsure it
+// is a readiness failure as before, and no fix at all always is.
+TEST(SupervisorTest, WeakGnssGeometryWithAGoodEkfCreepsInsteadOfRefusing) {
+  Rig rig;
+  rig.in().gnss = {1, 9, 3.4};
+  rig.Run(6.0);
+  SupervisorVerdict v = rig.Arm();
+  EXPECT_TRUE(v.ready) << (v.readiness.empty() ? "" : v.readiness[0]);
+  EXPECT_TRUE(v.drive_allowed);
+  EXPECT_EQ(v.action, Action::kCreep);
+  EXPECT_NE(v.reason.find("GNSS fix weak: HDOP 3.4"), std::string::npos) << v.reason;
+
+  Rig unsure;
+  unsure.in().gnss = {1, 9, 3.4};
+  unsure.in().ekf = {true, 2.5, "", false};  // above the 2 m limit
+  unsure.Run(6.0);
+  v = unsure.Arm();
+  EXPECT_FALSE(v.ready);
+  EXPECT_TRUE(std::any_of(v.readiness.begin(), v.readiness.end(), [](const std::string& r) {
+    return r.find("GNSS fix weak") != std::string::npos;
+  }));
+
+  Rig lost;
+  lost.in().gnss = {0, 0, -1.0};
+  lost.Run(6.0);
+  EXPECT_FALSE(lost.Arm().ready);
+}
+
 TEST(SupervisorTest, ReadinessNamesEveryFailingCheckAndRefusesToArm) {
   Rig rig;
   rig.in().gnss = {0, 0, -1.0};

@@ -214,6 +214,7 @@ class Supervisor {
   core::TimeUs start_us_ = -1;
   core::TimeUs last_now_us_ = -1;
   core::TimeUs last_good_fix_us_ = -1;
+  bool gnss_weak_but_localised_ = false;
   core::TimeUs resume_until_us_ = -1;
   std::int64_t time_regressions_ = 0;
 };
