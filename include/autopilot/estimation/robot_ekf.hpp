@@ -120,6 +120,17 @@ struct SpeedSample {
   double variance_m2ps2 = 0.01;  // (m/s)^2, > 0.
 };
 
+// An absolute pose of base_link in the map frame: the lidar scan matched against the map's
+// walls (MapMatcher). Its covariance says which directions the walls pin down (a lone wall
+// leaves the direction along it loose).
+struct MapPoseSample {
+  int64_t t_us = 0;
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // x, y, yaw; symmetric PD.
+};
+
 // Measurement sources, for counters and health. kRelativePose is ICP, kVisualOdometry the
 // generic relative-motion input of the same type.
 enum class EkfSource : int {
@@ -130,8 +141,9 @@ enum class EkfSource : int {
   kVisualOdometry,
   kSpeed,
   kMagnetometer,
+  kMapMatch,
 };
-inline constexpr int kEkfSourceCount = 7;
+inline constexpr int kEkfSourceCount = 8;
 const char* EkfSourceName(EkfSource source);  // "imu", "gnss_position", ...
 
 // Per-source counters. The arrival counters of a GNSS epoch (too_old, out_of_order,
@@ -144,7 +156,7 @@ struct EkfSourceCounters {
   int64_t out_of_order = 0;      // Older than the newest input: fused by re-propagation.
   int64_t rejected_quality = 0;  // Failed a quality check (GNSS gate, magnetometer checks, NaN).
   int64_t rejected_clock = 0;    // Sample time too far in the future.
-  int64_t jump_reaccepted = 0;   // GNSS only: a persistent jump accepted with inflated noise.
+  int64_t jump_reaccepted = 0;   // GNSS, map match: a persistent jump taken, noise inflated.
 };
 
 // What the filter knows at one time.
@@ -256,6 +268,18 @@ class RobotEkf {
     double gnss_jump_persist_s = 3.0;     // [0, 600].
     double gnss_jump_noise_factor = 4.0;  // [1, 1e6] (variance factor).
 
+    // Map matching. A match that disagrees with the filter is gated; map_jump_persist_matches
+    // consecutive gated matches spanning map_jump_persist_s are taken as above (the filter was
+    // off: a GNSS bias, a start beside a building). While a match was accepted within
+    // map_in_use_s the GNSS is the weaker reference: its position noise is at least
+    // gnss_stddev_with_map_m (its bias, not its noise, is what remains) and its jumps are not
+    // re-accepted.
+    int map_jump_persist_matches = 3;     // [1, 1000].
+    double map_jump_persist_s = 1.0;      // [0, 600].
+    double map_jump_noise_factor = 4.0;   // [1, 1e6] (variance factor).
+    double map_in_use_s = 5.0;            // (0, 600].
+    double gnss_stddev_with_map_m = 3.0;  // (0, 100].
+
     // Heading initialisation from GNSS.
     double heading_init_min_speed_mps = 1.0;  // (0, 50].
     double heading_init_baseline_m = 5.0;     // (0, 1000].
@@ -306,6 +330,7 @@ class RobotEkf {
   bool AddRelativePose(const RelativePoseSample& sample,
                        EkfSource source = EkfSource::kRelativePose);
   bool AddSpeed(const SpeedSample& sample);
+  bool AddMapPose(const MapPoseSample& sample);
   // The shell's clock (steady on the robot, virtual in simulation/replay), once per cycle: makes
   // lag and IMU silence measurable. Predicts nothing by itself; never moves now backwards.
   void AdvanceTo(int64_t now_us);

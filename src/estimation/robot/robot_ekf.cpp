@@ -78,7 +78,7 @@ void ArcTerms(double a, double& s, double& c, double& ds, double& dc) {
 }
 
 // What one update does: its model, noise and gate, filled in before MRPT runs it.
-enum class Model { kNone, kGnssPosition, kGnssVelocity, kRelative, kSpeed, kHeading };
+enum class Model { kNone, kGnssPosition, kGnssVelocity, kRelative, kSpeed, kHeading, kPose };
 
 struct Update {
   Model model = Model::kNone;
@@ -195,7 +195,7 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
     Eigen::Vector3d nu = Eigen::Vector3d::Zero();
     for (int i = 0; i < n; ++i) nu(i) = u.z(i) - predictions[0][i];
     if (u.model == Model::kHeading) nu(0) = Wrap(nu(0));
-    if (u.model == Model::kRelative) nu(2) = Wrap(nu(2));
+    if (u.model == Model::kRelative || u.model == Model::kPose) nu(2) = Wrap(nu(2));
     Eigen::MatrixXd sn(n, n);
     for (int i = 0; i < n; ++i) {
       for (int j = 0; j < n; ++j) sn(i, j) = s(Z(i), Z(j));
@@ -240,6 +240,9 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
         case Model::kHeading:
           v(0) = s(kYaw);
           break;
+        case Model::kPose:
+          v << s(kX), s(kY), s(kYaw);
+          break;
         case Model::kNone:
           break;
       }
@@ -268,6 +271,9 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
         break;
       case Model::kHeading:
         j(0, kYaw) = 1.0;
+        break;
+      case Model::kPose:
+        j(0, kX) = j(1, kY) = j(2, kYaw) = 1.0;
         break;
       case Model::kNone:
         break;
@@ -311,6 +317,10 @@ struct FilterState {
   // GNSS jump tracking.
   int jump_count = 0;
   int64_t jump_first_t_us = 0;
+  // Map matching: its jump tracking, and when a match was last accepted (-1: never).
+  int map_jump_count = 0;
+  int64_t map_jump_first_t_us = 0;
+  int64_t map_accepted_t_us = -1;
 };
 
 enum class Outcome : uint8_t {
@@ -331,7 +341,7 @@ struct RelativeInput {
   EkfSource source = EkfSource::kRelativePose;
 };
 
-using Payload = std::variant<ImuSample, GnssSample, RelativeInput, SpeedSample>;
+using Payload = std::variant<ImuSample, GnssSample, RelativeInput, SpeedSample, MapPoseSample>;
 
 struct Event {
   int64_t t_us = 0;
@@ -359,6 +369,8 @@ const char* EkfSourceName(EkfSource source) {
       return "visual_odometry";
     case EkfSource::kSpeed:
       return "speed";
+    case EkfSource::kMapMatch:
+      return "map_match";
     case EkfSource::kMagnetometer:
       return "magnetometer";
   }
@@ -514,6 +526,11 @@ core::Status RobotEkf::Options::Validate() const {
   AP_CHECK(gnss_jump_persist_fixes, 1, 1000, "[1, 1000]");
   AP_CHECK(gnss_jump_persist_s, 0.0, 600.0, "[0, 600]");
   AP_CHECK(gnss_jump_noise_factor, 1.0, 1e6, "[1, 1e6]");
+  AP_CHECK(map_jump_persist_matches, 1, 1000, "[1, 1000]");
+  AP_CHECK(map_jump_persist_s, 0.0, 600.0, "[0, 600]");
+  AP_CHECK(map_jump_noise_factor, 1.0, 1e6, "[1, 1e6]");
+  AP_CHECK(map_in_use_s, 1e-9, 600.0, "(0, 600]");
+  AP_CHECK(gnss_stddev_with_map_m, 1e-9, 100.0, "(0, 100]");
   AP_CHECK(heading_init_min_speed_mps, 1e-9, 50.0, "(0, 50]");
   AP_CHECK(heading_init_baseline_m, 1e-9, 1000.0, "(0, 1000]");
   AP_CHECK(mag_declination_rad, -kPi, kPi, "[-pi, pi]");
@@ -666,7 +683,10 @@ struct RobotEkf::Impl {
                                g.position_stddev_m > 0.0 && std::isfinite(g.position_stddev_m)
                                    ? g.position_stddev_m
                                    : options.gnss_uere_m * g.hdop);
-    const double var = sd * sd;
+    const bool map_in_use = s.map_accepted_t_us >= 0 &&
+                            ToSeconds(g.t_us - s.map_accepted_t_us) <= options.map_in_use_s;
+    const double sd_used = map_in_use ? std::max(sd, options.gnss_stddev_with_map_m) : sd;
+    const double var = sd_used * sd_used;
 
     if (!s.position_initialised) {
       const double c = std::cos(s.x(kYaw)), sn = std::sin(s.x(kYaw));
@@ -697,7 +717,7 @@ struct RobotEkf::Impl {
         ++s.jump_count;
         const bool persists = s.jump_count >= options.gnss_jump_persist_fixes &&
                               ToSeconds(g.t_us - s.jump_first_t_us) >= options.gnss_jump_persist_s;
-        if (persists) {
+        if (persists && !map_in_use) {
           // The jump is real (multipath ended, the filter drifted): take it, with the position
           // covariance grown by the innovation and the fix's noise inflated.
           s = before;
@@ -840,6 +860,44 @@ struct RobotEkf::Impl {
     return Correct(s, u, EkfSource::kMagnetometer);
   }
 
+  // A map-matched pose: gated against the filter; a persistent disagreement is taken with the
+  // covariance grown by it (the GNSS jump rule).
+  Outcome ApplyMapPose(FilterState& s, const MapPoseSample& m) {
+    if (!s.position_initialised || !s.heading_initialised) return Outcome::kNone;
+    Update u;
+    u.model = Model::kPose;
+    u.dim = 3;
+    u.z << m.x_m, m.y_m, m.yaw_rad;
+    u.r = m.covariance;
+    u.gate = gate[3];
+    const FilterState before = s;
+    Outcome o = Correct(s, u, EkfSource::kMapMatch);
+    if (o == Outcome::kGated) {
+      if (s.map_jump_count == 0) s.map_jump_first_t_us = m.t_us;
+      ++s.map_jump_count;
+      if (s.map_jump_count >= options.map_jump_persist_matches &&
+          ToSeconds(m.t_us - s.map_jump_first_t_us) >= options.map_jump_persist_s) {
+        s = before;
+        const Eigen::Vector3d nu = u.innovation;
+        s.p.block<3, 3>(kX, kX) += nu * nu.transpose();
+        Update u2 = u;
+        u2.r *= options.map_jump_noise_factor;
+        u2.gate = 0.0;
+        Correct(s, u2, EkfSource::kMapMatch);
+        EkfSourceHealth& h = health[static_cast<size_t>(Index(EkfSource::kMapMatch))];
+        h.last_nis = u.nis;
+        h.last_nis_ratio = u.nis / u.gate;
+        s.map_jump_count = 0;
+        s.map_accepted_t_us = m.t_us;
+        o = Outcome::kJumpReaccepted;
+      }
+    } else {
+      s.map_jump_count = 0;
+      s.map_accepted_t_us = m.t_us;
+    }
+    return o;
+  }
+
   // Applies one event to `s` (which ends at the event's time).
   void Apply(FilterState& s, Event& ev) {
     PredictTo(s, ev.t_us);
@@ -862,6 +920,8 @@ struct RobotEkf::Impl {
       u.interval_s = ToSeconds(r.t1_us - r.t0_us);
       u.gate = gate[3];
       ev.results[0] = {rel->source, Correct(s, u, rel->source)};
+    } else if (const auto* mp = std::get_if<MapPoseSample>(&ev.payload)) {
+      ev.results[0] = {EkfSource::kMapMatch, ApplyMapPose(s, *mp)};
     } else if (const auto* sp = std::get_if<SpeedSample>(&ev.payload)) {
       Update u;
       u.model = Model::kSpeed;
@@ -1084,6 +1144,24 @@ bool RobotEkf::AddSpeed(const SpeedSample& s) {
     return false;
   }
   return impl_->Add(s.t_us, s, EkfSource::kSpeed, false);
+}
+
+bool RobotEkf::AddMapPose(const MapPoseSample& s) {
+  const bool finite = std::isfinite(s.x_m) && std::isfinite(s.y_m) && std::isfinite(s.yaw_rad) &&
+                      s.covariance.allFinite();
+  const double scale = finite ? s.covariance.cwiseAbs().maxCoeff() : 0.0;
+  bool good = finite && (s.covariance - s.covariance.transpose()).cwiseAbs().maxCoeff() <= 1e-6 * scale;
+  MapPoseSample sym = s;
+  sym.covariance = 0.5 * (s.covariance + s.covariance.transpose());
+  if (good) good = Eigen::LLT<Eigen::Matrix3d>(sym.covariance).info() == Eigen::Success;
+  if (!good) {
+    auto& c = impl_->health[Z(Index(EkfSource::kMapMatch))].counters;
+    ++c.received;
+    ++c.rejected_quality;
+    return false;
+  }
+  sym.yaw_rad = Wrap(sym.yaw_rad);
+  return impl_->Add(s.t_us, sym, EkfSource::kMapMatch, false);
 }
 
 EkfEstimate RobotEkf::Estimate(int64_t t_us) const {

@@ -5,11 +5,12 @@ if(NOT TARGET Boost::headers)
 endif()
 autopilot_add_module(mapping_route
   SOURCES
+    building_outlines.cpp
     osm_map.cpp
     places.cpp
     route_graph.cpp
     router.cpp
-  PUBLIC_DEPS autopilot::core
+  PUBLIC_DEPS autopilot::core Eigen3::Eigen
   PRIVATE_DEPS autopilot::dep_osmium Boost::headers ${GeographicLib_LIBRARIES})
 target_include_directories(autopilot_mapping_route SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 

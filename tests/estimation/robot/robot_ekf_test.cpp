@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <random>
@@ -696,6 +697,94 @@ TEST(RobotEkf, GnssJumpIsRejectedThenReacceptedWhenItPersists) {
   const EkfEstimate e = ekf->Latest();
   EXPECT_NEAR(e.y_m, run.truth.back().x(1) + shift_m, 2.0);
   EXPECT_NEAR(e.x_m, run.truth.back().x(0), 2.0);
+}
+
+// A GNSS biased 4 m east and 3 m north (multipath beside a building, a slowly wandering bias):
+// map-matched poses at the truth pull the filter onto the map and hold it there against the
+// GNSS; one whose covariance pins only y (a lone east-west wall) corrects y alone.
+struct MapRun {
+  EkfEstimate end;
+  Vector6 truth;
+  EkfSourceCounters map;
+};
+MapRun RunWithMapMatches(bool with_map, const Eigen::Matrix3d& map_cov, uint32_t seed) {
+  Scenario sc;
+  sc.duration_s = 40.0;
+  auto conv = MakeEkf(OptionsFor(sc));
+  SimRun run = Simulate(sc, *conv, seed);
+  auto ekf = MakeEkf(OptionsFor(sc));
+  EXPECT_TRUE(ekf->Reset(0, run.x0_est, run.p0));
+  std::mt19937 rng(seed + 100);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const Eigen::LLT<Eigen::Matrix3d> chol(map_cov);
+  std::size_t ti = 0;
+  int64_t next_map_us = 10'000'000;
+  for (Input in : run.inputs) {
+    if (auto* g = std::get_if<GnssSample>(&in.sample)) {
+      Eigen::Vector2d p = conv->ToEnu(g->lat_deg, g->lon_deg);
+      p += Eigen::Vector2d(4.0, 3.0);
+      EnuToGeodetic(*conv, p, g->lat_deg, g->lon_deg);
+    }
+    Deliver(*ekf, in);
+    const auto* imu = std::get_if<ImuSample>(&in.sample);
+    if (imu == nullptr) continue;
+    while (ti + 1 < run.truth.size() && run.truth[ti].t_us < imu->t_us) ++ti;
+    if (with_map && run.truth[ti].t_us == imu->t_us && imu->t_us >= next_map_us) {
+      next_map_us += 500'000;
+      const Vector6& x = run.truth[ti].x;
+      Eigen::Vector3d noise(n01(rng), n01(rng), n01(rng));
+      noise = chol.matrixL() * noise;
+      MapPoseSample m;
+      m.t_us = run.truth[ti].t_us;
+      m.x_m = x(0) + noise(0);
+      m.y_m = x(1) + noise(1);
+      m.yaw_rad = x(2) + noise(2);
+      m.covariance = map_cov;
+      ekf->AddMapPose(m);  // false while gated
+    }
+  }
+  return {ekf->Latest(), run.truth.back().x,
+          ekf->Health().sources[static_cast<size_t>(EkfSource::kMapMatch)].counters};
+}
+
+TEST(RobotEkf, MapMatchesHoldTheFilterOnTheMapAgainstABiasedGnss) {
+  const Eigen::Matrix3d walls = Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.01 * 0.01).asDiagonal();
+  const MapRun gnss_only = RunWithMapMatches(false, walls, 21);
+  const MapRun mapped = RunWithMapMatches(true, walls, 21);
+  const auto err = [](const MapRun& r) {
+    return std::hypot(r.end.x_m - r.truth(0), r.end.y_m - r.truth(1));
+  };
+  std::printf("[ map match ] end error: GNSS only %.2f m, with map matches %.2f m (%lld accepted, "
+              "%lld gated, %lld taken as a jump)\n",
+              err(gnss_only), err(mapped), static_cast<long long>(mapped.map.accepted),
+              static_cast<long long>(mapped.map.gated),
+              static_cast<long long>(mapped.map.jump_reaccepted));
+  EXPECT_GT(err(gnss_only), 3.0);
+  EXPECT_LT(err(mapped), 0.3);
+  EXPECT_GE(mapped.map.jump_reaccepted, 1);  // the first matches disagree by the 5 m bias
+  EXPECT_GT(mapped.map.accepted, 40);
+
+  // A lone east-west wall: y is known to 5 cm, x not at all (50 m).
+  const Eigen::Matrix3d wall = Eigen::Vector3d(50.0 * 50.0, 0.05 * 0.05, 0.01 * 0.01).asDiagonal();
+  const MapRun lone = RunWithMapMatches(true, wall, 21);
+  EXPECT_LT(std::abs(lone.end.y_m - lone.truth(1)), 0.3);
+  EXPECT_GT(std::abs(lone.end.x_m - lone.truth(0)), 2.0);
+}
+
+TEST(RobotEkf, BadMapPosesAreRejectedAndCounted) {
+  auto ekf = MakeEkf(OptionsFor(Scenario{}));
+  MapPoseSample m;
+  m.t_us = 1000;
+  m.x_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(ekf->AddMapPose(m));
+  m.x_m = 0.0;
+  m.covariance << 1, 0.5, 0, 0, 1, 0, 0, 0, 1;  // not symmetric
+  EXPECT_FALSE(ekf->AddMapPose(m));
+  m.covariance = -Eigen::Matrix3d::Identity();  // not positive definite
+  EXPECT_FALSE(ekf->AddMapPose(m));
+  const auto& c = ekf->Health().sources[static_cast<size_t>(EkfSource::kMapMatch)].counters;
+  EXPECT_EQ(c.rejected_quality, 3);
+  EXPECT_STREQ(EkfSourceName(EkfSource::kMapMatch), "map_match");
 }
 
 TEST(RobotEkf, HeadingIsInitialisedFromGnssCourseOnceMoving) {

@@ -5,6 +5,7 @@ endif()
 
 autopilot_add_test(mapping_route_test
   SOURCES
+    building_outlines_test.cpp
     osm_map_test.cpp
     places_test.cpp
     route_graph_test.cpp
