@@ -18,3 +18,8 @@ autopilot_add_test(estimation_odom_frame_test
   SOURCES odom_frame_test.cpp
   LABELS unit
   DEPS autopilot::estimation_robot)
+
+autopilot_add_test(estimation_map_matcher_test
+  SOURCES map_matcher_test.cpp
+  LABELS unit
+  DEPS autopilot::estimation_robot)

@@ -1,0 +1,85 @@
+#pragma once
+// Map-relative localisation: a lidar scan matched against the map's building walls gives the
+// robot's absolute pose where the GNSS cannot (its 2.5 m CEP bias, multipath beside the very
+// walls the lidar sees). Correlative scan matching (Olson 2009): the walls near the prior are
+// drawn into a distance field (OpenCV distanceTransform, `resolution_m` cells); every pose of a
+// grid around the prior (`search_radius_m`, `yaw_window_rad`) is scored by the mean likelihood
+// exp(-d^2 / 2 sigma^2) of the scan's points, d their distance to the nearest wall; the best is
+// refined on a grid of one cell. Points on things the map lacks (cars, bins, people) score ~0 at
+// every pose and only dilute the score.
+//
+// The covariance comes from the score landscape: the spread of every pose scoring within
+// `ambiguity_fraction` of the best, plus the grid's own quantisation. A corner pins x, y and
+// yaw; a lone wall leaves the direction along it loose (metres), which is what the EKF needs to
+// correct only what the walls show. Too few points near a wall after the match, a low score, or
+// a landscape wider than `max_stddev_m` (parallel walls, a repeating facade) is no match, with
+// the reason.
+//
+// Units and frames: metres, radians; walls in the site's ENU map frame, scan points in
+// base_link (x forward, y left) at one time, the prior and the result base_link in map.
+// Thread-safety: Match() is const; one instance may serve several threads. Cost: one distance
+// field of (2 (search_radius_m + max_range_m) / resolution_m)^2 cells and
+// (2 search_radius_m / search_step_m + 1)^2 x yaw steps x points lookups; ~10 ms here for the
+// defaults and 200 points. Edges: non-finite points are dropped, a non-finite prior is an
+// invalid match; never throws.
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "autopilot/core/status.hpp"
+#include "autopilot/estimation/icp_matcher.hpp"
+
+namespace autopilot::estimation {
+
+struct MapMatch {
+  bool valid = false;
+  std::string reason;  // why not, when !valid
+  Pose2d pose;         // base_link in map
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // x, y, yaw
+  double score = 0.0;    // mean point likelihood at the pose, [0, 1]
+  int points = 0;        // scan points used
+  int inliers = 0;       // of them, within inlier_distance_m of a wall at the pose
+  double offset_m = 0.0;  // distance of the pose from the prior
+};
+
+class MapMatcher {
+ public:
+  struct Options {
+    double resolution_m = 0.05;        // distance field cell, [0.01, 0.5]
+    double search_radius_m = 6.0;      // translation window half-width, (0, 30]
+    double search_step_m = 0.2;        // coarse translation step, [resolution_m, 2]
+    double yaw_window_rad = 0.06;      // yaw window half-width, [0, 1]
+    double yaw_step_rad = 0.015;       // coarse yaw step, (0, 0.5]
+    double sigma_m = 0.15;             // point likelihood width, (0, 2]
+    double inlier_distance_m = 0.2;    // (0, 2]
+    int min_inliers = 40;              // [3, 100000]
+    double min_inlier_fraction = 0.25;  // of the points used, [0, 1]
+    double min_range_m = 0.2;          // scan points used: this far ...
+    double max_range_m = 10.0;         // ... to this, (min_range_m, 100]
+    int max_points = 200;              // evenly decimated to at most this, [10, 100000]
+    double ambiguity_fraction = 0.9;   // poses within this of the best score, (0, 1)
+    double max_stddev_m = 3.0;         // wider landscape: no match, (0, 100]
+    core::Status Validate() const;
+  };
+
+  // `walls`: closed rings (building outlines), map frame.
+  static core::StatusOr<MapMatcher> Create(std::vector<std::vector<Eigen::Vector2d>> walls,
+                                           const Options& options);
+
+  MapMatch Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior) const;
+
+  std::size_t wall_count() const { return segments_.size(); }
+  const Options& options() const { return options_; }
+
+ private:
+  struct Segment {
+    Eigen::Vector2d a, b;
+  };
+  MapMatcher(std::vector<Segment> segments, const Options& options)
+      : segments_(std::move(segments)), options_(options) {}
+  std::vector<Segment> segments_;
+  Options options_;
+};
+
+}  // namespace autopilot::estimation

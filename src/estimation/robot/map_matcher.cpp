@@ -1,0 +1,234 @@
+#include "autopilot/estimation/map_matcher.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/imgproc.hpp>
+
+namespace autopilot::estimation {
+namespace {
+
+// A variance that says "the map does not tell": the EKF's update then leaves that direction to
+// the other sources.
+constexpr double kUninformativeVarM2 = 1e4;
+constexpr double kUninformativeVarRad2 = 1.0;
+// A direction whose landscape spread is wider than this is left to the other sources.
+constexpr double kLooseStddevM = 1.0;
+
+}  // namespace
+
+core::Status MapMatcher::Options::Validate() const {
+  const auto bad = [](const char* what) { return core::InvalidArgumentError(what); };
+  if (!(resolution_m >= 0.01 && resolution_m <= 0.5)) return bad("resolution_m must be in [0.01, 0.5]");
+  if (!(search_radius_m > 0 && search_radius_m <= 30)) return bad("search_radius_m must be in (0, 30]");
+  if (!(search_step_m >= resolution_m && search_step_m <= 2))
+    return bad("search_step_m must be in [resolution_m, 2]");
+  if (!(yaw_window_rad >= 0 && yaw_window_rad <= 1)) return bad("yaw_window_rad must be in [0, 1]");
+  if (!(yaw_step_rad > 0 && yaw_step_rad <= 0.5)) return bad("yaw_step_rad must be in (0, 0.5]");
+  if (!(sigma_m > 0 && sigma_m <= 2)) return bad("sigma_m must be in (0, 2]");
+  if (!(inlier_distance_m > 0 && inlier_distance_m <= 2))
+    return bad("inlier_distance_m must be in (0, 2]");
+  if (min_inliers < 3 || min_inliers > 100000) return bad("min_inliers must be in [3, 100000]");
+  if (!(min_inlier_fraction >= 0 && min_inlier_fraction <= 1))
+    return bad("min_inlier_fraction must be in [0, 1]");
+  if (!(min_range_m >= 0 && max_range_m > min_range_m && max_range_m <= 100))
+    return bad("need 0 <= min_range_m < max_range_m <= 100");
+  if (max_points < 10 || max_points > 100000) return bad("max_points must be in [10, 100000]");
+  if (!(ambiguity_fraction > 0 && ambiguity_fraction < 1))
+    return bad("ambiguity_fraction must be in (0, 1)");
+  if (!(max_stddev_m > 0 && max_stddev_m <= 100)) return bad("max_stddev_m must be in (0, 100]");
+  return core::Status::Ok();
+}
+
+core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vector2d>> walls,
+                                              const Options& options) {
+  AUTOPILOT_RETURN_IF_ERROR(options.Validate());
+  std::vector<Segment> segments;
+  for (const auto& ring : walls) {
+    for (std::size_t i = 0; i < ring.size(); ++i) {
+      const Eigen::Vector2d& a = ring[i];
+      const Eigen::Vector2d& b = ring[(i + 1) % ring.size()];
+      if (!a.allFinite() || !b.allFinite()) {
+        return core::InvalidArgumentError("map matcher: a wall vertex is not finite");
+      }
+      if ((a - b).norm() > 1e-6) segments.push_back({a, b});
+    }
+  }
+  return MapMatcher(std::move(segments), options);
+}
+
+MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior) const {
+  const Options& o = options_;
+  MapMatch out;
+  char why[160];
+  if (!std::isfinite(prior.x_m) || !std::isfinite(prior.y_m) || !std::isfinite(prior.yaw_rad)) {
+    out.reason = "the prior pose is not finite";
+    return out;
+  }
+  // The points, evenly decimated.
+  std::vector<Eigen::Vector2d> all;
+  for (const Eigen::Vector2d& p : scan) {
+    const double r = p.norm();
+    if (p.allFinite() && r >= o.min_range_m && r <= o.max_range_m) all.push_back(p);
+  }
+  std::vector<Eigen::Vector2d> pts;
+  const std::size_t keep = std::min<std::size_t>(all.size(), static_cast<std::size_t>(o.max_points));
+  for (std::size_t i = 0; i < keep; ++i) pts.push_back(all[i * all.size() / keep]);
+  out.points = static_cast<int>(pts.size());
+  if (out.points < o.min_inliers) {
+    std::snprintf(why, sizeof(why), "only %d scan points within %.1f-%.1f m", out.points,
+                  o.min_range_m, o.max_range_m);
+    out.reason = why;
+    return out;
+  }
+
+  // The walls near the prior, as a likelihood field.
+  const double res = o.resolution_m;
+  const double half = o.search_radius_m + o.max_range_m + 1.0;
+  const double x0 = prior.x_m - half;
+  const double y0 = prior.y_m - half;
+  const int n = static_cast<int>(std::ceil(2.0 * half / res));
+  cv::Mat walls(n, n, CV_8U, cv::Scalar(255));
+  bool any = false;
+  const auto px = [&](const Eigen::Vector2d& p) {
+    return cv::Point(static_cast<int>(std::floor((p.x() - x0) / res)),
+                     static_cast<int>(std::floor((p.y() - y0) / res)));
+  };
+  for (const Segment& s : segments_) {
+    if (std::max(s.a.x(), s.b.x()) < x0 || std::min(s.a.x(), s.b.x()) > x0 + 2 * half ||
+        std::max(s.a.y(), s.b.y()) < y0 || std::min(s.a.y(), s.b.y()) > y0 + 2 * half) {
+      continue;
+    }
+    cv::line(walls, px(s.a), px(s.b), cv::Scalar(0), 1, cv::LINE_8);
+    any = true;
+  }
+  if (!any) {
+    std::snprintf(why, sizeof(why), "no mapped wall within %.0f m", half);
+    out.reason = why;
+    return out;
+  }
+  cv::Mat dist;
+  cv::distanceTransform(walls, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  cv::Mat like(n, n, CV_32F);
+  const double k = -0.5 * res * res / (o.sigma_m * o.sigma_m);
+  for (int r = 0; r < n; ++r) {
+    const float* d = dist.ptr<float>(r);
+    float* l = like.ptr<float>(r);
+    for (int c = 0; c < n; ++c) l[c] = static_cast<float>(std::exp(k * d[c] * d[c]));
+  }
+
+  // Score of a pose: the points rotated by yaw, at (x, y) in cells from the prior's cell.
+  const double cx = (prior.x_m - x0) / res;
+  const double cy = (prior.y_m - y0) / res;
+  std::vector<int> pc(pts.size()), pr(pts.size());
+  const auto rotate = [&](double yaw) {
+    const double c = std::cos(yaw), s = std::sin(yaw);
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      pc[i] = static_cast<int>(std::floor(cx + (c * pts[i].x() - s * pts[i].y()) / res));
+      pr[i] = static_cast<int>(std::floor(cy + (s * pts[i].x() + c * pts[i].y()) / res));
+    }
+  };
+  const auto score = [&](int dc, int dr) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const int c = pc[i] + dc, r = pr[i] + dr;
+      if (c >= 0 && c < n && r >= 0 && r < n) sum += like.at<float>(r, c);
+    }
+    return sum / static_cast<double>(pts.size());
+  };
+
+  struct Cand {
+    int dc, dr;
+    double yaw, score;
+  };
+  const int step = std::max(1, static_cast<int>(std::lround(o.search_step_m / res)));
+  const int reach = static_cast<int>(std::floor(o.search_radius_m / res / step)) * step;
+  const int yaw_steps = static_cast<int>(std::floor(o.yaw_window_rad / o.yaw_step_rad + 1e-9));
+  std::vector<Cand> cands;
+  Cand best{0, 0, prior.yaw_rad, -1.0};
+  for (int iy = -yaw_steps; iy <= yaw_steps; ++iy) {
+    const double yaw = prior.yaw_rad + iy * o.yaw_step_rad;
+    rotate(yaw);
+    for (int dr = -reach; dr <= reach; dr += step) {
+      for (int dc = -reach; dc <= reach; dc += step) {
+        const Cand c{dc, dr, yaw, score(dc, dr)};
+        cands.push_back(c);
+        if (c.score > best.score) best = c;
+      }
+    }
+  }
+  // The landscape's spread around the best (metres, radians).
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  int m = 0;
+  for (const Cand& c : cands) {
+    if (c.score < o.ambiguity_fraction * best.score) continue;
+    mean += Eigen::Vector3d(c.dc * res, c.dr * res, c.yaw);
+    ++m;
+  }
+  mean /= m;
+  Eigen::Matrix3d spread = Eigen::Matrix3d::Zero();
+  for (const Cand& c : cands) {
+    if (c.score < o.ambiguity_fraction * best.score) continue;
+    const Eigen::Vector3d d = Eigen::Vector3d(c.dc * res, c.dr * res, c.yaw) - mean;
+    spread += d * d.transpose();
+  }
+  spread /= m;
+
+  // Refine around the best: every cell within one coarse step, a third of the yaw step.
+  Cand fine = best;
+  for (int iy = -3; iy <= 3; ++iy) {
+    const double yaw = best.yaw + iy * o.yaw_step_rad / 3.0;
+    rotate(yaw);
+    for (int dr = best.dr - step; dr <= best.dr + step; ++dr) {
+      for (int dc = best.dc - step; dc <= best.dc + step; ++dc) {
+        const double s = score(dc, dr);
+        if (s > fine.score) fine = {dc, dr, yaw, s};
+      }
+    }
+  }
+  out.pose = {prior.x_m + fine.dc * res, prior.y_m + fine.dr * res, fine.yaw};
+  out.score = fine.score;
+  out.offset_m = std::hypot(fine.dc * res, fine.dr * res);
+  rotate(fine.yaw);
+  const float inlier_cells = static_cast<float>(o.inlier_distance_m / res);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const int c = pc[i] + fine.dc, r = pr[i] + fine.dr;
+    if (c >= 0 && c < n && r >= 0 && r < n && dist.at<float>(r, c) <= inlier_cells) ++out.inliers;
+  }
+
+  // Covariance: the spread, each loose direction left to the other sources, and a floor of half a
+  // coarse step (the refined pose is better than that, the walls' drawing is not).
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(spread.topLeftCorner<2, 2>());
+  const double floor_m2 = 0.25 * o.search_step_m * o.search_step_m;
+  Eigen::Vector2d var = eig.eigenvalues();
+  const double tight_m = std::sqrt(std::max(0.0, var.minCoeff()));
+  for (int i = 0; i < 2; ++i) {
+    var(i) = var(i) > kLooseStddevM * kLooseStddevM ? kUninformativeVarM2 : var(i) + floor_m2;
+  }
+  out.covariance.setZero();
+  out.covariance.topLeftCorner<2, 2>() =
+      eig.eigenvectors() * var.asDiagonal() * eig.eigenvectors().transpose();
+  const double yaw_floor = 0.25 * o.yaw_step_rad * o.yaw_step_rad;
+  const double yaw_loose = o.yaw_window_rad / 2.0;
+  out.covariance(2, 2) = spread(2, 2) > yaw_loose * yaw_loose ? kUninformativeVarRad2
+                                                               : spread(2, 2) + yaw_floor;
+
+  if (out.inliers < o.min_inliers ||
+      out.inliers < o.min_inlier_fraction * static_cast<double>(out.points)) {
+    std::snprintf(why, sizeof(why), "only %d of %d points on a mapped wall", out.inliers,
+                  out.points);
+    out.reason = why;
+    return out;
+  }
+  if (tight_m > o.max_stddev_m || tight_m > kLooseStddevM) {
+    std::snprintf(why, sizeof(why), "ambiguous: the walls pin no direction (spread %.1f m)",
+                  tight_m);
+    out.reason = why;
+    return out;
+  }
+  out.valid = true;
+  return out;
+}
+
+}  // namespace autopilot::estimation

@@ -1,0 +1,132 @@
+#include "autopilot/estimation/map_matcher.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+namespace autopilot::estimation {
+namespace {
+
+using Ring = std::vector<Eigen::Vector2d>;
+
+// The range along a ray from p in direction u to the nearest of the rings' edges; +inf if none.
+double Cast(const std::vector<Ring>& rings, const Eigen::Vector2d& p, const Eigen::Vector2d& u) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const Ring& r : rings) {
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const Eigen::Vector2d a = r[i], e = r[(i + 1) % r.size()] - r[i];
+      const double den = u.x() * e.y() - u.y() * e.x();
+      if (std::abs(den) < 1e-12) continue;
+      const Eigen::Vector2d w = a - p;
+      const double t = (w.x() * e.y() - w.y() * e.x()) / den;  // along the ray
+      const double s = (w.x() * u.y() - w.y() * u.x()) / den;  // along the edge
+      if (t > 0 && s >= 0 && s <= 1) best = std::min(best, t);
+    }
+  }
+  return best;
+}
+
+// A 720-beam, 10 m scan (base_link points) of `rings` from `truth`, with 1 cm range noise.
+std::vector<Eigen::Vector2d> Scan(const std::vector<Ring>& rings, const Pose2d& truth,
+                                  std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  std::vector<Eigen::Vector2d> pts;
+  for (int i = 0; i < 720; ++i) {
+    const double a = -M_PI + i * 2.0 * M_PI / 720;
+    const Eigen::Vector2d u(std::cos(truth.yaw_rad + a), std::sin(truth.yaw_rad + a));
+    const double r = Cast(rings, {truth.x_m, truth.y_m}, u);
+    if (r > 10.0) continue;
+    const double rn = r + noise(rng);
+    pts.emplace_back(rn * std::cos(a), rn * std::sin(a));
+  }
+  return pts;
+}
+
+Ring Box(double x0, double y0, double x1, double y1) {
+  return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}};
+}
+
+MapMatcher Make(const std::vector<Ring>& rings) {
+  auto m = MapMatcher::Create(rings, MapMatcher::Options{});
+  EXPECT_TRUE(m.ok()) << m.status().ToString();
+  return std::move(m).value();
+}
+
+TEST(MapMatcherTest, ACornerPinsThePoseFromAPriorMetresOff) {
+  // Two buildings: the robot at a corner between them, the prior 3.4 m off and 0.03 rad turned.
+  const std::vector<Ring> rings = {Box(2.0, 2.0, 20.0, 15.0), Box(-15.0, -12.0, -3.0, 1.0)};
+  const Pose2d truth{0.5, -1.0, 0.3};
+  const MapMatcher matcher = Make(rings);
+  const MapMatch m = matcher.Match(Scan(rings, truth, 1), {3.5, -2.6, 0.33});
+  ASSERT_TRUE(m.valid) << m.reason;
+  EXPECT_NEAR(m.pose.x_m, truth.x_m, 0.08);
+  EXPECT_NEAR(m.pose.y_m, truth.y_m, 0.08);
+  EXPECT_NEAR(m.pose.yaw_rad, truth.yaw_rad, 0.01);
+  EXPECT_LT(m.covariance(0, 0), 0.1);
+  EXPECT_LT(m.covariance(1, 1), 0.1);
+  EXPECT_LT(m.covariance(2, 2), 0.01);
+  EXPECT_GT(m.inliers, 100);
+  EXPECT_NEAR(m.offset_m, std::hypot(3.0, 1.6), 0.1);
+}
+
+TEST(MapMatcherTest, ALoneWallCorrectsAcrossItAndLeavesAlongItLoose) {
+  // An 80 m east-west facade 4 m north of the robot: y is known, x is not.
+  const std::vector<Ring> rings = {Box(-40.0, 4.0, 40.0, 12.0)};
+  const Pose2d truth{0.0, 0.0, 0.0};
+  const MapMatcher matcher = Make(rings);
+  const MapMatch m = matcher.Match(Scan(rings, truth, 2), {2.5, 1.2, 0.0});
+  ASSERT_TRUE(m.valid) << m.reason;
+  EXPECT_NEAR(m.pose.y_m, 0.0, 0.08);
+  EXPECT_LT(m.covariance(1, 1), 0.1);
+  EXPECT_GT(m.covariance(0, 0), 100.0);  // "the map does not tell"
+}
+
+TEST(MapMatcherTest, ThingsTheMapLacksDiluteButDoNotMoveTheMatch) {
+  const std::vector<Ring> rings = {Box(2.0, 2.0, 20.0, 15.0), Box(-15.0, -12.0, -3.0, 1.0)};
+  // Parked cars and a bin the map does not have.
+  std::vector<Ring> world = rings;
+  world.push_back(Box(1.0, -3.0, 2.8, -2.2));
+  world.push_back(Box(-2.0, 0.5, -1.6, 0.9));
+  world.push_back(Box(3.0, -0.5, 4.8, 0.3));
+  const Pose2d truth{0.5, -1.0, 0.3};
+  const MapMatch m = Make(rings).Match(Scan(world, truth, 3), {2.0, 0.5, 0.31});
+  ASSERT_TRUE(m.valid) << m.reason;
+  EXPECT_NEAR(m.pose.x_m, truth.x_m, 0.1);
+  EXPECT_NEAR(m.pose.y_m, truth.y_m, 0.1);
+  EXPECT_LT(m.inliers, m.points);
+}
+
+TEST(MapMatcherTest, NoWallsTooFewPointsOrABadPriorAreNoMatchWithTheReason) {
+  const std::vector<Ring> rings = {Box(100.0, 100.0, 120.0, 120.0)};
+  const MapMatcher matcher = Make(rings);
+  // Points that hit something, but no mapped wall anywhere near.
+  std::vector<Eigen::Vector2d> scan;
+  for (int i = 0; i < 200; ++i) scan.emplace_back(3.0, -2.0 + 0.02 * i);
+  MapMatch m = matcher.Match(scan, {0.0, 0.0, 0.0});
+  EXPECT_FALSE(m.valid);
+  EXPECT_NE(m.reason.find("no mapped wall"), std::string::npos) << m.reason;
+  m = matcher.Match({{1.0, 0.0}, {2.0, 0.0}}, {100.0, 95.0, 0.0});
+  EXPECT_FALSE(m.valid);
+  EXPECT_NE(m.reason.find("only 2 scan points"), std::string::npos) << m.reason;
+  m = matcher.Match(scan, {std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0});
+  EXPECT_FALSE(m.valid);
+  // Walls in range, but the scan is of something else (a round kiosk the map lacks): a wall can
+  // touch a circle, never run along it, so few points are inliers at any pose.
+  std::vector<Eigen::Vector2d> kiosk;
+  for (int i = 0; i < 200; ++i) {
+    const double a = 2.0 * M_PI * i / 200;
+    kiosk.emplace_back(3.0 + 1.5 * std::cos(a), 1.5 * std::sin(a));
+  }
+  const MapMatch off = matcher.Match(kiosk, {95.0, 110.0, 0.0});
+  EXPECT_FALSE(off.valid);
+  EXPECT_FALSE(off.reason.empty());
+  MapMatcher::Options bad;
+  bad.search_step_m = 0.01;  // below the resolution
+  EXPECT_FALSE(MapMatcher::Create(rings, bad).ok());
+}
+
+}  // namespace
+}  // namespace autopilot::estimation
