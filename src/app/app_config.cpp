@@ -149,6 +149,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("estimation.gnss_max_hdop", &est.ekf.gnss_max_hdop, 0.1, 99.0);
   r.Read("estimation.max_delay_s", &est.ekf.max_delay_s, 0.1, 60.0);
   r.Read("estimation.zero_velocity_after_s", &est.zero_velocity_after_s, 0.1, 10.0);
+  r.Read("estimation.map_match_interval_s", &est.map_match_interval_s, 0.0, 60.0);
   r.Read("estimation.zero_velocity_stddev_mps", &est.zero_velocity_stddev_mps, 0.001, 1.0);
   r.Read("estimation.heading_init_min_speed_mps", &est.ekf.heading_init_min_speed_mps, 0.05, 50.0);
   r.Read("estimation.heading_init_baseline_m", &est.ekf.heading_init_baseline_m, 0.1, 1000.0);
@@ -161,6 +162,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("navigation.costmap_window_m", &nav.costmap_window_m, 4.0, 100.0);
   r.Read("navigation.costmap_resolution_m", &nav.costmap_resolution_m, 0.02, 0.5);
   r.Read("navigation.lidar_x_m", &nav.lidar_x_m, -2.0, 2.0);
+  c.estimation.lidar_x_m = nav.lidar_x_m;
   r.Read("navigation.blocked_confirm_s", &nav.blocked_confirm_s, 0.0, 60.0);
   r.Read("navigation.failsafe_timeout_s", &nav.failsafe_timeout_s, 0.1, 600.0);
   r.Read("navigation.max_reroutes", &nav.max_reroutes, 0, 100);

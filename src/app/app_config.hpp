@@ -58,6 +58,10 @@ struct EstimationConfig {
   // Sim fault (sim.faults.lidar_odometry_delay_s): each lidar odometry result reaches the EKF
   // this late, with its own sample times: a source lagging by seconds. s, [0, 60].
   double lidar_odometry_delay_s = 0.0;
+  // Map matching: a scan against the site map's building walls every map_match_interval_s
+  // (0 = off), fused by the EKF as an absolute pose; the lidar's mount ahead of base_link.
+  double map_match_interval_s = 0.5;  // [0, 60]
+  double lidar_x_m = 0.12;            // navigation.lidar_x_m
 };
 
 // [navigation]: the delivery mission (routing, costmap, local planner, path follower).

@@ -9,11 +9,15 @@
 #include <vector>
 
 #include "autopilot/estimation/lidar_odometry.hpp"
+#include "autopilot/estimation/map_matcher.hpp"
 #include "autopilot/estimation/odom_frame.hpp"
 #include "autopilot/estimation/robot_ekf.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
+#include "autopilot/map_match_t.hpp"
+#include "autopilot/mapping/building_outlines.hpp"
+#include "autopilot/mapping/osm_map.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/site.hpp"
@@ -82,12 +86,18 @@ struct EstimationGraph::Impl {
   core::TimeUs last_zero_speed_us = -1;
   std::int64_t gnss_seq = -1;
   std::int64_t odometry_seq = -1;
+  // Map matching (none without building walls in the site map or with the interval 0).
+  std::optional<estimation::MapMatcher> matcher;
+  core::LatestChannel<autopilot::map_match_t>* map_match = nullptr;
+  core::TimeUs last_match_us = -1;
+  std::int64_t map_match_seq = -1;
 
   void EkfStep(core::TaskContext& ctx);
   void LidarOdometryStep(core::TaskContext& ctx);
   void FuseImu(const autopilot::imu_t& m, core::TimeUs t_us);
   void FuseGnss(const autopilot::gnss_fix_t& m, core::TimeUs t_us);
   void FuseOdometry(const autopilot::lidar_odometry_t& m);
+  void MatchToMap(const estimation::LidarScan& scan, core::TimeUs now_us);
   void PublishPose(core::TimeUs now_us);
 };
 
@@ -150,6 +160,21 @@ void EstimationGraph::Impl::EkfStep(core::TaskContext& ctx) {
   if (const auto o = odometry->Latest(); o && o->header.seq != odometry_seq) {
     odometry_seq = o->header.seq;
     if (o->header.valid) FuseOdometry(o->payload);
+  }
+  if (const auto mm = map_match ? map_match->Latest() : nullptr;
+      mm && mm->header.seq != map_match_seq) {
+    map_match_seq = mm->header.seq;
+    if (mm->header.valid) {
+      estimation::MapPoseSample s;
+      s.t_us = mm->header.sample_time_us;
+      s.x_m = mm->payload.x_m;
+      s.y_m = mm->payload.y_m;
+      s.yaw_rad = mm->payload.yaw_rad;
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) s.covariance(r, c) = mm->payload.covariance[3 * r + c];
+      }
+      ekf->AddMapPose(s);
+    }
   }
   // The motor without duty for a while: the car stands (a zero-velocity update at 10 Hz keeps the
   // speed, and with it the position, from drifting at rest when nothing else measures it).
@@ -257,6 +282,10 @@ void EstimationGraph::Impl::LidarOdometryStep(core::TaskContext& ctx) {
     if (!m->header.valid || !in.complete) {
       lidar->Restart();  // a cut revolution: start again from the next whole one
     } else {
+      if (matcher && (last_match_us < 0 || ctx.now_us - last_match_us >=
+                                                core::FromSeconds(config.map_match_interval_s))) {
+        MatchToMap(points, ctx.now_us);
+      }
       const estimation::LidarOdometryResult r = lidar->Process(points, prior);
       if (r.valid || !r.reason.empty()) {
         autopilot::lidar_odometry_t out{};
@@ -292,6 +321,39 @@ void EstimationGraph::Impl::LidarOdometryStep(core::TaskContext& ctx) {
   }
 }
 
+// The scan, deskewed to its last point with the estimate's speed and yaw rate and moved to
+// base_link, against the map's walls around the estimate at that time.
+void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& scan, core::TimeUs now_us) {
+  const estimation::EkfEstimate e = ekf->Estimate(scan.t_us);
+  if (!e.valid || !e.position_initialised || !e.heading_initialised) return;
+  last_match_us = now_us;
+  std::vector<Eigen::Vector2d> pts;
+  pts.reserve(scan.points.size());
+  for (const estimation::ScanPoint& p : scan.points) {
+    const double dt = core::ToSeconds(p.t_us - scan.t_us);  // <= 0
+    const double a = e.yaw_rate_radps * dt;
+    const double c = std::cos(a), s = std::sin(a);
+    const double x = p.x_m + config.lidar_x_m;
+    pts.emplace_back(c * x - s * p.y_m + e.speed_mps * dt, s * x + c * p.y_m);
+  }
+  const estimation::MapMatch m = matcher->Match(pts, {e.x_m, e.y_m, e.yaw_rad});
+  autopilot::map_match_t out{};
+  out.x_m = m.pose.x_m;
+  out.y_m = m.pose.y_m;
+  out.yaw_rad = m.pose.yaw_rad;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.covariance[3 * r + c] = static_cast<float>(m.covariance(r, c));
+  }
+  out.score = static_cast<float>(m.score);
+  out.num_points = m.points;
+  out.inliers = m.inliers;
+  out.offset_m = static_cast<float>(m.offset_m);
+  out.prior_x_m = e.x_m;
+  out.prior_y_m = e.y_m;
+  out.quality = m.valid ? "ok" : m.reason;
+  map_match->Publish(scan.t_us, std::move(out), m.valid);
+}
+
 EstimationGraph::EstimationGraph(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 EstimationGraph::~EstimationGraph() = default;
 
@@ -322,6 +384,18 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
   if (!lidar.ok()) return lidar.status();
   g->lidar = std::move(lidar).value();
   g->odometry = Logged<autopilot::lidar_odometry_t>(registry, kLidarOdometry);
+  if (g->config.map_match_interval_s > 0.0) {
+    auto map = mapping::LoadOsmFile(site->map_path);
+    if (!map.ok()) return map.status();
+    const mapping::BuildingOutlines walls = mapping::ExtractBuildingOutlines(
+        *map, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m});
+    if (!walls.rings.empty()) {
+      auto matcher = estimation::MapMatcher::Create(walls.rings, {});
+      if (!matcher.ok()) return matcher.status();
+      g->matcher.emplace(std::move(matcher).value());
+      g->map_match = Logged<autopilot::map_match_t>(registry, kMapMatch);
+    }
+  }
   g->pose = Logged<autopilot::pose_estimate_t>(registry, kPoseEstimate);
   return std::unique_ptr<EstimationGraph>(new EstimationGraph(std::move(g)));
 }

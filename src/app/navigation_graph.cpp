@@ -23,6 +23,7 @@
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/planning/arc_check.hpp"
 #include "autopilot/planning/local_planner.hpp"
+#include "autopilot/planning/path_smoothing.hpp"
 #include "autopilot/planning/mission.hpp"
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
@@ -701,6 +702,10 @@ bool NavigationGraph::Impl::Route(core::TimeUs now_us, std::string* why) {
   if (!xy.empty() && (xy.front() - Vec2(e->x_m, e->y_m)).norm() > 0.05)
     xy.insert(xy.begin(), Vec2(e->x_m, e->y_m));
   if (xy.size() < 2) xy.push_back(xy.empty() ? Vec2(e->x_m, e->y_m) : xy.back());
+  // Corners as arcs the car can follow without cutting them (a 1.2 m arc passes 0.5 m inside a
+  // right-angle corner: on the pavement of a 2 m footway, where the kerbs are not).
+  constexpr double kCornerRadiusM = 1.2;
+  xy = planning::RoundCorners(xy, kCornerRadiusM);
   std::lock_guard<std::mutex> lock(mu);
   route = std::move(xy);
   route_length_m = Length(route);

@@ -63,6 +63,7 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kSimTruth, "autopilot.sim_truth_t", 10.0, true},
       {kPoseEstimate, "autopilot.pose_estimate_t", 100.0, true},
       {kLidarOdometry, "autopilot.lidar_odometry_t", 7.0, true},
+      {kMapMatch, "autopilot.map_match_t", 2.0, true},
       {kCostmap, "autopilot.costmap_t", 10.0, true},
       {kEstopReceived, "autopilot.estop_t", 0.0, true},
       {kOperatorCommandReceived, "autopilot.operator_command_t", 0.0, true},

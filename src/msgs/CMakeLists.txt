@@ -18,5 +18,6 @@ autopilot_lcm_types(autopilot_msgs JAR autopilot_msgs
     estop_t.lcm
     estimator_source_t.lcm
     pose_estimate_t.lcm
-    lidar_odometry_t.lcm)
+    lidar_odometry_t.lcm
+    map_match_t.lcm)
 add_library(autopilot::msgs ALIAS autopilot_msgs)

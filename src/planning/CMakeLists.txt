@@ -4,5 +4,6 @@ autopilot_add_module(planning
     geometric_planner.cpp
     local_planner.cpp
     mission.cpp
+    path_smoothing.cpp
   PUBLIC_DEPS autopilot::core autopilot::mapping Eigen3::Eigen
   PRIVATE_DEPS autopilot::dep_ompl autopilot::dep_opencv)

@@ -22,3 +22,8 @@ autopilot_add_test(planning_arc_check_test
   SOURCES arc_check_test.cpp
   LABELS unit
   DEPS autopilot::planning)
+
+autopilot_add_test(planning_path_smoothing_test
+  SOURCES path_smoothing_test.cpp
+  LABELS unit
+  DEPS autopilot::planning)

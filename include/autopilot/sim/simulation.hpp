@@ -70,7 +70,9 @@ struct SimulationOptions {
   std::vector<PlacedBox> placed_boxes;
   // Pedestrians give way to the vehicle (World::SetKeepOut around its footprint); off by default.
   bool pedestrians_yield = false;
-  double pedestrian_yield_margin_m = 0.4;  // beyond the footprint's circumscribed circle
+  // People wait about a metre from a moving robot, not a step in front of it (closer than its
+  // stopping distance plus the sensing latency, ~0.5 m at 0.8 m/s, no robot can avoid them).
+  double pedestrian_yield_margin_m = 0.8;  // beyond the footprint's circumscribed circle
   core::Status Validate() const;
 };
 
