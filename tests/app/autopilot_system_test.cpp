@@ -24,6 +24,7 @@
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
+#include "autopilot/map_match_t.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/operator_command_t.hpp"
 #include "autopilot/pose_estimate_t.hpp"
@@ -304,6 +305,14 @@ std::string Summarize(const std::string& path) {
           " seq=%lld valid=%d dx_m=%.4f dy_m=%.4f dyaw_rad=%.5f keyscan=%d quality=\"%s\"",
           static_cast<long long>(m.header.seq), m.header.valid ? 1 : 0, m.dx_m, m.dy_m, m.dyaw_rad,
           m.new_keyscan ? 1 : 0, m.quality.c_str());
+      ev << line;
+    } else if (e->channel == "MAP_MATCH") {
+      map_match_t m;
+      m.decode(e->data, 0, e->datalen);
+      std::snprintf(line, sizeof(line),
+                    " seq=%lld valid=%d x_m=%.3f y_m=%.3f yaw_rad=%.4f inliers=%d/%d quality=\"%s\"",
+                    static_cast<long long>(m.header.seq), m.header.valid ? 1 : 0, m.x_m, m.y_m,
+                    m.yaw_rad, m.inliers, m.num_points, m.quality.c_str());
       ev << line;
     } else if (e->channel == "RUN_INFO") {
       run_info_t info;

@@ -11,9 +11,11 @@
 // The covariance comes from the score landscape: the spread of every pose scoring within
 // `ambiguity_fraction` of the best, plus the grid's own quantisation. A corner pins x, y and
 // yaw; a lone wall leaves the direction along it loose (metres), which is what the EKF needs to
-// correct only what the walls show. Too few points near a wall after the match, a low score, or
-// a landscape wider than `max_stddev_m` (parallel walls, a repeating facade) is no match, with
-// the reason.
+// correct only what the walls show; the pose moves from the prior along the pinned directions
+// only (along a loose one the best is an arbitrary pick among equals). Too few points near a
+// wall after the match, a landscape that pins no direction (parallel walls, a repeating
+// facade), or a best against the search window's edge in a pinned direction (the optimum may
+// lie beyond) is no match, with the reason.
 //
 // Units and frames: metres, radians; walls in the site's ENU map frame, scan points in
 // base_link (x forward, y left) at one time, the prior and the result base_link in map.

@@ -187,9 +187,7 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
       }
     }
   }
-  out.pose = {prior.x_m + fine.dc * res, prior.y_m + fine.dr * res, fine.yaw};
   out.score = fine.score;
-  out.offset_m = std::hypot(fine.dc * res, fine.dr * res);
   rotate(fine.yaw);
   const float inlier_cells = static_cast<float>(o.inlier_distance_m / res);
   for (std::size_t i = 0; i < pts.size(); ++i) {
@@ -211,13 +209,36 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
       eig.eigenvectors() * var.asDiagonal() * eig.eigenvectors().transpose();
   const double yaw_floor = 0.25 * o.yaw_step_rad * o.yaw_step_rad;
   const double yaw_loose = o.yaw_window_rad / 2.0;
-  out.covariance(2, 2) = spread(2, 2) > yaw_loose * yaw_loose ? kUninformativeVarRad2
-                                                               : spread(2, 2) + yaw_floor;
+  const bool yaw_pinned = !(spread(2, 2) > yaw_loose * yaw_loose);
+  out.covariance(2, 2) = yaw_pinned ? spread(2, 2) + yaw_floor : kUninformativeVarRad2;
+
+  // The pose: the prior moved along the pinned directions only. Along a loose one the best score
+  // is an arbitrary pick among equals (a lone wall's whole length), so the prior stays there.
+  const Eigen::Vector2d shift(fine.dc * res, fine.dr * res);
+  Eigen::Vector2d kept = Eigen::Vector2d::Zero();
+  bool at_edge = false;
+  for (int i = 0; i < 2; ++i) {
+    if (var(i) >= kUninformativeVarM2) continue;
+    const Eigen::Vector2d dir = eig.eigenvectors().col(i);
+    const double along = shift.dot(dir);
+    kept += along * dir;
+    // The best against the window's edge in a pinned direction: the true optimum may lie beyond
+    // (a parallel facade, a row of cars); not a match.
+    if (std::abs(along) > o.search_radius_m - o.search_step_m) at_edge = true;
+  }
+  out.pose = {prior.x_m + kept.x(), prior.y_m + kept.y(), yaw_pinned ? fine.yaw : prior.yaw_rad};
+  out.offset_m = kept.norm();
 
   if (out.inliers < o.min_inliers ||
       out.inliers < o.min_inlier_fraction * static_cast<double>(out.points)) {
     std::snprintf(why, sizeof(why), "only %d of %d points on a mapped wall", out.inliers,
                   out.points);
+    out.reason = why;
+    return out;
+  }
+  if (at_edge) {
+    std::snprintf(why, sizeof(why), "best at the search window's edge (%.1f m off the prior)",
+                  shift.norm());
     out.reason = why;
     return out;
   }
