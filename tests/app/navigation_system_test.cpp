@@ -176,7 +176,8 @@ TEST(NavigationSystemTest, UnknownGoalFailsWithAReason) {
 
 // 20 seeded deliveries between named places, two boxes on each route, walking pedestrians and a
 // 4 s GNSS outage per mission. What holds today is asserted; the arrival count and distances are
-// printed (see the README for what fails and why).
+// printed (see the README for what fails and why). One process, one result: OMPL's sampler is
+// seeded once per process, so a mission run alone (--campaign-only) may differ slightly.
 TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   const auto r = RunProgram({kBin, "sim", "--config", kSimConfig, "--speed", "0", "--seed", "1",
                              "--campaign", "20", "--lcm-url", ""},
@@ -184,7 +185,8 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   const auto lines = Lines(r.out);
   ASSERT_EQ(lines.size(), 21u) << r.out << r.err;
   int arrived = 0;
-  int arrived_within_5m = 0;
+  int arrived_within_1m = 0;
+  int arrived_within_2m = 0;
   int collisions = 0;
   for (int i = 0; i < 20; ++i) {
     const std::string& l = lines[static_cast<std::size_t>(i)];
@@ -195,7 +197,8 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
     if (l.find("mission=arrived") != std::string::npos) {
       ++arrived;
       EXPECT_GT(f.at("min_clearance_m"), 0.0) << l;
-      if (f.at("goal_error_m") < 5.0) ++arrived_within_5m;
+      if (f.at("goal_error_m") < 1.0) ++arrived_within_1m;
+      if (f.at("goal_error_m") < 2.0) ++arrived_within_2m;
     } else {
       EXPECT_NE(l.find("mission=failed reason="), std::string::npos) << l;
     }
@@ -203,12 +206,14 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   const std::string expect_last =
       "arrived=" + std::to_string(arrived) + "/20 collisions=" + std::to_string(collisions);
   EXPECT_EQ(lines.back(), expect_last);
-  // Targets: 20/20 within 1 m, no collision. Today (the EKF's map-frame error of 1-4 m from the
-  // GNSS bias, and an estimate that can end a mission far off: see the README) what holds is
-  // asserted: at least 12 arrive, 10 of them within 5 m of the goal, at most 3 missions touch
-  // something.
-  EXPECT_GE(arrived, 12) << lines.back();
-  EXPECT_GE(arrived_within_5m, 10) << lines.back();
+  // Targets: 20/20 within 1 m, no collision. Today (seed 1: 18 arrive, 7 within 1 m and 12
+  // within 2 m; 2 touch a kerb): where building walls are in the lidar's range the map matcher
+  // pins the estimate to the map, elsewhere it carries the GNSS bias (2-6 m), which also puts the
+  // car off the path and against kerbs the lidar cannot see (the camera layer of issue 7 is
+  // for those). What holds is asserted, with a margin of one or two missions.
+  EXPECT_GE(arrived, 16) << lines.back();
+  EXPECT_GE(arrived_within_1m, 5) << lines.back();
+  EXPECT_GE(arrived_within_2m, 10) << lines.back();
   EXPECT_LE(collisions, 3) << lines.back();
   EXPECT_EQ(r.exit_code, arrived == 20 && collisions == 0 ? 0 : 1);
   std::printf("[ figures  ] %s\n", lines.back().c_str());
