@@ -40,6 +40,7 @@ autopilot_add_command(commands/decode_command.cpp
 autopilot_add_command(commands/eval_estimation_command.cpp
   autopilot::estimation_landmarks autopilot::estimation_carmen)
 autopilot_add_command(commands/estop_command.cpp)
+autopilot_add_command(commands/operator_command.cpp autopilot::safety)
 autopilot_add_command(commands/eval_trajectory_command.cpp)
 autopilot_add_command(commands/route_command.cpp autopilot::mapping_route_tool autopilot::sim_world)
 set_source_files_properties(commands/route_command.cpp PROPERTIES

@@ -126,7 +126,8 @@ struct Autopilot::Parts {
   std::unique_ptr<ReplaySource> replay;
   std::unique_ptr<SensorGraph> sensors;
   std::unique_ptr<EstimationGraph> estimation;
-  std::unique_ptr<NavigationGraph> navigation;  // with a goal only
+  std::unique_ptr<NavigationGraph> navigation;  // with a goal, or goals from the operator
+  bool launch_goals_from_lcm = false;
   const core::LatestChannel<autopilot::pose_estimate_t>* pose = nullptr;
   std::vector<const core::ChannelBase*> safety_inputs;
   core::LatestChannel<autopilot::mega_state_t>* mega_state = nullptr;
@@ -168,7 +169,15 @@ struct Autopilot::Parts {
       requests.arm |= d.kind == safety::CommandKind::kArm;
       requests.disarm |= d.kind == safety::CommandKind::kDisarm;
       requests.resume |= d.kind == safety::CommandKind::kResume;
-      // goal and calibrate reach the mission and calibration layers (issues 6 and 8).
+      if (d.kind == safety::CommandKind::kGoal) {
+        if (navigation) {
+          navigation->RequestGoal(m.argument);
+          last_command_result = "goal accepted: " + m.argument;
+        } else {
+          last_command_result = "goal accepted, but this run has no navigation (--goals-from-lcm)";
+        }
+      }
+      // calibrate reaches the calibration tools, which run with the service stopped (issue 8).
     }
     return requests;
   }
@@ -292,8 +301,9 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   p->config.sim.placed_boxes = launch.placed_boxes;
   if (launch.mission_timeout_s > 0)
     p->config.navigation.mission_timeout_s = launch.mission_timeout_s;
-  if (!launch.goal.empty())
+  if (!launch.goal.empty() || launch.goals_from_lcm)
     p->config.sim.pedestrians_yield = p->config.navigation.sim_pedestrians_yield;
+  p->launch_goals_from_lcm = launch.goals_from_lcm;
   if (launch.gnss_outage_from_s >= 0) {
     p->config.sim.gnss.faults.silent_from_s = launch.gnss_outage_from_s;
     p->config.sim.gnss.faults.silent_for_s = launch.gnss_outage_for_s;
@@ -404,9 +414,10 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   p->pose = p->estimation->pose();
 
   Parts* parts = p.get();
-  if (!launch.goal.empty()) {
+  if (!launch.goal.empty() || launch.goals_from_lcm) {
     NavigationLaunch nl;
     nl.goal = launch.goal;
+    nl.goals_from_lcm = launch.goals_from_lcm;
     nl.report_png = launch.report_png;
     nl.simulate = simulate;
     nl.seed = static_cast<std::uint64_t>(launch.seed);
@@ -485,7 +496,10 @@ RunSummary Autopilot::Run() {
     }
   }
   RunSummary summary;
-  if (p.navigation) summary.mission = p.navigation->Finish(now);
+  if (p.navigation) {
+    const MissionSummary m = p.navigation->Finish(now);
+    if (!p.launch_goals_from_lcm) summary.mission = m;  // served missions printed their lines
+  }
   summary.virtual_end_us = now;
   summary.encoded = p.telemetry->encoded();
   summary.logged = p.sink->counters().logged;

@@ -32,6 +32,9 @@ struct LaunchOptions {
   // The delivery mission (navigation tasks run only with a goal): "lat,lon" or a place name.
   std::string goal;
   std::string report_png;  // mission report picture
+  // Navigation runs and waits for the operator's goals (authenticated OPERATOR_COMMAND `goal`),
+  // one mission after another, instead of a --goal; the run does not end with a mission.
+  bool goals_from_lcm = false;
   // sim only, for campaigns: the start place, boxes on the route, one GNSS outage.
   std::string start_place;
   std::vector<sim::PlacedBox> placed_boxes;

@@ -283,7 +283,7 @@ void EstimationGraph::Impl::LidarOdometryStep(core::TaskContext& ctx) {
       lidar->Restart();  // a cut revolution: start again from the next whole one
     } else {
       if (matcher && (last_match_us < 0 || ctx.now_us - last_match_us >=
-                                                core::FromSeconds(config.map_match_interval_s))) {
+                                               core::FromSeconds(config.map_match_interval_s))) {
         MatchToMap(points, ctx.now_us);
       }
       const estimation::LidarOdometryResult r = lidar->Process(points, prior);

@@ -38,6 +38,7 @@ struct Flags {
   std::string report;
   int campaign = 0;
   int campaign_only = -1;
+  bool goals_from_lcm = false;
 };
 
 void AddMission(CLI::App* cmd, Flags* f) {
@@ -46,6 +47,11 @@ void AddMission(CLI::App* cmd, Flags* f) {
                   "the estimated position, drive, stop at the goal; then exit (0: arrived)");
   cmd->add_option("--report", f->report,
                   "With --goal: write the mission report picture (map, route, driven path) here");
+  cmd->add_flag("--goals-from-lcm", f->goals_from_lcm,
+                "Wait for the operator's goals (authenticated OPERATOR_COMMAND goal, see "
+                "`autopilot command`) and deliver them one after another; a new goal replaces "
+                "the one being driven")
+      ->excludes("--goal");
 }
 
 void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool virtual_clock) {
@@ -229,6 +235,7 @@ int main(int argc, char** argv) {
   launch.firmware_elf = f.firmware_elf;
   launch.goal = f.goal;
   launch.report_png = f.report;
+  launch.goals_from_lcm = f.goals_from_lcm;
 
   if (f.campaign > 0) {
     if (f.campaign_only >= f.campaign) {
@@ -239,7 +246,7 @@ int main(int argc, char** argv) {
     return RunCampaign(launch, f.campaign, f.campaign_only);
   }
   if (launch.mode == Mode::kSim && launch.speed == 0.0 && launch.duration_s == 0.0 &&
-      launch.goal.empty()) {
+      (launch.goal.empty() || launch.goals_from_lcm)) {
     std::fprintf(stderr, "autopilot: sim --speed 0 runs as fast as it can: give --duration\n");
     return 2;
   }

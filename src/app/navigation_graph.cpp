@@ -23,8 +23,8 @@
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/planning/arc_check.hpp"
 #include "autopilot/planning/local_planner.hpp"
-#include "autopilot/planning/path_smoothing.hpp"
 #include "autopilot/planning/mission.hpp"
+#include "autopilot/planning/path_smoothing.hpp"
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/site.hpp"
@@ -336,7 +336,10 @@ struct NavigationGraph::Impl {
   bool mission_started = false;  // the goal went in
   double align_driven_m = 0.0;
 
+  std::optional<std::string> pending_goal;  // RequestGoal's, under mu
+  bool awaiting_goal = false;               // served, no goal yet: the car holds still
   // Mission task only.
+  std::string current_goal;  // "" while idle between operator goals
   std::optional<std::pair<double, double>> goal_latlon;
   std::string goal_error;
   bool goal_sent = false;
@@ -379,6 +382,7 @@ struct NavigationGraph::Impl {
   void BackupStep(core::TimeUs now_us, const planning::PathPose& odom,
                   autopilot::drive_command_t* cmd);
   void MissionStep(core::TaskContext& ctx);
+  void StartMission(const std::string& goal, core::TimeUs now_us);
   void Act(const planning::MissionOutput& out, core::TimeUs now_us);
   bool Route(core::TimeUs now_us, std::string* why);
   void Finish(bool arrived, const std::string& reason, core::TimeUs now_us);
@@ -453,7 +457,8 @@ void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
   if (!e || !grid || r.size() < 2) return;
   // The costmap and the plan are in the odom frame: the route comes in through this estimate's
   // map -> odom transform, so a GNSS correction moves the route, never the obstacles.
-  auto plan_or = planner->Plan(MapToOdom(*e, r), {e->odom_x_m, e->odom_y_m, e->odom_yaw_rad}, *grid);
+  auto plan_or =
+      planner->Plan(MapToOdom(*e, r), {e->odom_x_m, e->odom_y_m, e->odom_yaw_rad}, *grid);
   std::lock_guard<std::mutex> lock(mu);
   if (!plan_or.ok()) {
     ++plan_errors;
@@ -599,6 +604,11 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
     last_pose_xy = here;
     pose_history.push_back({e->header.sample_time_us, OdomPose(*e)});
     while (pose_history.size() > 60) pose_history.pop_front();
+  }
+  if (awaiting_goal) {
+    cmd.reason = "waiting for a goal from the operator";
+    control->Publish(ctx.now_us, std::move(cmd));
+    return;
   }
   if (!mission_started && !done) {
     AlignStep(dt, &cmd);
@@ -841,11 +851,60 @@ void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core
                "navigation: %d plans (%d slid, %d ompl, %d blocked, %d errors), %d re-routes, "
                "%d backups\n",
                plans, slid, ompl, blocked, plan_errors, mission->reroutes(), backups);
+  if (launch.goals_from_lcm) {
+    // The operator's missions: one line each, and the pilot waits for the next goal.
+    std::printf("goal=\"%s\" %s\n", current_goal.c_str(), summary.line.c_str());
+    std::fflush(stdout);
+    return;
+  }
   if (finished_callback) finished_callback();
 }
 
+// A new mission (an operator's goal): the per-mission state starts afresh; one still being
+// driven ends as replaced.
+void NavigationGraph::Impl::StartMission(const std::string& goal, core::TimeUs now_us) {
+  if (!current_goal.empty() && !done) Finish(false, "replaced by the goal '" + goal + "'", now_us);
+  std::fprintf(stderr, "navigation: t=%.1f s goal from the operator: %s\n", core::ToSeconds(now_us),
+               goal.c_str());
+  current_goal = goal;
+  goal_latlon.reset();
+  goal_error.clear();
+  if (auto ll = ResolveGoal(*routing->places, goal); ll.ok()) {
+    goal_latlon = *ll;
+  } else {
+    goal_error = ll.status().message();
+  }
+  goal_sent = false;
+  start_us = now_us;
+  refused_since_us = -1;
+  summary = MissionSummary{};
+  trace = MissionTrace{};
+  first_route.clear();
+  std::lock_guard<std::mutex> lock(mu);
+  awaiting_goal = false;
+  done = false;
+  mission_started = false;
+  driving = false;
+  route.clear();
+  plan.clear();
+  new_plan = true;
+  arrived_pending = false;
+  blocked_pending = false;
+  blocked_since_us = -1;
+  progress_s_m = 0.0;
+  align_driven_m = 0.0;
+  backup_from_m = -1.0;
+  arc_held_since_us = -1;
+}
+
 void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
-  if (done) return;
+  std::optional<std::string> incoming;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    incoming.swap(pending_goal);
+  }
+  if (incoming) StartMission(*incoming, ctx.now_us);
+  if (done || current_goal.empty()) return;
   if (start_us < 0) start_us = ctx.now_us;
   Score(ctx.now_us);
   if (!goal_error.empty()) {
@@ -886,7 +945,7 @@ void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
     planning::MissionEvent ev;
     ev.type = planning::MissionEvent::Type::kGoal;
     ev.time_us = ctx.now_us;
-    ev.goal = launch.goal;
+    ev.goal = current_goal;
     goal_sent = true;
     {
       std::lock_guard<std::mutex> lock(mu);
@@ -956,11 +1015,15 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   auto routing = LoadRouting(config.site_path);
   if (!routing.ok()) return bad("map", routing.status());
   g->routing = std::move(routing).value();
-  auto goal = ResolveGoal(*g->routing->places, launch.goal);
-  if (goal.ok()) {
-    g->goal_latlon = *goal;
-  } else {
-    g->goal_error = goal.status().message();
+  g->current_goal = launch.goal;
+  g->awaiting_goal = launch.goal.empty();
+  if (!launch.goal.empty()) {
+    auto goal = ResolveGoal(*g->routing->places, launch.goal);
+    if (goal.ok()) {
+      g->goal_latlon = *goal;
+    } else {
+      g->goal_error = goal.status().message();
+    }
   }
 
   mapping::LocalCostmap::Options co;
@@ -1037,9 +1100,15 @@ core::TaskStep NavigationGraph::StepFor(const std::string& task) {
   return {};
 }
 
+void NavigationGraph::RequestGoal(const std::string& goal) {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->pending_goal = goal;
+}
+
 MissionSummary NavigationGraph::Finish(core::TimeUs now_us) {
   Impl& g = *impl_;
-  if (!g.done) g.Finish(false, "stopped before the mission ended", now_us);
+  if (!g.done && !g.current_goal.empty())
+    g.Finish(false, "stopped before the mission ended", now_us);
   // RUNTIME_STATS has virtual (zero) execution times in sim; these are the wall-clock ones.
   for (auto& [name, t] : {std::pair<const char*, StepTimes*>{kCostmapTask, &g.costmap_times},
                           {kLocalPlannerTask, &g.planner_times},

@@ -34,6 +34,10 @@ namespace autopilot::app {
 
 struct NavigationLaunch {
   std::string goal;                          // "lat,lon" or a place name of the site's map
+  // Goals from the operator (RequestGoal, an authenticated LCM `goal`): the graph idles until
+  // one comes, prints each mission's line on stdout when it ends and waits for the next; a new
+  // goal replaces one being driven. The run does not end with a mission.
+  bool goals_from_lcm = false;
   std::string report_png;                    // "" = no picture
   bool simulate = false;                     // score from SIM_TRUTH and the simulated world
   std::uint64_t seed = 1;                    // the simulated world's (for the scoring copy)
@@ -51,6 +55,8 @@ class NavigationGraph {
   ~NavigationGraph();
 
   core::TaskStep StepFor(const std::string& task);
+  // Any thread: the next mission's goal (taken by the mission task at its next step).
+  void RequestGoal(const std::string& goal);
   // After the run: the outcome (a run stopped before the mission ended is a failure), and the
   // report picture when asked for.
   MissionSummary Finish(core::TimeUs now_us);

@@ -49,10 +49,12 @@ std::vector<Eigen::Vector2d> RoundCorners(const std::vector<Eigen::Vector2d>& li
       continue;
     }
     // Tangent length, at most half of each leg (the neighbouring corner takes the other half).
-    const double t = std::min({radius_m * std::tan(half), 0.5 * (b - a).norm(), 0.5 * (c - b).norm()});
+    const double t =
+        std::min({radius_m * std::tan(half), 0.5 * (b - a).norm(), 0.5 * (c - b).norm()});
     const double r = t / std::tan(half);
     const Eigen::Vector2d p0 = b - u * t;
-    const Eigen::Vector2d n = turn > 0 ? Eigen::Vector2d(-u.y(), u.x()) : Eigen::Vector2d(u.y(), -u.x());
+    const Eigen::Vector2d n =
+        turn > 0 ? Eigen::Vector2d(-u.y(), u.x()) : Eigen::Vector2d(u.y(), -u.x());
     const Eigen::Vector2d centre = p0 + n * r;
     const int k = std::max(1, static_cast<int>(std::ceil(std::abs(turn) * r / step_m)));
     const Eigen::Vector2d r0 = p0 - centre;

@@ -249,7 +249,8 @@ void Supervisor::Evaluate(const SupervisorInputs& in, core::TimeUs now,
   // A fix with weak geometry while the EKF is converged and within its position limit is a
   // reason to creep, not to refuse arming: the EKF's own check is the localisation readiness
   // (beside buildings the HDOP can stay above the limit for minutes).
-  const bool ekf_good = in.ekf.converged && !(in.ekf.position_std_m > options_.ekf_max_position_std_m);
+  const bool ekf_good =
+      in.ekf.converged && !(in.ekf.position_std_m > options_.ekf_max_position_std_m);
   gnss_weak_but_localised_ = has_fix && ekf_good && !(enough_sats && good_hdop);
   if (has_fix && enough_sats && good_hdop) {
     last_good_fix_us_ = now;

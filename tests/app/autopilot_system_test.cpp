@@ -309,10 +309,11 @@ std::string Summarize(const std::string& path) {
     } else if (e->channel == "MAP_MATCH") {
       map_match_t m;
       m.decode(e->data, 0, e->datalen);
-      std::snprintf(line, sizeof(line),
-                    " seq=%lld valid=%d x_m=%.3f y_m=%.3f yaw_rad=%.4f inliers=%d/%d quality=\"%s\"",
-                    static_cast<long long>(m.header.seq), m.header.valid ? 1 : 0, m.x_m, m.y_m,
-                    m.yaw_rad, m.inliers, m.num_points, m.quality.c_str());
+      std::snprintf(
+          line, sizeof(line),
+          " seq=%lld valid=%d x_m=%.3f y_m=%.3f yaw_rad=%.4f inliers=%d/%d quality=\"%s\"",
+          static_cast<long long>(m.header.seq), m.header.valid ? 1 : 0, m.x_m, m.y_m, m.yaw_rad,
+          m.inliers, m.num_points, m.quality.c_str());
       ev << line;
     } else if (e->channel == "RUN_INFO") {
       run_info_t info;

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "autopilot/costmap_t.hpp"
@@ -172,6 +174,55 @@ TEST(NavigationSystemTest, UnknownGoalFailsWithAReason) {
   ASSERT_FALSE(lines.empty()) << r.err;
   EXPECT_EQ(lines.back().rfind("mission=failed reason=", 0), 0u) << lines.back();
   EXPECT_NE(lines.back().find("Nowhere Hall"), std::string::npos) << lines.back();
+}
+
+// The operator's goal over LCM: `autopilot sim --goals-from-lcm` idles until an authenticated
+// `goal` arrives (sent by `autopilot command goal PLACE --key-file K`), delivers it, prints the
+// mission's line and waits for the next; the sender refuses a goal without a place or a key.
+TEST(NavigationSystemTest, GoalFromTheOperatorOverLcmIsDelivered) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(Temp("operator_goal"));
+  fs::create_directories(dir);
+  const std::string key = (dir / "operator.key").string();
+  {
+    std::ofstream k(key);
+    k << "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n";
+  }
+  fs::permissions(key, fs::perms::owner_read | fs::perms::owner_write);
+  // The sim config with this key and the site by absolute path.
+  std::string config = ReadBytes(kSimConfig);
+  const auto replace = [&](const std::string& from, const std::string& to) {
+    const auto at = config.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    config.replace(at, from.size(), to);
+  };
+  replace("settings = \"../maps/campus/site.toml\"",
+          "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  replace("operator_key_file = \"\"", "operator_key_file = \"" + key + "\"");
+  const std::string config_path = (dir / "sim.toml").string();
+  std::ofstream(config_path) << config;
+
+  const std::string url = "udpm://239.255.76.99:7699?ttl=0";
+  testing::Subprocess pilot({kBin, "sim", "--config", config_path, "--speed", "10", "--duration",
+                             "130", "--goals-from-lcm", "--lcm-url", url});
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // ~15 s simulated: converged
+  const auto no_place = RunProgram({kBin, "command", "goal", "--key-file", key, "--lcm-url", url});
+  EXPECT_EQ(no_place.exit_code, 2);
+  const auto no_key = RunProgram({kBin, "command", "goal", "Main Building", "--key-file",
+                                  Temp("missing.key"), "--lcm-url", url});
+  EXPECT_EQ(no_key.exit_code, 2);
+  const auto sent =
+      RunProgram({kBin, "command", "goal", "Main Building", "--key-file", key, "--lcm-url", url});
+  ASSERT_EQ(sent.exit_code, 0) << sent.err;
+  const auto r = pilot.Wait(60.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto lines = Lines(r.out);
+  ASSERT_EQ(lines.size(), 1u) << r.out << r.err;
+  EXPECT_EQ(lines[0].rfind("goal=\"Main Building\" mission=arrived ", 0), 0u) << lines[0];
+  const auto f = Figures(lines[0]);
+  EXPECT_EQ(f.at("collisions"), 0.0) << lines[0];
+  EXPECT_LT(f.at("goal_error_m"), 2.0) << lines[0];
+  EXPECT_NE(r.err.find("goal from the operator: Main Building"), std::string::npos);
 }
 
 // 20 seeded deliveries between named places, two boxes on each route, walking pedestrians and a

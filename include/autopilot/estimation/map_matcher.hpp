@@ -36,32 +36,32 @@ namespace autopilot::estimation {
 
 struct MapMatch {
   bool valid = false;
-  std::string reason;  // why not, when !valid
-  Pose2d pose;         // base_link in map
+  std::string reason;                                        // why not, when !valid
+  Pose2d pose;                                               // base_link in map
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // x, y, yaw
-  double score = 0.0;    // mean point likelihood at the pose, [0, 1]
-  int points = 0;        // scan points used
-  int inliers = 0;       // of them, within inlier_distance_m of a wall at the pose
+  double score = 0.0;     // mean point likelihood at the pose, [0, 1]
+  int points = 0;         // scan points used
+  int inliers = 0;        // of them, within inlier_distance_m of a wall at the pose
   double offset_m = 0.0;  // distance of the pose from the prior
 };
 
 class MapMatcher {
  public:
   struct Options {
-    double resolution_m = 0.05;        // distance field cell, [0.01, 0.5]
-    double search_radius_m = 6.0;      // translation window half-width, (0, 30]
-    double search_step_m = 0.2;        // coarse translation step, [resolution_m, 2]
-    double yaw_window_rad = 0.06;      // yaw window half-width, [0, 1]
-    double yaw_step_rad = 0.015;       // coarse yaw step, (0, 0.5]
-    double sigma_m = 0.15;             // point likelihood width, (0, 2]
-    double inlier_distance_m = 0.2;    // (0, 2]
-    int min_inliers = 40;              // [3, 100000]
+    double resolution_m = 0.05;         // distance field cell, [0.01, 0.5]
+    double search_radius_m = 6.0;       // translation window half-width, (0, 30]
+    double search_step_m = 0.2;         // coarse translation step, [resolution_m, 2]
+    double yaw_window_rad = 0.06;       // yaw window half-width, [0, 1]
+    double yaw_step_rad = 0.015;        // coarse yaw step, (0, 0.5]
+    double sigma_m = 0.15;              // point likelihood width, (0, 2]
+    double inlier_distance_m = 0.2;     // (0, 2]
+    int min_inliers = 40;               // [3, 100000]
     double min_inlier_fraction = 0.25;  // of the points used, [0, 1]
-    double min_range_m = 0.2;          // scan points used: this far ...
-    double max_range_m = 10.0;         // ... to this, (min_range_m, 100]
-    int max_points = 200;              // evenly decimated to at most this, [10, 100000]
-    double ambiguity_fraction = 0.9;   // poses within this of the best score, (0, 1)
-    double max_stddev_m = 3.0;         // wider landscape: no match, (0, 100]
+    double min_range_m = 0.2;           // scan points used: this far ...
+    double max_range_m = 10.0;          // ... to this, (min_range_m, 100]
+    int max_points = 200;               // evenly decimated to at most this, [10, 100000]
+    double ambiguity_fraction = 0.9;    // poses within this of the best score, (0, 1)
+    double max_stddev_m = 3.0;          // wider landscape: no match, (0, 100]
     core::Status Validate() const;
   };
 

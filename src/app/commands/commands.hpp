@@ -9,6 +9,7 @@ namespace autopilot::app {
 void AddDecodeCommands(const CommandContext& ctx);
 void AddEvalEstimationCommands(const CommandContext& ctx);
 void AddEstopCommand(const CommandContext& ctx);
+void AddOperatorCommand(const CommandContext& ctx);
 void AddEvalTrajectoryCommand(const CommandContext& ctx);
 void AddRouteCommands(const CommandContext& ctx);
 void AddSegmentCommands(const CommandContext& ctx);
@@ -19,6 +20,7 @@ inline constexpr void (*kAddCommands[])(const CommandContext&) = {
     AddDecodeCommands,
     AddEvalEstimationCommands,
     AddEstopCommand,
+    AddOperatorCommand,
     AddEvalTrajectoryCommand,
     AddRouteCommands,
     AddSegmentCommands,

@@ -20,8 +20,10 @@ constexpr double kLooseStddevM = 1.0;
 
 core::Status MapMatcher::Options::Validate() const {
   const auto bad = [](const char* what) { return core::InvalidArgumentError(what); };
-  if (!(resolution_m >= 0.01 && resolution_m <= 0.5)) return bad("resolution_m must be in [0.01, 0.5]");
-  if (!(search_radius_m > 0 && search_radius_m <= 30)) return bad("search_radius_m must be in (0, 30]");
+  if (!(resolution_m >= 0.01 && resolution_m <= 0.5))
+    return bad("resolution_m must be in [0.01, 0.5]");
+  if (!(search_radius_m > 0 && search_radius_m <= 30))
+    return bad("search_radius_m must be in (0, 30]");
   if (!(search_step_m >= resolution_m && search_step_m <= 2))
     return bad("search_step_m must be in [resolution_m, 2]");
   if (!(yaw_window_rad >= 0 && yaw_window_rad <= 1)) return bad("yaw_window_rad must be in [0, 1]");
@@ -73,7 +75,8 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     if (p.allFinite() && r >= o.min_range_m && r <= o.max_range_m) all.push_back(p);
   }
   std::vector<Eigen::Vector2d> pts;
-  const std::size_t keep = std::min<std::size_t>(all.size(), static_cast<std::size_t>(o.max_points));
+  const std::size_t keep =
+      std::min<std::size_t>(all.size(), static_cast<std::size_t>(o.max_points));
   for (std::size_t i = 0; i < keep; ++i) pts.push_back(all[i * all.size() / keep]);
   out.points = static_cast<int>(pts.size());
   if (out.points < o.min_inliers) {

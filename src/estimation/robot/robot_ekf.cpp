@@ -683,8 +683,8 @@ struct RobotEkf::Impl {
                                g.position_stddev_m > 0.0 && std::isfinite(g.position_stddev_m)
                                    ? g.position_stddev_m
                                    : options.gnss_uere_m * g.hdop);
-    const bool map_in_use = s.map_accepted_t_us >= 0 &&
-                            ToSeconds(g.t_us - s.map_accepted_t_us) <= options.map_in_use_s;
+    const bool map_in_use =
+        s.map_accepted_t_us >= 0 && ToSeconds(g.t_us - s.map_accepted_t_us) <= options.map_in_use_s;
     const double sd_used = map_in_use ? std::max(sd, options.gnss_stddev_with_map_m) : sd;
     const double var = sd_used * sd_used;
 
@@ -1150,7 +1150,8 @@ bool RobotEkf::AddMapPose(const MapPoseSample& s) {
   const bool finite = std::isfinite(s.x_m) && std::isfinite(s.y_m) && std::isfinite(s.yaw_rad) &&
                       s.covariance.allFinite();
   const double scale = finite ? s.covariance.cwiseAbs().maxCoeff() : 0.0;
-  bool good = finite && (s.covariance - s.covariance.transpose()).cwiseAbs().maxCoeff() <= 1e-6 * scale;
+  bool good =
+      finite && (s.covariance - s.covariance.transpose()).cwiseAbs().maxCoeff() <= 1e-6 * scale;
   MapPoseSample sym = s;
   sym.covariance = 0.5 * (s.covariance + s.covariance.transpose());
   if (good) good = Eigen::LLT<Eigen::Matrix3d>(sym.covariance).info() == Eigen::Success;

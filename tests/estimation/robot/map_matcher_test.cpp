@@ -82,7 +82,7 @@ TEST(MapMatcherTest, ALoneWallCorrectsAcrossItAndLeavesAlongItLoose) {
   EXPECT_NEAR(m.pose.y_m, 0.0, 0.08);
   EXPECT_LT(m.covariance(1, 1), 0.1);
   EXPECT_GT(m.covariance(0, 0), 100.0);  // "the map does not tell"
-  EXPECT_NEAR(m.pose.x_m, 2.5, 0.05);     // and the pose keeps the prior's x
+  EXPECT_NEAR(m.pose.x_m, 2.5, 0.05);    // and the pose keeps the prior's x
 }
 
 TEST(MapMatcherTest, ThingsTheMapLacksDiluteButDoNotMoveTheMatch) {

@@ -39,10 +39,10 @@ TEST(OdomFrameTest, StaleNonFiniteAndStalledSamplesMoveNothing) {
   f.Update(0, 1.0, 0.0);
   f.Update(kStepUs, 1.0, 0.0);
   const OdomPose before = f.pose();
-  f.Update(kStepUs, 1.0, 0.0);                                        // not newer
-  f.Update(kStepUs / 2, 1.0, 0.0);                                    // older
+  f.Update(kStepUs, 1.0, 0.0);                                         // not newer
+  f.Update(kStepUs / 2, 1.0, 0.0);                                     // older
   f.Update(2 * kStepUs, std::numeric_limits<double>::quiet_NaN(), 0);  // non-finite
-  f.Update(2 * kStepUs + 1'000'000, 1.0, 0.0);                        // a 1 s gap
+  f.Update(2 * kStepUs + 1'000'000, 1.0, 0.0);                         // a 1 s gap
   EXPECT_EQ(f.pose().x_m, before.x_m);
   EXPECT_EQ(f.skipped(), 4);
   f.Update(2 * kStepUs + 1'010'000, 1.0, 0.0);  // resumes from the gap's end

@@ -754,11 +754,11 @@ TEST(RobotEkf, MapMatchesHoldTheFilterOnTheMapAgainstABiasedGnss) {
   const auto err = [](const MapRun& r) {
     return std::hypot(r.end.x_m - r.truth(0), r.end.y_m - r.truth(1));
   };
-  std::printf("[ map match ] end error: GNSS only %.2f m, with map matches %.2f m (%lld accepted, "
-              "%lld gated, %lld taken as a jump)\n",
-              err(gnss_only), err(mapped), static_cast<long long>(mapped.map.accepted),
-              static_cast<long long>(mapped.map.gated),
-              static_cast<long long>(mapped.map.jump_reaccepted));
+  std::printf(
+      "[ map match ] end error: GNSS only %.2f m, with map matches %.2f m (%lld accepted, "
+      "%lld gated, %lld taken as a jump)\n",
+      err(gnss_only), err(mapped), static_cast<long long>(mapped.map.accepted),
+      static_cast<long long>(mapped.map.gated), static_cast<long long>(mapped.map.jump_reaccepted));
   EXPECT_GT(err(gnss_only), 3.0);
   EXPECT_LT(err(mapped), 0.3);
   EXPECT_GE(mapped.map.jump_reaccepted, 1);  // the first matches disagree by the 5 m bias

@@ -15,14 +15,14 @@ using testing::SnippetXml;
 
 TEST(BuildingOutlinesTest, BuildingWaysBecomeClosedRingsInTheSiteFrame) {
   const std::vector<SnippetNode> nodes = {
-      {1, 10.0, 10.0, {}}, {2, 30.0, 10.0, {}}, {3, 30.0, 25.0, {}}, {4, 10.0, 25.0, {}},
-      {5, -5.0, 0.0, {}},  {6, 5.0, 0.0, {}},   {7, 50.0, 50.0, {}}, {8, 60.0, 50.0, {}},
-      {9, 60.0, 60.0, {}}};
+      {1, 10.0, 10.0, {}}, {2, 30.0, 10.0, {}}, {3, 30.0, 25.0, {}},
+      {4, 10.0, 25.0, {}}, {5, -5.0, 0.0, {}},  {6, 5.0, 0.0, {}},
+      {7, 50.0, 50.0, {}}, {8, 60.0, 50.0, {}}, {9, 60.0, 60.0, {}}};
   const std::vector<SnippetWay> ways = {
       {100, {1, 2, 3, 4, 1}, {{"building", "university"}, {"name", "Main"}}},
-      {101, {5, 6}, {{"highway", "footway"}}},                  // not a building
-      {102, {7, 8, 9, 7}, {{"building", "no"}}},                // explicitly not
-      {103, {7, 8, 9999}, {{"building", "yes"}}},               // a node the file lacks
+      {101, {5, 6}, {{"highway", "footway"}}},     // not a building
+      {102, {7, 8, 9, 7}, {{"building", "no"}}},   // explicitly not
+      {103, {7, 8, 9999}, {{"building", "yes"}}},  // a node the file lacks
   };
   auto map = ParseOsmXml(SnippetXml(nodes, ways), "snippet.osm");
   ASSERT_TRUE(map.ok()) << map.status().ToString();
