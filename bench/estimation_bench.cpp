@@ -15,6 +15,7 @@
 #include "autopilot/estimation/icp_matcher.hpp"
 #include "autopilot/estimation/landmark_ekf.hpp"
 #include "autopilot/estimation/lidar_odometry.hpp"
+#include "autopilot/estimation/map_matcher.hpp"
 #include "autopilot/estimation/robot_ekf.hpp"
 #include "bench_geometry.hpp"
 
@@ -175,6 +176,49 @@ void BenchLidarOdometry(int runs, std::mt19937_64* rng) {
   }
 }
 
+// Map matching: a 720-beam, 10 m scan at a corner between two buildings, the prior 3.4 m and
+// 0.03 rad off (the GNSS bias it exists to remove), against the two outlines.
+void BenchMapMatcher(int runs, std::mt19937_64* rng) {
+  const std::vector<std::vector<Eigen::Vector2d>> rings = {
+      {{2, 2}, {20, 2}, {20, 15}, {2, 15}}, {{-15, -12}, {-3, -12}, {-3, 1}, {-15, 1}}};
+  std::vector<autopilot::bench::Segment> walls;
+  for (const auto& r : rings) {
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const Eigen::Vector2d a = r[i], b = r[(i + 1) % r.size()];
+      walls.push_back({a.x(), a.y(), b.x(), b.y()});
+    }
+  }
+  auto made = MapMatcher::Create(rings, MapMatcher::Options{});
+  if (!made.ok()) return;
+  std::normal_distribution<double> noise(0.0, 0.01);
+  const double tx = 0.5, ty = -1.0, tyaw = 0.3;
+  std::vector<Eigen::Vector2d> scan;
+  for (int i = 0; i < 720; ++i) {
+    const double a = -M_PI + i * 2.0 * M_PI / 720;
+    double r = std::numeric_limits<double>::infinity();
+    for (const auto& w : walls)
+      r = std::min(r, autopilot::bench::RayToSegmentM(tx, ty, std::cos(tyaw + a),
+                                                      std::sin(tyaw + a), w));
+    if (r > 10.0) continue;
+    r += noise(*rng);
+    scan.emplace_back(r * std::cos(a), r * std::sin(a));
+  }
+  std::vector<double> us;
+  int invalid = 0;
+  double worst_m = 0.0;
+  for (int i = 0; i < runs; ++i) {
+    const auto t0 = Clock::now();
+    const MapMatch m = made->Match(scan, {tx + 3.0, ty - 1.6, tyaw + 0.03});
+    us.push_back(Us(t0));
+    invalid += m.valid ? 0 : 1;
+    worst_m = std::max(worst_m, std::hypot(m.pose.x_m - tx, m.pose.y_m - ty));
+  }
+  char name[96];
+  std::snprintf(name, sizeof(name), "map match, %zu points, prior 3.4 m off (%d invalid, err %.2f m)",
+                scan.size(), invalid, worst_m);
+  Print(name, us);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -222,6 +266,7 @@ int main(int argc, char** argv) {
   Print("landmark ekf predict", predict_us);
   Print("landmark ekf range/bearing update", update_us);
   BenchLidarOdometry(runs, &rng);
+  BenchMapMatcher(runs, &rng);
   BenchRobotEkf(runs);
   return 0;
 }
