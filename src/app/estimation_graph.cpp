@@ -97,7 +97,7 @@ struct EstimationGraph::Impl {
   void FuseImu(const autopilot::imu_t& m, core::TimeUs t_us);
   void FuseGnss(const autopilot::gnss_fix_t& m, core::TimeUs t_us);
   void FuseOdometry(const autopilot::lidar_odometry_t& m);
-  void MatchToMap(const estimation::LidarScan& scan, core::TimeUs now_us);
+  void MatchToMap(const estimation::LidarScan& revolution, core::TimeUs now_us);
   void PublishPose(core::TimeUs now_us);
 };
 
@@ -323,14 +323,14 @@ void EstimationGraph::Impl::LidarOdometryStep(core::TaskContext& ctx) {
 
 // The scan, deskewed to its last point with the estimate's speed and yaw rate and moved to
 // base_link, against the map's walls around the estimate at that time.
-void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& scan, core::TimeUs now_us) {
-  const estimation::EkfEstimate e = ekf->Estimate(scan.t_us);
+void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& revolution, core::TimeUs now_us) {
+  const estimation::EkfEstimate e = ekf->Estimate(revolution.t_us);
   if (!e.valid || !e.position_initialised || !e.heading_initialised) return;
   last_match_us = now_us;
   std::vector<Eigen::Vector2d> pts;
-  pts.reserve(scan.points.size());
-  for (const estimation::ScanPoint& p : scan.points) {
-    const double dt = core::ToSeconds(p.t_us - scan.t_us);  // <= 0
+  pts.reserve(revolution.points.size());
+  for (const estimation::ScanPoint& p : revolution.points) {
+    const double dt = core::ToSeconds(p.t_us - revolution.t_us);  // <= 0
     const double a = e.yaw_rate_radps * dt;
     const double c = std::cos(a), s = std::sin(a);
     const double x = p.x_m + config.lidar_x_m;
@@ -351,7 +351,7 @@ void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& scan, core::
   out.prior_x_m = e.x_m;
   out.prior_y_m = e.y_m;
   out.quality = m.valid ? "ok" : m.reason;
-  map_match->Publish(scan.t_us, std::move(out), m.valid);
+  map_match->Publish(revolution.t_us, std::move(out), m.valid);
 }
 
 EstimationGraph::EstimationGraph(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
