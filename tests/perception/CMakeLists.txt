@@ -26,3 +26,14 @@ if(TARGET autopilot::perception_enet)
     LABELS unit
     DEPS autopilot::perception_enet_internal)
 endif()
+
+autopilot_add_test(perception_camera_model_test
+  SOURCES camera_model_test.cpp
+  LABELS unit
+  DEPS autopilot::perception)
+
+# The depth camera's pipeline on frames rendered by the simulator's depth camera.
+autopilot_add_test(perception_depth_pipeline_test
+  SOURCES depth_pipeline_test.cpp
+  LABELS unit
+  DEPS autopilot::perception autopilot::sim_world)

@@ -1,5 +1,6 @@
 autopilot_add_module(sim_world
   SOURCES
+    depth_render.cpp
     geometry.cpp
     site.cpp
     world.cpp
