@@ -53,4 +53,4 @@ autopilot_add_command(commands/omni_command.cpp autopilot::omni_tool)
 target_sources(autopilot_app PRIVATE navigation_graph.cpp mission_report.cpp)
 target_link_libraries(autopilot_app PUBLIC autopilot::mapping autopilot::mapping_route
                       autopilot::mapping_route_tool autopilot::planning autopilot::sim_world
-                      PRIVATE autopilot::dep_opencv)
+                      autopilot::perception PRIVATE autopilot::dep_opencv)

@@ -76,6 +76,14 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   so.site_path = c.site_path;
   so.start_place = "Hale Library";
   r.Read("sim.start_place", &so.start_place);
+  r.Read("camera.depth", &c.camera.depth);
+  r.Read("camera.mount_x_m", &c.camera.mount_x_m, -2.0, 2.0);
+  r.Read("camera.mount_z_m", &c.camera.mount_z_m, 0.01, 3.0);
+  r.Read("camera.pitch_deg", &c.camera.pitch_deg, -30.0, 80.0);
+  r.Read("camera.depth_width", &c.camera.depth_width, 16, 640);
+  r.Read("camera.depth_height", &c.camera.depth_height, 12, 480);
+  r.Read("camera.depth_rate_hz", &c.camera.depth_rate_hz, 0.1, 30.0);
+  r.Read("camera.obstacle_memory_s", &c.camera.obstacle_memory_s, 0.1, 60.0);
   r.Read("sim.gnss_rate_hz", &so.gnss_rate_hz, 1.0, 10.0);
   r.Read("sim.gnss_baud", &so.gnss_baud, 4800, 921600);
   r.Read("sim.gnss_horizontal_cep_m", &so.gnss.horizontal_cep_m, 0.01, 100.0);
@@ -170,6 +178,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("navigation.campaign_min_route_m", &nav.campaign_min_route_m, 1.0, 1e4);
   r.Read("navigation.campaign_max_route_m", &nav.campaign_max_route_m, 1.0, 1e4);
   r.Read("navigation.campaign_obstacles", &nav.campaign_obstacles, 0, 20);
+  r.Read("navigation.campaign_obstacle_height_m", &nav.campaign_obstacle_height_m, 0.05, 3.0);
   r.Read("navigation.campaign_mission_timeout_s", &nav.campaign_mission_timeout_s, 1.0, 1e5);
   r.Read("navigation.campaign_gnss_outage_s", &nav.campaign_gnss_outage_s, 0.0, 60.0);
   if (nav.campaign_max_route_m < nav.campaign_min_route_m) {

@@ -78,15 +78,31 @@ struct NavigationConfig {
   int max_reroutes = 5;               // [0, 100]
   bool sim_pedestrians_yield = true;  // sim with a goal: pedestrians give way to the robot
   // `autopilot sim --campaign N`: deliveries between named places this far apart by route.
-  double campaign_min_route_m = 15.0;         // (0, 1e4]
-  double campaign_max_route_m = 90.0;         // [min, 1e4]
-  int campaign_obstacles = 2;                 // boxes placed on each route, [0, 20]
+  double campaign_min_route_m = 15.0;  // (0, 1e4]
+  double campaign_max_route_m = 90.0;  // [min, 1e4]
+  int campaign_obstacles = 2;          // boxes placed on each route, [0, 20]
+  // Their height, m, [0.05, 3]: below the lidar's plane (~0.2 m) only the depth camera sees them.
+  double campaign_obstacle_height_m = 1.0;
   double campaign_mission_timeout_s = 120.0;  // replaces mission_timeout_s in a campaign
   double campaign_gnss_outage_s = 4.0;  // one GNSS outage of this length per mission, 0 = none
 };
 
+// [camera]: the Orbbec Astra's depth camera. On the robot its OpenNI2 driver is not written yet
+// (issue 7), so `depth` is off there; the simulator renders it.
+struct CameraConfig {
+  bool depth = false;              // depth obstacles into the costmap
+  double mount_x_m = 0.2;          // ahead of the rear axle (base_link), m, [-2, 2]
+  double mount_z_m = 0.3;          // above the ground, m, (0, 3]
+  double pitch_deg = 14.0;         // looking down, [-30, 80]
+  int depth_width = 160;           // the depth frame's size (the Astra's 640x480 binned), [16, 640]
+  int depth_height = 120;          // [12, 480]
+  double depth_rate_hz = 10.0;     // (0, 30]
+  double obstacle_memory_s = 3.0;  // camera obstacle points are kept this long, (0, 60]
+};
+
 struct AppConfig {
   std::string path;
+  CameraConfig camera;
   // sim
   sim::SimulationOptions sim;
   std::vector<ScriptSegment> script;

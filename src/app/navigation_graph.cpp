@@ -21,6 +21,7 @@
 #include "autopilot/mapping/route_tool.hpp"
 #include "autopilot/mapping/router.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/perception/depth_obstacles.hpp"
 #include "autopilot/planning/arc_check.hpp"
 #include "autopilot/planning/local_planner.hpp"
 #include "autopilot/planning/mission.hpp"
@@ -30,6 +31,7 @@
 #include "autopilot/sim/site.hpp"
 #include "autopilot/sim_truth_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
+#include "depth_frame.hpp"
 #include "mission_report.hpp"
 #include "task_table.hpp"
 
@@ -311,6 +313,10 @@ struct NavigationGraph::Impl {
   const core::LatestChannel<autopilot::mega_state_t>* mega = nullptr;
   const core::LatestChannel<autopilot::safety_status_t>* safety = nullptr;
   const core::LatestChannel<autopilot::sim_truth_t>* truth = nullptr;
+  const core::LatestChannel<DepthFrame>* depth = nullptr;  // camera.depth
+  std::optional<perception::DepthObstacles> depth_obstacles;
+  std::int64_t depth_seq = -1;
+  std::int64_t depth_frames = 0, depth_points = 0;
   core::LatestChannel<autopilot::drive_command_t>* control = nullptr;
   core::LatestChannel<autopilot::costmap_t>* costmap_out = nullptr;
 
@@ -422,6 +428,33 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
       sensor.yaw_rad = at.yaw_rad;
       (void)costmap->InsertScan(ls, sensor);
     }
+  }
+  // The depth camera's obstacles (a kerb, a low box: below the lidar's plane) as points that
+  // live camera.obstacle_memory_s in the costmap, placed with the odom pose of their frame.
+  if (const auto f = depth ? depth->Latest() : nullptr; f && f->header.seq != depth_seq) {
+    depth_seq = f->header.seq;
+    const perception::DepthObstacleResult r = depth_obstacles->Detect(f->payload.depth_m);
+    mapping::Pose2d at = base;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      core::TimeUs best = std::numeric_limits<core::TimeUs>::max();
+      for (const TimedPose& p : pose_history) {
+        const core::TimeUs d = std::abs(p.t_us - f->payload.time_us);
+        if (d < best) {
+          best = d;
+          at = p.pose;
+        }
+      }
+    }
+    const double c = std::cos(at.yaw_rad), sn = std::sin(at.yaw_rad);
+    std::vector<Eigen::Vector2d> pts;
+    pts.reserve(r.obstacle_points_base.size());
+    for (const Eigen::Vector3f& p : r.obstacle_points_base) {
+      pts.emplace_back(at.x_m + c * p.x() - sn * p.y(), at.y_m + sn * p.x() + c * p.y());
+    }
+    costmap->AddObstaclePoints(pts, f->payload.time_us);
+    ++depth_frames;
+    depth_points += static_cast<std::int64_t>(pts.size());
   }
   if (const auto m = mega->Latest(); m && m->header.valid) {
     for (int i = 0; i < 3; ++i) {
@@ -849,8 +882,9 @@ void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core
   summary.line = line;
   std::fprintf(stderr,
                "navigation: %d plans (%d slid, %d ompl, %d blocked, %d errors), %d re-routes, "
-               "%d backups\n",
-               plans, slid, ompl, blocked, plan_errors, mission->reroutes(), backups);
+               "%d backups; %lld depth frames, %lld camera obstacle points\n",
+               plans, slid, ompl, blocked, plan_errors, mission->reroutes(), backups,
+               static_cast<long long>(depth_frames), static_cast<long long>(depth_points));
   if (launch.goals_from_lcm) {
     // The operator's missions: one line each, and the pilot waits for the next goal.
     std::printf("goal=\"%s\" %s\n", current_goal.c_str(), summary.line.c_str());
@@ -1032,6 +1066,7 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   co.recenter_distance_m = std::min(1.0, co.window_size_m / 4);
   co.max_range_m = std::min(10.0, 0.5 * co.window_size_m * std::sqrt(2.0));
   co.no_return_clear_range_m = std::min(4.0, co.max_range_m);
+  co.obstacle_max_age_s = config.camera.obstacle_memory_s;
   auto cm = mapping::LocalCostmap::Create(co);
   if (!cm.ok()) return bad("costmap", cm.status());
   g->costmap.emplace(std::move(cm).value());
@@ -1082,6 +1117,24 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
     g->clearance.emplace(std::move(world).value(), config.sim.vehicle);
   }
   g->costmap_out = Logged<autopilot::costmap_t>(registry, kCostmap);
+  if (config.camera.depth) {
+    g->depth = registry->FindLatest<DepthFrame>(kDepthImage);
+    perception::PinholeCamera cam;
+    const double k = config.camera.depth_width / 640.0;
+    cam.width = config.camera.depth_width;
+    cam.height = config.camera.depth_height;
+    cam.fx_px = cam.fy_px = 570.0 * k;
+    cam.cx_px = 0.5 * (cam.width - 1);
+    cam.cy_px = 0.5 * (cam.height - 1);
+    cam.x_m = config.camera.mount_x_m;
+    cam.z_m = config.camera.mount_z_m;
+    cam.pitch_rad = config.camera.pitch_deg * M_PI / 180.0;
+    perception::DepthObstacles::Options dopt;
+    dopt.stride = 1;
+    auto d = perception::DepthObstacles::Create(cam, dopt);
+    if (!d.ok()) return bad("depth camera", d.status());
+    g->depth_obstacles.emplace(std::move(d).value());
+  }
   return std::unique_ptr<NavigationGraph>(new NavigationGraph(std::move(g)));
 }
 
@@ -1193,7 +1246,7 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const AppConfig& confi
         box.yaw_rad = std::atan2(dir.y(), dir.x());
         box.length_m = 0.4;
         box.width_m = 0.4;
-        box.height_m = 1.0;
+        box.height_m = nav.campaign_obstacle_height_m;
         m.boxes.push_back(box);
         break;
       }

@@ -1,11 +1,17 @@
 #include "sensor_graph.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <random>
+
 #include "autopilot/drivers/net_source.hpp"
 #include "autopilot/drivers/serial_port.hpp"
+#include "autopilot/sim/depth_render.hpp"
 #include "autopilot/sim/simulation.hpp"
 #include "autopilot/sim_truth_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "byte_io.hpp"
+#include "depth_frame.hpp"
 #include "firmware_mega.h"
 #include "sensor_drivers.hpp"
 #include "task_table.hpp"
@@ -44,6 +50,22 @@ struct SensorGraph::Impl {
   core::LatestChannel<autopilot::drive_command_t>* control = nullptr;
   std::vector<ScriptSegment> script;
   std::int64_t sim_steps = 0;
+  // The simulated Astra (camera.depth): frames every depth_every steps.
+  core::LatestChannel<DepthFrame>* depth = nullptr;
+  CameraConfig camera;
+  sim::DepthCameraModel depth_model;
+  std::int64_t depth_every = 10;
+  std::mt19937_64 depth_rng{1};
+
+  void RenderDepthFrame(core::TimeUs now_us) {
+    const sim::VehicleState& v = simulation->vehicle();
+    const double c = std::cos(v.yaw_rad), s = std::sin(v.yaw_rad);
+    const sim::DepthCameraPose pose{v.x_m + c * camera.mount_x_m, v.y_m + s * camera.mount_x_m,
+                                    camera.mount_z_m, v.yaw_rad, camera.pitch_deg * M_PI / 180.0};
+    sim::DepthImage img = sim::RenderDepth(simulation->world(), pose, depth_model, &depth_rng);
+    DepthFrame f{now_us, img.width, img.height, std::move(img.depth_m)};
+    depth->Publish(now_us, std::move(f));
+  }
 
   void SimStep(core::TaskContext& ctx) {
     while (auto m = lidar_tx->Pop()) simulation->HostToLidar(m->payload.bytes, m->payload.time_us);
@@ -70,6 +92,7 @@ struct SensorGraph::Impl {
       t.num_pedestrians = static_cast<std::int32_t>(simulation->world().pedestrians().size());
       truth->Publish(ctx.now_us, std::move(t));
     }
+    if (depth != nullptr && (sim_steps - 1) % depth_every == 0) RenderDepthFrame(ctx.now_us);
   }
 
   // The keyboard-free test command: each segment held for its duration, then zero.
@@ -132,6 +155,19 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     g->link_io = std::make_unique<ChannelByteIo>(g->link_rx, g->link_tx);
     g->truth = Logged<autopilot::sim_truth_t>(registry, kSimTruth);
     g->script = config.script;
+    if (config.camera.depth) {
+      g->camera = config.camera;
+      g->depth = &registry->AddLatest<DepthFrame>(ChannelSpecOf(kDepthImage));
+      // The Astra's 640x480 intrinsics (f 570 px), binned to the configured size.
+      const double k = config.camera.depth_width / 640.0;
+      g->depth_model.width = config.camera.depth_width;
+      g->depth_model.height = config.camera.depth_height;
+      g->depth_model.fx_px = g->depth_model.fy_px = 570.0 * k;
+      g->depth_model.cx_px = 0.5 * (config.camera.depth_width - 1);
+      g->depth_model.cy_px = 0.5 * (config.camera.depth_height - 1);
+      g->depth_every = std::max<std::int64_t>(1, std::llround(100.0 / config.camera.depth_rate_hz));
+      g->depth_rng.seed(seed * 0x9E3779B97F4A7C15ULL + 11);
+    }
   } else {
     // The robot's devices. A device missing at start is not fatal: its source keeps retrying,
     // and the safety supervisor keeps the robot still while its channel is silent.

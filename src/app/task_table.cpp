@@ -67,6 +67,7 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kCostmap, "autopilot.costmap_t", 10.0, true},
       {kEstopReceived, "autopilot.estop_t", 0.0, true},
       {kOperatorCommandReceived, "autopilot.operator_command_t", 0.0, true},
+      {kDepthImage, "app.DepthFrame", 10.0, false},
       {kLidarRx, "app.ByteChunk", 0.0, false},
       {kLidarTx, "app.ByteChunk", 0.0, false},
       {kGnssRx, "app.ByteChunk", 0.0, false},

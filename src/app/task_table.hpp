@@ -24,6 +24,7 @@ inline constexpr const char* kSimTruth = "SIM_TRUTH";
 inline constexpr const char* kPoseEstimate = "POSE_ESTIMATE";
 inline constexpr const char* kLidarOdometry = "LIDAR_ODOMETRY";
 inline constexpr const char* kMapMatch = "MAP_MATCH";
+inline constexpr const char* kDepthImage = "DEPTH_IMAGE";
 inline constexpr const char* kCostmap = "COSTMAP";
 // The operator's e-stop and commands: the LCM channels the robot listens on, and the channels of
 // what it received (logged under their own names, so the robot never hears its own log echo).

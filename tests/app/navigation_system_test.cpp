@@ -176,6 +176,25 @@ TEST(NavigationSystemTest, UnknownGoalFailsWithAReason) {
   EXPECT_NE(lines.back().find("Nowhere Hall"), std::string::npos) << lines.back();
 }
 
+// The sim config with the site by absolute path, written into `dir` with these replacements.
+std::string WriteSimConfig(const std::filesystem::path& dir,
+                           const std::vector<std::pair<std::string, std::string>>& replace) {
+  std::filesystem::create_directories(dir);
+  std::string config = ReadBytes(kSimConfig);
+  auto all = replace;
+  all.emplace_back(
+      "settings = \"../maps/campus/site.toml\"",
+      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  for (const auto& [from, to] : all) {
+    const auto at = config.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) config.replace(at, from.size(), to);
+  }
+  const std::string path = (dir / "sim.toml").string();
+  std::ofstream(path) << config;
+  return path;
+}
+
 // The operator's goal over LCM: `autopilot sim --goals-from-lcm` idles until an authenticated
 // `goal` arrives (sent by `autopilot command goal PLACE --key-file K`), delivers it, prints the
 // mission's line and waits for the next; the sender refuses a goal without a place or a key.
@@ -189,18 +208,8 @@ TEST(NavigationSystemTest, GoalFromTheOperatorOverLcmIsDelivered) {
     k << "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n";
   }
   fs::permissions(key, fs::perms::owner_read | fs::perms::owner_write);
-  // The sim config with this key and the site by absolute path.
-  std::string config = ReadBytes(kSimConfig);
-  const auto replace = [&](const std::string& from, const std::string& to) {
-    const auto at = config.find(from);
-    ASSERT_NE(at, std::string::npos) << from;
-    config.replace(at, from.size(), to);
-  };
-  replace("settings = \"../maps/campus/site.toml\"",
-          "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
-  replace("operator_key_file = \"\"", "operator_key_file = \"" + key + "\"");
-  const std::string config_path = (dir / "sim.toml").string();
-  std::ofstream(config_path) << config;
+  const std::string config_path =
+      WriteSimConfig(dir, {{"operator_key_file = \"\"", "operator_key_file = \"" + key + "\""}});
 
   const std::string url = "udpm://239.255.76.99:7699?ttl=0";
   testing::Subprocess pilot({kBin, "sim", "--config", config_path, "--speed", "10", "--duration",
@@ -223,6 +232,33 @@ TEST(NavigationSystemTest, GoalFromTheOperatorOverLcmIsDelivered) {
   EXPECT_EQ(f.at("collisions"), 0.0) << lines[0];
   EXPECT_LT(f.at("goal_error_m"), 2.0) << lines[0];
   EXPECT_NE(r.err.find("goal from the operator: Main Building"), std::string::npos);
+}
+
+// Obstacles only the depth camera sees (issue 7): boxes 0.15 m high on six campaign routes, under
+// the lidar's 0.2 m plane. With the simulated Astra's depth obstacles in the costmap every
+// delivery arrives without touching one; without them (the IR rangers alone, 0.3 m ahead) the
+// run is printed for comparison.
+TEST(NavigationSystemTest, LowObstaclesOnlyTheDepthCameraSeesAreAvoided) {
+  const auto low = [&](bool depth) {
+    const std::string config =
+        WriteSimConfig(Temp(depth ? "low_depth" : "low_nodepth"),
+                       {{"depth = false", depth ? "depth = true" : "depth = false"},
+                        {"campaign_obstacles = 2 ",
+                         "campaign_obstacle_height_m = 0.15\ncampaign_obstacles = 2 "}});
+    return RunProgram({kBin, "sim", "--config", config, "--speed", "0", "--seed", "1", "--campaign",
+                       "6", "--lcm-url", ""},
+                      300.0);
+  };
+  const auto without = low(false);
+  std::printf("[ figures  ] without the depth camera: %s\n", Lines(without.out).back().c_str());
+  const auto with = low(true);
+  const auto lines = Lines(with.out);
+  ASSERT_EQ(lines.size(), 7u) << with.out << with.err;
+  for (int i = 0; i < 6; ++i)
+    std::printf("[ figures  ] %s\n", lines[static_cast<std::size_t>(i)].c_str());
+  EXPECT_EQ(lines.back(), "arrived=6/6 collisions=0");
+  EXPECT_EQ(with.exit_code, 0);
+  EXPECT_NE(with.err.find("camera obstacle points"), std::string::npos);
 }
 
 // 20 seeded deliveries between named places, two boxes on each route, walking pedestrians and a
