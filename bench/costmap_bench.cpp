@@ -118,7 +118,7 @@ Stats Print(const char* name, std::vector<double> us) {
   return s;
 }
 
-// The baseline: what OccupancyWindow did, plain OctoMap. No-return endpoints just past 10 m
+// The baseline: plain OctoMap (what session 1's occupancy window did). No-return endpoints just past 10 m
 // so insertPointCloud clears to max range and marks nothing.
 void InsertPlain(octomap::OcTree* tree, const TimedScan& t) {
   octomap::Pointcloud cloud;

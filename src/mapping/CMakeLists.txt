@@ -1,6 +1,5 @@
 autopilot_add_module(mapping
   SOURCES
-    occupancy_window.cpp
     local_costmap.cpp
     costmap_message.cpp
   PUBLIC_DEPS autopilot::core autopilot::msgs Eigen3::Eigen

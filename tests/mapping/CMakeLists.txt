@@ -1,8 +1,3 @@
-autopilot_add_test(mapping_occupancy_window_test
-  SOURCES occupancy_window_test.cpp
-  LABELS unit
-  DEPS autopilot::mapping)
-
 autopilot_add_test(mapping_local_costmap_test
   SOURCES local_costmap_test.cpp
   LABELS unit
