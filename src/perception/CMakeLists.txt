@@ -5,6 +5,7 @@ autopilot_add_module(perception
     depth_obstacles.cpp
     ground_filter.cpp
     road_mask.cpp
+    visual_odometry.cpp
   PUBLIC_DEPS autopilot::core Eigen3::Eigen
   PRIVATE_DEPS autopilot::dep_pcl autopilot::dep_opencv autopilot::dep_torch)
 

@@ -37,3 +37,11 @@ autopilot_add_test(perception_depth_pipeline_test
   SOURCES depth_pipeline_test.cpp
   LABELS unit
   DEPS autopilot::perception autopilot::sim_world)
+
+# RGB-D visual odometry on rendered campus sequences with known motion.
+autopilot_add_test(perception_visual_odometry_test
+  SOURCES visual_odometry_test.cpp
+  LABELS unit
+  DEPS autopilot::perception autopilot::sim_world autopilot::dep_opencv)
+target_compile_definitions(perception_visual_odometry_test PRIVATE
+  AUTOPILOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

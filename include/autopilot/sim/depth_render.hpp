@@ -51,4 +51,18 @@ struct DepthImage {
 DepthImage RenderDepth(const World& world, const DepthCameraPose& pose,
                        const DepthCameraModel& camera, std::mt19937_64* rng = nullptr);
 
+// The registered colour frame (the Astra's RGB camera, same pose and intrinsics): each surface
+// by what it is - road and footway asphalt, grass, walls, cars, kerbs, bins, people, sky - with a
+// fixed texture anchored to the world (so features stay put as the camera moves), lit by
+// `brightness` (1 = noon overcast). RGB, 3 bytes a pixel, row-major. Depth is returned too (the
+// same rays; no noise), so a frame pair costs one cast.
+struct RgbdImage {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> rgb;  // width * height * 3
+  std::vector<float> depth_m;     // as RenderDepth, without noise, no range limits but 30 m
+};
+RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose,
+                     const DepthCameraModel& camera, double brightness = 1.0);
+
 }  // namespace autopilot::sim

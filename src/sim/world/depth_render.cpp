@@ -75,6 +75,59 @@ double HitCylinder(const V3& o, const V3& d, const Circle& c) {
   return best;
 }
 
+// The nearest surface along a ray: distance and what it is (-1 ground, -2 sky, else the index
+// into prisms or circles + prisms.size()).
+struct Hit {
+  double t = std::numeric_limits<double>::infinity();
+  int what = -2;
+};
+
+Hit Cast(const V3& o, const V3& d, const std::vector<Prism>& prisms,
+         const std::vector<Circle>& circles) {
+  Hit h;
+  if (d.z < 0) h = {-o.z / d.z, -1};
+  for (std::size_t i = 0; i < prisms.size(); ++i) {
+    const double t = HitPrism(o, d, prisms[i]);
+    if (t < h.t) h = {t, static_cast<int>(i)};
+  }
+  for (std::size_t i = 0; i < circles.size(); ++i) {
+    const double t = HitCylinder(o, d, circles[i]);
+    if (t < h.t) h = {t, static_cast<int>(prisms.size() + i)};
+  }
+  return h;
+}
+
+// A fixed texture: value noise on a 4 cm lattice plus a 20 cm one, in [0, 1].
+double Hash(std::int64_t x, std::int64_t y) {
+  std::uint64_t h = static_cast<std::uint64_t>(x) * 0x9E3779B97F4A7C15ULL ^
+                    (static_cast<std::uint64_t>(y) + 0x632BE59BD9B4E019ULL) * 0xC2B2AE3D27D4EB4FULL;
+  h ^= h >> 29;
+  h *= 0xBF58476D1CE4E5B9ULL;
+  h ^= h >> 32;
+  return static_cast<double>(h >> 11) * 0x1.0p-53;
+}
+double Noise(double u, double v, double cell) {
+  const double x = u / cell, y = v / cell;
+  const auto ix = static_cast<std::int64_t>(std::floor(x));
+  const auto iy = static_cast<std::int64_t>(std::floor(y));
+  const double fx = x - static_cast<double>(ix), fy = y - static_cast<double>(iy);
+  const double a = Hash(ix, iy), b = Hash(ix + 1, iy), c = Hash(ix, iy + 1), e = Hash(ix + 1, iy + 1);
+  return (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + e * fx) * fy;
+}
+// Blocky (cells of constant value) noise: corners for feature detectors, like stone and gravel.
+double Blocks(double u, double v, double cell) {
+  return Hash(static_cast<std::int64_t>(std::floor(u / cell)),
+              static_cast<std::int64_t>(std::floor(v / cell)));
+}
+double Texture(double u, double v) {
+  return 0.45 * Blocks(u, v, 0.03) + 0.35 * Blocks(u + 0.011, v + 0.007, 0.11) +
+         0.2 * Noise(u, v, 0.5);
+}
+
+struct Rgb {
+  double r, g, b;
+};
+
 }  // namespace
 
 DepthImage RenderDepth(const World& world, const DepthCameraPose& pose, const DepthCameraModel& cam,
@@ -131,6 +184,103 @@ DepthImage RenderDepth(const World& world, const DepthCameraPose& pose, const De
       if (rng != nullptr) t += cam.noise_per_m2 * t * t * n01(*rng);
       img.depth_m[static_cast<std::size_t>(v) * static_cast<std::size_t>(img.width) +
                   static_cast<std::size_t>(u)] = static_cast<float>(t);
+    }
+  }
+  return img;
+}
+
+RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose,
+                     const DepthCameraModel& cam, double brightness) {
+  RgbdImage img;
+  img.width = std::max(0, cam.width);
+  img.height = std::max(0, cam.height);
+  const std::size_t n = static_cast<std::size_t>(img.width) * static_cast<std::size_t>(img.height);
+  img.rgb.assign(3 * n, 0);
+  img.depth_m.assign(n, 0.0f);
+  if (n == 0 || !(cam.fx_px > 0) || !(cam.fy_px > 0)) return img;
+  constexpr double kFarM = 30.0;
+  std::vector<Prism> prisms;
+  std::vector<HitKind> kinds;
+  for (const Solid& s : world.solids()) {
+    Prism p{s.ring, s.height_m, 1e300, 1e300, -1e300, -1e300};
+    for (const Point2& q : s.ring) {
+      p.lo_x = std::min(p.lo_x, q.x_m);
+      p.lo_y = std::min(p.lo_y, q.y_m);
+      p.hi_x = std::max(p.hi_x, q.x_m);
+      p.hi_y = std::max(p.hi_y, q.y_m);
+    }
+    if (p.hi_x < pose.x_m - kFarM || p.lo_x > pose.x_m + kFarM || p.hi_y < pose.y_m - kFarM ||
+        p.lo_y > pose.y_m + kFarM) {
+      continue;
+    }
+    prisms.push_back(std::move(p));
+    kinds.push_back(s.kind);
+  }
+  std::vector<Circle> circles;
+  std::vector<HitKind> circle_kinds;
+  for (const Circle& c : world.bins()) {
+    circles.push_back(c);
+    circle_kinds.push_back(HitKind::kBin);
+  }
+  for (const Circle& c : world.pedestrians()) {
+    circles.push_back(c);
+    circle_kinds.push_back(HitKind::kPedestrian);
+  }
+  const double cy = std::cos(pose.yaw_rad), sy = std::sin(pose.yaw_rad);
+  const double cp = std::cos(pose.pitch_rad), sp = std::sin(pose.pitch_rad);
+  const V3 f{cy * cp, sy * cp, -sp};
+  const V3 r{sy, -cy, 0.0};
+  const V3 w{-cy * sp, -sy * sp, -cp};
+  const V3 o{pose.x_m, pose.y_m, pose.z_m};
+  for (int v = 0; v < img.height; ++v) {
+    for (int u = 0; u < img.width; ++u) {
+      const double a = (u - cam.cx_px) / cam.fx_px;
+      const double b = (v - cam.cy_px) / cam.fy_px;
+      const V3 d{f.x + a * r.x + b * w.x, f.y + a * r.y + b * w.y, f.z + a * r.z + b * w.z};
+      const Hit h = Cast(o, d, prisms, circles);
+      Rgb c{0.55, 0.70, 0.92};  // sky, lighter towards the horizon
+      if (h.what == -2 || h.t > kFarM) {
+        const double up = std::clamp(-b, 0.0, 1.0);
+        c = {0.55 + 0.2 * (1 - up), 0.70 + 0.15 * (1 - up), 0.92};
+      } else {
+        const double x = o.x + h.t * d.x, y = o.y + h.t * d.y, z = o.z + h.t * d.z;
+        if (h.what == -1) {
+          const double t = Texture(x, y);
+          c = world.IsDrivable(x, y) ? Rgb{0.30 + 0.35 * t, 0.30 + 0.35 * t, 0.32 + 0.35 * t}
+                                     : Rgb{0.15 + 0.2 * t, 0.40 + 0.3 * t, 0.12 + 0.15 * t};
+        } else {
+          const bool solid = h.what < static_cast<int>(prisms.size());
+          const HitKind k = solid ? kinds[static_cast<std::size_t>(h.what)]
+                                  : circle_kinds[static_cast<std::size_t>(h.what) - prisms.size()];
+          // Walls carry a texture on their vertical faces (position along the face and height).
+          const double t = Texture(x + y, z);
+          switch (k) {
+            case HitKind::kBuilding:
+              c = {0.55 + 0.3 * t, 0.45 + 0.25 * t, 0.38 + 0.2 * t};
+              break;
+            case HitKind::kParkedCar:
+              c = {0.15 + 0.5 * t, 0.20 + 0.3 * t, 0.55 + 0.3 * t};
+              break;
+            case HitKind::kKerb:
+              c = {0.70 + 0.2 * t, 0.70 + 0.2 * t, 0.68 + 0.2 * t};
+              break;
+            case HitKind::kBin:
+              c = {0.10 + 0.2 * t, 0.35 + 0.3 * t, 0.15 + 0.2 * t};
+              break;
+            default:
+              c = {0.60 + 0.3 * t, 0.30 + 0.2 * t, 0.25 + 0.2 * t};  // people
+              break;
+          }
+        }
+        img.depth_m[static_cast<std::size_t>(v) * static_cast<std::size_t>(img.width) +
+                    static_cast<std::size_t>(u)] = static_cast<float>(h.t);
+      }
+      const std::size_t i =
+          3 * (static_cast<std::size_t>(v) * static_cast<std::size_t>(img.width) +
+               static_cast<std::size_t>(u));
+      img.rgb[i] = static_cast<std::uint8_t>(std::clamp(255.0 * brightness * c.r, 0.0, 255.0));
+      img.rgb[i + 1] = static_cast<std::uint8_t>(std::clamp(255.0 * brightness * c.g, 0.0, 255.0));
+      img.rgb[i + 2] = static_cast<std::uint8_t>(std::clamp(255.0 * brightness * c.b, 0.0, 255.0));
     }
   }
   return img;
