@@ -9,6 +9,20 @@
 
 namespace autopilot::app {
 
+perception::PinholeCamera DepthCameraOf(const CameraConfig& camera) {
+  perception::PinholeCamera c;
+  const double k = camera.depth_width / 640.0;
+  c.width = camera.depth_width;
+  c.height = camera.depth_height;
+  c.fx_px = c.fy_px = 570.0 * k;
+  c.cx_px = 0.5 * (c.width - 1);
+  c.cy_px = 0.5 * (c.height - 1);
+  c.x_m = camera.mount_x_m;
+  c.z_m = camera.mount_z_m;
+  c.pitch_rad = camera.pitch_deg * M_PI / 180.0;
+  return c;
+}
+
 namespace {
 
 // The calibration tools' file: read strictly by its own reader; what the autopilot uses of it
@@ -84,6 +98,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("camera.depth_height", &c.camera.depth_height, 12, 480);
   r.Read("camera.depth_rate_hz", &c.camera.depth_rate_hz, 0.1, 30.0);
   r.Read("camera.obstacle_memory_s", &c.camera.obstacle_memory_s, 0.1, 60.0);
+  r.Read("camera.visual_odometry", &c.camera.visual_odometry);
   r.Read("sim.gnss_rate_hz", &so.gnss_rate_hz, 1.0, 10.0);
   r.Read("sim.gnss_baud", &so.gnss_baud, 4800, 921600);
   r.Read("sim.gnss_horizontal_cep_m", &so.gnss.horizontal_cep_m, 0.01, 100.0);

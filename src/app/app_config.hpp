@@ -9,6 +9,7 @@
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
 #include "autopilot/estimation/robot_ekf.hpp"
+#include "autopilot/perception/camera_model.hpp"
 #include "autopilot/safety/input_check.hpp"
 #include "autopilot/safety/supervisor.hpp"
 #include "autopilot/sim/simulation.hpp"
@@ -98,7 +99,14 @@ struct CameraConfig {
   int depth_height = 120;          // [12, 480]
   double depth_rate_hz = 10.0;     // (0, 30]
   double obstacle_memory_s = 3.0;  // camera obstacle points are kept this long, (0, 60]
+  // RGB-D visual odometry on the registered colour frames (sim: rendered), fused by the EKF.
+  // Needs depth; 320x240 frames give it enough features.
+  bool visual_odometry = false;
 };
+
+// The depth (and registered colour) camera as a pinhole: the Astra's 640x480 intrinsics
+// (f 570 px) binned to depth_width x depth_height, at its mount.
+perception::PinholeCamera DepthCameraOf(const CameraConfig& camera);
 
 struct AppConfig {
   std::string path;

@@ -19,9 +19,11 @@
 #include "autopilot/mapping/building_outlines.hpp"
 #include "autopilot/mapping/osm_map.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/perception/visual_odometry.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/site.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
+#include "depth_frame.hpp"
 #include "task_table.hpp"
 
 namespace autopilot::app {
@@ -91,12 +93,21 @@ struct EstimationGraph::Impl {
   core::LatestChannel<autopilot::map_match_t>* map_match = nullptr;
   core::TimeUs last_match_us = -1;
   std::int64_t map_match_seq = -1;
+  // RGB-D visual odometry (camera.visual_odometry with camera frames).
+  const core::LatestChannel<DepthFrame>* camera = nullptr;
+  std::unique_ptr<perception::RgbdOdometry> vo;
+  core::LatestChannel<autopilot::lidar_odometry_t>* vo_out = nullptr;
+  std::int64_t camera_seq = -1;
+  core::TimeUs vo_previous_us = -1;
+  std::int64_t vo_seq = -1;
+  void VisualOdometryStep(core::TaskContext& ctx);
 
   void EkfStep(core::TaskContext& ctx);
   void LidarOdometryStep(core::TaskContext& ctx);
   void FuseImu(const autopilot::imu_t& m, core::TimeUs t_us);
   void FuseGnss(const autopilot::gnss_fix_t& m, core::TimeUs t_us);
-  void FuseOdometry(const autopilot::lidar_odometry_t& m);
+  void FuseOdometry(const autopilot::lidar_odometry_t& m,
+                    estimation::EkfSource source = estimation::EkfSource::kRelativePose);
   void MatchToMap(const estimation::LidarScan& revolution, core::TimeUs now_us);
   void PublishPose(core::TimeUs now_us);
 };
@@ -136,7 +147,8 @@ void EstimationGraph::Impl::FuseGnss(const autopilot::gnss_fix_t& m, core::TimeU
   ekf->AddGnss(s);
 }
 
-void EstimationGraph::Impl::FuseOdometry(const autopilot::lidar_odometry_t& m) {
+void EstimationGraph::Impl::FuseOdometry(const autopilot::lidar_odometry_t& m,
+                                         estimation::EkfSource source) {
   estimation::RelativePoseSample s;
   s.t0_us = m.from_time_us;
   s.t1_us = m.header.sample_time_us;
@@ -146,7 +158,7 @@ void EstimationGraph::Impl::FuseOdometry(const autopilot::lidar_odometry_t& m) {
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) s.covariance(r, c) = m.covariance[3 * r + c];
   }
-  ekf->AddRelativePose(s, estimation::EkfSource::kRelativePose);
+  ekf->AddRelativePose(s, source);
 }
 
 // Triggered by each IMU sample: the newest GNSS epoch and lidar odometry are fused first (at
@@ -160,6 +172,10 @@ void EstimationGraph::Impl::EkfStep(core::TaskContext& ctx) {
   if (const auto o = odometry->Latest(); o && o->header.seq != odometry_seq) {
     odometry_seq = o->header.seq;
     if (o->header.valid) FuseOdometry(o->payload);
+  }
+  if (const auto v = vo_out ? vo_out->Latest() : nullptr; v && v->header.seq != vo_seq) {
+    vo_seq = v->header.seq;
+    if (v->header.valid) FuseOdometry(v->payload, estimation::EkfSource::kVisualOdometry);
   }
   if (const auto mm = map_match ? map_match->Latest() : nullptr;
       mm && mm->header.seq != map_match_seq) {
@@ -321,9 +337,36 @@ void EstimationGraph::Impl::LidarOdometryStep(core::TaskContext& ctx) {
   }
 }
 
+// Each camera frame with colour: its motion since the previous frame (base_link), published as
+// VISUAL_ODOMETRY (valid = passed the quality gate, else the reason) for the EKF.
+void EstimationGraph::Impl::VisualOdometryStep(core::TaskContext& ctx) {
+  (void)ctx;
+  const auto f = camera->Latest();
+  if (!f || f->header.seq == camera_seq || f->payload.rgb.empty()) return;
+  camera_seq = f->header.seq;
+  const perception::VoResult r = vo->Process(f->payload.rgb, f->payload.depth_m);
+  const core::TimeUs t = f->payload.time_us;
+  autopilot::lidar_odometry_t out{};
+  out.from_time_us = vo_previous_us;
+  out.dx_m = r.dx_m;
+  out.dy_m = r.dy_m;
+  out.dyaw_rad = r.dyaw_rad;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) out.covariance[3 * i + j] = static_cast<float>(r.covariance(i, j));
+  }
+  out.goodness = r.matches > 0 ? static_cast<float>(r.inliers) / static_cast<float>(r.matches) : 0;
+  out.num_points = r.inliers;
+  out.quality = r.valid ? "ok" : r.reason;
+  out.header.sample_time_us = t;
+  const bool valid = r.valid && vo_previous_us >= 0;
+  vo_previous_us = t;
+  vo_out->Publish(t, std::move(out), valid);
+}
+
 // The scan, deskewed to its last point with the estimate's speed and yaw rate and moved to
 // base_link, against the map's walls around the estimate at that time.
-void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& revolution, core::TimeUs now_us) {
+void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& revolution,
+                                       core::TimeUs now_us) {
   const estimation::EkfEstimate e = ekf->Estimate(revolution.t_us);
   if (!e.valid || !e.position_initialised || !e.heading_initialised) return;
   last_match_us = now_us;
@@ -384,6 +427,15 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
   if (!lidar.ok()) return lidar.status();
   g->lidar = std::move(lidar).value();
   g->odometry = Logged<autopilot::lidar_odometry_t>(registry, kLidarOdometry);
+  if (config.camera.visual_odometry && config.camera.depth) {
+    g->camera = registry->FindLatest<DepthFrame>(kDepthImage);
+    if (g->camera != nullptr) {
+      auto vo = perception::RgbdOdometry::Create(DepthCameraOf(config.camera), {});
+      if (!vo.ok()) return vo.status();
+      g->vo = std::move(vo).value();
+      g->vo_out = Logged<autopilot::lidar_odometry_t>(registry, kVisualOdometry);
+    }
+  }
   if (g->config.map_match_interval_s > 0.0) {
     auto map = mapping::LoadOsmFile(site->map_path);
     if (!map.ok()) return map.status();
@@ -404,8 +456,12 @@ core::TaskStep EstimationGraph::StepFor(const std::string& task) {
   Impl* g = impl_.get();
   if (task == kEkfTask) return [g](core::TaskContext& ctx) { g->EkfStep(ctx); };
   if (task == kLidarOdometryTask) return [g](core::TaskContext& ctx) { g->LidarOdometryStep(ctx); };
+  if (task == kVisualOdometryTask)
+    return [g](core::TaskContext& ctx) { g->VisualOdometryStep(ctx); };
   return {};
 }
+
+bool EstimationGraph::has_visual_odometry() const { return impl_->vo != nullptr; }
 
 const core::LatestChannel<autopilot::pose_estimate_t>* EstimationGraph::pose() const {
   return impl_->pose;

@@ -31,6 +31,8 @@ class EstimationGraph {
   // The step of a task of the table this graph runs, or an empty function.
   core::TaskStep StepFor(const std::string& task);
   const core::LatestChannel<autopilot::pose_estimate_t>* pose() const;
+  // camera.visual_odometry with camera frames in this run (the visual_odometry task's row).
+  bool has_visual_odometry() const;
 
  private:
   struct Impl;

@@ -1119,16 +1119,7 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   g->costmap_out = Logged<autopilot::costmap_t>(registry, kCostmap);
   if (config.camera.depth) {
     g->depth = registry->FindLatest<DepthFrame>(kDepthImage);
-    perception::PinholeCamera cam;
-    const double k = config.camera.depth_width / 640.0;
-    cam.width = config.camera.depth_width;
-    cam.height = config.camera.depth_height;
-    cam.fx_px = cam.fy_px = 570.0 * k;
-    cam.cx_px = 0.5 * (cam.width - 1);
-    cam.cy_px = 0.5 * (cam.height - 1);
-    cam.x_m = config.camera.mount_x_m;
-    cam.z_m = config.camera.mount_z_m;
-    cam.pitch_rad = config.camera.pitch_deg * M_PI / 180.0;
+    const perception::PinholeCamera cam = DepthCameraOf(config.camera);
     perception::DepthObstacles::Options dopt;
     dopt.stride = 1;
     auto d = perception::DepthObstacles::Create(cam, dopt);

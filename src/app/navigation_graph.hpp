@@ -33,7 +33,7 @@
 namespace autopilot::app {
 
 struct NavigationLaunch {
-  std::string goal;                          // "lat,lon" or a place name of the site's map
+  std::string goal;  // "lat,lon" or a place name of the site's map
   // Goals from the operator (RequestGoal, an authenticated LCM `goal`): the graph idles until
   // one comes, prints each mission's line on stdout when it ends and waits for the next; a new
   // goal replaces one being driven. The run does not end with a mission.

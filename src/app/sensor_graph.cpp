@@ -62,8 +62,29 @@ struct SensorGraph::Impl {
     const double c = std::cos(v.yaw_rad), s = std::sin(v.yaw_rad);
     const sim::DepthCameraPose pose{v.x_m + c * camera.mount_x_m, v.y_m + s * camera.mount_x_m,
                                     camera.mount_z_m, v.yaw_rad, camera.pitch_deg * M_PI / 180.0};
-    sim::DepthImage img = sim::RenderDepth(simulation->world(), pose, depth_model, &depth_rng);
-    DepthFrame f{now_us, img.width, img.height, std::move(img.depth_m)};
+    DepthFrame f;
+    f.time_us = now_us;
+    if (camera.visual_odometry) {
+      // The registered colour frame too (one cast); the depth gets the Astra's range and noise.
+      sim::RgbdImage img = sim::RenderRgbd(simulation->world(), pose, depth_model);
+      std::normal_distribution<double> n01(0.0, 1.0);
+      for (float& z : img.depth_m) {
+        if (z < depth_model.min_range_m || z > depth_model.max_range_m) {
+          z = 0.0f;
+        } else {
+          z += static_cast<float>(depth_model.noise_per_m2 * z * z * n01(depth_rng));
+        }
+      }
+      f.width = img.width;
+      f.height = img.height;
+      f.depth_m = std::move(img.depth_m);
+      f.rgb = std::move(img.rgb);
+    } else {
+      sim::DepthImage img = sim::RenderDepth(simulation->world(), pose, depth_model, &depth_rng);
+      f.width = img.width;
+      f.height = img.height;
+      f.depth_m = std::move(img.depth_m);
+    }
     depth->Publish(now_us, std::move(f));
   }
 
@@ -158,13 +179,13 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     if (config.camera.depth) {
       g->camera = config.camera;
       g->depth = &registry->AddLatest<DepthFrame>(ChannelSpecOf(kDepthImage));
-      // The Astra's 640x480 intrinsics (f 570 px), binned to the configured size.
-      const double k = config.camera.depth_width / 640.0;
-      g->depth_model.width = config.camera.depth_width;
-      g->depth_model.height = config.camera.depth_height;
-      g->depth_model.fx_px = g->depth_model.fy_px = 570.0 * k;
-      g->depth_model.cx_px = 0.5 * (config.camera.depth_width - 1);
-      g->depth_model.cy_px = 0.5 * (config.camera.depth_height - 1);
+      const perception::PinholeCamera cam = DepthCameraOf(config.camera);
+      g->depth_model.width = cam.width;
+      g->depth_model.height = cam.height;
+      g->depth_model.fx_px = cam.fx_px;
+      g->depth_model.fy_px = cam.fy_px;
+      g->depth_model.cx_px = cam.cx_px;
+      g->depth_model.cy_px = cam.cy_px;
       g->depth_every = std::max<std::int64_t>(1, std::llround(100.0 / config.camera.depth_rate_hz));
       g->depth_rng.seed(seed * 0x9E3779B97F4A7C15ULL + 11);
     }

@@ -23,6 +23,8 @@ const std::vector<TaskRow>& TaskTable() {
       // Estimation: the EKF runs on each IMU sample (100 Hz), lidar odometry on each scan.
       {{kEkfTask, 0, kImu, 2'000, 75, -1}, false, false},
       {{kLidarOdometryTask, 0, kScan, 60'000, 40, -1}, false, false},
+      // RGB-D visual odometry on each camera frame (camera.visual_odometry only).
+      {{kVisualOdometryTask, 0, kDepthImage, 60'000, 38, -1}, false, false, false, true},
       // Navigation (with a mission only): costmap and local plan at 10 Hz, the path follower at
       // 50 Hz publishing CONTROL_COMMAND, the mission (router, state machine) at 10 Hz.
       {{kCostmapTask, PeriodFromRateUs(10.0), "", 30'000, 35, -1}, false, false, true},
@@ -64,6 +66,7 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kPoseEstimate, "autopilot.pose_estimate_t", 100.0, true},
       {kLidarOdometry, "autopilot.lidar_odometry_t", 7.0, true},
       {kMapMatch, "autopilot.map_match_t", 2.0, true},
+      {kVisualOdometry, "autopilot.lidar_odometry_t", 10.0, true},
       {kCostmap, "autopilot.costmap_t", 10.0, true},
       {kEstopReceived, "autopilot.estop_t", 0.0, true},
       {kOperatorCommandReceived, "autopilot.operator_command_t", 0.0, true},

@@ -20,7 +20,8 @@ core::Status RgbdOdometry::Options::Validate() const {
   if (!(min_inlier_ratio >= 0 && min_inlier_ratio <= 1)) return bad("min_inlier_ratio in [0, 1]");
   if (!(ratio_test > 0 && ratio_test <= 1)) return bad("ratio_test must be in (0, 1]");
   if (!(reprojection_px > 0 && reprojection_px <= 20)) return bad("reprojection_px in (0, 20]");
-  if (!(min_depth_m >= 0 && max_depth_m > min_depth_m)) return bad("need 0 <= min_depth < max_depth");
+  if (!(min_depth_m >= 0 && max_depth_m > min_depth_m))
+    return bad("need 0 <= min_depth < max_depth");
   if (!(stddev_xy_m > 0 && stddev_yaw_rad > 0 && reference_inliers > 0))
     return bad("the covariance floors must be positive");
   return core::Status::Ok();
@@ -50,9 +51,12 @@ core::StatusOr<std::unique_ptr<RgbdOdometry>> RgbdOdometry::Create(const Pinhole
   auto impl = std::make_unique<Impl>();
   impl->camera = camera;
   impl->options = options;
-  impl->orb = cv::ORB::create(options.max_features);
-  impl->k = (cv::Mat_<double>(3, 3) << camera.fx_px, 0, camera.cx_px, 0, camera.fy_px,
-             camera.cy_px, 0, 0, 1);
+  // A low FAST threshold: grass and asphalt are low-contrast, and the ratio test and RANSAC sort
+  // the weak corners out.
+  impl->orb = cv::ORB::create(options.max_features, 1.2f, 8, 31, 0, 2, cv::ORB::HARRIS_SCORE, 31,
+                              options.fast_threshold);
+  impl->k = (cv::Mat_<double>(3, 3) << camera.fx_px, 0, camera.cx_px, 0, camera.fy_px, camera.cy_px,
+             0, 0, 1);
   // Optical axes in base_link: x right, y down, z forward (camera_model.cpp).
   const Eigen::Vector3d f = camera.Ray(camera.cx_px, camera.cy_px);
   const Eigen::Vector3d r = camera.Ray(camera.cx_px + 1.0, camera.cy_px) - f;
@@ -142,11 +146,22 @@ VoResult RgbdOdometry::Process(const std::vector<std::uint8_t>& rgb,
                   o.min_inliers);
     return keep(why);
   }
+  // RANSAC over SQPnP's globally optimal minimal fits (iterative PnP can fall into the mirror
+  // solution of a mostly planar scene, the ground), then Levenberg-Marquardt on the inliers.
   cv::Mat rvec, tvec;
   std::vector<int> inliers;
-  const bool ok = cv::solvePnPRansac(object, image, m.k, cv::noArray(), rvec, tvec, false, 200,
-                                     static_cast<float>(o.reprojection_px), 0.999, inliers,
-                                     cv::SOLVEPNP_ITERATIVE);
+  bool ok =
+      cv::solvePnPRansac(object, image, m.k, cv::noArray(), rvec, tvec, false, 200,
+                         static_cast<float>(o.reprojection_px), 0.999, inliers, cv::SOLVEPNP_SQPNP);
+  if (ok && inliers.size() >= 6) {
+    std::vector<cv::Point3f> in_obj;
+    std::vector<cv::Point2f> in_img;
+    for (int i : inliers) {
+      in_obj.push_back(object[static_cast<std::size_t>(i)]);
+      in_img.push_back(image[static_cast<std::size_t>(i)]);
+    }
+    cv::solvePnPRefineLM(in_obj, in_img, m.k, cv::noArray(), rvec, tvec);
+  }
   out.inliers = static_cast<int>(inliers.size());
   if (!ok || out.inliers < o.min_inliers ||
       out.inliers < o.min_inlier_ratio * static_cast<double>(out.matches)) {
@@ -168,6 +183,14 @@ VoResult RgbdOdometry::Process(const std::vector<std::uint8_t>& rgb,
   out.dx_m = base(0, 3);
   out.dy_m = base(1, 3);
   out.dyaw_rad = std::atan2(base(1, 0), base(0, 0));
+  // A step the robot cannot make between two frames is a wrong solution, not motion.
+  if (std::hypot(out.dx_m, out.dy_m) > o.max_step_m || std::abs(out.dyaw_rad) > o.max_step_rad ||
+      std::abs(base(2, 3)) > o.max_step_m) {
+    std::snprintf(why, sizeof(why), "implausible step (%.2f m, %.2f rad) from %d inliers",
+                  std::hypot(out.dx_m, out.dy_m), out.dyaw_rad, out.inliers);
+    out.dx_m = out.dy_m = out.dyaw_rad = 0.0;
+    return keep(why);
+  }
   const double scale = std::sqrt(static_cast<double>(o.reference_inliers) / out.inliers);
   out.covariance.setZero();
   out.covariance(0, 0) = out.covariance(1, 1) = std::pow(o.stddev_xy_m * scale, 2);

@@ -7,15 +7,19 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/pose_estimate_t.hpp"
+#include "autopilot/sim_truth_t.hpp"
 #include "subprocess.hpp"
 #include "trajectory_metrics.hpp"
 
@@ -253,6 +257,65 @@ TEST(EstimationSimTest, GnssTenSecondsLateIsFusedAtItsMeasurementTime) {
   ASSERT_NE(g, nullptr);
   EXPECT_GT(g->delay_s, 9.0);
   EXPECT_GT(g->accepted, 500);
+}
+
+TEST(EstimationSimTest, VisualOdometryOnRenderedFramesIsFusedAndMatchesTheTruth) {
+  // The simulated Astra's colour and depth at 320x240 and 10 Hz, RGB-D visual odometry on them,
+  // fused by the EKF as relative motion. Thresholds: at least 80 % of the frames pass the
+  // quality gate, their increments are within 1 cm (median) and 3 cm (p95) of the truth's, the
+  // EKF takes them (in use, under 2 % gated), and the estimate stays below the raw GNSS error.
+  const SimRun run = SimCircle("ekf_vo", {{"depth = false",
+                                           "depth = true\nvisual_odometry = "
+                                           "true\ndepth_width = 320\n"
+                                           "depth_height = 240"}});
+  std::map<std::int64_t, autopilot::sim_truth_t> truth;
+  std::vector<double> err_m;
+  int frames = 0, valid = 0;
+  lcm::LogFile f(Temp("ekf_vo.lcm"), "r");
+  std::vector<autopilot::lidar_odometry_t> vo;
+  while (const lcm::LogEvent* e = f.readNextEvent()) {
+    if (e->channel == "SIM_TRUTH") {
+      autopilot::sim_truth_t t;
+      t.decode(e->data, 0, e->datalen);
+      truth[e->timestamp] = t;
+    } else if (e->channel == "VISUAL_ODOMETRY") {
+      autopilot::lidar_odometry_t m;
+      m.decode(e->data, 0, e->datalen);
+      vo.push_back(m);
+    }
+  }
+  for (const auto& m : vo) {
+    ++frames;
+    if (!m.header.valid) continue;
+    ++valid;
+    const auto a = truth.find(m.from_time_us), b = truth.find(m.header.sample_time_us);
+    if (a == truth.end() || b == truth.end()) continue;
+    const double c = std::cos(a->second.yaw_rad), sn = std::sin(a->second.yaw_rad);
+    const double dx = b->second.x_m - a->second.x_m, dy = b->second.y_m - a->second.y_m;
+    err_m.push_back(std::hypot(m.dx_m - (c * dx + sn * dy), m.dy_m - (-sn * dx + c * dy)));
+  }
+  ASSERT_GT(err_m.size(), 100u);
+  std::sort(err_m.begin(), err_m.end());
+  const double median = err_m[err_m.size() / 2];
+  const double p95 = err_m[err_m.size() * 95 / 100];
+  const auto w = Window(kFromS, kRunS);
+  const TrajectoryMetrics m = CompareTrajectories(run.log.estimate, run.log.truth, w);
+  const ErrorStats gnss = CompareFixes(run.log.fixes, run.log.truth, w);
+  Print("visual odometry on", m, gnss);
+  std::printf(
+      "[ figures  ] visual odometry: %d of %d frames valid, increment error median %.4f m, "
+      "p95 %.4f m\n",
+      valid, frames, median, p95);
+  EXPECT_GT(valid, frames * 8 / 10);
+  EXPECT_LT(median, 0.01);
+  EXPECT_LT(p95, 0.03);
+  ASSERT_FALSE(run.poses.empty());
+  const auto* s = Source(run.poses.back(), "visual_odometry");
+  ASSERT_NE(s, nullptr);
+  EXPECT_TRUE(s->in_use);
+  EXPECT_GT(s->accepted, valid * 9 / 10);
+  EXPECT_LT(s->gated, valid / 50 + 1);
+  EXPECT_LT(m.ate_m.rmse, gnss.rmse);
 }
 
 }  // namespace

@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <opencv2/imgcodecs.hpp>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 
 #include "autopilot/sim/depth_render.hpp"
@@ -70,12 +70,6 @@ TEST(VisualOdometryTest, FollowsAKnownArcOnTheRenderedCampus) {
   // 8 cm and 1.1 degrees a frame (0.8 m/s, 0.2 rad/s at 10 Hz).
   Pose p{-19.5, -35.0, 0.0};
   const sim::RgbdImage first = Frame(c, p);
-  if (std::getenv("VO_DUMP") != nullptr) {
-    cv::Mat m(c.height, c.width, CV_8UC3, const_cast<std::uint8_t*>(first.rgb.data()));
-    cv::Mat bgr;
-    cv::cvtColor(m, bgr, cv::COLOR_RGB2BGR);
-    cv::imwrite(std::getenv("VO_DUMP"), bgr);
-  }
   EXPECT_EQ((*vo)->Process(first.rgb, first.depth_m).reason, "first frame");
   double worst_xy = 0.0, worst_yaw = 0.0;
   int valid = 0;

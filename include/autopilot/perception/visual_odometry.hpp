@@ -7,8 +7,9 @@
 //
 // Quality gate, failing soft with the reason: too dark (mean intensity), blurred (variance of
 // the Laplacian), featureless (too few ORB features), too few matches with depth, too few RANSAC
-// inliers or too small an inlier ratio. A failed frame still becomes the reference of the next.
-// Covariance: a per-axis floor scaled by sqrt(reference_inliers / inliers).
+// inliers or too small an inlier ratio, or a step the robot cannot make between two frames. A
+// failed frame still becomes the reference of the next. Covariance: a per-axis floor scaled by
+// sqrt(reference_inliers / inliers).
 //
 // Units and frames: metres, radians; the increment is base_link at the current frame in
 // base_link at the previous one (x forward, y left, yaw counter-clockwise). Images: RGB, 3 bytes
@@ -31,25 +32,28 @@ struct VoResult {
   std::string reason;  // why not, when !valid
   double dx_m = 0.0, dy_m = 0.0, dyaw_rad = 0.0;
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // dx, dy, dyaw
-  int features = 0;  // ORB features of the current frame
-  int matches = 0;   // ratio-test matches with depth in the previous frame
+  int features = 0;                                          // ORB features of the current frame
+  int matches = 0;  // ratio-test matches with depth in the previous frame
   int inliers = 0;
 };
 
 class RgbdOdometry {
  public:
   struct Options {
-    int max_features = 800;           // ORB, [50, 10000]
-    int min_features = 60;            // fewer: featureless, [10, max_features]
-    int min_inliers = 25;             // [6, 10000]
-    double min_inlier_ratio = 0.3;    // of the matches, [0, 1]
-    double ratio_test = 0.8;          // Lowe's, (0, 1]
-    double reprojection_px = 2.0;     // RANSAC inlier threshold, (0, 20]
-    double min_depth_m = 0.3;         // depth used for 3D points, [0, max_depth_m)
+    int max_features = 1000;        // ORB, [50, 10000]
+    int fast_threshold = 8;         // ORB's FAST corner threshold, [1, 100]
+    int min_features = 60;          // fewer: featureless, [10, max_features]
+    int min_inliers = 25;           // [6, 10000]
+    double min_inlier_ratio = 0.3;  // of the matches, [0, 1]
+    double ratio_test = 0.8;        // Lowe's, (0, 1]
+    double reprojection_px = 2.0;   // RANSAC inlier threshold, (0, 20]
+    double min_depth_m = 0.3;       // depth used for 3D points, [0, max_depth_m)
     double max_depth_m = 8.0;
     double min_mean_intensity = 25.0;  // darker: too dark, [0, 255]
     double min_laplacian_var = 15.0;   // below: blurred, [0, 1e6]
-    double stddev_xy_m = 0.01;        // at reference_inliers inliers
+    double max_step_m = 0.5;           // larger frame-to-frame motion is rejected, (0, 10]
+    double max_step_rad = 0.5;         // (0, pi]
+    double stddev_xy_m = 0.01;         // at reference_inliers inliers
     double stddev_yaw_rad = 0.003;
     int reference_inliers = 200;
     core::Status Validate() const;

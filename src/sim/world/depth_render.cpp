@@ -111,7 +111,8 @@ double Noise(double u, double v, double cell) {
   const auto ix = static_cast<std::int64_t>(std::floor(x));
   const auto iy = static_cast<std::int64_t>(std::floor(y));
   const double fx = x - static_cast<double>(ix), fy = y - static_cast<double>(iy);
-  const double a = Hash(ix, iy), b = Hash(ix + 1, iy), c = Hash(ix, iy + 1), e = Hash(ix + 1, iy + 1);
+  const double a = Hash(ix, iy), b = Hash(ix + 1, iy), c = Hash(ix, iy + 1),
+               e = Hash(ix + 1, iy + 1);
   return (a * (1 - fx) + b * fx) * (1 - fy) + (c * (1 - fx) + e * fx) * fy;
 }
 // Blocky (cells of constant value) noise: corners for feature detectors, like stone and gravel.
@@ -119,9 +120,25 @@ double Blocks(double u, double v, double cell) {
   return Hash(static_cast<std::int64_t>(std::floor(u / cell)),
               static_cast<std::int64_t>(std::floor(v / cell)));
 }
+// A solid texture for vertical faces: blocks of a 3D lattice, so a wall of any orientation cuts
+// a non-repeating pattern (a 2D texture on (x + y, z) is stripes on walls along x = -y).
+double Blocks3(double x, double y, double z, double cell) {
+  const auto i = [&](double c) { return static_cast<std::int64_t>(std::floor(c / cell)); };
+  return Hash(i(x) * 73856093 ^ i(z) * 19349663, i(y));
+}
+double WallTexture(double x, double y, double z) {
+  const double c = std::cos(0.7), s = std::sin(0.7);
+  return 0.5 * Blocks3(x, y, z, 0.041) + 0.3 * Blocks3(c * x - s * y, s * x + c * y, z, 0.157) +
+         0.2 * Noise(x + y, z, 0.6);
+}
+// Two block lattices at other angles and incommensurate sizes, so no shift of the pattern along
+// any direction repeats it (one axis-aligned lattice has the same corners every cell).
 double Texture(double u, double v) {
-  return 0.45 * Blocks(u, v, 0.03) + 0.35 * Blocks(u + 0.011, v + 0.007, 0.11) +
-         0.2 * Noise(u, v, 0.5);
+  const auto turned = [&](double a, double cell) {
+    const double c = std::cos(a), s = std::sin(a);
+    return Blocks(c * u - s * v, s * u + c * v, cell);
+  };
+  return 0.45 * turned(0.41, 0.029) + 0.35 * turned(1.13, 0.113) + 0.2 * Noise(u, v, 0.5);
 }
 
 struct Rgb {
@@ -189,8 +206,8 @@ DepthImage RenderDepth(const World& world, const DepthCameraPose& pose, const De
   return img;
 }
 
-RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose,
-                     const DepthCameraModel& cam, double brightness) {
+RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const DepthCameraModel& cam,
+                     double brightness) {
   RgbdImage img;
   img.width = std::max(0, cam.width);
   img.height = std::max(0, cam.height);
@@ -247,13 +264,13 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose,
         if (h.what == -1) {
           const double t = Texture(x, y);
           c = world.IsDrivable(x, y) ? Rgb{0.30 + 0.35 * t, 0.30 + 0.35 * t, 0.32 + 0.35 * t}
-                                     : Rgb{0.15 + 0.2 * t, 0.40 + 0.3 * t, 0.12 + 0.15 * t};
+                                     : Rgb{0.10 + 0.3 * t, 0.30 + 0.45 * t, 0.08 + 0.22 * t};
         } else {
           const bool solid = h.what < static_cast<int>(prisms.size());
           const HitKind k = solid ? kinds[static_cast<std::size_t>(h.what)]
                                   : circle_kinds[static_cast<std::size_t>(h.what) - prisms.size()];
           // Walls carry a texture on their vertical faces (position along the face and height).
-          const double t = Texture(x + y, z);
+          const double t = WallTexture(x, y, z);
           switch (k) {
             case HitKind::kBuilding:
               c = {0.55 + 0.3 * t, 0.45 + 0.25 * t, 0.38 + 0.2 * t};
@@ -275,9 +292,8 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose,
         img.depth_m[static_cast<std::size_t>(v) * static_cast<std::size_t>(img.width) +
                     static_cast<std::size_t>(u)] = static_cast<float>(h.t);
       }
-      const std::size_t i =
-          3 * (static_cast<std::size_t>(v) * static_cast<std::size_t>(img.width) +
-               static_cast<std::size_t>(u));
+      const std::size_t i = 3 * (static_cast<std::size_t>(v) * static_cast<std::size_t>(img.width) +
+                                 static_cast<std::size_t>(u));
       img.rgb[i] = static_cast<std::uint8_t>(std::clamp(255.0 * brightness * c.r, 0.0, 255.0));
       img.rgb[i + 1] = static_cast<std::uint8_t>(std::clamp(255.0 * brightness * c.g, 0.0, 255.0));
       img.rgb[i + 2] = static_cast<std::uint8_t>(std::clamp(255.0 * brightness * c.b, 0.0, 255.0));
