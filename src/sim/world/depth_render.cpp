@@ -145,19 +145,17 @@ struct Rgb {
   double r, g, b;
 };
 
-}  // namespace
-
-DepthImage RenderDepth(const World& world, const DepthCameraPose& pose, const DepthCameraModel& cam,
-                       std::mt19937_64* rng) {
-  DepthImage img;
-  img.width = std::max(0, cam.width);
-  img.height = std::max(0, cam.height);
-  img.depth_m.assign(static_cast<std::size_t>(img.width) * static_cast<std::size_t>(img.height),
-                     0.0f);
-  if (img.depth_m.empty() || !(cam.fx_px > 0) || !(cam.fy_px > 0)) return img;
-  const double reach = cam.max_range_m * 1.5;  // a ray's horizontal reach at the image corners
-  // The solids and circles within reach of the camera.
+// What a camera at `pose` can see within `reach`: the solids as prisms and the bins and
+// pedestrians as cylinders, each with what it is.
+struct Scene {
   std::vector<Prism> prisms;
+  std::vector<HitKind> prism_kinds;
+  std::vector<Circle> circles;
+  std::vector<HitKind> circle_kinds;
+};
+
+Scene Gather(const World& world, const DepthCameraPose& pose, double reach) {
+  Scene sc;
   for (const Solid& s : world.solids()) {
     Prism p{s.ring, s.height_m, 1e300, 1e300, -1e300, -1e300};
     for (const Point2& q : s.ring) {
@@ -170,33 +168,59 @@ DepthImage RenderDepth(const World& world, const DepthCameraPose& pose, const De
         p.lo_y > pose.y_m + reach) {
       continue;
     }
-    prisms.push_back(std::move(p));
+    sc.prisms.push_back(std::move(p));
+    sc.prism_kinds.push_back(s.kind);
   }
-  std::vector<Circle> circles;
-  for (const auto* set : {&world.bins(), &world.pedestrians()}) {
-    for (const Circle& c : *set) {
-      if (std::hypot(c.centre.x_m - pose.x_m, c.centre.y_m - pose.y_m) < reach + c.radius_m)
-        circles.push_back(c);
+  const auto add = [&](const std::vector<Circle>& set, HitKind kind) {
+    for (const Circle& c : set) {
+      if (std::hypot(c.centre.x_m - pose.x_m, c.centre.y_m - pose.y_m) >= reach + c.radius_m)
+        continue;
+      sc.circles.push_back(c);
+      sc.circle_kinds.push_back(kind);
     }
+  };
+  add(world.bins(), HitKind::kBin);
+  add(world.pedestrians(), HitKind::kPedestrian);
+  return sc;
+}
+
+// The pixel rays of a camera in the map frame, scaled to unit optical z (a hit's ray parameter
+// is its depth): forward f (yaw, pitched down), right r, down w.
+struct CameraRays {
+  V3 o, f, r, w;
+  const DepthCameraModel* cam;
+  CameraRays(const DepthCameraPose& pose, const DepthCameraModel& camera) : cam(&camera) {
+    const double cy = std::cos(pose.yaw_rad), sy = std::sin(pose.yaw_rad);
+    const double cp = std::cos(pose.pitch_rad), sp = std::sin(pose.pitch_rad);
+    o = {pose.x_m, pose.y_m, pose.z_m};
+    f = {cy * cp, sy * cp, -sp};
+    r = {sy, -cy, 0.0};
+    w = {-cy * sp, -sy * sp, -cp};
   }
-  // Optical axes in the map frame: forward f (yaw, pitched down), right r, down w.
-  const double cy = std::cos(pose.yaw_rad), sy = std::sin(pose.yaw_rad);
-  const double cp = std::cos(pose.pitch_rad), sp = std::sin(pose.pitch_rad);
-  const V3 f{cy * cp, sy * cp, -sp};
-  const V3 r{sy, -cy, 0.0};
-  const V3 w{-cy * sp, -sy * sp, -cp};
-  const V3 o{pose.x_m, pose.y_m, pose.z_m};
+  V3 At(int u, int v) const {
+    const double a = (u - cam->cx_px) / cam->fx_px;
+    const double b = (v - cam->cy_px) / cam->fy_px;
+    return {f.x + a * r.x + b * w.x, f.y + a * r.y + b * w.y, f.z + a * r.z + b * w.z};
+  }
+};
+
+}  // namespace
+
+DepthImage RenderDepth(const World& world, const DepthCameraPose& pose, const DepthCameraModel& cam,
+                       std::mt19937_64* rng) {
+  DepthImage img;
+  img.width = std::max(0, cam.width);
+  img.height = std::max(0, cam.height);
+  img.depth_m.assign(static_cast<std::size_t>(img.width) * static_cast<std::size_t>(img.height),
+                     0.0f);
+  if (img.depth_m.empty() || !(cam.fx_px > 0) || !(cam.fy_px > 0)) return img;
+  // A ray's horizontal reach at the image corners.
+  const Scene sc = Gather(world, pose, cam.max_range_m * 1.5);
+  const CameraRays rays(pose, cam);
   std::normal_distribution<double> n01(0.0, 1.0);
   for (int v = 0; v < img.height; ++v) {
     for (int u = 0; u < img.width; ++u) {
-      const double a = (u - cam.cx_px) / cam.fx_px;
-      const double b = (v - cam.cy_px) / cam.fy_px;
-      // Ray with unit optical z: depth (optical z) equals the ray parameter t.
-      const V3 d{f.x + a * r.x + b * w.x, f.y + a * r.y + b * w.y, f.z + a * r.z + b * w.z};
-      double t = std::numeric_limits<double>::infinity();
-      if (d.z < 0) t = -o.z / d.z;  // the ground
-      for (const Prism& p : prisms) t = std::min(t, HitPrism(o, d, p));
-      for (const Circle& c : circles) t = std::min(t, HitCylinder(o, d, c));
+      double t = Cast(rays.o, rays.At(u, v), sc.prisms, sc.circles).t;
       if (!(t >= cam.min_range_m && t <= cam.max_range_m)) continue;
       if (rng != nullptr) t += cam.noise_per_m2 * t * t * n01(*rng);
       img.depth_m[static_cast<std::size_t>(v) * static_cast<std::size_t>(img.width) +
@@ -216,45 +240,14 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const Dept
   img.depth_m.assign(n, 0.0f);
   if (n == 0 || !(cam.fx_px > 0) || !(cam.fy_px > 0)) return img;
   constexpr double kFarM = 30.0;
-  std::vector<Prism> prisms;
-  std::vector<HitKind> kinds;
-  for (const Solid& s : world.solids()) {
-    Prism p{s.ring, s.height_m, 1e300, 1e300, -1e300, -1e300};
-    for (const Point2& q : s.ring) {
-      p.lo_x = std::min(p.lo_x, q.x_m);
-      p.lo_y = std::min(p.lo_y, q.y_m);
-      p.hi_x = std::max(p.hi_x, q.x_m);
-      p.hi_y = std::max(p.hi_y, q.y_m);
-    }
-    if (p.hi_x < pose.x_m - kFarM || p.lo_x > pose.x_m + kFarM || p.hi_y < pose.y_m - kFarM ||
-        p.lo_y > pose.y_m + kFarM) {
-      continue;
-    }
-    prisms.push_back(std::move(p));
-    kinds.push_back(s.kind);
-  }
-  std::vector<Circle> circles;
-  std::vector<HitKind> circle_kinds;
-  for (const Circle& c : world.bins()) {
-    circles.push_back(c);
-    circle_kinds.push_back(HitKind::kBin);
-  }
-  for (const Circle& c : world.pedestrians()) {
-    circles.push_back(c);
-    circle_kinds.push_back(HitKind::kPedestrian);
-  }
-  const double cy = std::cos(pose.yaw_rad), sy = std::sin(pose.yaw_rad);
-  const double cp = std::cos(pose.pitch_rad), sp = std::sin(pose.pitch_rad);
-  const V3 f{cy * cp, sy * cp, -sp};
-  const V3 r{sy, -cy, 0.0};
-  const V3 w{-cy * sp, -sy * sp, -cp};
-  const V3 o{pose.x_m, pose.y_m, pose.z_m};
+  const Scene sc = Gather(world, pose, kFarM);
+  const CameraRays rays(pose, cam);
   for (int v = 0; v < img.height; ++v) {
     for (int u = 0; u < img.width; ++u) {
-      const double a = (u - cam.cx_px) / cam.fx_px;
+      const V3 d = rays.At(u, v);
+      const V3& o = rays.o;
       const double b = (v - cam.cy_px) / cam.fy_px;
-      const V3 d{f.x + a * r.x + b * w.x, f.y + a * r.y + b * w.y, f.z + a * r.z + b * w.z};
-      const Hit h = Cast(o, d, prisms, circles);
+      const Hit h = Cast(o, d, sc.prisms, sc.circles);
       Rgb c{0.55, 0.70, 0.92};  // sky, lighter towards the horizon
       if (h.what == -2 || h.t > kFarM) {
         const double up = std::clamp(-b, 0.0, 1.0);
@@ -266,10 +259,11 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const Dept
           c = world.IsDrivable(x, y) ? Rgb{0.30 + 0.35 * t, 0.30 + 0.35 * t, 0.32 + 0.35 * t}
                                      : Rgb{0.10 + 0.3 * t, 0.30 + 0.45 * t, 0.08 + 0.22 * t};
         } else {
-          const bool solid = h.what < static_cast<int>(prisms.size());
-          const HitKind k = solid ? kinds[static_cast<std::size_t>(h.what)]
-                                  : circle_kinds[static_cast<std::size_t>(h.what) - prisms.size()];
-          // Walls carry a texture on their vertical faces (position along the face and height).
+          const bool solid = h.what < static_cast<int>(sc.prisms.size());
+          const HitKind k =
+              solid ? sc.prism_kinds[static_cast<std::size_t>(h.what)]
+                    : sc.circle_kinds[static_cast<std::size_t>(h.what) - sc.prisms.size()];
+          // A solid texture: any face of any orientation cuts a non-repeating pattern.
           const double t = WallTexture(x, y, z);
           switch (k) {
             case HitKind::kBuilding:
