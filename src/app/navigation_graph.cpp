@@ -912,9 +912,9 @@ void NavigationGraph::Impl::StartMission(const std::string& goal, core::TimeUs n
   start_us = now_us;
   refused_since_us = -1;
   summary = MissionSummary{};
-  trace = MissionTrace{};
   first_route.clear();
-  std::lock_guard<std::mutex> lock(mu);
+  std::lock_guard<std::mutex> lock(mu);  // the planner and controller tasks share the rest
+  trace = MissionTrace{};
   awaiting_goal = false;
   done = false;
   mission_started = false;
