@@ -99,6 +99,8 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("camera.depth_rate_hz", &c.camera.depth_rate_hz, 0.1, 30.0);
   r.Read("camera.obstacle_memory_s", &c.camera.obstacle_memory_s, 0.1, 60.0);
   r.Read("camera.visual_odometry", &c.camera.visual_odometry);
+  r.Read("camera.sim_brightness_min", &c.camera.sim_brightness_min, 0.05, 1.2);
+  r.Read("camera.sim_pixel_noise", &c.camera.sim_pixel_noise, 0.0, 50.0);
   r.Read("sim.gnss_rate_hz", &so.gnss_rate_hz, 1.0, 10.0);
   r.Read("sim.gnss_baud", &so.gnss_baud, 4800, 921600);
   r.Read("sim.gnss_horizontal_cep_m", &so.gnss.horizontal_cep_m, 0.01, 100.0);

@@ -102,6 +102,10 @@ struct CameraConfig {
   // RGB-D visual odometry on the registered colour frames (sim: rendered), fused by the EKF.
   // Needs depth; 320x240 frames give it enough features.
   bool visual_odometry = false;
+  // Sim: the scene's brightness is drawn per run from [sim_brightness_min, 1.2] by the seed
+  // (overcast dusk to bright noon), and each pixel gets Gaussian noise of sim_pixel_noise DN.
+  double sim_brightness_min = 0.6;  // (0, 1.2]
+  double sim_pixel_noise = 2.0;     // [0, 50]
 };
 
 // The depth (and registered colour) camera as a pinhole: the Astra's 640x480 intrinsics

@@ -56,6 +56,7 @@ struct SensorGraph::Impl {
   sim::DepthCameraModel depth_model;
   std::int64_t depth_every = 10;
   std::mt19937_64 depth_rng{1};
+  double brightness = 1.0;  // this run's light, drawn from the seed
 
   void RenderDepthFrame(core::TimeUs now_us) {
     const sim::VehicleState& v = simulation->vehicle();
@@ -66,7 +67,8 @@ struct SensorGraph::Impl {
     f.time_us = now_us;
     if (camera.visual_odometry) {
       // The registered colour frame too (one cast); the depth gets the Astra's range and noise.
-      sim::RgbdImage img = sim::RenderRgbd(simulation->world(), pose, depth_model);
+      sim::RgbdImage img = sim::RenderRgbd(simulation->world(), pose, depth_model, brightness,
+                                           &depth_rng, camera.sim_pixel_noise);
       std::normal_distribution<double> n01(0.0, 1.0);
       for (float& z : img.depth_m) {
         if (z < depth_model.min_range_m || z > depth_model.max_range_m) {
@@ -188,6 +190,8 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
       g->depth_model.cy_px = cam.cy_px;
       g->depth_every = std::max<std::int64_t>(1, std::llround(100.0 / config.camera.depth_rate_hz));
       g->depth_rng.seed(seed * 0x9E3779B97F4A7C15ULL + 11);
+      std::uniform_real_distribution<double> light(config.camera.sim_brightness_min, 1.2);
+      g->brightness = light(g->depth_rng);
     }
   } else {
     // The robot's devices. A device missing at start is not fatal: its source keeps retrying,

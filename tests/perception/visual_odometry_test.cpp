@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "autopilot/sim/depth_render.hpp"
 #include "autopilot/sim/site.hpp"
@@ -47,7 +48,8 @@ perception::PinholeCamera Astra320() {
 
 // `pitch_rad` NaN: the mount's.
 sim::RgbdImage Frame(const perception::PinholeCamera& c, const Pose& base, double brightness = 1.0,
-                     double pitch_rad = std::nan("")) {
+                     double pitch_rad = std::nan(""), std::mt19937_64* rng = nullptr,
+                     double pixel_noise = 0.0) {
   sim::DepthCameraModel m;
   m.width = c.width;
   m.height = c.height;
@@ -59,7 +61,7 @@ sim::RgbdImage Frame(const perception::PinholeCamera& c, const Pose& base, doubl
   return sim::RenderRgbd(Campus(),
                          {base.x + cy * c.x_m, base.y + sy * c.x_m, c.z_m, base.yaw,
                           std::isnan(pitch_rad) ? c.pitch_rad : pitch_rad},
-                         m, brightness);
+                         m, brightness, rng, pixel_noise);
 }
 
 TEST(VisualOdometryTest, FollowsAKnownArcOnTheRenderedCampus) {
@@ -94,6 +96,27 @@ TEST(VisualOdometryTest, FollowsAKnownArcOnTheRenderedCampus) {
               worst_yaw);
   EXPECT_LT(worst_xy, 0.02);
   EXPECT_LT(worst_yaw, 0.01);
+}
+
+// Dusk light (0.45) and 3 DN of sensor noise: fewer, noisier corners, the same motion.
+TEST(VisualOdometryTest, TracksInDimNoisyLight) {
+  const auto c = Astra320();
+  auto vo = perception::RgbdOdometry::Create(c, {});
+  ASSERT_TRUE(vo.ok());
+  std::mt19937_64 rng(5);
+  Pose p{-19.5, -35.0, 0.0};
+  const sim::RgbdImage first = Frame(c, p, 0.45, std::nan(""), &rng, 3.0);
+  (*vo)->Process(first.rgb, first.depth_m);
+  double worst = 0.0;
+  for (int k = 0; k < 10; ++k) {
+    p.x += 0.08;
+    const sim::RgbdImage img = Frame(c, p, 0.45, std::nan(""), &rng, 3.0);
+    const perception::VoResult r = (*vo)->Process(img.rgb, img.depth_m);
+    ASSERT_TRUE(r.valid) << "frame " << k << ": " << r.reason;
+    worst = std::max({worst, std::abs(r.dx_m - 0.08), std::abs(r.dy_m)});
+  }
+  std::printf("[ vo       ] dim and noisy: worst increment error %.4f m\n", worst);
+  EXPECT_LT(worst, 0.02);
 }
 
 TEST(VisualOdometryTest, DarkBlurredAndFeaturelessFramesFailSoftAndSaySo) {

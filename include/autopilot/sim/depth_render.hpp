@@ -62,7 +62,9 @@ struct RgbdImage {
   std::vector<std::uint8_t> rgb;  // width * height * 3
   std::vector<float> depth_m;     // as RenderDepth, without noise, no range limits but 30 m
 };
+// `rng` non-null adds sensor noise to the colour: Gaussian, `pixel_noise` digital numbers.
 RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose,
-                     const DepthCameraModel& camera, double brightness = 1.0);
+                     const DepthCameraModel& camera, double brightness = 1.0,
+                     std::mt19937_64* rng = nullptr, double pixel_noise = 0.0);
 
 }  // namespace autopilot::sim

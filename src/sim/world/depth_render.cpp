@@ -231,7 +231,13 @@ DepthImage RenderDepth(const World& world, const DepthCameraPose& pose, const De
 }
 
 RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const DepthCameraModel& cam,
-                     double brightness) {
+                     double brightness, std::mt19937_64* rng, double pixel_noise) {
+  std::normal_distribution<double> noise(0.0, pixel_noise > 0.0 ? pixel_noise : 1.0);
+  const auto dn = [&](double v) {
+    double x = 255.0 * brightness * v;
+    if (rng != nullptr && pixel_noise > 0.0) x += noise(*rng);
+    return static_cast<std::uint8_t>(std::clamp(x, 0.0, 255.0));
+  };
   RgbdImage img;
   img.width = std::max(0, cam.width);
   img.height = std::max(0, cam.height);
@@ -288,9 +294,9 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const Dept
       }
       const std::size_t i = 3 * (static_cast<std::size_t>(v) * static_cast<std::size_t>(img.width) +
                                  static_cast<std::size_t>(u));
-      img.rgb[i] = static_cast<std::uint8_t>(std::clamp(255.0 * brightness * c.r, 0.0, 255.0));
-      img.rgb[i + 1] = static_cast<std::uint8_t>(std::clamp(255.0 * brightness * c.g, 0.0, 255.0));
-      img.rgb[i + 2] = static_cast<std::uint8_t>(std::clamp(255.0 * brightness * c.b, 0.0, 255.0));
+      img.rgb[i] = dn(c.r);
+      img.rgb[i + 1] = dn(c.g);
+      img.rgb[i + 2] = dn(c.b);
     }
   }
   return img;
