@@ -381,6 +381,20 @@ struct NavigationGraph::Impl {
     return e->payload;
   }
 
+  // The odom pose nearest t_us among the controller's last second of them; `fallback` if none.
+  mapping::Pose2d OdomPoseAt(core::TimeUs t_us, const mapping::Pose2d& fallback) {
+    std::lock_guard<std::mutex> lock(mu);
+    mapping::Pose2d at = fallback;
+    core::TimeUs best = std::numeric_limits<core::TimeUs>::max();
+    for (const TimedPose& p : pose_history) {
+      const core::TimeUs d = std::abs(p.t_us - t_us);
+      if (d < best) {
+        best = d;
+        at = p.pose;
+      }
+    }
+    return at;
+  }
   void CostmapStep(core::TaskContext& ctx);
   void PlannerStep(core::TaskContext& ctx);
   void ControllerStep(core::TaskContext& ctx);
@@ -403,19 +417,7 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   if (const auto s = scan->Latest(); s && s->header.seq != scan_seq) {
     scan_seq = s->header.seq;
     if (s->header.valid) {
-      // The pose nearest the scan's time (the controller keeps 1 s of them).
-      mapping::Pose2d at = base;
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        core::TimeUs best = std::numeric_limits<core::TimeUs>::max();
-        for (const TimedPose& p : pose_history) {
-          const core::TimeUs d = std::abs(p.t_us - s->header.sample_time_us);
-          if (d < best) {
-            best = d;
-            at = p.pose;
-          }
-        }
-      }
+      const mapping::Pose2d at = OdomPoseAt(s->header.sample_time_us, base);
       mapping::LidarScan ls;
       ls.angles_rad = s->payload.angle_rad;
       ls.ranges_m = s->payload.range_m;
@@ -434,18 +436,7 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   if (const auto f = depth ? depth->Latest() : nullptr; f && f->header.seq != depth_seq) {
     depth_seq = f->header.seq;
     const perception::DepthObstacleResult r = depth_obstacles->Detect(f->payload.depth_m);
-    mapping::Pose2d at = base;
-    {
-      std::lock_guard<std::mutex> lock(mu);
-      core::TimeUs best = std::numeric_limits<core::TimeUs>::max();
-      for (const TimedPose& p : pose_history) {
-        const core::TimeUs d = std::abs(p.t_us - f->payload.time_us);
-        if (d < best) {
-          best = d;
-          at = p.pose;
-        }
-      }
-    }
+    const mapping::Pose2d at = OdomPoseAt(f->payload.time_us, base);
     const double c = std::cos(at.yaw_rad), sn = std::sin(at.yaw_rad);
     std::vector<Eigen::Vector2d> pts;
     pts.reserve(r.obstacle_points_base.size());

@@ -64,7 +64,14 @@ double ArcFreeDistance(const mapping::Costmap2d& costmap, const PathPose& pose, 
     return 0.0;
   }
   step_m = std::clamp(step_m, 0.005, 0.5);
-  const std::vector<Local> pts = TestPoints(footprint);
+  // The controller calls this at 50 Hz with one footprint: its test points are built once.
+  thread_local ChassisFootprint cached_for{-1.0, -1.0, -1.0};
+  thread_local std::vector<Local> pts;
+  if (footprint.rear_m != cached_for.rear_m || footprint.front_m != cached_for.front_m ||
+      footprint.half_width_m != cached_for.half_width_m) {
+    pts = TestPoints(footprint);
+    cached_for = footprint;
+  }
   const double dir = forward ? 1.0 : -1.0;
   double prev = 0.0;
   int at_start = -1;
