@@ -39,6 +39,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/omni/CMakeLists.txt)
   add_subdirectory(src/omni)
 endif()
 add_subdirectory(src/app)
+add_subdirectory(tools/render_frames)
 # The Mega firmware (avr-gcc) and its host-built core; guarded while it is being written.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLists.txt)
   add_subdirectory(firmware)

@@ -101,6 +101,11 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("camera.visual_odometry", &c.camera.visual_odometry);
   r.Read("camera.sim_brightness_min", &c.camera.sim_brightness_min, 0.05, 1.2);
   r.Read("camera.sim_pixel_noise", &c.camera.sim_pixel_noise, 0.0, 50.0);
+  r.Read("camera.road_edges", &c.camera.road_edges);
+  r.Read("camera.road_edges_interval_s", &c.camera.road_edges_interval_s, 0.05, 60.0);
+  c.camera.segmentation_model = "../models/enet_road.pt";
+  r.Read("camera.segmentation_model", &c.camera.segmentation_model);
+  c.camera.segmentation_model = resolve(c.camera.segmentation_model);
   r.Read("sim.gnss_rate_hz", &so.gnss_rate_hz, 1.0, 10.0);
   r.Read("sim.gnss_baud", &so.gnss_baud, 4800, 921600);
   r.Read("sim.gnss_horizontal_cep_m", &so.gnss.horizontal_cep_m, 0.01, 100.0);

@@ -106,6 +106,15 @@ struct CameraConfig {
   // (overcast dusk to bright noon), and each pixel gets Gaussian noise of sim_pixel_noise DN.
   double sim_brightness_min = 0.6;  // (0, 1.2]
   double sim_pixel_noise = 2.0;     // [0, 50]
+  // Road segmentation (ENet, on the colour frames at their size, a multiple of 8): the road's
+  // edges on the ground, matched to the map's drivable-surface outline, localise the robot
+  // across the way it drives (ROAD_MATCH, fused by the EKF as a map match).
+  bool road_edges = false;
+  double road_edges_interval_s = 0.5;  // at most one segmentation this often, [0.05, 60]
+  std::string segmentation_model;      // ENet weights; relative paths to the config's folder
+
+  bool frames() const { return depth || visual_odometry || road_edges; }  // the camera runs
+  bool colour() const { return visual_odometry || road_edges; }           // with RGB frames
 };
 
 // The depth (and registered colour) camera as a pinhole: the Astra's 640x480 intrinsics

@@ -8,6 +8,7 @@
 #include <optional>
 #include <vector>
 
+#include "autopilot/core/pi_mutex.hpp"
 #include "autopilot/estimation/lidar_odometry.hpp"
 #include "autopilot/estimation/map_matcher.hpp"
 #include "autopilot/estimation/odom_frame.hpp"
@@ -17,8 +18,11 @@
 #include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/map_match_t.hpp"
 #include "autopilot/mapping/building_outlines.hpp"
+#include "autopilot/mapping/drivable_edges.hpp"
 #include "autopilot/mapping/osm_map.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/perception/road_edges.hpp"
+#include "autopilot/perception/road_segmenter.hpp"
 #include "autopilot/perception/visual_odometry.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/site.hpp"
@@ -57,6 +61,25 @@ class GnssClock {
   std::int64_t unsynced_ = 0;
 };
 
+autopilot::map_match_t MatchMessage(const estimation::MapMatch& m,
+                                    const estimation::EkfEstimate& prior) {
+  autopilot::map_match_t out{};
+  out.x_m = m.pose.x_m;
+  out.y_m = m.pose.y_m;
+  out.yaw_rad = m.pose.yaw_rad;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) out.covariance[3 * r + c] = static_cast<float>(m.covariance(r, c));
+  }
+  out.score = static_cast<float>(m.score);
+  out.num_points = m.points;
+  out.inliers = m.inliers;
+  out.offset_m = static_cast<float>(m.offset_m);
+  out.prior_x_m = prior.x_m;
+  out.prior_y_m = prior.y_m;
+  out.quality = m.valid ? "ok" : m.reason;
+  return out;
+}
+
 template <class T>
 core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
   return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
@@ -66,6 +89,9 @@ core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
 
 struct EstimationGraph::Impl {
   EstimationConfig config;
+  // The filter is the EKF task's; the map matchers (other tasks) take this lock to ask it for
+  // the pose at their sample's time.
+  core::PiMutex ekf_mutex;
   std::unique_ptr<estimation::RobotEkf> ekf;
   estimation::OdomFrame odom;
   GeographicLib::LocalCartesian enu;
@@ -101,6 +127,22 @@ struct EstimationGraph::Impl {
   core::TimeUs vo_previous_us = -1;
   std::int64_t vo_seq = -1;
   void VisualOdometryStep(core::TaskContext& ctx);
+  // Road edges (camera.road_edges): ENet on the colour frames, the road's edges on the ground
+  // against the map's drivable-surface outline.
+  std::unique_ptr<perception::RoadSegmenter> segmenter;
+  std::optional<estimation::MapMatcher> road_matcher;
+  perception::PinholeCamera camera_model;
+  const core::LatestChannel<DepthFrame>* road_camera = nullptr;
+  core::LatestChannel<autopilot::map_match_t>* road_match = nullptr;
+  std::int64_t road_camera_seq = -1;
+  core::TimeUs last_road_us = -1;
+  std::int64_t road_match_seq = -1;
+  double road_edges_interval_s = 0.5;
+  void RoadEdgesStep(core::TaskContext& ctx);
+  // A map match's EKF prior at time t (the pose there), under the lock; nullopt when the filter
+  // has no position and heading yet.
+  std::optional<estimation::EkfEstimate> PriorAt(core::TimeUs t_us);
+  void FuseMapMatch(const core::LatestChannel<autopilot::map_match_t>* channel, std::int64_t* seq);
 
   void EkfStep(core::TaskContext& ctx);
   void LidarOdometryStep(core::TaskContext& ctx);
@@ -165,6 +207,7 @@ void EstimationGraph::Impl::FuseOdometry(const autopilot::lidar_odometry_t& m,
 // their own sample times: the filter re-propagates when they are older than the IMU), then the
 // IMU, then the estimate at the IMU's time is published.
 void EstimationGraph::Impl::EkfStep(core::TaskContext& ctx) {
+  std::lock_guard<core::PiMutex> lock(ekf_mutex);
   if (const auto g = gnss->Latest(); g && g->header.seq != gnss_seq) {
     gnss_seq = g->header.seq;
     FuseGnss(g->payload, gnss_clock.SampleTime(g->header.sample_time_us, g->payload.utc_time_us));
@@ -177,21 +220,8 @@ void EstimationGraph::Impl::EkfStep(core::TaskContext& ctx) {
     vo_seq = v->header.seq;
     if (v->header.valid) FuseOdometry(v->payload, estimation::EkfSource::kVisualOdometry);
   }
-  if (const auto mm = map_match ? map_match->Latest() : nullptr;
-      mm && mm->header.seq != map_match_seq) {
-    map_match_seq = mm->header.seq;
-    if (mm->header.valid) {
-      estimation::MapPoseSample s;
-      s.t_us = mm->header.sample_time_us;
-      s.x_m = mm->payload.x_m;
-      s.y_m = mm->payload.y_m;
-      s.yaw_rad = mm->payload.yaw_rad;
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) s.covariance(r, c) = mm->payload.covariance[3 * r + c];
-      }
-      ekf->AddMapPose(s);
-    }
-  }
+  FuseMapMatch(map_match, &map_match_seq);
+  FuseMapMatch(road_match, &road_match_seq);
   // The motor without duty for a while: the car stands (a zero-velocity update at 10 Hz keeps the
   // speed, and with it the position, from drifting at rest when nothing else measures it).
   if (const auto s = mega ? mega->Latest() : nullptr; s && s->header.seq != mega_seq) {
@@ -213,6 +243,31 @@ void EstimationGraph::Impl::EkfStep(core::TaskContext& ctx) {
   }
   ekf->AdvanceTo(ctx.now_us);  // silence of every source is measured against the task's clock
   PublishPose(ctx.now_us);
+}
+
+// Wall and road-edge matches are both map-relative poses: one source, one jump rule.
+void EstimationGraph::Impl::FuseMapMatch(const core::LatestChannel<autopilot::map_match_t>* channel,
+                                         std::int64_t* seq) {
+  const auto mm = channel ? channel->Latest() : nullptr;
+  if (!mm || mm->header.seq == *seq) return;
+  *seq = mm->header.seq;
+  if (!mm->header.valid) return;
+  estimation::MapPoseSample s;
+  s.t_us = mm->header.sample_time_us;
+  s.x_m = mm->payload.x_m;
+  s.y_m = mm->payload.y_m;
+  s.yaw_rad = mm->payload.yaw_rad;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) s.covariance(r, c) = mm->payload.covariance[3 * r + c];
+  }
+  ekf->AddMapPose(s);
+}
+
+std::optional<estimation::EkfEstimate> EstimationGraph::Impl::PriorAt(core::TimeUs t_us) {
+  std::lock_guard<core::PiMutex> lock(ekf_mutex);
+  const estimation::EkfEstimate e = ekf->Estimate(t_us);
+  if (!e.valid || !e.position_initialised || !e.heading_initialised) return std::nullopt;
+  return e;
 }
 
 void EstimationGraph::Impl::PublishPose(core::TimeUs now_us) {
@@ -367,8 +422,9 @@ void EstimationGraph::Impl::VisualOdometryStep(core::TaskContext& ctx) {
 // base_link, against the map's walls around the estimate at that time.
 void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& revolution,
                                        core::TimeUs now_us) {
-  const estimation::EkfEstimate e = ekf->Estimate(revolution.t_us);
-  if (!e.valid || !e.position_initialised || !e.heading_initialised) return;
+  const std::optional<estimation::EkfEstimate> prior = PriorAt(revolution.t_us);
+  if (!prior) return;
+  const estimation::EkfEstimate& e = *prior;
   last_match_us = now_us;
   std::vector<Eigen::Vector2d> pts;
   pts.reserve(revolution.points.size());
@@ -380,21 +436,36 @@ void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& revolution,
     pts.emplace_back(c * x - s * p.y_m + e.speed_mps * dt, s * x + c * p.y_m);
   }
   const estimation::MapMatch m = matcher->Match(pts, {e.x_m, e.y_m, e.yaw_rad});
-  autopilot::map_match_t out{};
-  out.x_m = m.pose.x_m;
-  out.y_m = m.pose.y_m;
-  out.yaw_rad = m.pose.yaw_rad;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) out.covariance[3 * r + c] = static_cast<float>(m.covariance(r, c));
+  map_match->Publish(revolution.t_us, MatchMessage(m, e), m.valid);
+}
+
+// Each colour frame, at most every road_edges_interval_s: the road mask (ENet), its edges on
+// the ground (on the ground by the frame's depth), matched around the estimate at the frame's
+// time to the map's drivable-surface outline; published as ROAD_MATCH (valid = a match, else
+// the reason) for the EKF.
+void EstimationGraph::Impl::RoadEdgesStep(core::TaskContext& ctx) {
+  (void)ctx;
+  const auto f = road_camera->Latest();
+  if (!f || f->header.seq == road_camera_seq || f->payload.rgb.empty()) return;
+  road_camera_seq = f->header.seq;
+  const core::TimeUs t = f->payload.time_us;
+  if (last_road_us >= 0 && t - last_road_us < core::FromSeconds(road_edges_interval_s)) return;
+  const std::optional<estimation::EkfEstimate> prior = PriorAt(t);
+  if (!prior) return;
+  last_road_us = t;
+  const DepthFrame& frame = f->payload;
+  auto seg = segmenter->Segment({frame.width, frame.height, frame.rgb, t});
+  estimation::MapMatch m;
+  if (!seg.ok()) {
+    m.reason = "segmentation: " + seg.status().message();
+  } else if (frame.width != camera_model.width || frame.height != camera_model.height) {
+    m.reason = "the frame is not the configured camera's size";
+  } else {
+    const perception::RoadEdgePoints edges =
+        perception::FindRoadEdges(camera_model, seg->mask, frame.depth_m, {0.6, 8.0, 0.06});
+    m = road_matcher->Match(edges.points, {prior->x_m, prior->y_m, prior->yaw_rad}, &edges.outward);
   }
-  out.score = static_cast<float>(m.score);
-  out.num_points = m.points;
-  out.inliers = m.inliers;
-  out.offset_m = static_cast<float>(m.offset_m);
-  out.prior_x_m = e.x_m;
-  out.prior_y_m = e.y_m;
-  out.quality = m.valid ? "ok" : m.reason;
-  map_match->Publish(revolution.t_us, std::move(out), m.valid);
+  road_match->Publish(t, MatchMessage(m, *prior), m.valid);
 }
 
 EstimationGraph::EstimationGraph(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -427,7 +498,7 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
   if (!lidar.ok()) return lidar.status();
   g->lidar = std::move(lidar).value();
   g->odometry = Logged<autopilot::lidar_odometry_t>(registry, kLidarOdometry);
-  if (config.camera.visual_odometry && config.camera.depth) {
+  if (config.camera.visual_odometry) {
     g->camera = registry->FindLatest<DepthFrame>(kDepthImage);
     if (g->camera != nullptr) {
       auto vo = perception::RgbdOdometry::Create(DepthCameraOf(config.camera), {});
@@ -448,6 +519,37 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
       g->map_match = Logged<autopilot::map_match_t>(registry, kMapMatch);
     }
   }
+  if (config.camera.road_edges) {
+    g->road_camera = registry->FindLatest<DepthFrame>(kDepthImage);
+  }
+  if (g->road_camera != nullptr) {
+    perception::RoadSegmenter::Options so;
+    so.model_path = config.camera.segmentation_model;
+    so.input_width_px = config.camera.depth_width;
+    so.input_height_px = config.camera.depth_height;
+    so.intra_op_threads = 2;
+    auto segmenter = perception::RoadSegmenter::Create(so);
+    if (!segmenter.ok()) {
+      return core::InvalidArgumentError(config.path +
+                                        ": [camera] road_edges: " + segmenter.status().message());
+    }
+    g->segmenter = std::make_unique<perception::RoadSegmenter>(std::move(segmenter).value());
+    auto map = mapping::LoadOsmFile(site->map_path);
+    if (!map.ok()) return map.status();
+    const mapping::DrivableEdges edges = mapping::ExtractDrivableEdges(
+        *map, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m}, site->way_width_m);
+    if (edges.rings.empty()) {
+      return core::InvalidArgumentError(config.path + ": [camera] road_edges: the site map " +
+                                        site->map_path + " has no drivable surface to match");
+    }
+    auto matcher = estimation::MapMatcher::Create(
+        edges.rings, estimation::MapMatcher::RoadEdgeOptions(), edges.depth);
+    if (!matcher.ok()) return matcher.status();
+    g->road_matcher.emplace(std::move(matcher).value());
+    g->camera_model = DepthCameraOf(config.camera);
+    g->road_edges_interval_s = config.camera.road_edges_interval_s;
+    g->road_match = Logged<autopilot::map_match_t>(registry, kRoadMatch);
+  }
   g->pose = Logged<autopilot::pose_estimate_t>(registry, kPoseEstimate);
   return std::unique_ptr<EstimationGraph>(new EstimationGraph(std::move(g)));
 }
@@ -458,10 +560,15 @@ core::TaskStep EstimationGraph::StepFor(const std::string& task) {
   if (task == kLidarOdometryTask) return [g](core::TaskContext& ctx) { g->LidarOdometryStep(ctx); };
   if (task == kVisualOdometryTask)
     return [g](core::TaskContext& ctx) { g->VisualOdometryStep(ctx); };
+  if (task == kRoadEdgesTask) return [g](core::TaskContext& ctx) { g->RoadEdgesStep(ctx); };
   return {};
 }
 
-bool EstimationGraph::has_visual_odometry() const { return impl_->vo != nullptr; }
+bool EstimationGraph::has_camera_task(const std::string& task) const {
+  if (task == kVisualOdometryTask) return impl_->vo != nullptr;
+  if (task == kRoadEdgesTask) return impl_->road_matcher.has_value();
+  return false;
+}
 
 const core::LatestChannel<autopilot::pose_estimate_t>* EstimationGraph::pose() const {
   return impl_->pose;

@@ -65,7 +65,7 @@ struct SensorGraph::Impl {
                                     camera.mount_z_m, v.yaw_rad, camera.pitch_deg * M_PI / 180.0};
     DepthFrame f;
     f.time_us = now_us;
-    if (camera.visual_odometry) {
+    if (camera.colour()) {
       // The registered colour frame too (one cast); the depth gets the Astra's range and noise.
       sim::RgbdImage img = sim::RenderRgbd(simulation->world(), pose, depth_model, brightness,
                                            &depth_rng, camera.sim_pixel_noise);
@@ -178,7 +178,7 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     g->link_io = std::make_unique<ChannelByteIo>(g->link_rx, g->link_tx);
     g->truth = Logged<autopilot::sim_truth_t>(registry, kSimTruth);
     g->script = config.script;
-    if (config.camera.depth) {
+    if (config.camera.frames()) {
       g->camera = config.camera;
       g->depth = &registry->AddLatest<DepthFrame>(ChannelSpecOf(kDepthImage));
       const perception::PinholeCamera cam = DepthCameraOf(config.camera);

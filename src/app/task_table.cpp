@@ -25,6 +25,8 @@ const std::vector<TaskRow>& TaskTable() {
       {{kLidarOdometryTask, 0, kScan, 60'000, 40, -1}, false, false},
       // RGB-D visual odometry on each camera frame (camera.visual_odometry only).
       {{kVisualOdometryTask, 0, kDepthImage, 60'000, 38, -1}, false, false, false, true},
+      // ENet on the colour frames, the road's edges matched to the map (camera.road_edges only).
+      {{kRoadEdgesTask, 0, kDepthImage, 80'000, 37, -1}, false, false, false, true},
       // Navigation (with a mission only): costmap and local plan at 10 Hz, the path follower at
       // 50 Hz publishing CONTROL_COMMAND, the mission (router, state machine) at 10 Hz.
       {{kCostmapTask, PeriodFromRateUs(10.0), "", 30'000, 35, -1}, false, false, true},
@@ -67,6 +69,7 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kLidarOdometry, "autopilot.lidar_odometry_t", 7.0, true},
       {kMapMatch, "autopilot.map_match_t", 2.0, true},
       {kVisualOdometry, "autopilot.lidar_odometry_t", 10.0, true},
+      {kRoadMatch, "autopilot.map_match_t", 2.0, true},
       {kCostmap, "autopilot.costmap_t", 10.0, true},
       {kEstopReceived, "autopilot.estop_t", 0.0, true},
       {kOperatorCommandReceived, "autopilot.operator_command_t", 0.0, true},

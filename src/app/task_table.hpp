@@ -26,6 +26,7 @@ inline constexpr const char* kLidarOdometry = "LIDAR_ODOMETRY";
 inline constexpr const char* kMapMatch = "MAP_MATCH";
 inline constexpr const char* kDepthImage = "DEPTH_IMAGE";
 inline constexpr const char* kVisualOdometry = "VISUAL_ODOMETRY";
+inline constexpr const char* kRoadMatch = "ROAD_MATCH";
 inline constexpr const char* kCostmap = "COSTMAP";
 // The operator's e-stop and commands: the LCM channels the robot listens on, and the channels of
 // what it received (logged under their own names, so the robot never hears its own log echo).
@@ -52,6 +53,7 @@ inline constexpr const char* kSimScriptTask = "sim_script";
 inline constexpr const char* kTelemetryTask = "telemetry";
 inline constexpr const char* kLidarOdometryTask = "lidar_odometry";
 inline constexpr const char* kVisualOdometryTask = "visual_odometry";
+inline constexpr const char* kRoadEdgesTask = "road_edges";
 inline constexpr const char* kEkfTask = "ekf";
 inline constexpr const char* kReplayTask = "replay_source";
 inline constexpr const char* kCostmapTask = "costmap";
@@ -66,7 +68,7 @@ struct TaskRow {
   bool sim_only = false;
   bool device = false;
   bool navigation = false;  // runs only with a mission (--goal, --campaign)
-  bool camera = false;      // runs only with camera.visual_odometry and its frames
+  bool camera = false;      // runs only with its camera option (visual_odometry, road_edges)
 };
 const std::vector<TaskRow>& TaskTable();
 std::vector<core::TaskSpec> TaskSpecs();  // all rows, for the config's [tasks.*]

@@ -4,6 +4,7 @@ autopilot_add_module(perception
     camera_model.cpp
     depth_obstacles.cpp
     ground_filter.cpp
+    road_edges.cpp
     road_mask.cpp
     visual_odometry.cpp
   PUBLIC_DEPS autopilot::core Eigen3::Eigen

@@ -50,10 +50,14 @@ std::string Temp(const std::string& name) { return ::testing::TempDir() + "/" + 
 // Runs `autopilot sim` as fast as possible for `duration` seconds, logging to `path`; true on exit
 // 0.
 bool SimToLog(const std::string& duration, const std::string& path, const std::string& seed = "1",
-              const std::string& speed = "0") {
-  return RunProgram({kBin, "sim", "--duration", duration, "--speed", speed, "--seed", seed, "--log",
-                     path, "--lcm-url", ""})
-             .exit_code == 0;
+              const std::string& speed = "0", const std::string& config = "") {
+  std::vector<std::string> args = {kBin,     "sim", "--duration", duration, "--speed",   speed,
+                                   "--seed", seed,  "--log",      path,     "--lcm-url", ""};
+  if (!config.empty()) {
+    args.push_back("--config");
+    args.push_back(config);
+  }
+  return RunProgram(args).exit_code == 0;
 }
 
 std::string ReadBytes(const std::string& path) {
@@ -61,6 +65,25 @@ std::string ReadBytes(const std::string& path) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// sim.toml without the camera's road segmentation, its paths made absolute. ENet's floating
+// point may round differently on another CPU (oneDNN picks kernels by instruction set); a
+// committed byte-exact log must not depend on it.
+std::string SimConfigWithoutCamera() {
+  std::string config = ReadBytes(std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml");
+  const auto set = [&](const std::string& from, const std::string& to) {
+    const auto at = config.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) config.replace(at, from.size(), to);
+  };
+  set("road_edges = true", "road_edges = false");
+  set("settings = \"../maps/campus/site.toml\"",
+      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  std::filesystem::create_directories(Temp("without_camera"));
+  const std::string path = Temp("without_camera/sim.toml");  // RUN_INFO names the file
+  std::ofstream(path) << config;
+  return path;
 }
 
 struct Log {
@@ -306,7 +329,7 @@ std::string Summarize(const std::string& path) {
           static_cast<long long>(m.header.seq), m.header.valid ? 1 : 0, m.dx_m, m.dy_m, m.dyaw_rad,
           m.new_keyscan ? 1 : 0, m.quality.c_str());
       ev << line;
-    } else if (e->channel == "MAP_MATCH") {
+    } else if (e->channel == "MAP_MATCH" || e->channel == "ROAD_MATCH") {
       map_match_t m;
       m.decode(e->data, 0, e->datalen);
       std::snprintf(
@@ -332,7 +355,7 @@ std::string Summarize(const std::string& path) {
 // intended change: AUTOPILOT_UPDATE_EXPECTED=1 ctest -R MatchesCommitted, review the diff, commit.
 TEST(AutopilotSimTest, LogMatchesCommittedExpectedOutput) {
   const std::string path = Temp("expected_run.lcm");
-  ASSERT_TRUE(SimToLog("5", path));
+  ASSERT_TRUE(SimToLog("5", path, "1", "0", SimConfigWithoutCamera()));
   const std::string actual = Summarize(path);
   const std::string expected_path =
       std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/sim_5s_seed1/expected.txt";
@@ -623,6 +646,8 @@ TEST(AutopilotFaultTest, SilentLidarStopsTheRobotWithAReadableReason) {
   set("lidar_silent_for_s = 0.0", "lidar_silent_for_s = 2.0");
   set("settings = \"../maps/campus/site.toml\"",
       "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  set("segmentation_model = \"../models/enet_road.pt\"",
+      "segmentation_model = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/models/enet_road.pt\"");
   const std::string config_path = Temp("silent_lidar.toml");
   std::ofstream(config_path) << config;
   const std::string log_path = Temp("silent_lidar.lcm");

@@ -59,6 +59,8 @@ std::string CircleConfig(const std::string& name,
   };
   set("settings = \"../maps/campus/site.toml\"",
       "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  set("segmentation_model = \"../models/enet_road.pt\"",
+      "segmentation_model = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/models/enet_road.pt\"");
   // Still 4 s, 8 m east, then a right-hand circle of 3.2 m radius (steering -0.08 rad) at 0.8
   // m/s: clear of the buildings around the start for the whole run.
   const auto script_at = config.find("script = [");
@@ -264,10 +266,10 @@ TEST(EstimationSimTest, VisualOdometryOnRenderedFramesIsFusedAndMatchesTheTruth)
   // fused by the EKF as relative motion. Thresholds: at least 80 % of the frames pass the
   // quality gate, their increments are within 1 cm (median) and 3 cm (p95) of the truth's, the
   // EKF takes them (in use, under 2 % gated), and the estimate stays below the raw GNSS error.
-  const SimRun run = SimCircle("ekf_vo", {{"depth = false",
-                                           "depth = true\nvisual_odometry = "
-                                           "true\ndepth_width = 320\n"
-                                           "depth_height = 240"}});
+  // Road edges off: the figures are visual odometry's alone.
+  const SimRun run = SimCircle("ekf_vo", {{"depth = false", "depth = true\nvisual_odometry = true"},
+                                          {"road_edges = true", "road_edges = false"},
+                                          {"depth_rate_hz = 2.0", "depth_rate_hz = 10.0"}});
   std::map<std::int64_t, autopilot::sim_truth_t> truth;
   std::vector<double> err_m;
   int frames = 0, valid = 0;

@@ -185,6 +185,9 @@ std::string WriteSimConfig(const std::filesystem::path& dir,
   all.emplace_back(
       "settings = \"../maps/campus/site.toml\"",
       "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  all.emplace_back(
+      "segmentation_model = \"../models/enet_road.pt\"",
+      "segmentation_model = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/models/enet_road.pt\"");
   for (const auto& [from, to] : all) {
     const auto at = config.find(from);
     EXPECT_NE(at, std::string::npos) << from;
@@ -268,7 +271,7 @@ TEST(NavigationSystemTest, LowObstaclesOnlyTheDepthCameraSeesAreAvoided) {
 TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   const auto r = RunProgram({kBin, "sim", "--config", kSimConfig, "--speed", "0", "--seed", "1",
                              "--campaign", "20", "--lcm-url", ""},
-                            400.0);
+                            900.0);
   const auto lines = Lines(r.out);
   ASSERT_EQ(lines.size(), 21u) << r.out << r.err;
   int arrived = 0;
@@ -293,15 +296,15 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   const std::string expect_last =
       "arrived=" + std::to_string(arrived) + "/20 collisions=" + std::to_string(collisions);
   EXPECT_EQ(lines.back(), expect_last);
-  // Targets: 20/20 within 1 m, no collision. Today (seed 1: 18 arrive, 7 within 1 m and 12
-  // within 2 m; 2 touch a kerb): where building walls are in the lidar's range the map matcher
-  // pins the estimate to the map, elsewhere it carries the GNSS bias (2-6 m), which also puts the
-  // car off the path and against kerbs the lidar cannot see (the camera layer of issue 7 is
-  // for those). What holds is asserted, with a margin of one or two missions.
-  EXPECT_GE(arrived, 16) << lines.back();
-  EXPECT_GE(arrived_within_1m, 5) << lines.back();
-  EXPECT_GE(arrived_within_2m, 10) << lines.back();
-  EXPECT_LE(collisions, 3) << lines.back();
+  // Targets: 20/20 within 1 m, no collision. Today (seed 1, this VM): 18 arrive, 16 within 1 m
+  // (0.04-0.35 m), 1 collision. Walls in the lidar's range and the road's edges in the camera's
+  // pin the estimate across the way; along it, where no wall or junction is in view, the GNSS
+  // bias remains (two goals end ~3 m off). What holds is asserted, with a margin of a mission or
+  // two: ENet's arithmetic may round differently on another CPU.
+  EXPECT_GE(arrived, 17) << lines.back();
+  EXPECT_GE(arrived_within_1m, 14) << lines.back();
+  EXPECT_GE(arrived_within_2m, 15) << lines.back();
+  EXPECT_LE(collisions, 2) << lines.back();
   EXPECT_EQ(r.exit_code, arrived == 20 && collisions == 0 ? 0 : 1);
   std::printf("[ figures  ] %s\n", lines.back().c_str());
 }

@@ -45,3 +45,15 @@ autopilot_add_test(perception_visual_odometry_test
   DEPS autopilot::perception autopilot::sim_world autopilot::dep_opencv)
 target_compile_definitions(perception_visual_odometry_test PRIVATE
   AUTOPILOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The road's edges (ground-truth labels and ENet on rendered frames) against the map's
+# drivable-surface outline, and the match that localises across the way.
+if(TARGET autopilot::perception_enet)
+  autopilot_add_test(perception_road_edges_test
+    SOURCES road_edges_test.cpp
+    LABELS unit
+    DEPS autopilot::perception autopilot::perception_enet autopilot::sim_world
+         autopilot::mapping_route autopilot::estimation_robot)
+  target_compile_definitions(perception_road_edges_test PRIVATE
+    AUTOPILOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

@@ -9,6 +9,7 @@
 #include "autopilot/perception/depth_obstacles.hpp"
 #include "autopilot/sim/depth_render.hpp"
 #include "autopilot/sim/world.hpp"
+#include "rendered_camera.hpp"
 
 namespace autopilot {
 namespace {
@@ -52,14 +53,8 @@ perception::PinholeCamera Astra() {
 
 sim::DepthImage Render(const sim::World& world, const perception::PinholeCamera& c,
                        std::mt19937_64* rng) {
-  sim::DepthCameraModel m;
-  m.width = c.width;
-  m.height = c.height;
-  m.fx_px = c.fx_px;
-  m.fy_px = c.fy_px;
-  m.cx_px = c.cx_px;
-  m.cy_px = c.cy_px;
-  return sim::RenderDepth(world, {c.x_m, c.y_m, c.z_m, c.yaw_rad, c.pitch_rad}, m, rng);
+  return sim::RenderDepth(world, {c.x_m, c.y_m, c.z_m, c.yaw_rad, c.pitch_rad},
+                          testing::SimModelOf(c), rng);
 }
 
 bool NearBox(const Eigen::Vector3f& p, const Box& b, double margin) {

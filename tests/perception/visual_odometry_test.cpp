@@ -12,6 +12,7 @@
 #include "autopilot/sim/depth_render.hpp"
 #include "autopilot/sim/site.hpp"
 #include "autopilot/sim/world.hpp"
+#include "rendered_camera.hpp"
 
 namespace autopilot {
 namespace {
@@ -50,13 +51,7 @@ perception::PinholeCamera Astra320() {
 sim::RgbdImage Frame(const perception::PinholeCamera& c, const Pose& base, double brightness = 1.0,
                      double pitch_rad = std::nan(""), std::mt19937_64* rng = nullptr,
                      double pixel_noise = 0.0) {
-  sim::DepthCameraModel m;
-  m.width = c.width;
-  m.height = c.height;
-  m.fx_px = c.fx_px;
-  m.fy_px = c.fy_px;
-  m.cx_px = c.cx_px;
-  m.cy_px = c.cy_px;
+  const sim::DepthCameraModel m = testing::SimModelOf(c);
   const double cy = std::cos(base.yaw), sy = std::sin(base.yaw);
   return sim::RenderRgbd(Campus(),
                          {base.x + cy * c.x_m, base.y + sy * c.x_m, c.z_m, base.yaw,

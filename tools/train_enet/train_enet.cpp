@@ -1,8 +1,9 @@
 // train_enet: trains ENet (road / not road) on CamVid, with checkpoints every epoch and --resume.
 //
 //   train_enet --data ../shared/data/camvid --work train/enet --epochs 200 --export
-//   models/enet_road.pt train_enet --work train/enet --resume            (continues from the last
-//   finished epoch)
+//   models/enet_road.pt train_enet --work train/enet --resume     (continues from the last finished
+//   epoch) train_enet --init models/enet_road.pt --extra train/rendered --work train/enet_mixed
+//     (fine-tunes on CamVid plus frames rendered by tools/render_frames)
 //
 // Deterministic for a given seed and thread count: every epoch reseeds the data-order and
 // augmentation RNG and libtorch's generator from (seed, epoch), so an interrupted run resumed
@@ -53,6 +54,9 @@ struct Args {
   int max_steps = 0;  // per epoch, 0 = all (for timing runs)
   int max_val = 0;    // validation images, 0 = all
   bool resume = false;
+  std::string init_path;  // start from these weights (fine-tuning); ignored with --resume
+  std::string extra_dir;  // a second folder in CamVid's layout (render_frames), mixed in
+  int extra_road_class = 3;
 };
 
 struct Dataset {
@@ -63,7 +67,8 @@ struct Dataset {
 
 // Reads every PNG of image_dir with a label of the same name in label_dir. Unreadable or
 // mismatched pairs are counted and skipped.
-Dataset LoadSplit(const fs::path& image_dir, const fs::path& label_dir, const Args& args) {
+Dataset LoadSplit(const fs::path& image_dir, const fs::path& label_dir, const Args& args,
+                  int road_class) {
   Dataset d;
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(image_dir)) {
@@ -81,7 +86,7 @@ Dataset LoadSplit(const fs::path& image_dir, const fs::path& label_dir, const Ar
     }
     cv::Mat rgb;
     cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    enet::RemapRoadLabels(&lab, args.road_class, args.void_class);
+    enet::RemapRoadLabels(&lab, road_class, args.void_class);
     d.rgb.push_back(rgb);
     d.labels.push_back(lab);
     d.names.push_back(f.filename().string());
@@ -109,7 +114,9 @@ std::vector<std::pair<std::string, std::string>> Settings(const Args& a) {
           {"height_px", str(a.height_px)},
           {"batch", str(a.batch)},
           {"lr", str(a.lr)},
-          {"weight_decay", str(a.weight_decay)}};
+          {"weight_decay", str(a.weight_decay)},
+          {"init", a.init_path.empty() ? "-" : a.init_path},
+          {"extra", a.extra_dir.empty() ? "-" : a.extra_dir}};
 }
 
 bool ReadState(const fs::path& path, State* s) {
@@ -162,6 +169,7 @@ enet::RoadCounts Validate(enet::Enet& model, const Dataset& val, const Args& arg
       args.max_val > 0
           ? std::min<std::size_t>(val.rgb.size(), static_cast<std::size_t>(args.max_val))
           : val.rgb.size();
+  if (n == 0) return counts;
   for (std::size_t i = 0; i < n; ++i) {
     cv::Mat rgb;
     cv::Mat lab;
@@ -212,6 +220,14 @@ int Run(const Args& args) {
       return 2;
     }
     model = loaded.value();
+  } else if (!args.init_path.empty()) {
+    auto loaded = enet::LoadEnet(args.init_path);
+    if (!loaded.ok()) {
+      std::cerr << "--init: " << loaded.status().ToString() << "\n";
+      return 2;
+    }
+    model = loaded.value();
+    std::cerr << "starting from " << args.init_path << "\n";
   }
   torch::optim::Adam optimizer(model->parameters(),
                                torch::optim::AdamOptions(args.lr).weight_decay(args.weight_decay));
@@ -224,11 +240,29 @@ int Run(const Args& args) {
             << args.height_px << ", batch " << args.batch << ", lr " << args.lr << ", "
             << at::get_num_threads() << " threads\n";
 
-  const Dataset train = LoadSplit(data / "train", data / "trainannot", args);
-  const Dataset val = LoadSplit(data / "val", data / "valannot", args);
+  Dataset train = LoadSplit(data / "train", data / "trainannot", args, args.road_class);
+  const Dataset val = LoadSplit(data / "val", data / "valannot", args, args.road_class);
   if (train.rgb.empty() || val.rgb.empty()) {
     std::cerr << "no training or validation pairs under " << data << "\n";
     return 2;
+  }
+  // The extra frames join the training set; their val split is scored on its own, and the best
+  // epoch is the one with the best mean of the two IoUs.
+  Dataset extra_val;
+  if (!args.extra_dir.empty()) {
+    const fs::path extra(args.extra_dir);
+    Dataset extra_train =
+        LoadSplit(extra / "train", extra / "trainannot", args, args.extra_road_class);
+    extra_val = LoadSplit(extra / "val", extra / "valannot", args, args.extra_road_class);
+    if (extra_train.rgb.empty()) {
+      std::cerr << "no training pairs under " << extra << "\n";
+      return 2;
+    }
+    for (std::size_t i = 0; i < extra_train.rgb.size(); ++i) {
+      train.rgb.push_back(extra_train.rgb[i]);
+      train.labels.push_back(extra_train.labels[i]);
+      train.names.push_back(extra_train.names[i]);
+    }
   }
   enet::AugmentOptions aug;
   aug.out_width_px = args.width_px;
@@ -236,7 +270,9 @@ int Run(const Args& args) {
 
   std::ofstream log(work / "log.csv", std::ios::app);
   if (state.next_epoch == 0) {
-    log << "epoch,train_loss,train_ce,train_dice,val_road_iou,val_precision,val_recall,seconds\n";
+    log << "epoch,train_loss,train_ce,train_dice,val_road_iou,val_precision,val_recall,seconds"
+        << (extra_val.rgb.empty() ? "" : ",extra_val_road_iou,extra_val_precision,extra_val_recall")
+        << "\n";
   }
   const bool tty = isatty(fileno(stderr)) != 0;
   const int steps_per_epoch = static_cast<int>(train.rgb.size()) / args.batch;
@@ -274,15 +310,24 @@ int Run(const Args& args) {
       Progress(tty, epoch, s + 1, steps, loss_sum / (s + 1), secs);
     }
     const enet::RoadCounts val_counts = Validate(model, val, args);
+    const enet::RoadCounts extra_counts = Validate(model, extra_val, args);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double iou = val_counts.Iou();
+    double iou = val_counts.Iou();
     std::fprintf(
         stderr, "epoch %3d loss %.4f val road IoU %.4f precision %.4f recall %.4f (%.0f s)\n",
         epoch, loss_sum / steps, iou, val_counts.Precision(), val_counts.Recall(), seconds);
     log << epoch << ',' << loss_sum / steps << ',' << ce_sum / steps << ',' << dice_sum / steps
         << ',' << iou << ',' << val_counts.Precision() << ',' << val_counts.Recall() << ','
-        << seconds << std::endl;
+        << seconds;
+    if (!extra_val.rgb.empty()) {
+      std::fprintf(stderr, "          extra val road IoU %.4f precision %.4f recall %.4f\n",
+                   extra_counts.Iou(), extra_counts.Precision(), extra_counts.Recall());
+      log << ',' << extra_counts.Iou() << ',' << extra_counts.Precision() << ','
+          << extra_counts.Recall();
+      iou = 0.5 * (iou + extra_counts.Iou());
+    }
+    log << std::endl;
 
     enet::SaveEnet(model, model_ckpt.string());
     {
@@ -295,7 +340,8 @@ int Run(const Args& args) {
       state.best_epoch = epoch;
       enet::SaveEnet(model, best_path.string());
       if (!args.export_path.empty()) enet::SaveEnet(model, args.export_path);
-      std::fprintf(stderr, "new best val road IoU %.4f at epoch %d\n", iou, epoch);
+      std::fprintf(stderr, "new best val road IoU %.4f at epoch %d%s\n", iou, epoch,
+                   extra_val.rgb.empty() ? "" : " (mean of the two val sets)");
     }
     state.next_epoch = epoch + 1;
     WriteState(state_file, state, args);  // last: a crash before it repeats this epoch
@@ -324,6 +370,12 @@ int main(int argc, char** argv) {
   app.add_option("--max-steps", args.max_steps, "Steps per epoch, 0 = all (timing)");
   app.add_option("--max-val", args.max_val, "Validation images, 0 = all");
   app.add_flag("--resume", args.resume, "Continue from the checkpoint in --work");
+  app.add_option("--init", args.init_path, "Start from these weights (fine-tuning)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--extra", args.extra_dir,
+                 "Second folder in CamVid's layout (tools/render_frames) mixed into training; its "
+                 "val/ is scored on its own and the best epoch is the best mean IoU");
+  app.add_option("--extra-road-class", args.extra_road_class, "Label index of road in --extra");
   CLI11_PARSE(app, argc, argv);
   try {
     return Run(args);

@@ -62,14 +62,29 @@ class MapMatcher {
     int max_points = 200;               // evenly decimated to at most this, [10, 100000]
     double ambiguity_fraction = 0.9;    // poses within this of the best score, (0, 1)
     double max_stddev_m = 3.0;          // wider landscape: no match, (0, 100]
+    // With areas and outward directions: the probes each side of a point, (0, 2] m.
+    double side_probe_m = 0.3;
     core::Status Validate() const;
   };
+  // For the road's edges seen by the camera (perception::RoadEdgePoints) against the map's
+  // drivable-surface outline (mapping::ExtractDrivableEdges): coarser points than a lidar's
+  // on walls (a 160x120 pixel is ~5 cm across at 5 m), fewer (about one per image row and
+  // edge), out to the depth camera's 8 m.
+  static Options RoadEdgeOptions();
 
-  // `walls`: closed rings (building outlines), map frame.
+  // `walls`: closed rings (building outlines), map frame. `area_depth` empty, or one nesting
+  // depth per ring (mapping::DrivableEdges::depth: even, the area is inside the ring; odd, a
+  // hole): the rings then bound areas, and Match() can tell their sides apart.
   static core::StatusOr<MapMatcher> Create(std::vector<std::vector<Eigen::Vector2d>> walls,
-                                           const Options& options);
+                                           const Options& options,
+                                           std::vector<int> area_depth = {});
 
-  MapMatch Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior) const;
+  // `outward` (optional, with areas): per point, the unit direction in base_link in which the
+  // area ends there (perception::FindRoadEdges). A point then scores only where the probe
+  // side_probe_m behind it lies inside an area and the one ahead outside: the road's left
+  // edge never matches the map's right one, a mirror pose across the way scores nothing.
+  MapMatch Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior,
+                 const std::vector<Eigen::Vector2d>* outward = nullptr) const;
 
   std::size_t wall_count() const { return segments_.size(); }
   const Options& options() const { return options_; }
@@ -78,10 +93,16 @@ class MapMatcher {
   struct Segment {
     Eigen::Vector2d a, b;
   };
-  MapMatcher(std::vector<Segment> segments, const Options& options)
-      : segments_(std::move(segments)), options_(options) {}
+  MapMatcher(std::vector<Segment> segments, const Options& options,
+             std::vector<std::vector<Eigen::Vector2d>> areas, std::vector<int> area_depth)
+      : segments_(std::move(segments)),
+        options_(options),
+        areas_(std::move(areas)),
+        area_depth_(std::move(area_depth)) {}
   std::vector<Segment> segments_;
   Options options_;
+  std::vector<std::vector<Eigen::Vector2d>> areas_;  // the rings again, when they bound areas
+  std::vector<int> area_depth_;
 };
 
 }  // namespace autopilot::estimation

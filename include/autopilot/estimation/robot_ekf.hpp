@@ -272,13 +272,18 @@ class RobotEkf {
     // consecutive gated matches spanning map_jump_persist_s are taken as above (the filter was
     // off: a GNSS bias, a start beside a building). While a match was accepted within
     // map_in_use_s the GNSS is the weaker reference: its position noise is at least
-    // gnss_stddev_with_map_m (its bias, not its noise, is what remains) and its jumps are not
-    // re-accepted.
-    int map_jump_persist_matches = 3;     // [1, 1000].
-    double map_jump_persist_s = 1.0;      // [0, 600].
-    double map_jump_noise_factor = 4.0;   // [1, 1e6] (variance factor).
-    double map_in_use_s = 5.0;            // (0, 600].
-    double gnss_stddev_with_map_m = 3.0;  // (0, 100].
+    // gnss_stddev_with_map_m and its jumps are not re-accepted. What remains of its error then
+    // is its bias, which wanders over minutes (a Gauss-Markov time constant ~120 s for the
+    // NEO-M8N): 5 fixes a second are not independent, and fused as if they were they would pull
+    // the estimate onto the bias along the way, where road edges and a lone wall say nothing.
+    // The usual remedy for time-correlated errors fused as white noise is to inflate their
+    // sigma by sqrt(correlation time x rate): 2.1 m x sqrt(120 s x 5 Hz) ~ 50 m; 30 m keeps the
+    // GNSS a slow anchor against odometry drift.
+    int map_jump_persist_matches = 3;      // [1, 1000].
+    double map_jump_persist_s = 1.0;       // [0, 600].
+    double map_jump_noise_factor = 4.0;    // [1, 1e6] (variance factor).
+    double map_in_use_s = 5.0;             // (0, 600].
+    double gnss_stddev_with_map_m = 30.0;  // (0, 100].
 
     // Heading initialisation from GNSS.
     double heading_init_min_speed_mps = 1.0;  // (0, 50].

@@ -61,6 +61,10 @@ struct RgbdImage {
   int height = 0;
   std::vector<std::uint8_t> rgb;  // width * height * 3
   std::vector<float> depth_m;     // as RenderDepth, without noise, no range limits but 30 m
+  // What each pixel sees, in CamVid's 11-class order (the classes ENet is trained on): sky 0,
+  // building 1, pole 2 (bins), road 3 (every drivable surface: road, footway, parking),
+  // pavement 4 (kerb stones), tree 5 (grass and verges), car 8, pedestrian 9. width * height.
+  std::vector<std::uint8_t> label;
 };
 // `rng` non-null adds sensor noise to the colour: Gaussian, `pixel_noise` digital numbers.
 RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose,

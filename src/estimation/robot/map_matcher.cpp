@@ -40,12 +40,25 @@ core::Status MapMatcher::Options::Validate() const {
   if (!(ambiguity_fraction > 0 && ambiguity_fraction < 1))
     return bad("ambiguity_fraction must be in (0, 1)");
   if (!(max_stddev_m > 0 && max_stddev_m <= 100)) return bad("max_stddev_m must be in (0, 100]");
+  if (!(side_probe_m > 0 && side_probe_m <= 2)) return bad("side_probe_m must be in (0, 2]");
   return core::Status::Ok();
 }
 
+MapMatcher::Options MapMatcher::RoadEdgeOptions() {
+  Options o;
+  o.sigma_m = 0.2;
+  o.inlier_distance_m = 0.25;
+  o.min_inliers = 12;
+  o.max_range_m = 8.5;
+  return o;
+}
+
 core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vector2d>> walls,
-                                              const Options& options) {
+                                              const Options& options, std::vector<int> area_depth) {
   AUTOPILOT_RETURN_IF_ERROR(options.Validate());
+  if (!area_depth.empty() && area_depth.size() != walls.size()) {
+    return core::InvalidArgumentError("map matcher: one area depth per ring, or none");
+  }
   std::vector<Segment> segments;
   for (const auto& ring : walls) {
     for (std::size_t i = 0; i < ring.size(); ++i) {
@@ -57,11 +70,15 @@ core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vec
       if ((a - b).norm() > 1e-6) segments.push_back({a, b});
     }
   }
-  return MapMatcher(std::move(segments), options);
+  std::vector<std::vector<Eigen::Vector2d>> areas;
+  if (!area_depth.empty()) areas = std::move(walls);
+  return MapMatcher(std::move(segments), options, std::move(areas), std::move(area_depth));
 }
 
-MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior) const {
+MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior,
+                           const std::vector<Eigen::Vector2d>* outward) const {
   const Options& o = options_;
+  const bool sided = outward != nullptr && outward->size() == scan.size() && !areas_.empty();
   MapMatch out;
   char why[160];
   if (!std::isfinite(prior.x_m) || !std::isfinite(prior.y_m) || !std::isfinite(prior.yaw_rad)) {
@@ -69,15 +86,22 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     return out;
   }
   // The points, evenly decimated.
-  std::vector<Eigen::Vector2d> all;
-  for (const Eigen::Vector2d& p : scan) {
+  std::vector<Eigen::Vector2d> all, all_out;
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    const Eigen::Vector2d& p = scan[i];
     const double r = p.norm();
-    if (p.allFinite() && r >= o.min_range_m && r <= o.max_range_m) all.push_back(p);
+    if (!p.allFinite() || r < o.min_range_m || r > o.max_range_m) continue;
+    if (sided && !(*outward)[i].allFinite()) continue;
+    all.push_back(p);
+    if (sided) all_out.push_back((*outward)[i]);
   }
-  std::vector<Eigen::Vector2d> pts;
+  std::vector<Eigen::Vector2d> pts, outs;
   const std::size_t keep =
       std::min<std::size_t>(all.size(), static_cast<std::size_t>(o.max_points));
-  for (std::size_t i = 0; i < keep; ++i) pts.push_back(all[i * all.size() / keep]);
+  for (std::size_t i = 0; i < keep; ++i) {
+    pts.push_back(all[i * all.size() / keep]);
+    if (sided) outs.push_back(all_out[i * all.size() / keep]);
+  }
   out.points = static_cast<int>(pts.size());
   if (out.points < o.min_inliers) {
     std::snprintf(why, sizeof(why), "only %d scan points within %.1f-%.1f m", out.points,
@@ -121,22 +145,52 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     for (int c = 0; c < n; ++c) l[c] = static_cast<float>(std::exp(k * d[c] * d[c]));
   }
 
-  // Score of a pose: the points rotated by yaw, at (x, y) in cells from the prior's cell.
+  // With sides: the areas of the window (255 inside), filled outlines first, holes over them.
+  cv::Mat inside;
+  if (sided) {
+    inside = cv::Mat(n, n, CV_8U, cv::Scalar(0));
+    int max_depth = 0;
+    for (int d : area_depth_) max_depth = std::max(max_depth, d);
+    for (int depth = 0; depth <= max_depth; ++depth) {
+      for (std::size_t ring = 0; ring < areas_.size(); ++ring) {
+        if (area_depth_[ring] != depth) continue;
+        std::vector<cv::Point> poly;
+        for (const Eigen::Vector2d& p : areas_[ring]) poly.push_back(px(p));
+        cv::fillPoly(inside, std::vector<std::vector<cv::Point>>{poly},
+                     cv::Scalar(depth % 2 == 0 ? 255 : 0));
+      }
+    }
+  }
+
+  // Score of a pose: the points rotated by yaw, at (x, y) in cells from the prior's cell; with
+  // sides, a point counts only with its inner probe inside an area and its outer one outside.
   const double cx = (prior.x_m - x0) / res;
   const double cy = (prior.y_m - y0) / res;
   std::vector<int> pc(pts.size()), pr(pts.size());
+  std::vector<int> ic(sided ? pts.size() : 0), ir(ic.size()), oc(ic.size()), orr(ic.size());
   const auto rotate = [&](double yaw) {
     const double c = std::cos(yaw), s = std::sin(yaw);
+    const auto cell = [&](const Eigen::Vector2d& q, int* col, int* row) {
+      *col = static_cast<int>(std::floor(cx + (c * q.x() - s * q.y()) / res));
+      *row = static_cast<int>(std::floor(cy + (s * q.x() + c * q.y()) / res));
+    };
     for (std::size_t i = 0; i < pts.size(); ++i) {
-      pc[i] = static_cast<int>(std::floor(cx + (c * pts[i].x() - s * pts[i].y()) / res));
-      pr[i] = static_cast<int>(std::floor(cy + (s * pts[i].x() + c * pts[i].y()) / res));
+      cell(pts[i], &pc[i], &pr[i]);
+      if (!sided) continue;
+      cell(pts[i] - o.side_probe_m * outs[i], &ic[i], &ir[i]);
+      cell(pts[i] + o.side_probe_m * outs[i], &oc[i], &orr[i]);
     }
+  };
+  const auto in_area = [&](int c, int r) {
+    return c >= 0 && c < n && r >= 0 && r < n && inside.at<std::uint8_t>(r, c) != 0;
   };
   const auto score = [&](int dc, int dr) {
     double sum = 0.0;
     for (std::size_t i = 0; i < pts.size(); ++i) {
       const int c = pc[i] + dc, r = pr[i] + dr;
-      if (c >= 0 && c < n && r >= 0 && r < n) sum += like.at<float>(r, c);
+      if (c < 0 || c >= n || r < 0 || r >= n) continue;
+      if (sided && (!in_area(ic[i] + dc, ir[i] + dr) || in_area(oc[i] + dc, orr[i] + dr))) continue;
+      sum += like.at<float>(r, c);
     }
     return sum / static_cast<double>(pts.size());
   };
@@ -195,7 +249,12 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
   const float inlier_cells = static_cast<float>(o.inlier_distance_m / res);
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const int c = pc[i] + fine.dc, r = pr[i] + fine.dr;
-    if (c >= 0 && c < n && r >= 0 && r < n && dist.at<float>(r, c) <= inlier_cells) ++out.inliers;
+    if (c < 0 || c >= n || r < 0 || r >= n || dist.at<float>(r, c) > inlier_cells) continue;
+    if (sided && (!in_area(ic[i] + fine.dc, ir[i] + fine.dr) ||
+                  in_area(oc[i] + fine.dc, orr[i] + fine.dr))) {
+      continue;
+    }
+    ++out.inliers;
   }
 
   // Covariance: the spread, each loose direction left to the other sources, and a floor of half a

@@ -6,12 +6,13 @@ endif()
 autopilot_add_module(mapping_route
   SOURCES
     building_outlines.cpp
+    drivable_edges.cpp
     osm_map.cpp
     places.cpp
     route_graph.cpp
     router.cpp
   PUBLIC_DEPS autopilot::core Eigen3::Eigen
-  PRIVATE_DEPS autopilot::dep_osmium Boost::headers ${GeographicLib_LIBRARIES})
+  PRIVATE_DEPS autopilot::dep_osmium autopilot::dep_opencv Boost::headers ${GeographicLib_LIBRARIES})
 target_include_directories(autopilot_mapping_route SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 
 # `autopilot places` / `autopilot route` behind the command file: JSON and the PNG (OpenCV).

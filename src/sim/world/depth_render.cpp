@@ -145,6 +145,16 @@ struct Rgb {
   double r, g, b;
 };
 
+// CamVid's class indices (the 11-class SegNet order).
+constexpr std::uint8_t kCamVidSky = 0;
+constexpr std::uint8_t kCamVidBuilding = 1;
+constexpr std::uint8_t kCamVidPole = 2;
+constexpr std::uint8_t kCamVidRoad = 3;
+constexpr std::uint8_t kCamVidPavement = 4;
+constexpr std::uint8_t kCamVidTree = 5;
+constexpr std::uint8_t kCamVidCar = 8;
+constexpr std::uint8_t kCamVidPedestrian = 9;
+
 // What a camera at `pose` can see within `reach`: the solids as prisms and the bins and
 // pedestrians as cylinders, each with what it is.
 struct Scene {
@@ -244,6 +254,7 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const Dept
   const std::size_t n = static_cast<std::size_t>(img.width) * static_cast<std::size_t>(img.height);
   img.rgb.assign(3 * n, 0);
   img.depth_m.assign(n, 0.0f);
+  img.label.assign(n, kCamVidSky);
   if (n == 0 || !(cam.fx_px > 0) || !(cam.fy_px > 0)) return img;
   constexpr double kFarM = 30.0;
   const Scene sc = Gather(world, pose, kFarM);
@@ -255,6 +266,7 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const Dept
       const double b = (v - cam.cy_px) / cam.fy_px;
       const Hit h = Cast(o, d, sc.prisms, sc.circles);
       Rgb c{0.55, 0.70, 0.92};  // sky, lighter towards the horizon
+      std::uint8_t label = kCamVidSky;
       if (h.what == -2 || h.t > kFarM) {
         const double up = std::clamp(-b, 0.0, 1.0);
         c = {0.55 + 0.2 * (1 - up), 0.70 + 0.15 * (1 - up), 0.92};
@@ -262,8 +274,10 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const Dept
         const double x = o.x + h.t * d.x, y = o.y + h.t * d.y, z = o.z + h.t * d.z;
         if (h.what == -1) {
           const double t = Texture(x, y);
-          c = world.IsDrivable(x, y) ? Rgb{0.30 + 0.35 * t, 0.30 + 0.35 * t, 0.32 + 0.35 * t}
-                                     : Rgb{0.10 + 0.3 * t, 0.30 + 0.45 * t, 0.08 + 0.22 * t};
+          const bool drivable = world.IsDrivable(x, y);
+          c = drivable ? Rgb{0.30 + 0.35 * t, 0.30 + 0.35 * t, 0.32 + 0.35 * t}
+                       : Rgb{0.10 + 0.3 * t, 0.30 + 0.45 * t, 0.08 + 0.22 * t};
+          label = drivable ? kCamVidRoad : kCamVidTree;
         } else {
           const bool solid = h.what < static_cast<int>(sc.prisms.size());
           const HitKind k =
@@ -274,18 +288,23 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const Dept
           switch (k) {
             case HitKind::kBuilding:
               c = {0.55 + 0.3 * t, 0.45 + 0.25 * t, 0.38 + 0.2 * t};
+              label = kCamVidBuilding;
               break;
             case HitKind::kParkedCar:
               c = {0.15 + 0.5 * t, 0.20 + 0.3 * t, 0.55 + 0.3 * t};
+              label = kCamVidCar;
               break;
             case HitKind::kKerb:
               c = {0.70 + 0.2 * t, 0.70 + 0.2 * t, 0.68 + 0.2 * t};
+              label = kCamVidPavement;
               break;
             case HitKind::kBin:
               c = {0.10 + 0.2 * t, 0.35 + 0.3 * t, 0.15 + 0.2 * t};
+              label = kCamVidPole;
               break;
             default:
               c = {0.60 + 0.3 * t, 0.30 + 0.2 * t, 0.25 + 0.2 * t};  // people
+              label = kCamVidPedestrian;
               break;
           }
         }
@@ -294,6 +313,7 @@ RgbdImage RenderRgbd(const World& world, const DepthCameraPose& pose, const Dept
       }
       const std::size_t i = 3 * (static_cast<std::size_t>(v) * static_cast<std::size_t>(img.width) +
                                  static_cast<std::size_t>(u));
+      img.label[i / 3] = label;
       img.rgb[i] = dn(c.r);
       img.rgb[i + 1] = dn(c.g);
       img.rgb[i + 2] = dn(c.b);
