@@ -269,7 +269,7 @@ TEST(EstimationSimTest, VisualOdometryOnRenderedFramesIsFusedAndMatchesTheTruth)
   // Road edges off: the figures are visual odometry's alone.
   const SimRun run = SimCircle("ekf_vo", {{"depth = false", "depth = true\nvisual_odometry = true"},
                                           {"road_edges = true", "road_edges = false"},
-                                          {"depth_rate_hz = 2.0", "depth_rate_hz = 10.0"}});
+                                          {"depth_rate_hz = 1.0", "depth_rate_hz = 10.0"}});
   std::map<std::int64_t, autopilot::sim_truth_t> truth;
   std::vector<double> err_m;
   int frames = 0, valid = 0;

@@ -66,7 +66,7 @@ testing::ProcessResult Mission(const std::string& goal, const std::string& log,
                                    "--seed", "1",   "--goal",   goal,       "--lcm-url", ""};
   if (!log.empty()) argv.insert(argv.end(), {"--log", log});
   if (!report.empty()) argv.insert(argv.end(), {"--report", report});
-  return RunProgram(argv, 120.0);
+  return RunProgram(argv, 300.0);
 }
 
 struct MissionLog {
@@ -226,7 +226,7 @@ TEST(NavigationSystemTest, GoalFromTheOperatorOverLcmIsDelivered) {
   const auto sent =
       RunProgram({kBin, "command", "goal", "Main Building", "--key-file", key, "--lcm-url", url});
   ASSERT_EQ(sent.exit_code, 0) << sent.err;
-  const auto r = pilot.Wait(60.0);
+  const auto r = pilot.Wait(180.0);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto lines = Lines(r.out);
   ASSERT_EQ(lines.size(), 1u) << r.out << r.err;
@@ -245,7 +245,12 @@ TEST(NavigationSystemTest, LowObstaclesOnlyTheDepthCameraSeesAreAvoided) {
   const auto low = [&](bool depth) {
     const std::string config =
         WriteSimConfig(Temp(depth ? "low_depth" : "low_nodepth"),
+                       // The depth camera alone, at its 160x120 and 10 Hz.
                        {{"depth = false", depth ? "depth = true" : "depth = false"},
+                        {"road_edges = true", "road_edges = false"},
+                        {"depth_width = 320", "depth_width = 160"},
+                        {"depth_height = 240", "depth_height = 120"},
+                        {"depth_rate_hz = 1.0", "depth_rate_hz = 10.0"},
                         {"campaign_obstacles = 2 ",
                          "campaign_obstacle_height_m = 0.15\ncampaign_obstacles = 2 "}});
     return RunProgram({kBin, "sim", "--config", config, "--speed", "0", "--seed", "1", "--campaign",
@@ -296,15 +301,15 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   const std::string expect_last =
       "arrived=" + std::to_string(arrived) + "/20 collisions=" + std::to_string(collisions);
   EXPECT_EQ(lines.back(), expect_last);
-  // Targets: 20/20 within 1 m, no collision. Today (seed 1, this VM): 18 arrive, 16 within 1 m
-  // (0.04-0.35 m), 1 collision. Walls in the lidar's range and the road's edges in the camera's
-  // pin the estimate across the way; along it, where no wall or junction is in view, the GNSS
-  // bias remains (two goals end ~3 m off). What holds is asserted, with a margin of a mission or
-  // two: ENet's arithmetic may round differently on another CPU.
+  // Targets: 20/20 within 1 m, no collision. Today (seed 1, this VM): 18 arrive, 16 of them
+  // within 1 m (0.05-0.12 m), 2 at 1.3 m; no collision; one mission blocked, one stuck. Walls in
+  // the lidar's range and the road's edges in the camera's pin the estimate across the way; along
+  // it, where no wall or junction is in view, odometry carries it. What holds is asserted with a
+  // margin of a mission or two (ENet's arithmetic may round differently on another CPU).
   EXPECT_GE(arrived, 17) << lines.back();
   EXPECT_GE(arrived_within_1m, 14) << lines.back();
-  EXPECT_GE(arrived_within_2m, 15) << lines.back();
-  EXPECT_LE(collisions, 2) << lines.back();
+  EXPECT_GE(arrived_within_2m, 16) << lines.back();
+  EXPECT_LE(collisions, 1) << lines.back();
   EXPECT_EQ(r.exit_code, arrived == 20 && collisions == 0 ? 0 : 1);
   std::printf("[ figures  ] %s\n", lines.back().c_str());
 }

@@ -279,11 +279,11 @@ class RobotEkf {
     // The usual remedy for time-correlated errors fused as white noise is to inflate their
     // sigma by sqrt(correlation time x rate): 2.1 m x sqrt(120 s x 5 Hz) ~ 50 m; 30 m keeps the
     // GNSS a slow anchor against odometry drift.
-    int map_jump_persist_matches = 3;      // [1, 1000].
-    double map_jump_persist_s = 1.0;       // [0, 600].
-    double map_jump_noise_factor = 4.0;    // [1, 1e6] (variance factor).
-    double map_in_use_s = 5.0;             // (0, 600].
-    double gnss_stddev_with_map_m = 30.0;  // (0, 100].
+    int map_jump_persist_matches = 3;       // [1, 1000].
+    double map_jump_persist_s = 1.0;        // [0, 600].
+    double map_jump_noise_factor = 4.0;     // [1, 1e6] (variance factor).
+    double map_in_use_s = 5.0;              // (0, 600].
+    double gnss_stddev_with_map_m = 100.0;  // (0, 100].
 
     // Heading initialisation from GNSS.
     double heading_init_min_speed_mps = 1.0;  // (0, 50].
