@@ -271,8 +271,10 @@ class RobotEkf {
     // Map matching. A match that disagrees with the filter is gated; map_jump_persist_matches
     // consecutive gated matches spanning map_jump_persist_s are taken as above (the filter was
     // off: a GNSS bias, a start beside a building). While a match was accepted within
-    // map_in_use_s the GNSS is the weaker reference: its position noise is at least
-    // gnss_stddev_with_map_m and its jumps are not re-accepted. What remains of its error then
+    // map_in_use_s the GNSS is the weaker reference: along the directions those matches pin
+    // (variance under 1 m^2) its position noise is at least gnss_stddev_with_map_m (along a
+    // lone wall or a road's edge it keeps its own), and its jumps are not re-accepted. What
+    // remains of its error then
     // is its bias, which wanders over minutes (a Gauss-Markov time constant ~120 s for the
     // NEO-M8N): 5 fixes a second are not independent, and fused as if they were they would pull
     // the estimate onto the bias along the way, where road edges and a lone wall say nothing.

@@ -321,6 +321,8 @@ struct FilterState {
   int map_jump_count = 0;
   int64_t map_jump_first_t_us = 0;
   int64_t map_accepted_t_us = -1;
+  // The directions (a projector, map frame) the matches accepted within map_in_use_s pin.
+  Eigen::Matrix2d map_pinned = Eigen::Matrix2d::Zero();
 };
 
 enum class Outcome : uint8_t {
@@ -685,8 +687,15 @@ struct RobotEkf::Impl {
                                    : options.gnss_uere_m * g.hdop);
     const bool map_in_use =
         s.map_accepted_t_us >= 0 && ToSeconds(g.t_us - s.map_accepted_t_us) <= options.map_in_use_s;
-    const double sd_used = map_in_use ? std::max(sd, options.gnss_stddev_with_map_m) : sd;
-    const double var = sd_used * sd_used;
+    // While the map pins the pose, the GNSS is de-weighted along the directions it pins only (a
+    // lone wall or a road's edge says nothing along itself: there the receiver still counts).
+    const double var = sd * sd;
+    const double var_map =
+        std::max(sd, options.gnss_stddev_with_map_m) * std::max(sd, options.gnss_stddev_with_map_m);
+    const Eigen::Matrix2d r_pos =
+        map_in_use
+            ? Eigen::Matrix2d(var * Eigen::Matrix2d::Identity() + (var_map - var) * s.map_pinned)
+            : Eigen::Matrix2d(var * Eigen::Matrix2d::Identity());
 
     if (!s.position_initialised) {
       const double c = std::cos(s.x(kYaw)), sn = std::sin(s.x(kYaw));
@@ -705,7 +714,7 @@ struct RobotEkf::Impl {
       u.dim = 2;
       u.z.head<2>() = z;
       u.r.setZero();
-      u.r(0, 0) = u.r(1, 1) = var;
+      u.r.topLeftCorner<2, 2>() = r_pos;
       u.r(2, 2) = 1.0;
       u.antenna_x_m = options.gnss_antenna_x_m;
       u.antenna_y_m = options.gnss_antenna_y_m;
@@ -888,14 +897,34 @@ struct RobotEkf::Impl {
         h.last_nis = u.nis;
         h.last_nis_ratio = u.nis / u.gate;
         s.map_jump_count = 0;
-        s.map_accepted_t_us = m.t_us;
+        NotePinned(s, m);
         o = Outcome::kJumpReaccepted;
       }
     } else {
       s.map_jump_count = 0;
-      s.map_accepted_t_us = m.t_us;
+      NotePinned(s, m);
     }
     return o;
+  }
+
+  // An accepted match: the directions it pins (variance under 1 m^2) join those pinned by the
+  // matches still in use (a wall across, then a road edge along: both).
+  void NotePinned(FilterState& s, const MapPoseSample& m) const {
+    const bool recent =
+        s.map_accepted_t_us >= 0 && ToSeconds(m.t_us - s.map_accepted_t_us) <= options.map_in_use_s;
+    Eigen::Matrix2d sum = recent ? s.map_pinned : Eigen::Matrix2d::Zero();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> mine(m.covariance.topLeftCorner<2, 2>());
+    for (int i = 0; i < 2; ++i) {
+      if (mine.eigenvalues()(i) < 1.0)
+        sum += mine.eigenvectors().col(i) * mine.eigenvectors().col(i).transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> both(sum);
+    s.map_pinned.setZero();
+    for (int i = 0; i < 2; ++i) {
+      if (both.eigenvalues()(i) > 0.5)
+        s.map_pinned += both.eigenvectors().col(i) * both.eigenvectors().col(i).transpose();
+    }
+    s.map_accepted_t_us = m.t_us;
   }
 
   // Applies one event to `s` (which ends at the event's time).
