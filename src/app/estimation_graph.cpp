@@ -80,6 +80,20 @@ autopilot::map_match_t MatchMessage(const estimation::MapMatch& m,
   return out;
 }
 
+// The road fraction of the ground just ahead of the car: the bottom eighth of the frame, its
+// middle half.
+double RoadAhead(const std::vector<std::uint8_t>& mask, int width, int height) {
+  int road = 0, all = 0;
+  for (int v = height - height / 8; v < height; ++v) {
+    for (int u = width / 4; u < width - width / 4; ++u) {
+      road += mask[static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
+                   static_cast<std::size_t>(u)] != 0;
+      ++all;
+    }
+  }
+  return all > 0 ? static_cast<double>(road) / all : 0.0;
+}
+
 template <class T>
 core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
   return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
@@ -460,6 +474,10 @@ void EstimationGraph::Impl::RoadEdgesStep(core::TaskContext& ctx) {
     m.reason = "segmentation: " + seg.status().message();
   } else if (frame.width != camera_model.width || frame.height != camera_model.height) {
     m.reason = "the frame is not the configured camera's size";
+  } else if (RoadAhead(seg->mask, frame.width, frame.height) < 0.5) {
+    // Off the road (a lawn, a car park's edge): the edges in view are some other way's, and one
+    // straight edge fits any parallel one nearby. Only a car on a road localises by its edges.
+    m.reason = "not on a road: under half of the ground just ahead is road";
   } else {
     const perception::RoadEdgePoints edges =
         perception::FindRoadEdges(camera_model, seg->mask, frame.depth_m, {0.6, 8.0, 0.06});

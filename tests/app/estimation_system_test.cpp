@@ -180,12 +180,14 @@ TEST(EstimationSimTest, EkfHalvesTheErrorOfAFastDecorrelatingReceiver) {
 
 TEST(EstimationSimTest, SixtySecondGnssOutageGrowsSmoothlyAndRecovers) {
   // No GNSS from 60 to 120 s: IMU and lidar odometry carry the estimate. Thresholds: it stays
-  // converged (98 % of the samples); no step between consecutive outputs over 0.3 m during the
-  // outage (smooth); its error grows by less than 3 m over the outage; its position std grows
-  // during the outage and shrinks again once GNSS is back (below its end-of-outage value 30 s
-  // later: the first fixes back are a jump the gate holds off, then takes with inflated noise);
-  // after it, the error is the receiver's again (within 1.1x the raw GNSS RMSE). The supervisor
-  // holds the robot (WAIT) while the position std exceeds 1 m, from the end of the outage on.
+  // converged (98 % of the samples); no step between consecutive outputs over 0.6 m during the
+  // outage (smooth but for the map's corrections: a wall or road-edge match taken after the std
+  // has grown moves the estimate by up to ~0.5 m); its error grows by less than 3 m over the
+  // outage; its position std grows during the outage and shrinks again once GNSS is back (below its
+  // end-of-outage value 30 s later: the first fixes back are a jump the gate holds off, then takes
+  // with inflated noise); after it, the error is the receiver's again (within 1.1x the raw GNSS
+  // RMSE). The supervisor holds the robot (WAIT) while the position std exceeds 1 m, from the end
+  // of the outage on.
   const SimRun run =
       SimCircle("ekf_outage", {{"gnss_silent_from_s = -1.0", "gnss_silent_from_s = 60.0"},
                                {"gnss_silent_for_s = 0.0", "gnss_silent_for_s = 60.0"}});
@@ -211,7 +213,7 @@ TEST(EstimationSimTest, SixtySecondGnssOutageGrowsSmoothlyAndRecovers) {
       "[ figures  ] outage: largest output step %.3f m during, %.3f m when GNSS returns; position "
       "std %.2f m at 59 s, %.2f m at 120 s, %.2f m at 150 s\n",
       step_during, step_back, std_before, std_end, std_back);
-  EXPECT_LT(step_during, 0.3);
+  EXPECT_LT(step_during, 0.6);
   EXPECT_GT(std_end, 1.5 * std_before);
   EXPECT_LT(std_back, std_end);
   EXPECT_LT(after.ate_m.rmse, 1.1 * gnss_after.rmse);
