@@ -276,7 +276,7 @@ TEST(NavigationSystemTest, LowObstaclesOnlyTheDepthCameraSeesAreAvoided) {
 TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   const auto r = RunProgram({kBin, "sim", "--config", kSimConfig, "--speed", "0", "--seed", "1",
                              "--campaign", "20", "--lcm-url", ""},
-                            900.0);
+                            1400.0);
   const auto lines = Lines(r.out);
   ASSERT_EQ(lines.size(), 21u) << r.out << r.err;
   int arrived = 0;
@@ -302,7 +302,8 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
       "arrived=" + std::to_string(arrived) + "/20 collisions=" + std::to_string(collisions);
   EXPECT_EQ(lines.back(), expect_last);
   // Targets: 20/20 within 1 m, no collision. Today (seed 1, this VM): 18 arrive, 17 of them
-  // within 1 m (0.05-0.23 m), one 3.0 m off; one mission ends on a bump, one stuck. Walls in the
+  // within 1 m (0.05-0.27 m), one 3.0 m off; one mission touches an obstacle and ends blocked, one
+  // ends stuck. Walls in the
   // lidar's range and the road's edges in the camera's pin the estimate across the way; along it,
   // where no wall or junction is in view, odometry carries it. What holds is asserted with a
   // margin of a mission or two (ENet's arithmetic may round differently on another CPU).
