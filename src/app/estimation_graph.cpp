@@ -525,20 +525,25 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
       g->vo_out = Logged<autopilot::lidar_odometry_t>(registry, kVisualOdometry);
     }
   }
+  if (config.camera.road_edges) {
+    g->road_camera = registry->FindLatest<DepthFrame>(kDepthImage);
+  }
+  // The site's map, read once for both matchers (walls, drivable surface).
+  std::optional<mapping::OsmMap> map;
+  const mapping::GeoOrigin origin{site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m};
+  if (g->config.map_match_interval_s > 0.0 || g->road_camera != nullptr) {
+    auto loaded = mapping::LoadOsmFile(site->map_path);
+    if (!loaded.ok()) return loaded.status();
+    map.emplace(std::move(loaded).value());
+  }
   if (g->config.map_match_interval_s > 0.0) {
-    auto map = mapping::LoadOsmFile(site->map_path);
-    if (!map.ok()) return map.status();
-    const mapping::BuildingOutlines walls = mapping::ExtractBuildingOutlines(
-        *map, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m});
+    const mapping::BuildingOutlines walls = mapping::ExtractBuildingOutlines(*map, origin);
     if (!walls.rings.empty()) {
       auto matcher = estimation::MapMatcher::Create(walls.rings, {});
       if (!matcher.ok()) return matcher.status();
       g->matcher.emplace(std::move(matcher).value());
       g->map_match = Logged<autopilot::map_match_t>(registry, kMapMatch);
     }
-  }
-  if (config.camera.road_edges) {
-    g->road_camera = registry->FindLatest<DepthFrame>(kDepthImage);
   }
   if (g->road_camera != nullptr) {
     perception::RoadSegmenter::Options so;
@@ -552,10 +557,8 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
                                         ": [camera] road_edges: " + segmenter.status().message());
     }
     g->segmenter = std::make_unique<perception::RoadSegmenter>(std::move(segmenter).value());
-    auto map = mapping::LoadOsmFile(site->map_path);
-    if (!map.ok()) return map.status();
-    const mapping::DrivableEdges edges = mapping::ExtractDrivableEdges(
-        *map, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m}, site->way_width_m);
+    const mapping::DrivableEdges edges =
+        mapping::ExtractDrivableEdges(*map, origin, site->way_width_m);
     if (edges.rings.empty()) {
       return core::InvalidArgumentError(config.path + ": [camera] road_edges: the site map " +
                                         site->map_path + " has no drivable surface to match");
