@@ -29,12 +29,20 @@ endif()
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
 find_package(GeographicLib 2 REQUIRED)
 
+# The depth camera (OpenNI2: the Astra's depth, and .oni recordings).
+pkg_check_modules(OPENNI2 REQUIRED IMPORTED_TARGET libopenni2)
+if(NOT TARGET autopilot::dep_openni2)
+  add_library(autopilot_dep_openni2 INTERFACE)
+  target_link_libraries(autopilot_dep_openni2 INTERFACE PkgConfig::OPENNI2)
+  add_library(autopilot::dep_openni2 ALIAS autopilot_dep_openni2)
+endif()
+
 # systemd notify for the robot service.
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 # The heavy libraries.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
 find_package(PCL 1.12 REQUIRED COMPONENTS common filters sample_consensus segmentation)
 find_package(ompl REQUIRED)
 find_package(mrpt-slam REQUIRED)

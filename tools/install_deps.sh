@@ -9,6 +9,8 @@ packages=(
   # the design's libraries
   libeigen3-dev libopencv-dev libpcl-dev libompl-dev libmrpt-dev libceres-dev
   liboctomap-dev libtorch-dev
+  # the depth camera (OpenNI2; the colour camera is V4L2 through OpenCV)
+  libopenni2-dev
   # LCM: library, lcm-gen / lcm-logplayer, Java runtime for lcm-spy and the types jar
   liblcm-dev liblcm-bin liblcm-java libglib2.0-dev default-jdk-headless
   # tests and benchmarks
