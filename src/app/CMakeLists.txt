@@ -13,7 +13,8 @@ autopilot_add_module(app
     trajectory_metrics.cpp
   PUBLIC_DEPS autopilot::core autopilot::control autopilot::safety autopilot::telemetry autopilot::sim
               autopilot::drivers_link autopilot::drivers_nmea autopilot::drivers_ydlidar
-              autopilot::drivers_serial autopilot::sim_hil autopilot::estimation_robot
+              autopilot::drivers_serial autopilot::drivers_camera autopilot::sim_hil
+              autopilot::estimation_robot
               autopilot::estimation autopilot::calibration
   PRIVATE_DEPS PkgConfig::SYSTEMD ${GeographicLib_LIBRARIES})
 target_include_directories(autopilot_app SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})

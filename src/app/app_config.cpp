@@ -106,6 +106,17 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   c.camera.segmentation_model = "../models/enet_road.pt";
   r.Read("camera.segmentation_model", &c.camera.segmentation_model);
   c.camera.segmentation_model = resolve(c.camera.segmentation_model);
+  r.ReadChoice("camera.source", &c.camera.source, {"astra", "folder"});
+  r.Read("camera.colour_device", &c.camera.colour_device);
+  r.Read("camera.depth_uri", &c.camera.depth_uri);
+  r.Read("camera.folder", &c.camera.folder);
+  c.camera.folder = resolve(c.camera.folder);
+  if (c.camera.source == "folder" && c.camera.folder.empty())
+    r.AddError("camera.folder", "camera.source = \"folder\" needs the recording's folder");
+  r.Read("camera.folder_loop", &c.camera.folder_loop);
+  r.Read("camera.capture_width", &c.camera.capture_width, 16, 4096);
+  r.Read("camera.capture_height", &c.camera.capture_height, 12, 4096);
+  r.Read("camera.capture_rate_hz", &c.camera.capture_rate_hz, 1.0, 120.0);
   r.Read("sim.gnss_rate_hz", &so.gnss_rate_hz, 1.0, 10.0);
   r.Read("sim.gnss_baud", &so.gnss_baud, 4800, 921600);
   r.Read("sim.gnss_horizontal_cep_m", &so.gnss.horizontal_cep_m, 0.01, 100.0);

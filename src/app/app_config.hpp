@@ -113,6 +113,19 @@ struct CameraConfig {
   double road_edges_interval_s = 0.5;  // at most one segmentation this often, [0.05, 60]
   std::string segmentation_model;      // ENet weights; relative paths to the config's folder
 
+  // The robot's camera (`autopilot run`; the simulator renders its own): "astra" = colour from
+  // V4L2 (colour_device, "" = none) and depth from OpenNI2 (depth_uri, "" = the first device,
+  // or an .oni recording); "folder" = a recording (frames.csv with colour images and 16-bit mm
+  // depth PNGs) replayed on the clock, for the bench. Frames go out at depth_rate_hz at most.
+  std::string source = "astra";
+  std::string colour_device = "/dev/video0";
+  std::string depth_uri;
+  std::string folder;        // relative paths to the config's folder
+  bool folder_loop = false;  // replay the folder again at its end
+  int capture_width = 640;   // the devices' mode, px (scaled to depth_width x depth_height)
+  int capture_height = 480;
+  double capture_rate_hz = 30.0;
+
   bool frames() const { return depth || visual_odometry || road_edges; }  // the camera runs
   bool colour() const { return visual_odometry || road_edges; }           // with RGB frames
 };

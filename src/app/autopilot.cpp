@@ -431,7 +431,11 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     if (row.sim_only && !simulate) continue;
     // Navigation rows run with a mission; then the controller, not the script, drives.
     if (row.navigation && !parts->navigation) continue;
-    if (row.camera && !parts->estimation->has_camera_task(row.spec.name)) continue;
+    if (row.spec.name == kCameraTask) {
+      if (!parts->sensors || !parts->sensors->has_camera_driver()) continue;
+    } else if (row.camera && !parts->estimation->has_camera_task(row.spec.name)) {
+      continue;
+    }
     if (row.spec.name == kSimScriptTask && parts->navigation) continue;
     if (row.device && launch.mode == Mode::kReplay) continue;
     core::TaskSpec spec = row.spec;

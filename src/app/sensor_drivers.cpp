@@ -3,6 +3,7 @@
 #include <GeographicLib/LocalCartesian.hpp>
 #include <cmath>
 
+#include "autopilot/drivers/camera.hpp"
 #include "autopilot/drivers/link_decode.hpp"
 
 namespace autopilot::app {
@@ -18,11 +19,16 @@ constexpr core::DurationUs kDriveCommandMaxAgeUs = 60'000;
 void StatsPublisher::MaybePublish(core::TimeUs now_us, const ByteIo& io,
                                   autopilot::driver_stats_t stats) {
   if (next_us_ >= 0 && now_us < next_us_) return;
-  next_us_ = now_us + core::kUsPerSecond;
-  stats.driver = driver_;
   stats.source = io.Describe();
   stats.state = io.State();
   stats.reopens = io.reopens();
+  MaybePublish(now_us, std::move(stats));
+}
+
+void StatsPublisher::MaybePublish(core::TimeUs now_us, autopilot::driver_stats_t stats) {
+  if (next_us_ >= 0 && now_us < next_us_) return;
+  next_us_ = now_us + core::kUsPerSecond;
+  stats.driver = driver_;
   channel_->Publish(now_us, std::move(stats));
 }
 
@@ -214,6 +220,43 @@ void LinkDriver::Step(core::TaskContext& ctx) {
   st.resyncs = k.bad_cobs + k.oversize;
   st.skipped_bytes = k.skipped_bytes;
   stats_.MaybePublish(ctx.now_us, *io_, std::move(st));
+}
+
+CameraDriver::CameraDriver(std::unique_ptr<drivers::RgbdCamera> camera, double max_rate_hz,
+                           core::LatestChannel<DepthFrame>* frames,
+                           core::LatestChannel<autopilot::driver_stats_t>* stats)
+    : camera_(std::move(camera)),
+      min_gap_us_(core::FromSeconds(0.9 / max_rate_hz)),
+      frames_(frames),
+      stats_("camera", stats) {}
+
+CameraDriver::~CameraDriver() = default;
+
+void CameraDriver::Step(core::TaskContext& ctx) {
+  drivers::RgbdFrame f;
+  if (camera_->Step(ctx.now_us, &f) &&
+      (last_frame_us_ < 0 || f.time_us - last_frame_us_ >= min_gap_us_)) {
+    last_frame_us_ = f.time_us;
+    DepthFrame out;
+    out.time_us = f.time_us;
+    out.width = f.width;
+    out.height = f.height;
+    out.depth_m = std::move(f.depth_m);
+    out.rgb = std::move(f.rgb);
+    bytes_ += static_cast<std::int64_t>(out.depth_m.size() * sizeof(float) + out.rgb.size());
+    frames_->Publish(out.time_us, std::move(out));
+    ++published_;
+  }
+  const drivers::RgbdCameraCounters k = camera_->counters();
+  autopilot::driver_stats_t st{};
+  st.source = camera_->Describe();
+  st.state = camera_->State();
+  st.bytes = bytes_;
+  st.packets = published_;
+  st.bad_checksum = static_cast<std::int64_t>(k.bad_frames);
+  st.resyncs = static_cast<std::int64_t>(k.unpaired);
+  st.reopens = static_cast<std::int64_t>(k.reopens);
+  stats_.MaybePublish(ctx.now_us, std::move(st));
 }
 
 }  // namespace autopilot::app

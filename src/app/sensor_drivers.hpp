@@ -23,9 +23,13 @@
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "byte_io.hpp"
+#include "depth_frame.hpp"
 
 namespace GeographicLib {
 class LocalCartesian;
+}
+namespace autopilot::drivers {
+class RgbdCamera;
 }
 
 namespace autopilot::app {
@@ -36,6 +40,8 @@ class StatsPublisher {
   StatsPublisher(std::string driver, core::LatestChannel<autopilot::driver_stats_t>* channel)
       : driver_(std::move(driver)), channel_(channel) {}
   void MaybePublish(core::TimeUs now_us, const ByteIo& io, autopilot::driver_stats_t stats);
+  // For a driver without a ByteIo: `stats` carries its own source, state and reopens.
+  void MaybePublish(core::TimeUs now_us, autopilot::driver_stats_t stats);
 
  private:
   std::string driver_;
@@ -112,6 +118,28 @@ class LinkDriver {
   std::uint16_t tx_seq_ = 0;
   std::vector<ByteChunk> chunks_;
   std::vector<drivers::LinkMessage> messages_;
+};
+
+// The robot's RGB-D camera (camera.source): polls the camera's sources, publishes DEPTH_IMAGE
+// at max_rate_hz at most (newest frame first: a frame due sooner than 0.9 of the period after
+// the last one is dropped), and CAMERA_STATS once a second (packets and bytes = frames published,
+// bad_checksum = frames refused, resyncs = depth frames without colour).
+class CameraDriver {
+ public:
+  CameraDriver(std::unique_ptr<drivers::RgbdCamera> camera, double max_rate_hz,
+               core::LatestChannel<DepthFrame>* frames,
+               core::LatestChannel<autopilot::driver_stats_t>* stats);
+  ~CameraDriver();
+  void Step(core::TaskContext& ctx);
+
+ private:
+  std::unique_ptr<drivers::RgbdCamera> camera_;
+  core::DurationUs min_gap_us_;
+  core::LatestChannel<DepthFrame>* frames_;
+  StatsPublisher stats_;
+  core::TimeUs last_frame_us_ = -1;
+  std::int64_t published_ = 0;
+  std::int64_t bytes_ = 0;  // of the frames published
 };
 
 }  // namespace autopilot::app

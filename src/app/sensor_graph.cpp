@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "autopilot/drivers/camera.hpp"
 #include "autopilot/drivers/net_source.hpp"
 #include "autopilot/drivers/serial_port.hpp"
 #include "autopilot/sim/depth_render.hpp"
@@ -30,6 +31,27 @@ core::FifoChannel<ByteChunk>* Bytes(core::ChannelRegistry* reg, const char* name
   return &reg->AddFifo<ByteChunk>(ChannelSpecOf(name), 4096);
 }
 
+// The robot's camera from [camera]: the Astra (V4L2 colour + OpenNI2 depth) or a recording.
+std::unique_ptr<drivers::RgbdCamera> MakeCamera(const CameraConfig& c) {
+  drivers::RgbdCameraOptions o;
+  o.width = c.depth_width;
+  o.height = c.depth_height;
+  if (c.source == "folder")
+    return std::make_unique<drivers::RgbdCamera>(
+        nullptr, drivers::MakeFolderSource({c.folder, c.folder_loop}), o);
+  std::unique_ptr<drivers::FrameSource> colour;
+  if (!c.colour_device.empty())
+    colour = drivers::MakeV4l2ColourSource(
+        {c.colour_device, c.capture_width, c.capture_height, c.capture_rate_hz});
+  drivers::OpenNi2DepthOptions d;
+  d.uri = c.depth_uri;
+  d.width = c.capture_width;
+  d.height = c.capture_height;
+  d.rate_hz = c.capture_rate_hz;
+  return std::make_unique<drivers::RgbdCamera>(std::move(colour),
+                                               drivers::MakeOpenNi2DepthSource(d), o);
+}
+
 }  // namespace
 
 struct SensorGraph::Impl {
@@ -39,6 +61,7 @@ struct SensorGraph::Impl {
   std::unique_ptr<LidarDriver> lidar;
   std::unique_ptr<GnssDriver> gnss;
   std::unique_ptr<LinkDriver> link;
+  std::unique_ptr<CameraDriver> camera_driver;  // the robot's camera (camera.frames())
   // sim
   std::unique_ptr<sim::Simulation> simulation;
   core::FifoChannel<ByteChunk>* lidar_rx = nullptr;
@@ -139,6 +162,7 @@ struct SensorGraph::Impl {
 SensorGraph::SensorGraph(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 SensorGraph::~SensorGraph() = default;
 const std::vector<std::string>& SensorGraph::notes() const { return impl_->notes; }
+bool SensorGraph::has_camera_driver() const { return impl_->camera_driver != nullptr; }
 
 core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     bool simulate, const AppConfig& config, std::uint64_t seed, const std::string& firmware_elf,
@@ -229,6 +253,15 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     } else {
       g->gnss_io = serial(config.gnss.port, config.gnss.baud, drivers::DtrAtOpen::kUnchanged);
     }
+    if (config.camera.frames()) {
+      auto camera = MakeCamera(config.camera);
+      if (const core::Status s = camera->Open(clock.NowUs()); !s.ok())
+        g->notes.push_back("camera " + s.message() + " (retrying)");
+      g->camera_driver = std::make_unique<CameraDriver>(
+          std::move(camera), config.camera.depth_rate_hz,
+          &registry->AddLatest<DepthFrame>(ChannelSpecOf(kDepthImage)),
+          Logged<autopilot::driver_stats_t>(registry, kCameraStats));
+    }
   }
 
   g->lidar = std::make_unique<LidarDriver>(
@@ -250,6 +283,8 @@ core::TaskStep SensorGraph::StepFor(const std::string& task) {
   if (task == kLidarTask) return [g](core::TaskContext& ctx) { g->lidar->Step(ctx); };
   if (task == kGnssTask) return [g](core::TaskContext& ctx) { g->gnss->Step(ctx); };
   if (task == kLinkTask) return [g](core::TaskContext& ctx) { g->link->Step(ctx); };
+  if (task == kCameraTask && g->camera_driver)
+    return [g](core::TaskContext& ctx) { g->camera_driver->Step(ctx); };
   if (task == kSimDevicesTask && g->simulation)
     return [g](core::TaskContext& ctx) { g->SimStep(ctx); };
   if (task == kSimScriptTask && g->simulation)

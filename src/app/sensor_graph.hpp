@@ -34,6 +34,8 @@ class SensorGraph {
   core::TaskStep StepFor(const std::string& task);
   // Start-up notes for the operator ("lidar /dev/ttyUSB0: not found, retrying every 1 s").
   const std::vector<std::string>& notes() const;
+  // The robot's camera runs (a camera option is on and this is not the simulator).
+  bool has_camera_driver() const;
 
  private:
   struct Impl;

@@ -20,6 +20,8 @@ const std::vector<TaskRow>& TaskTable() {
       {{kDriveGateTask, PeriodFromRateUs(50.0), "", 1'000, 80, -1}, false, false},
       {{kLidarTask, PeriodFromRateUs(100.0), "", 2'000, 70, -1}, false, true},
       {{kGnssTask, PeriodFromRateUs(100.0), "", 1'000, 60, -1}, false, true},
+      // The robot's RGB-D camera (any camera option; the simulator renders its own frames).
+      {{kCameraTask, PeriodFromRateUs(100.0), "", 5'000, 39, -1}, false, true, false, true},
       // Estimation: the EKF runs on each IMU sample (100 Hz), lidar odometry on each scan.
       {{kEkfTask, 0, kImu, 2'000, 75, -1}, false, false},
       {{kLidarOdometryTask, 0, kScan, 60'000, 40, -1}, false, false},
@@ -64,6 +66,7 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kLidarStats, "autopilot.driver_stats_t", 1.0, true},
       {kGnssStats, "autopilot.driver_stats_t", 1.0, true},
       {kLinkStats, "autopilot.driver_stats_t", 1.0, true},
+      {kCameraStats, "autopilot.driver_stats_t", 1.0, true},
       {kSimTruth, "autopilot.sim_truth_t", 10.0, true},
       {kPoseEstimate, "autopilot.pose_estimate_t", 100.0, true},
       {kLidarOdometry, "autopilot.lidar_odometry_t", 7.0, true},

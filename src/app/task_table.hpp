@@ -20,6 +20,7 @@ inline constexpr const char* kMegaState = "MEGA_STATE";
 inline constexpr const char* kLidarStats = "LIDAR_STATS";
 inline constexpr const char* kGnssStats = "GNSS_STATS";
 inline constexpr const char* kLinkStats = "LINK_STATS";
+inline constexpr const char* kCameraStats = "CAMERA_STATS";
 inline constexpr const char* kSimTruth = "SIM_TRUTH";
 inline constexpr const char* kPoseEstimate = "POSE_ESTIMATE";
 inline constexpr const char* kLidarOdometry = "LIDAR_ODOMETRY";
@@ -49,6 +50,7 @@ inline constexpr const char* kLinkTask = "mega_link";
 inline constexpr const char* kDriveGateTask = "drive_gate";
 inline constexpr const char* kLidarTask = "lidar_driver";
 inline constexpr const char* kGnssTask = "gnss_driver";
+inline constexpr const char* kCameraTask = "camera_driver";
 inline constexpr const char* kSimScriptTask = "sim_script";
 inline constexpr const char* kTelemetryTask = "telemetry";
 inline constexpr const char* kLidarOdometryTask = "lidar_odometry";
@@ -68,7 +70,7 @@ struct TaskRow {
   bool sim_only = false;
   bool device = false;
   bool navigation = false;  // runs only with a mission (--goal, --campaign)
-  bool camera = false;      // runs only with its camera option (visual_odometry, road_edges)
+  bool camera = false;      // runs only with its camera option (depth, visual_odometry, road_edges)
 };
 const std::vector<TaskRow>& TaskTable();
 std::vector<core::TaskSpec> TaskSpecs();  // all rows, for the config's [tasks.*]

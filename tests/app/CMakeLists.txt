@@ -8,7 +8,7 @@ target_include_directories(app_config_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app
 autopilot_add_test(autopilot_system_test
   SOURCES autopilot_system_test.cpp subprocess.cpp
   LABELS system
-  DEPS autopilot::msgs autopilot::drivers_ydlidar
+  DEPS autopilot::msgs autopilot::drivers_ydlidar autopilot::dep_opencv
   TIMEOUT 180)
 add_dependencies(autopilot_system_test autopilot autopilot_msgs_jar autopilot_msgs_decode_check)
 target_compile_definitions(autopilot_system_test PRIVATE

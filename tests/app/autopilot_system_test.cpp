@@ -15,10 +15,12 @@
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <thread>
 
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/driver_stats_t.hpp"
 #include "autopilot/drivers/ydlidar_x4_emitter.hpp"
 #include "autopilot/estop_t.hpp"
 #include "autopilot/gnss_fix_t.hpp"
@@ -829,6 +831,99 @@ TEST(AutopilotEvalTest, IcpOnTheMitCsailLogWhenPresent) {
   const auto f = Figures(Lines(r.out).back());
   EXPECT_LT(f.at("icp_rot_deg"), f.at("odom_rot_deg"));
   EXPECT_LT(f.at("icp_trans_m"), f.at("odom_trans_m"));
+}
+
+}  // namespace
+}  // namespace autopilot
+
+namespace autopilot {
+namespace {
+
+// robot.toml (its depth camera on) with `value` in place of its [camera] line `line`, paths
+// absolute.
+std::string RobotConfigWithCamera(const std::string& name, const std::string& line,
+                                  const std::string& value) {
+  std::string config = ReadBytes(kRobotConfig);
+  const auto set = [&](const std::string& from, const std::string& to) {
+    const auto at = config.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) config.replace(at, from.size(), to);
+  };
+  set(line, value);
+  set("settings = \"../maps/campus/site.toml\"",
+      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  const std::string path = Temp(name);
+  std::ofstream(path) << config;
+  return path;
+}
+
+std::vector<driver_stats_t> CameraStats(const std::string& log_path) {
+  std::vector<driver_stats_t> out;
+  lcm::LogFile f(log_path, "r");
+  EXPECT_TRUE(f.good()) << log_path;
+  while (const lcm::LogEvent* e = f.readNextEvent()) {
+    if (e->channel != "CAMERA_STATS") continue;
+    out.emplace_back();
+    EXPECT_GT(out.back().decode(e->data, 0, e->datalen), 0);
+  }
+  return out;
+}
+
+// `autopilot run` with a recorded folder as the camera (the bench): the camera task plays it on
+// the robot's clock and publishes its frames at camera.depth_rate_hz; CAMERA_STATS says so.
+TEST(AutopilotCameraTest, RunPlaysARecordedFolderAsTheCamera) {
+  const std::string dir = Temp("recorded_camera");
+  std::filesystem::create_directories(dir);
+  std::ofstream index(dir + "/frames.csv");
+  index << "# time_s,colour,depth\n";
+  for (int k = 0; k < 15; ++k) {  // 0.5 s at 30 Hz: a flat floor 1.5 m away, and grey
+    const std::string d = "depth_" + std::to_string(k) + ".png";
+    const std::string c = "colour_" + std::to_string(k) + ".png";
+    ASSERT_TRUE(cv::imwrite(dir + "/" + d, cv::Mat(480, 640, CV_16UC1, cv::Scalar(1500 + k))));
+    ASSERT_TRUE(cv::imwrite(dir + "/" + c, cv::Mat(480, 640, CV_8UC3, cv::Scalar(90, 90, 90))));
+    index << k / 30.0 << "," << c << "," << d << "\n";
+  }
+  index.close();
+  const std::string config =
+      RobotConfigWithCamera("robot_folder_camera.toml", "source = \"astra\"",
+                            "source = \"folder\"\nfolder = \"" + dir + "\"\nfolder_loop = true");
+  const std::string log_path = Temp("folder_camera.lcm");
+  const auto r = RunProgram(
+      {kBin, "run", "--config", config, "--duration", "2.5", "--log", log_path, "--lcm-url", ""});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<driver_stats_t> stats = CameraStats(log_path);
+  ASSERT_GE(stats.size(), 2u);
+  const driver_stats_t& last = stats.back();
+  EXPECT_EQ(last.driver, "camera");
+  EXPECT_EQ(last.source, "folder " + dir);
+  EXPECT_EQ(last.state, "open");
+  EXPECT_EQ(last.bad_checksum, 0);
+  EXPECT_EQ(last.resyncs, 0);  // every frame had its colour
+  // ~2 s between the first and the last stats at 10 Hz (robot.toml's depth_rate_hz).
+  EXPECT_GE(last.packets, 12);
+  EXPECT_LE(last.packets, 30);
+  EXPECT_EQ(last.bytes, last.packets * (160 * 120 * 4 + 160 * 120 * 3));
+  const Log log = ReadLog(log_path);
+  ASSERT_FALSE(log.stats.empty());
+  EXPECT_NE(FindTask(log.stats.back(), "camera_driver"), nullptr);
+}
+
+// The Astra unplugged: `run` starts anyway, says why, and the camera stays "reopening".
+TEST(AutopilotCameraTest, RunWithoutTheAstraSaysSoAndKeepsTrying) {
+  const std::string config =
+      RobotConfigWithCamera("robot_missing_camera.toml", "colour_device = \"/dev/video0\"",
+                            "colour_device = \"/dev/video_autopilot_missing\"");
+  const std::string log_path = Temp("missing_camera.lcm");
+  const auto r = RunProgram(
+      {kBin, "run", "--config", config, "--duration", "1.5", "--log", log_path, "--lcm-url", ""});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("camera openni2 any device: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("(retrying)"), std::string::npos) << r.err;
+  const std::vector<driver_stats_t> stats = CameraStats(log_path);
+  ASSERT_FALSE(stats.empty());
+  EXPECT_EQ(stats.back().state, "reopening");
+  EXPECT_EQ(stats.back().packets, 0);
+  EXPECT_EQ(stats.back().source, "openni2 any device + v4l2 /dev/video_autopilot_missing 640x480");
 }
 
 }  // namespace
