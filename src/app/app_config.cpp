@@ -102,7 +102,10 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("camera.sim_brightness_min", &c.camera.sim_brightness_min, 0.05, 1.2);
   r.Read("camera.sim_pixel_noise", &c.camera.sim_pixel_noise, 0.0, 50.0);
   r.Read("camera.road_edges", &c.camera.road_edges);
-  r.Read("camera.road_edges_interval_s", &c.camera.road_edges_interval_s, 0.05, 60.0);
+  r.Read("camera.road_obstacles", &c.camera.road_obstacles);
+  r.Read("camera.road_obstacle_max_range_m", &c.camera.road_obstacle_max_range_m, 1.0, 8.0);
+  r.Read("camera.road_obstacle_min_confidence", &c.camera.road_obstacle_min_confidence, 0.5, 1.0);
+  r.Read("camera.segmentation_interval_s", &c.camera.segmentation_interval_s, 0.05, 60.0);
   c.camera.segmentation_model = "../models/enet_road.pt";
   r.Read("camera.segmentation_model", &c.camera.segmentation_model);
   c.camera.segmentation_model = resolve(c.camera.segmentation_model);

@@ -110,8 +110,14 @@ struct CameraConfig {
   // edges on the ground, matched to the map's drivable-surface outline, localise the robot
   // across the way it drives (ROAD_MATCH, fused by the EKF as a map match).
   bool road_edges = false;
-  double road_edges_interval_s = 0.5;  // at most one segmentation this often, [0.05, 60]
-  std::string segmentation_model;      // ENet weights; relative paths to the config's folder
+  // The segmentation's not-road region into the costmap: per image column the near boundary of
+  // what is not road (within road_obstacle_max_range_m, not-road probability at least
+  // road_obstacle_min_confidence) as obstacle points that live obstacle_memory_s.
+  bool road_obstacles = false;
+  double road_obstacle_max_range_m = 4.0;     // [1, 8]
+  double road_obstacle_min_confidence = 0.7;  // [0.5, 1]
+  double segmentation_interval_s = 0.5;       // at most one segmentation this often, [0.05, 60]
+  std::string segmentation_model;             // ENet weights; relative paths to the config's folder
 
   // The robot's camera (`autopilot run`; the simulator renders its own): "astra" = colour from
   // V4L2 (colour_device, "" = none) and depth from OpenNI2 (depth_uri, "" = the first device,
@@ -126,8 +132,9 @@ struct CameraConfig {
   int capture_height = 480;
   double capture_rate_hz = 30.0;
 
-  bool frames() const { return depth || visual_odometry || road_edges; }  // the camera runs
-  bool colour() const { return visual_odometry || road_edges; }           // with RGB frames
+  bool segmentation() const { return road_edges || road_obstacles; }          // ENet runs
+  bool frames() const { return depth || visual_odometry || segmentation(); }  // the camera runs
+  bool colour() const { return visual_odometry || segmentation(); }           // with RGB frames
 };
 
 // The depth (and registered colour) camera as a pinhole: the Astra's 640x480 intrinsics

@@ -17,4 +17,14 @@ struct DepthFrame {
   std::vector<std::uint8_t> rgb;  // the registered colour frame, 3 bytes a pixel; empty = none
 };
 
+// The segmentation's not-road boundary of one frame (channel ROAD_BOUNDARY, not logged), for the
+// costmap: points on the ground in base_link at the frame's time, with their not-road
+// probability (perception::FindRoadBoundary).
+struct RoadBoundary {
+  core::TimeUs time_us = 0;  // the frame's exposure time
+  std::vector<float> x_m;    // base_link, forward
+  std::vector<float> y_m;    // base_link, left
+  std::vector<float> confidence;
+};
+
 }  // namespace autopilot::app

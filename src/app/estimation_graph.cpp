@@ -141,18 +141,21 @@ struct EstimationGraph::Impl {
   core::TimeUs vo_previous_us = -1;
   std::int64_t vo_seq = -1;
   void VisualOdometryStep(core::TaskContext& ctx);
-  // Road edges (camera.road_edges): ENet on the colour frames, the road's edges on the ground
-  // against the map's drivable-surface outline.
+  // Segmentation (camera.road_edges, road_obstacles): ENet on the colour frames; the road's
+  // edges on the ground against the map's drivable-surface outline (road_matcher), the not-road
+  // boundary for the costmap (road_boundary).
   std::unique_ptr<perception::RoadSegmenter> segmenter;
   std::optional<estimation::MapMatcher> road_matcher;
   perception::PinholeCamera camera_model;
   const core::LatestChannel<DepthFrame>* road_camera = nullptr;
   core::LatestChannel<autopilot::map_match_t>* road_match = nullptr;
+  core::LatestChannel<RoadBoundary>* road_boundary = nullptr;
+  perception::RoadBoundaryOptions boundary_options;
   std::int64_t road_camera_seq = -1;
   core::TimeUs last_road_us = -1;
   std::int64_t road_match_seq = -1;
-  double road_edges_interval_s = 0.5;
-  void RoadEdgesStep(core::TaskContext& ctx);
+  double segmentation_interval_s = 0.5;
+  void SegmentationStep(core::TaskContext& ctx);
   // A map match's EKF prior at time t (the pose there), under the lock; nullopt when the filter
   // has no position and heading yet.
   std::optional<estimation::EkfEstimate> PriorAt(core::TimeUs t_us);
@@ -453,26 +456,41 @@ void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& revolution,
   map_match->Publish(revolution.t_us, MatchMessage(m, e), m.valid);
 }
 
-// Each colour frame, at most every road_edges_interval_s: the road mask (ENet), its edges on
-// the ground (on the ground by the frame's depth), matched around the estimate at the frame's
-// time to the map's drivable-surface outline; published as ROAD_MATCH (valid = a match, else
-// the reason) for the EKF.
-void EstimationGraph::Impl::RoadEdgesStep(core::TaskContext& ctx) {
+// Each colour frame, at most every segmentation_interval_s: the road mask (ENet); the not-road
+// boundary on the ground as ROAD_BOUNDARY (road_obstacles); the road's edges (on the ground by
+// the frame's depth), matched around the estimate at the frame's time to the map's
+// drivable-surface outline, as ROAD_MATCH (valid = a match, else the reason) for the EKF.
+void EstimationGraph::Impl::SegmentationStep(core::TaskContext& ctx) {
   (void)ctx;
   const auto f = road_camera->Latest();
   if (!f || f->header.seq == road_camera_seq || f->payload.rgb.empty()) return;
   road_camera_seq = f->header.seq;
   const core::TimeUs t = f->payload.time_us;
-  if (last_road_us >= 0 && t - last_road_us < core::FromSeconds(road_edges_interval_s)) return;
-  const std::optional<estimation::EkfEstimate> prior = PriorAt(t);
-  if (!prior) return;
+  if (last_road_us >= 0 && t - last_road_us < core::FromSeconds(segmentation_interval_s)) return;
+  const std::optional<estimation::EkfEstimate> prior =
+      road_matcher ? PriorAt(t) : std::optional<estimation::EkfEstimate>();
+  if (!prior && road_boundary == nullptr) return;  // nothing to match around yet
   last_road_us = t;
   const DepthFrame& frame = f->payload;
   auto seg = segmenter->Segment({frame.width, frame.height, frame.rgb, t});
+  const bool sized = frame.width == camera_model.width && frame.height == camera_model.height;
+  if (road_boundary != nullptr && seg.ok() && sized) {
+    const perception::RoadBoundaryPoints b = perception::FindRoadBoundary(
+        camera_model, seg->mask, seg->road_probability, frame.depth_m, boundary_options);
+    RoadBoundary out;
+    out.time_us = t;
+    for (std::size_t i = 0; i < b.points.size(); ++i) {
+      out.x_m.push_back(static_cast<float>(b.points[i].x()));
+      out.y_m.push_back(static_cast<float>(b.points[i].y()));
+      out.confidence.push_back(b.confidence[i]);
+    }
+    road_boundary->Publish(t, std::move(out));
+  }
+  if (!prior) return;
   estimation::MapMatch m;
   if (!seg.ok()) {
     m.reason = "segmentation: " + seg.status().message();
-  } else if (frame.width != camera_model.width || frame.height != camera_model.height) {
+  } else if (!sized) {
     m.reason = "the frame is not the configured camera's size";
   } else if (RoadAhead(seg->mask, frame.width, frame.height) < 0.5) {
     // Off the road (a lawn, a car park's edge): the edges in view are some other way's, and one
@@ -525,13 +543,13 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
       g->vo_out = Logged<autopilot::lidar_odometry_t>(registry, kVisualOdometry);
     }
   }
-  if (config.camera.road_edges) {
+  if (config.camera.segmentation()) {
     g->road_camera = registry->FindLatest<DepthFrame>(kDepthImage);
   }
   // The site's map, read once for both matchers (walls, drivable surface).
   std::optional<mapping::OsmMap> map;
   const mapping::GeoOrigin origin{site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m};
-  if (g->config.map_match_interval_s > 0.0 || g->road_camera != nullptr) {
+  if (g->config.map_match_interval_s > 0.0 || (g->road_camera && config.camera.road_edges)) {
     auto loaded = mapping::LoadOsmFile(site->map_path);
     if (!loaded.ok()) return loaded.status();
     map.emplace(std::move(loaded).value());
@@ -553,10 +571,20 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
     so.intra_op_threads = 2;
     auto segmenter = perception::RoadSegmenter::Create(so);
     if (!segmenter.ok()) {
-      return core::InvalidArgumentError(config.path +
-                                        ": [camera] road_edges: " + segmenter.status().message());
+      return core::InvalidArgumentError(
+          config.path + ": [camera] segmentation_model: " + segmenter.status().message());
     }
     g->segmenter = std::make_unique<perception::RoadSegmenter>(std::move(segmenter).value());
+    g->camera_model = DepthCameraOf(config.camera);
+    g->segmentation_interval_s = config.camera.segmentation_interval_s;
+    if (config.camera.road_obstacles) {
+      g->road_boundary = &registry->AddLatest<RoadBoundary>(ChannelSpecOf(kRoadBoundary));
+      g->boundary_options.max_range_m = config.camera.road_obstacle_max_range_m;
+      g->boundary_options.min_confidence =
+          static_cast<float>(config.camera.road_obstacle_min_confidence);
+    }
+  }
+  if (g->road_camera != nullptr && config.camera.road_edges) {
     const mapping::DrivableEdges edges =
         mapping::ExtractDrivableEdges(*map, origin, site->way_width_m);
     if (edges.rings.empty()) {
@@ -567,8 +595,6 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
         edges.rings, estimation::MapMatcher::RoadEdgeOptions(), edges.depth);
     if (!matcher.ok()) return matcher.status();
     g->road_matcher.emplace(std::move(matcher).value());
-    g->camera_model = DepthCameraOf(config.camera);
-    g->road_edges_interval_s = config.camera.road_edges_interval_s;
     g->road_match = Logged<autopilot::map_match_t>(registry, kRoadMatch);
   }
   g->pose = Logged<autopilot::pose_estimate_t>(registry, kPoseEstimate);
@@ -581,13 +607,13 @@ core::TaskStep EstimationGraph::StepFor(const std::string& task) {
   if (task == kLidarOdometryTask) return [g](core::TaskContext& ctx) { g->LidarOdometryStep(ctx); };
   if (task == kVisualOdometryTask)
     return [g](core::TaskContext& ctx) { g->VisualOdometryStep(ctx); };
-  if (task == kRoadEdgesTask) return [g](core::TaskContext& ctx) { g->RoadEdgesStep(ctx); };
+  if (task == kSegmentationTask) return [g](core::TaskContext& ctx) { g->SegmentationStep(ctx); };
   return {};
 }
 
 bool EstimationGraph::has_camera_task(const std::string& task) const {
   if (task == kVisualOdometryTask) return impl_->vo != nullptr;
-  if (task == kRoadEdgesTask) return impl_->road_matcher.has_value();
+  if (task == kSegmentationTask) return impl_->segmenter != nullptr;
   return false;
 }
 

@@ -2,8 +2,8 @@
 // The estimation side of the task graph: the lidar odometry task (SCAN -> LIDAR_ODOMETRY) and
 // the EKF task (IMU, GNSS_FIX, LIDAR_ODOMETRY -> POSE_ESTIMATE), thin shells around the cores in
 // src/estimation. Message conversion to and from the cores' types happens here and nowhere else.
-// With a camera, the visual odometry task (DEPTH_IMAGE -> VISUAL_ODOMETRY) and the road edges
-// task (DEPTH_IMAGE colour -> ENet -> ROAD_MATCH) join them.
+// With a camera, the visual odometry task (DEPTH_IMAGE -> VISUAL_ODOMETRY) and the segmentation
+// task (DEPTH_IMAGE colour -> ENet -> ROAD_MATCH, ROAD_BOUNDARY) join them.
 // Thread-safety: built at start-up; each step is called by its own task. The tasks share
 // channels, and the filter: the map matchers ask it for the pose at their sample's time, under
 // the one lock the EKF task holds while it fuses.
@@ -34,7 +34,7 @@ class EstimationGraph {
   // The step of a task of the table this graph runs, or an empty function.
   core::TaskStep StepFor(const std::string& task);
   const core::LatestChannel<autopilot::pose_estimate_t>* pose() const;
-  // Whether a camera row of the table (visual_odometry, road_edges) runs in this run: its option
+  // Whether a camera row of the table (visual_odometry, segmentation) runs in this run: its option
   // is on and camera frames exist.
   bool has_camera_task(const std::string& task) const;
 

@@ -317,6 +317,9 @@ struct NavigationGraph::Impl {
   std::optional<perception::DepthObstacles> depth_obstacles;
   std::int64_t depth_seq = -1;
   std::int64_t depth_frames = 0, depth_points = 0;
+  const core::LatestChannel<RoadBoundary>* road_boundary = nullptr;  // camera.road_obstacles
+  std::int64_t road_boundary_seq = -1;
+  std::int64_t road_boundaries = 0, road_boundary_points = 0;
   core::LatestChannel<autopilot::drive_command_t>* control = nullptr;
   core::LatestChannel<autopilot::costmap_t>* costmap_out = nullptr;
 
@@ -446,6 +449,22 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
     costmap->AddObstaclePoints(pts, f->payload.time_us);
     ++depth_frames;
     depth_points += static_cast<std::int64_t>(pts.size());
+  }
+  // The segmentation's not-road boundary, the same way (its frame's odom pose, the same memory).
+  if (const auto b = road_boundary ? road_boundary->Latest() : nullptr;
+      b && b->header.seq != road_boundary_seq) {
+    road_boundary_seq = b->header.seq;
+    const mapping::Pose2d at = OdomPoseAt(b->payload.time_us, base);
+    const double c = std::cos(at.yaw_rad), sn = std::sin(at.yaw_rad);
+    std::vector<Eigen::Vector2d> pts;
+    pts.reserve(b->payload.x_m.size());
+    for (std::size_t i = 0; i < b->payload.x_m.size(); ++i) {
+      const double x = b->payload.x_m[i], y = b->payload.y_m[i];
+      pts.emplace_back(at.x_m + c * x - sn * y, at.y_m + sn * x + c * y);
+    }
+    costmap->AddObstaclePoints(pts, b->payload.time_us);
+    ++road_boundaries;
+    road_boundary_points += static_cast<std::int64_t>(pts.size());
   }
   if (const auto m = mega->Latest(); m && m->header.valid) {
     for (int i = 0; i < 3; ++i) {
@@ -873,9 +892,12 @@ void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core
   summary.line = line;
   std::fprintf(stderr,
                "navigation: %d plans (%d slid, %d ompl, %d blocked, %d errors), %d re-routes, "
-               "%d backups; %lld depth frames, %lld camera obstacle points\n",
+               "%d backups; %lld depth frames, %lld camera obstacle points; %lld not-road "
+               "boundaries, %lld points\n",
                plans, slid, ompl, blocked, plan_errors, mission->reroutes(), backups,
-               static_cast<long long>(depth_frames), static_cast<long long>(depth_points));
+               static_cast<long long>(depth_frames), static_cast<long long>(depth_points),
+               static_cast<long long>(road_boundaries),
+               static_cast<long long>(road_boundary_points));
   if (launch.goals_from_lcm) {
     // The operator's missions: one line each, and the pilot waits for the next goal.
     std::printf("goal=\"%s\" %s\n", current_goal.c_str(), summary.line.c_str());
@@ -1116,6 +1138,10 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
     auto d = perception::DepthObstacles::Create(cam, dopt);
     if (!d.ok()) return bad("depth camera", d.status());
     g->depth_obstacles.emplace(std::move(d).value());
+  }
+  if (config.camera.road_obstacles) {
+    g->road_boundary = registry->FindLatest<RoadBoundary>(kRoadBoundary);
+    if (g->road_boundary == nullptr) return bad("camera", core::InternalError("no ROAD_BOUNDARY"));
   }
   return std::unique_ptr<NavigationGraph>(new NavigationGraph(std::move(g)));
 }

@@ -27,8 +27,9 @@ const std::vector<TaskRow>& TaskTable() {
       {{kLidarOdometryTask, 0, kScan, 60'000, 40, -1}, false, false},
       // RGB-D visual odometry on each camera frame (camera.visual_odometry only).
       {{kVisualOdometryTask, 0, kDepthImage, 60'000, 38, -1}, false, false, false, true},
-      // ENet on the colour frames, the road's edges matched to the map (camera.road_edges only).
-      {{kRoadEdgesTask, 0, kDepthImage, 80'000, 37, -1}, false, false, false, true},
+      // ENet on the colour frames (camera.road_edges, road_obstacles): the road's edges matched
+      // to the map, the not-road boundary for the costmap.
+      {{kSegmentationTask, 0, kDepthImage, 80'000, 37, -1}, false, false, false, true},
       // Navigation (with a mission only): costmap and local plan at 10 Hz, the path follower at
       // 50 Hz publishing CONTROL_COMMAND, the mission (router, state machine) at 10 Hz.
       {{kCostmapTask, PeriodFromRateUs(10.0), "", 30'000, 35, -1}, false, false, true},
@@ -77,6 +78,7 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kEstopReceived, "autopilot.estop_t", 0.0, true},
       {kOperatorCommandReceived, "autopilot.operator_command_t", 0.0, true},
       {kDepthImage, "app.DepthFrame", 10.0, false},
+      {kRoadBoundary, "app.RoadBoundary", 2.0, false},
       {kLidarRx, "app.ByteChunk", 0.0, false},
       {kLidarTx, "app.ByteChunk", 0.0, false},
       {kGnssRx, "app.ByteChunk", 0.0, false},

@@ -1,5 +1,6 @@
 #include "autopilot/perception/road_edges.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 
@@ -56,6 +57,46 @@ RoadEdgePoints FindRoadEdges(const PinholeCamera& camera, std::span<const std::u
       if (!(dir.norm() > 1e-9)) continue;
       out.points.emplace_back(p->x(), p->y());
       out.outward.push_back(dir.normalized());
+    }
+  }
+  return out;
+}
+
+RoadBoundaryPoints FindRoadBoundary(const PinholeCamera& camera,
+                                    std::span<const std::uint8_t> road_mask,
+                                    std::span<const float> road_probability,
+                                    std::span<const float> depth_m,
+                                    const RoadBoundaryOptions& options) {
+  RoadBoundaryPoints out;
+  const int w = camera.width, h = camera.height;
+  if (w < 1 || h < 1) return out;
+  const auto n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  if (road_mask.size() != n || (!depth_m.empty() && depth_m.size() != n) ||
+      (!road_probability.empty() && road_probability.size() != n))
+    return out;
+  const Eigen::Vector3d origin = camera.Origin();
+  const int step = std::max(1, options.column_step_px);
+  for (int u = 0; u < w; u += step) {
+    for (int v = h - 1; v >= 0; --v) {
+      const std::size_t i =
+          static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
+      std::optional<Eigen::Vector3d> p;
+      if (depth_m.empty()) {
+        p = PixelToGround(camera, u, v, options.max_range_m + 1.0);
+      } else if (depth_m[i] > 0.0f && std::isfinite(depth_m[i])) {
+        p = origin + static_cast<double>(depth_m[i]) * camera.Ray(u, v);
+      }
+      if (!p) continue;  // no return (nearer than the camera's range), or above the horizon
+      const double range = std::hypot(p->x() - origin.x(), p->y() - origin.y());
+      if (range < options.min_range_m) continue;
+      if (range > options.max_range_m) break;
+      if (road_mask[i] != 0) continue;
+      const float confidence = road_probability.empty() ? 1.0f : 1.0f - road_probability[i];
+      if (confidence >= options.min_confidence) {
+        out.points.emplace_back(p->x(), p->y());
+        out.confidence.push_back(confidence);
+      }
+      break;
     }
   }
   return out;

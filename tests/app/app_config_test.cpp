@@ -45,6 +45,32 @@ TEST(AppConfigTest, ABadScriptSegmentIsNamed) {
       << c.status().message();
 }
 
+// The robot's camera: a recording's folder is relative to the config; a folder source without
+// one, or an unknown source, stops start-up naming the key.
+TEST(AppConfigTest, CameraSourceKeys) {
+  const std::string dir = ::testing::TempDir() + "/camera_config";
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/robot.toml";
+  std::ofstream(path) << "[camera]\ndepth = true\nsource = \"folder\"\nfolder = \"bench\"\n"
+                         "folder_loop = true\nroad_obstacles = true\n";
+  auto c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->camera.source, "folder");
+  EXPECT_EQ(c->camera.folder, std::filesystem::path(dir + "/bench").lexically_normal().string());
+  EXPECT_TRUE(c->camera.folder_loop);
+  EXPECT_TRUE(c->camera.segmentation());
+  EXPECT_TRUE(c->camera.colour());
+  std::ofstream(path) << "[camera]\nsource = \"folder\"\n";
+  c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("camera.folder"), std::string::npos) << c.status().message();
+  std::ofstream(path) << "[camera]\nsource = \"kinect\"\n";
+  c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find(path + ":2: key 'camera.source'"), std::string::npos)
+      << c.status().message();
+}
+
 TEST(AppConfigTest, TableRowsAreValid) {
   for (const auto& row : TaskTable()) EXPECT_TRUE(row.spec.Validate().ok()) << row.spec.name;
   for (const auto& ch : ChannelTable()) EXPECT_FALSE(ch.type.empty()) << ch.name;

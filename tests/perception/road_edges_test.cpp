@@ -262,5 +262,102 @@ TEST(RoadEdgesTest, NoMatchLandsOnTheWrongEdge) {
   EXPECT_GE(valid, tries / 2);
 }
 
+// Poses off the centreline of the campus's ways (0.6 of the half width, either side) and turned
+// 15 deg towards that side: the surface's edge is in view within the layer's 4 m.
+std::vector<Pose> OffCentrePoses() {
+  std::vector<Pose> out;
+  const sim::World& w = TheCampus().world;
+  double side = 1.0;
+  for (const sim::DrivableSegment& s : w.drivable_segments()) {
+    const double len = std::hypot(s.b.x_m - s.a.x_m, s.b.y_m - s.a.y_m);
+    if (len < 15.0 || out.size() >= 12) continue;
+    const double yaw = std::atan2(s.b.y_m - s.a.y_m, s.b.x_m - s.a.x_m);
+    const double off = side * 0.6 * s.half_width_m;
+    out.push_back({s.a.x_m + 0.3 * (s.b.x_m - s.a.x_m) - off * std::sin(yaw),
+                   s.a.y_m + 0.3 * (s.b.y_m - s.a.y_m) + off * std::cos(yaw),
+                   yaw + side * 15.0 * M_PI / 180.0});
+    side = -side;
+  }
+  return out;
+}
+
+// The not-road boundary (the costmap's camera layer) over OffCentrePoses(): how many points, and
+// how many lie on open road (not at the surface's edge, not at an obstacle): those would block the
+// way.
+struct BoundaryCounts {
+  int points = 0;
+  int on_open_road = 0;
+  int beyond_range = 0;
+};
+
+BoundaryCounts CountBoundary(
+    const std::function<perception::RoadBoundaryPoints(const perception::PinholeCamera&,
+                                                       const sim::RgbdImage&)>& boundary_of) {
+  const perception::PinholeCamera cam = Astra(kBin);
+  const sim::World& w = TheCampus().world;
+  BoundaryCounts n;
+  for (const Pose& p : OffCentrePoses()) {
+    const sim::RgbdImage img = Frame(cam, p);
+    const perception::RoadBoundaryPoints b = boundary_of(cam, img);
+    EXPECT_EQ(b.points.size(), b.confidence.size());
+    for (const Eigen::Vector2d& q : b.points) {
+      ++n.points;
+      if (std::hypot(q.x() - cam.x_m, q.y()) > 4.0 + 1e-6) ++n.beyond_range;
+      const Eigen::Vector2d m = ToMap(p, q);
+      const bool at_edge = DistanceToOutline(m) < 0.25;
+      const bool at_obstacle = w.FootprintCollides(m.x(), m.y(), 0.0, 0.5, 0.5).collides;
+      if (!at_edge && !at_obstacle && w.IsDrivable(m.x(), m.y())) ++n.on_open_road;
+    }
+  }
+  return n;
+}
+
+TEST(RoadBoundaryTest, TheLabelsNotRoadBoundaryIsTheSurfacesEdgeOrAnObstacle) {
+  const BoundaryCounts n = CountBoundary([](const auto& cam, const sim::RgbdImage& img) {
+    std::vector<std::uint8_t> road(img.label.size());
+    for (std::size_t i = 0; i < road.size(); ++i) road[i] = img.label[i] == 3 ? 1 : 0;
+    return perception::FindRoadBoundary(cam, road, {}, img.depth_m);
+  });
+  std::printf("label boundary: %d points, %d on open road\n", n.points, n.on_open_road);
+  EXPECT_GT(n.points, 200);
+  EXPECT_EQ(n.on_open_road, 0);
+  EXPECT_EQ(n.beyond_range, 0);
+}
+
+TEST(RoadBoundaryTest, ENetsNotRoadBoundaryIsTheSurfacesEdgeOrAnObstacle) {
+  perception::RoadSegmenter seg = Segmenter();
+  float min_confidence = 1.0f;
+  const BoundaryCounts n = CountBoundary([&](const auto& cam, const sim::RgbdImage& img) {
+    auto mask = seg.Segment({img.width, img.height, img.rgb, 0});
+    EXPECT_TRUE(mask.ok());
+    if (!mask.ok()) return perception::RoadBoundaryPoints{};
+    perception::RoadBoundaryPoints b =
+        perception::FindRoadBoundary(cam, mask->mask, mask->road_probability, img.depth_m);
+    for (const float c : b.confidence) min_confidence = std::min(min_confidence, c);
+    return b;
+  });
+  std::printf("ENet boundary: %d points, %d on open road, confidence >= %.2f\n", n.points,
+              n.on_open_road, min_confidence);
+  EXPECT_GT(n.points, 200);
+  EXPECT_LE(n.on_open_road, n.points / 50);  // ENet's odd pixel: under 2 %
+  EXPECT_GE(min_confidence, 0.7f);
+}
+
+TEST(RoadBoundaryTest, UnsureOrWrongSizedInputGivesNoPoints) {
+  const perception::PinholeCamera cam = Astra(kBin);
+  const std::size_t n = static_cast<std::size_t>(cam.width) * static_cast<std::size_t>(cam.height);
+  const std::vector<std::uint8_t> grass(n, 0);  // nothing is road
+  // Sure it is not road: a point in every second column, on the ground (no depth given).
+  const auto sure = perception::FindRoadBoundary(cam, grass, {}, {});
+  EXPECT_EQ(sure.points.size(), static_cast<std::size_t>(cam.width / 2));
+  for (const Eigen::Vector2d& q : sure.points)
+    EXPECT_NEAR(std::hypot(q.x() - cam.x_m, q.y()), 0.6, 0.1);  // the nearest row in range
+  // Not sure (road probability 0.45: confidence 0.55 < 0.7): none.
+  const std::vector<float> unsure(n, 0.45f);
+  EXPECT_TRUE(perception::FindRoadBoundary(cam, grass, unsure, {}).points.empty());
+  EXPECT_TRUE(perception::FindRoadBoundary(cam, std::vector<std::uint8_t>(n - 1, 0), {}, {})
+                  .points.empty());
+}
+
 }  // namespace
 }  // namespace autopilot

@@ -42,4 +42,30 @@ struct RoadEdgePoints {
 RoadEdgePoints FindRoadEdges(const PinholeCamera& camera, std::span<const std::uint8_t> road_mask,
                              std::span<const float> depth_m, const RoadEdgeOptions& options = {});
 
+// The near boundary of what is not road, as obstacle points for the costmap (the thesis treated
+// everything that is not road as an obstacle): per image column (every column_step_px), from the
+// bottom row up, the first not-road pixel whose ground point is between min_range_m and
+// max_range_m. Its point is the back-projected depth dropped onto the ground (a car's side counts
+// where it stands), or without depth its ray on the ground plane. Each point carries the
+// not-road probability of its pixel (1 - road probability; 1 when no probabilities are given);
+// points below min_confidence are left out. Columns that are road up to max_range_m give none.
+struct RoadBoundaryOptions {
+  double min_range_m = 0.6;     // ground distance from the camera's foot, m
+  double max_range_m = 4.0;     // m, > min_range_m
+  int column_step_px = 2;       // [1, 64]
+  float min_confidence = 0.7F;  // [0, 1]
+};
+
+struct RoadBoundaryPoints {
+  std::vector<Eigen::Vector2d> points;  // on the ground, base_link
+  std::vector<float> confidence;        // per point, the not-road probability, [0, 1]
+};
+
+// road_probability: per pixel (as the mask), or empty.
+RoadBoundaryPoints FindRoadBoundary(const PinholeCamera& camera,
+                                    std::span<const std::uint8_t> road_mask,
+                                    std::span<const float> road_probability,
+                                    std::span<const float> depth_m,
+                                    const RoadBoundaryOptions& options = {});
+
 }  // namespace autopilot::perception

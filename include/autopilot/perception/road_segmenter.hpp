@@ -44,6 +44,8 @@ struct RoadSegmentation {
   int height = 0;              // = the frame's height, px
   // 1 where the road probability >= road_probability_threshold, else 0; width * height.
   std::vector<uint8_t> mask;
+  // The road probability per pixel, resized bilinearly to the frame; width * height.
+  std::vector<float> road_probability;
   // Mean road probability over the road pixels (network resolution); 0 when there are none.
   float mean_road_confidence = 0.0F;
   int road_pixel_count = 0;  // mask pixels set, at the frame's size

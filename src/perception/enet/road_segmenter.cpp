@@ -116,6 +116,7 @@ core::StatusOr<RoadSegmentation> RoadSegmenter::Segment(const RgbImageView& fram
     out.width = frame.width;
     out.height = frame.height;
     out.mask = std::move(mask.value().mask);
+    out.road_probability = std::move(mask.value().road_probability);
     out.mean_road_confidence = mask.value().mean_road_confidence;
     out.road_pixel_count = mask.value().road_pixel_count;
     return out;
