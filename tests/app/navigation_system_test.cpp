@@ -269,6 +269,35 @@ TEST(NavigationSystemTest, LowObstaclesOnlyTheDepthCameraSeesAreAvoided) {
   EXPECT_NE(with.err.find("camera obstacle points"), std::string::npos);
 }
 
+// The segmentation's not-road boundary as a costmap layer (camera.road_obstacles): the same
+// delivery with ENet's boundary points in the costmap arrives as well, and the points reached it.
+TEST(NavigationSystemTest, TheNotRoadBoundaryFeedsTheCostmapAndTheDeliveryArrives) {
+  const std::string config =
+      WriteSimConfig(Temp("road_obstacles"), {{"road_obstacles = false", "road_obstacles = true"}});
+  const auto r = RunProgram({kBin, "sim", "--config", config, "--speed", "0", "--seed", "1",
+                             "--goal", "Main Building", "--lcm-url", ""},
+                            300.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  const std::string last = Lines(r.out).back();
+  std::printf("[ figures  ] %s\n", last.c_str());
+  ASSERT_EQ(last.rfind("mission=arrived ", 0), 0u) << last;
+  const auto f = Figures(last);
+  EXPECT_EQ(f.at("collisions"), 0.0) << last;
+  EXPECT_LT(f.at("goal_error_m"), 1.0) << last;
+  long long boundaries = 0, points = 0;
+  const auto at = r.err.find("not-road boundaries");
+  ASSERT_NE(at, std::string::npos) << r.err;
+  const auto from = r.err.rfind("; ", at);
+  ASSERT_EQ(std::sscanf(r.err.c_str() + from, "; %lld not-road boundaries, %lld points",
+                        &boundaries, &points),
+            2)
+      << r.err.substr(from, 80);
+  std::printf("[ figures  ] %lld not-road boundaries, %lld points into the costmap\n", boundaries,
+              points);
+  EXPECT_GE(boundaries, 50);  // one a second of a ~75 s drive
+  EXPECT_GE(points, 1000);
+}
+
 // 20 seeded deliveries between named places, two boxes on each route, walking pedestrians and a
 // 4 s GNSS outage per mission. What holds today is asserted; the arrival count and distances are
 // printed (see the README for what fails and why). One process, one result: OMPL's sampler is
