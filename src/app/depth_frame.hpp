@@ -1,6 +1,6 @@
 #pragma once
 // A depth frame inside the process (channel DEPTH_IMAGE, not logged: 77 kB at 160x120): the
-// simulator's rendered Astra frame today, the OpenNI2 driver's later (issue 7).
+// simulator's rendered Astra frame, or on the robot the camera task's (drivers::RgbdCamera).
 
 #include <cstdint>
 #include <vector>

@@ -200,7 +200,7 @@ estimation::MapMatcher RoadMatcher() {
   return std::move(m).value();
 }
 
-// ENet's road edges in the frame seen from `p`, as the road_edges task finds them.
+// ENet's road edges in the frame seen from `p`, as the segmentation task finds them.
 perception::RoadEdgePoints SegmentedEdges(perception::RoadSegmenter& seg, const Pose& p) {
   const perception::PinholeCamera cam = Astra(kBin);
   const sim::RgbdImage img = Frame(cam, p);
