@@ -1139,10 +1139,9 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
     if (!d.ok()) return bad("depth camera", d.status());
     g->depth_obstacles.emplace(std::move(d).value());
   }
-  if (config.camera.road_obstacles) {
+  // Absent without camera frames (a replay): the costmap then has no camera layer.
+  if (config.camera.road_obstacles)
     g->road_boundary = registry->FindLatest<RoadBoundary>(kRoadBoundary);
-    if (g->road_boundary == nullptr) return bad("camera", core::InternalError("no ROAD_BOUNDARY"));
-  }
   return std::unique_ptr<NavigationGraph>(new NavigationGraph(std::move(g)));
 }
 
