@@ -14,33 +14,8 @@
 namespace autopilot {
 namespace {
 
-// A service road along x through the origin (47 N, 8 E), nothing else.
-constexpr const char* kRoad =
-    "<osm version='0.6'>"
-    "<node id='1' lat='47.0' lon='7.9990'/><node id='2' lat='47.0' lon='8.0010'/>"
-    "<way id='10'><nd ref='1'/><nd ref='2'/><tag k='highway' v='service'/></way></osm>";
-
-struct Box {
-  double x0, y0, x1, y1, height;
-};
-
-sim::World WorldWith(const std::vector<Box>& boxes) {
-  sim::World::Options o;
-  o.origin = {47.0, 8.0, 0.0};
-  o.parked_cars = o.bins = o.kerbs = o.pedestrians = 0;
-  for (const Box& b : boxes) {
-    sim::PlacedBox p;
-    p.x_m = 0.5 * (b.x0 + b.x1);
-    p.y_m = 0.5 * (b.y0 + b.y1);
-    p.length_m = b.x1 - b.x0;
-    p.width_m = b.y1 - b.y0;
-    p.height_m = b.height;
-    o.placed_boxes.push_back(p);
-  }
-  auto w = sim::World::FromOsmXml(kRoad, o);
-  EXPECT_TRUE(w.ok()) << w.status().ToString();
-  return std::move(w).value();
-}
+using testing::Box;
+using testing::NearBox;
 
 // The robot at the origin facing east: base_link is the map frame.
 perception::PinholeCamera Astra() {
@@ -57,13 +32,8 @@ sim::DepthImage Render(const sim::World& world, const perception::PinholeCamera&
                           testing::SimModelOf(c), rng);
 }
 
-bool NearBox(const Eigen::Vector3f& p, const Box& b, double margin) {
-  return p.x() >= b.x0 - margin && p.x() <= b.x1 + margin && p.y() >= b.y0 - margin &&
-         p.y() <= b.y1 + margin && p.z() <= b.height + margin;
-}
-
 TEST(DepthPipelineTest, RenderedGroundIsAtTheGroundPlane) {
-  const sim::World world = WorldWith({});
+  const sim::World world = testing::RoadWorldWith({});
   const auto c = Astra();
   const sim::DepthImage img = Render(world, c, nullptr);
   const auto pts = perception::DepthToPoints(c, img.depth_m, 4);
@@ -84,7 +54,7 @@ TEST(DepthPipelineTest, RenderedGroundIsAtTheGroundPlane) {
 TEST(DepthPipelineTest, AKerbBelowTheLidarAndABoxAreFoundAndTheGroundIsNot) {
   const Box kerb{2.4, -1.5, 2.55, 1.5, 0.12};  // 12 cm: under the lidar's plane
   const Box box{3.8, 0.8, 4.3, 1.3, 1.0};
-  const sim::World world = WorldWith({kerb, box});
+  const sim::World world = testing::RoadWorldWith({kerb, box});
   const auto c = Astra();
   std::mt19937_64 rng(7);
   const sim::DepthImage img = Render(world, c, &rng);  // with the Astra's range noise
@@ -114,7 +84,7 @@ TEST(DepthPipelineTest, AKerbBelowTheLidarAndABoxAreFoundAndTheGroundIsNot) {
 }
 
 TEST(DepthPipelineTest, OpenGroundGivesNoObstaclesAndAWrongSizeSaysSo) {
-  const sim::World world = WorldWith({});
+  const sim::World world = testing::RoadWorldWith({});
   const auto c = Astra();
   std::mt19937_64 rng(8);
   auto made = perception::DepthObstacles::Create(c, {});

@@ -26,35 +26,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A service road along x through the origin, a 12 cm kerb across it and a box beside it.
-constexpr const char* kRoad =
-    "<osm version='0.6'>"
-    "<node id='1' lat='47.0' lon='7.9990'/><node id='2' lat='47.0' lon='8.0010'/>"
-    "<way id='10'><nd ref='1'/><nd ref='2'/><tag k='highway' v='service'/></way></osm>";
+using testing::Box;
 
-struct Box {
-  double x0, y0, x1, y1, height;
-};
+// A 12 cm kerb across the road and a box beside it.
 constexpr Box kKerb{2.4, -1.5, 2.55, 1.5, 0.12};
 constexpr Box kBox{3.8, 0.8, 4.3, 1.3, 1.0};
 
-sim::World World() {
-  sim::World::Options o;
-  o.origin = {47.0, 8.0, 0.0};
-  o.parked_cars = o.bins = o.kerbs = o.pedestrians = 0;
-  for (const Box& b : {kKerb, kBox}) {
-    sim::PlacedBox p;
-    p.x_m = 0.5 * (b.x0 + b.x1);
-    p.y_m = 0.5 * (b.y0 + b.y1);
-    p.length_m = b.x1 - b.x0;
-    p.width_m = b.y1 - b.y0;
-    p.height_m = b.height;
-    o.placed_boxes.push_back(p);
-  }
-  auto w = sim::World::FromOsmXml(kRoad, o);
-  EXPECT_TRUE(w.ok()) << w.status().ToString();
-  return std::move(w).value();
-}
+sim::World World() { return testing::RoadWorldWith({kKerb, kBox}); }
 
 // The robot at the origin facing east (base_link = map), the Astra at 640x480 or binned.
 perception::PinholeCamera Astra(int width, int height) {
@@ -122,11 +100,6 @@ std::vector<float> Record(const fs::path& dir, int n) {
   return first;
 }
 
-bool Near(const Eigen::Vector3f& p, const Box& b, double margin) {
-  return p.x() >= b.x0 - margin && p.x() <= b.x1 + margin && p.y() >= b.y0 - margin &&
-         p.y() <= b.y1 + margin && p.z() <= b.height + margin;
-}
-
 TEST(FolderSourceTest, ARecordingReplaysAtItsTimesIntoTheDepthPipeline) {
   TempDir dir("rgbd_recording");
   const std::vector<float> depth0 = Record(dir.path(), 6);
@@ -148,9 +121,9 @@ TEST(FolderSourceTest, ARecordingReplaysAtItsTimesIntoTheDepthPipeline) {
     const perception::DepthObstacleResult r = made->Detect(f.depth_m);
     int kerb = 0, box = 0, elsewhere = 0;
     for (const auto& p : r.obstacle_points_base) {
-      if (Near(p, kKerb, 0.1)) {
+      if (testing::NearBox(p, kKerb, 0.1)) {
         ++kerb;
-      } else if (Near(p, kBox, 0.1)) {
+      } else if (testing::NearBox(p, kBox, 0.1)) {
         ++box;
       } else {
         ++elsewhere;
