@@ -9,6 +9,8 @@
 #include <mutex>
 #include <optional>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include "autopilot/control/path_follower.hpp"
 #include "autopilot/costmap_t.hpp"
@@ -274,6 +276,20 @@ mapping::Pose2d OdomPose(const autopilot::pose_estimate_t& e) {
 }
 estimation::OdomPose AsOdomPose(const mapping::Pose2d& p) { return {p.x_m, p.y_m, p.yaw_rad}; }
 
+// The camera's points on the ground (base_link x, y of point i by `base_xy(i)`) in the odom
+// frame, with the odom pose `at` of their frame.
+template <class BaseXy>
+std::vector<Eigen::Vector2d> BaseToOdom(const mapping::Pose2d& at, std::size_t n, BaseXy base_xy) {
+  const double c = std::cos(at.yaw_rad), s = std::sin(at.yaw_rad);
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto [x, y] = base_xy(i);
+    out.emplace_back(at.x_m + c * x - s * y, at.y_m + s * x + c * y);
+  }
+  return out;
+}
+
 // Map-frame points into the odom frame of the same estimate.
 std::vector<Vec2> MapToOdom(const autopilot::pose_estimate_t& e, const std::vector<Vec2>& pts) {
   const estimation::OdomPose map{e.x_m, e.y_m, e.yaw_rad};
@@ -439,13 +455,10 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   if (const auto f = depth ? depth->Latest() : nullptr; f && f->header.seq != depth_seq) {
     depth_seq = f->header.seq;
     const perception::DepthObstacleResult r = depth_obstacles->Detect(f->payload.depth_m);
-    const mapping::Pose2d at = OdomPoseAt(f->payload.time_us, base);
-    const double c = std::cos(at.yaw_rad), sn = std::sin(at.yaw_rad);
-    std::vector<Eigen::Vector2d> pts;
-    pts.reserve(r.obstacle_points_base.size());
-    for (const Eigen::Vector3f& p : r.obstacle_points_base) {
-      pts.emplace_back(at.x_m + c * p.x() - sn * p.y(), at.y_m + sn * p.x() + c * p.y());
-    }
+    const auto& base_pts = r.obstacle_points_base;
+    const std::vector<Eigen::Vector2d> pts = BaseToOdom(
+        OdomPoseAt(f->payload.time_us, base), base_pts.size(),
+        [&](std::size_t i) { return std::pair<double, double>(base_pts[i].x(), base_pts[i].y()); });
     costmap->AddObstaclePoints(pts, f->payload.time_us);
     ++depth_frames;
     depth_points += static_cast<std::int64_t>(pts.size());
@@ -454,14 +467,10 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   if (const auto b = road_boundary ? road_boundary->Latest() : nullptr;
       b && b->header.seq != road_boundary_seq) {
     road_boundary_seq = b->header.seq;
-    const mapping::Pose2d at = OdomPoseAt(b->payload.time_us, base);
-    const double c = std::cos(at.yaw_rad), sn = std::sin(at.yaw_rad);
-    std::vector<Eigen::Vector2d> pts;
-    pts.reserve(b->payload.x_m.size());
-    for (std::size_t i = 0; i < b->payload.x_m.size(); ++i) {
-      const double x = b->payload.x_m[i], y = b->payload.y_m[i];
-      pts.emplace_back(at.x_m + c * x - sn * y, at.y_m + sn * x + c * y);
-    }
+    const RoadBoundary& rb = b->payload;
+    const std::vector<Eigen::Vector2d> pts =
+        BaseToOdom(OdomPoseAt(rb.time_us, base), rb.x_m.size(),
+                   [&](std::size_t i) { return std::pair<double, double>(rb.x_m[i], rb.y_m[i]); });
     costmap->AddObstaclePoints(pts, b->payload.time_us);
     ++road_boundaries;
     road_boundary_points += static_cast<std::int64_t>(pts.size());

@@ -97,7 +97,6 @@ struct RgbdCameraCounters {
   std::uint64_t unpaired = 0;       // depth frames handed out without colour
   std::uint64_t bad_frames = 0;     // refused by the sources
   std::uint64_t reopens = 0;        // successful opens after a failure or a loss
-  std::uint64_t bytes = 0;          // of the frames handed out
 };
 
 class RgbdCamera {
@@ -130,6 +129,9 @@ class RgbdCamera {
     core::TimeUs next_attempt_us = 0;
   };
   bool Ensure(Stream* s, core::TimeUs now_us);
+  // Polls `s` until it has no frame ready (at most a few); the newest into `*newest`. Returns
+  // how many frames came.
+  std::uint64_t Drain(Stream* s, core::TimeUs now_us, RgbdFrame* newest);
   void Lose(Stream* s, core::TimeUs now_us, const core::Status& why);
 
   RgbdCameraOptions options_;
@@ -143,6 +145,6 @@ class RgbdCamera {
 
 // Scales a frame to width x height: depth by nearest neighbour (no mixed edges), colour by area.
 // A frame already that size is returned as is; an empty plane stays empty.
-RgbdFrame ScaleFrame(const RgbdFrame& frame, int width, int height);
+RgbdFrame ScaleFrame(RgbdFrame frame, int width, int height);
 
 }  // namespace autopilot::drivers

@@ -24,7 +24,7 @@ core::Status RgbdCameraOptions::Validate() const {
   return core::Status::Ok();
 }
 
-RgbdFrame ScaleFrame(const RgbdFrame& frame, int width, int height) {
+RgbdFrame ScaleFrame(RgbdFrame frame, int width, int height) {
   if (frame.width == width && frame.height == height) return frame;
   RgbdFrame out;
   out.time_us = frame.time_us;
@@ -93,46 +93,40 @@ void RgbdCamera::Lose(Stream* s, core::TimeUs now_us, const core::Status& why) {
   s->next_attempt_us = now_us + core::FromSeconds(options_.retry_s);
 }
 
-bool RgbdCamera::Step(core::TimeUs now_us, RgbdFrame* frame) {
-  if (colour_.source && Ensure(&colour_, now_us)) {
-    RgbdFrame f;
-    for (int i = 0; i < kMaxDrain; ++i) {
-      const core::StatusOr<bool> got = colour_.source->Poll(now_us, &f);
-      if (!got.ok()) {
-        Lose(&colour_, now_us, got.status());
-        break;
-      }
-      if (!*got) break;
-      ++counters_.colour_frames;
-      last_colour_ = std::move(f);
-      have_colour_ = !last_colour_.rgb.empty();
-    }
-  }
-  if (!Ensure(&depth_, now_us)) return false;
-  RgbdFrame newest;
-  bool have = false;
+std::uint64_t RgbdCamera::Drain(Stream* s, core::TimeUs now_us, RgbdFrame* newest) {
+  std::uint64_t n = 0;
   for (int i = 0; i < kMaxDrain; ++i) {
     RgbdFrame f;
-    const core::StatusOr<bool> got = depth_.source->Poll(now_us, &f);
+    const core::StatusOr<bool> got = s->source->Poll(now_us, &f);
     if (!got.ok()) {
-      Lose(&depth_, now_us, got.status());
+      Lose(s, now_us, got.status());
       break;
     }
     if (!*got) break;
-    ++counters_.depth_frames;
-    newest = std::move(f);
-    have = true;
+    *newest = std::move(f);
+    ++n;
   }
-  if (!have) return false;
+  return n;
+}
+
+bool RgbdCamera::Step(core::TimeUs now_us, RgbdFrame* frame) {
+  if (colour_.source && Ensure(&colour_, now_us)) {
+    const std::uint64_t n = Drain(&colour_, now_us, &last_colour_);
+    counters_.colour_frames += n;
+    if (n > 0) have_colour_ = !last_colour_.rgb.empty();
+  }
+  if (!Ensure(&depth_, now_us)) return false;
+  RgbdFrame newest;
+  const std::uint64_t n = Drain(&depth_, now_us, &newest);
+  if (n == 0) return false;
+  counters_.depth_frames += n;
   if (newest.rgb.empty() && have_colour_ &&
       std::abs(core::ToSeconds(last_colour_.time_us - newest.time_us)) <= options_.max_pair_gap_s) {
-    const RgbdFrame colour = ScaleFrame(last_colour_, newest.width, newest.height);
-    newest.rgb = colour.rgb;
+    newest.rgb = ScaleFrame(last_colour_, newest.width, newest.height).rgb;
   }
   if (newest.rgb.empty()) ++counters_.unpaired;
-  *frame = ScaleFrame(newest, options_.width, options_.height);
+  *frame = ScaleFrame(std::move(newest), options_.width, options_.height);
   ++counters_.frames;
-  counters_.bytes += frame->depth_m.size() * sizeof(float) + frame->rgb.size();
   return true;
 }
 
