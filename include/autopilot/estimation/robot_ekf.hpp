@@ -6,7 +6,9 @@
 // State (6): x_m, y_m (ENU metres from the site origin, frame `map`), yaw_rad (base_link x axis
 // counter-clockwise from east, kept in (-pi, pi]), speed_mps (forward speed along base_link x,
 // signed), yaw_rate_radps (bias-corrected gyro z, the rate used by the last prediction),
-// gyro_bias_radps (additive bias of the gyro z reading). Accelerations are not in the state: the
+// gyro_bias_radps (additive bias of the gyro z reading); inside the filter two more, the GNSS
+// receiver's position bias east and north (m, see gnss_bias_stddev_m; reported in EkfEstimate, not
+// part of the public state vector). Accelerations are not in the state: the
 // MPU9250's accelerometer is too noisy to help a 1:10 car at these speeds, so speed is a random
 // walk driven by `accel_noise_mps2`.
 //
@@ -14,13 +16,14 @@
 // is measured by the gyro instead of derived from the steering angle), over dt with the gyro
 // reading g held from the last IMU sample:
 //   w = g - b;  x += v dt cos(yaw + w dt/2);  y += v dt sin(yaw + w dt/2);  yaw += w dt;
-//   v' = v;  r' = w;  b' = b   (+ process noise, see Options).
+//   v' = v;  r' = w;  b' = b   (+ process noise, see Options);
+//   GNSS bias: first-order Gauss-Markov, g' = exp(-dt / tau) g (+ noise keeping it stationary).
 // Prediction runs in steps of at most `max_predict_step_s` (0.01 s: 100 Hz). Without a gyro
 // sample for `imu_timeout_s` (IMU lost, or none on the robot) the model falls back to constant
 // turn rate: w = r, r' = r + noise (`yaw_accel_noise_radps2`), so ICP / VO keep the yaw going.
 //
 // Measurements (each with its own sample time; h(x) in brackets):
-//   GNSS position   lat/lon -> ENU via GeographicLib::LocalCartesian [antenna position],
+//   GNSS position   lat/lon -> ENU via GeographicLib::LocalCartesian [antenna position + bias],
 //   GNSS velocity   speed + course (NMEA: clockwise from true north) -> ENU velocity
 //                   [v cos yaw, v sin yaw],
 //   relative pose   ICP / visual odometry increment over [t0, t1] in the base_link frame at t0,
@@ -171,6 +174,10 @@ struct EkfEstimate {
   double gyro_bias_radps = 0.0;
   // Order: x, y, yaw, speed, yaw_rate, gyro_bias.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
+  // The GNSS receiver's estimated position bias (east, north, m; fix = antenna + bias) and its
+  // covariance.
+  Eigen::Vector2d gnss_bias_m = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d gnss_bias_covariance = Eigen::Matrix2d::Zero();
   bool position_initialised = false;
   bool heading_initialised = false;
 };
@@ -268,24 +275,25 @@ class RobotEkf {
     double gnss_jump_persist_s = 3.0;     // [0, 600].
     double gnss_jump_noise_factor = 4.0;  // [1, 1e6] (variance factor).
 
+    // The receiver's error is mostly a bias that wanders over minutes (multipath, atmosphere,
+    // orbit: a Gauss-Markov time constant ~120 s for the NEO-M8N), not noise: 5 fixes a second
+    // fused as independent would pull the estimate onto the bias. So the bias is a state: per
+    // axis, stationary standard deviation gnss_bias_stddev_m (0: no bias state, every fix's
+    // error white), time constant gnss_bias_time_constant_s. A fix's white part is what its
+    // standard deviation leaves over the bias (at least gnss_min_position_stddev_m). Where a
+    // map match pins the pose, the difference to the fixes is the bias: it is learnt there and
+    // carried, decaying, along ways where nothing else says where the robot is.
+    double gnss_bias_stddev_m = 2.0;           // [0, 100].
+    double gnss_bias_time_constant_s = 120.0;  // [1, 1e5].
+
     // Map matching. A match that disagrees with the filter is gated; map_jump_persist_matches
     // consecutive gated matches spanning map_jump_persist_s are taken as above (the filter was
     // off: a GNSS bias, a start beside a building). While a match was accepted within
-    // map_in_use_s the GNSS is the weaker reference: along the directions those matches pin
-    // (variance under 1 m^2) its position noise is at least gnss_stddev_with_map_m (along a
-    // lone wall or a road's edge it keeps its own), and its jumps are not re-accepted. What
-    // remains of its error then
-    // is its bias, which wanders over minutes (a Gauss-Markov time constant ~120 s for the
-    // NEO-M8N): 5 fixes a second are not independent, and fused as if they were they would pull
-    // the estimate onto the bias along the way, where road edges and a lone wall say nothing.
-    // The usual remedy for time-correlated errors fused as white noise is to inflate their
-    // sigma by sqrt(correlation time x rate): 2.1 m x sqrt(120 s x 5 Hz) ~ 50 m; 30 m keeps the
-    // GNSS a slow anchor against odometry drift.
-    int map_jump_persist_matches = 3;       // [1, 1000].
-    double map_jump_persist_s = 1.0;        // [0, 600].
-    double map_jump_noise_factor = 4.0;     // [1, 1e6] (variance factor).
-    double map_in_use_s = 5.0;              // (0, 600].
-    double gnss_stddev_with_map_m = 100.0;  // (0, 100].
+    // map_in_use_s, GNSS jumps are not re-accepted (the map is the better reference).
+    int map_jump_persist_matches = 3;    // [1, 1000].
+    double map_jump_persist_s = 1.0;     // [0, 600].
+    double map_jump_noise_factor = 4.0;  // [1, 1e6] (variance factor).
+    double map_in_use_s = 5.0;           // (0, 600].
 
     // Heading initialisation from GNSS.
     double heading_init_min_speed_mps = 1.0;  // (0, 50].

@@ -24,6 +24,10 @@ using Matrix6 = RobotEkf::Matrix6;
 
 constexpr double kPi = std::numbers::pi;
 constexpr int kX = 0, kY = 1, kYaw = 2, kV = 3, kR = 4, kB = 5;
+// The filter's own state appends the GNSS receiver's bias (east, north, m) to the public six.
+constexpr int kGe = 6, kGn = 7, kN = 8;
+using Vector8 = Eigen::Matrix<double, kN, 1>;
+using Matrix8 = Eigen::Matrix<double, kN, kN>;
 
 double Wrap(double a) {
   if (!std::isfinite(a)) return a;
@@ -95,35 +99,38 @@ struct Update {
 
 // The filter of MRPT, one observation of up to 3 components per iteration (smaller ones are
 // padded with zero rows of H and unit noise, which leaves the update exact). An iteration either
-// predicts (no observation) or updates (prediction skipped).
-class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
+// predicts (no observation) or updates (prediction skipped). The robot is MRPT's "vehicle" (6);
+// the GNSS bias is its one "feature" (2), which MRPT keeps static in the prediction: its
+// Gauss-Markov decay is applied by the caller (DecayBias), exactly, since it is linear and
+// independent of the rest of the motion.
+class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 2, 2> {
  public:
   MrptFilter() {
     KF_options.method = mrpt::bayes::kfEKFNaive;
     KF_options.use_analytic_transition_jacobian = true;
     KF_options.use_analytic_observation_jacobian = true;
-    m_xkk.resize(6);
-    m_pkk.setSize(6, 6);
+    m_xkk.resize(kN);
+    m_pkk.setSize(kN, kN);
     setMinLoggingLevel(mrpt::system::LVL_ERROR);
   }
 
-  void Load(const Vector6& x, const Matrix6& p) {
-    for (int i = 0; i < 6; ++i) {
+  void Load(const Vector8& x, const Matrix8& p) {
+    for (int i = 0; i < kN; ++i) {
       m_xkk[Z(i)] = x(i);
-      for (int j = 0; j < 6; ++j) m_pkk(Z(i), Z(j)) = p(i, j);
+      for (int j = 0; j < kN; ++j) m_pkk(Z(i), Z(j)) = p(i, j);
     }
   }
-  void Store(Vector6& x, Matrix6& p) const {
-    for (int i = 0; i < 6; ++i) {
+  void Store(Vector8& x, Matrix8& p) const {
+    for (int i = 0; i < kN; ++i) {
       x(i) = m_xkk[Z(i)];
-      for (int j = 0; j < 6; ++j) p(i, j) = m_pkk(Z(i), Z(j));
+      for (int j = 0; j < kN; ++j) p(i, j) = m_pkk(Z(i), Z(j));
     }
     p = 0.5 * (p + p.transpose()).eval();
   }
 
   // with_gyro false: the constant-turn-rate model (no IMU); gyro_radps and gyro_var unused.
-  void Predict(double dt_s, bool with_gyro, double gyro_radps,
-               const Eigen::Matrix<double, 6, 6>& q_extra, double gyro_var) {
+  void Predict(double dt_s, bool with_gyro, double gyro_radps, const Matrix6& q_extra,
+               double gyro_var) {
     predict_ = true;
     with_gyro_ = with_gyro;
     dt_s_ = dt_s;
@@ -151,10 +158,10 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
       return;
     }
     Vector6 s;
-    for (int i = 0; i < 6; ++i) s(i) = x[static_cast<size_t>(i)];
+    for (int i = 0; i < 6; ++i) s(i) = x[i];
     const Vector6 n =
         with_gyro_ ? RobotEkf::Motion(s, u[1], u[0]) : RobotEkf::MotionWithoutGyro(s, u[0]);
-    for (int i = 0; i < 6; ++i) x[static_cast<size_t>(i)] = n(i);
+    for (int i = 0; i < 6; ++i) x[i] = n(i);
   }
   void OnTransitionJacobian(KFMatrix_VxV& f) const override {
     const Matrix6 j = with_gyro_ ? RobotEkf::MotionJacobian(Current(), gyro_, dt_s_)
@@ -215,6 +222,7 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
     // z = prediction + wrapped innovation, so the default subtraction gives the wrapped value.
     for (int i = 0; i < 3; ++i) z[i] = predictions[0][i] + nu(i);
     out_z.push_back(z);
+    da.push_back(0);  // The one feature: the GNSS bias (its Jacobian is zero but for GNSS fixes).
   }
   void OnObservationModel(const std::vector<size_t>&, vector_KFArray_OBS& out) const override {
     out.resize(1);
@@ -226,7 +234,9 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
       Eigen::Vector3d v = Eigen::Vector3d::Zero();
       switch (u.model) {
         case Model::kGnssPosition:
-          v.head<2>() = RobotEkf::GnssPositionModel(s, u.antenna_x_m, u.antenna_y_m);
+          // The receiver reports the antenna's position plus its bias.
+          v.head<2>() = RobotEkf::GnssPositionModel(s, u.antenna_x_m, u.antenna_y_m) +
+                        Eigen::Vector2d(m_xkk[Z(kGe)], m_xkk[Z(kGn)]);
           break;
         case Model::kGnssVelocity:
           v.head<2>() = RobotEkf::VelocityModel(s);
@@ -250,8 +260,9 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
     }
     out[0] = h;
   }
-  void OnObservationJacobians(size_t, KFMatrix_OxV& hx, KFMatrix_OxF&) const override {
+  void OnObservationJacobians(size_t, KFMatrix_OxV& hx, KFMatrix_OxF& hy) const override {
     hx.setZero();
+    hy.setZero();
     if (update_ == nullptr) return;
     const Vector6 s = Current();
     const Update& u = *update_;
@@ -281,6 +292,7 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 6; ++c) hx(r, c) = j(r, c);
     }
+    if (u.model == Model::kGnssPosition) hy(0, 0) = hy(1, 1) = 1.0;
   }
   void OnNormalizeStateVector() override { m_xkk[kYaw] = Wrap(m_xkk[kYaw]); }
 
@@ -303,8 +315,8 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 0, 2> {
 // Everything that re-propagation must restore: the filter and the logic around it.
 struct FilterState {
   int64_t t_us = 0;
-  Vector6 x = Vector6::Zero();
-  Matrix6 p = Matrix6::Identity();
+  Vector8 x = Vector8::Zero();
+  Matrix8 p = Matrix8::Identity();
   double gyro_radps = 0.0;
   bool has_gyro = false;
   int64_t gyro_t_us = 0;  // Sample time of gyro_radps.
@@ -321,8 +333,6 @@ struct FilterState {
   int map_jump_count = 0;
   int64_t map_jump_first_t_us = 0;
   int64_t map_accepted_t_us = -1;
-  // The directions (a projector, map frame) the matches accepted within map_in_use_s pin.
-  Eigen::Matrix2d map_pinned = Eigen::Matrix2d::Zero();
 };
 
 enum class Outcome : uint8_t {
@@ -532,7 +542,8 @@ core::Status RobotEkf::Options::Validate() const {
   AP_CHECK(map_jump_persist_s, 0.0, 600.0, "[0, 600]");
   AP_CHECK(map_jump_noise_factor, 1.0, 1e6, "[1, 1e6]");
   AP_CHECK(map_in_use_s, 1e-9, 600.0, "(0, 600]");
-  AP_CHECK(gnss_stddev_with_map_m, 1e-9, 100.0, "(0, 100]");
+  AP_CHECK(gnss_bias_stddev_m, 0.0, 100.0, "[0, 100]");
+  AP_CHECK(gnss_bias_time_constant_s, 1.0, 1e5, "[1, 1e5]");
   AP_CHECK(heading_init_min_speed_mps, 1e-9, 50.0, "(0, 50]");
   AP_CHECK(heading_init_baseline_m, 1e-9, 1000.0, "(0, 1000]");
   AP_CHECK(mag_declination_rad, -kPi, kPi, "[-pi, pi]");
@@ -583,10 +594,11 @@ struct RobotEkf::Impl {
   FilterState InitialState(int64_t t_us) const {
     FilterState s;
     s.t_us = t_us;
-    Vector6 d;
+    Vector8 d;
     d << options.uninitialised_position_stddev_m, options.uninitialised_position_stddev_m,
         options.uninitialised_heading_stddev_rad, options.initial_speed_stddev_mps,
-        options.gyro_stddev_radps, options.initial_gyro_bias_stddev_radps;
+        options.gyro_stddev_radps, options.initial_gyro_bias_stddev_radps,
+        options.gnss_bias_stddev_m, options.gnss_bias_stddev_m;
     s.p = d.cwiseAbs2().asDiagonal();
     return s;
   }
@@ -596,8 +608,8 @@ struct RobotEkf::Impl {
     try {
       filter.Load(s.x, s.p);
       step();
-      Vector6 x;
-      Matrix6 p;
+      Vector8 x;
+      Matrix8 p;
       filter.Store(x, p);
       if (!x.allFinite() || !p.allFinite()) {
         ++internal_errors;
@@ -639,8 +651,22 @@ struct RobotEkf::Impl {
         q(kR, kR) = options.yaw_accel_noise_radps2 * options.yaw_accel_noise_radps2 * dt;
       }
       Run(s, [&] { filter.Predict(dt, with_gyro, gyro, q, gyro_var); });
+      DecayBias(s, dt);
       s.t_us += step_us;
     }
+  }
+
+  // The GNSS bias over dt: first-order Gauss-Markov, b' = phi b with noise keeping it stationary
+  // at gnss_bias_stddev_m (state transition diag(I6, phi I2) applied to the covariance too).
+  void DecayBias(FilterState& s, double dt_s) const {
+    const double phi = std::exp(-dt_s / options.gnss_bias_time_constant_s);
+    s.x.segment<2>(kGe) *= phi;
+    s.p.block<6, 2>(0, kGe) *= phi;
+    s.p.block<2, 6>(kGe, 0) *= phi;
+    s.p.block<2, 2>(kGe, kGe) *= phi * phi;
+    const double q = options.gnss_bias_stddev_m * options.gnss_bias_stddev_m * (1.0 - phi * phi);
+    s.p(kGe, kGe) += q;
+    s.p(kGn, kGn) += q;
   }
 
   // --- Updates ---------------------------------------------------------------------------
@@ -687,24 +713,24 @@ struct RobotEkf::Impl {
                                    : options.gnss_uere_m * g.hdop);
     const bool map_in_use =
         s.map_accepted_t_us >= 0 && ToSeconds(g.t_us - s.map_accepted_t_us) <= options.map_in_use_s;
-    // While the map pins the pose, the GNSS is de-weighted along the directions it pins only (a
-    // lone wall or a road's edge says nothing along itself: there the receiver still counts).
-    const double var = sd * sd;
-    const double var_map =
-        std::max(sd, options.gnss_stddev_with_map_m) * std::max(sd, options.gnss_stddev_with_map_m);
-    const Eigen::Matrix2d r_pos =
-        map_in_use
-            ? Eigen::Matrix2d(var * Eigen::Matrix2d::Identity() + (var_map - var) * s.map_pinned)
-            : Eigen::Matrix2d(var * Eigen::Matrix2d::Identity());
+    // The fix's error is the bias (a state, see the header) plus what is left: the white part.
+    const double bias_var = options.gnss_bias_stddev_m * options.gnss_bias_stddev_m;
+    const double floor_var =
+        options.gnss_min_position_stddev_m * options.gnss_min_position_stddev_m;
+    const double var = std::max(floor_var, sd * sd - bias_var);
+    const Eigen::Matrix2d r_pos = var * Eigen::Matrix2d::Identity();
 
     if (!s.position_initialised) {
+      // Position = fix - bias, the bias at its prior (zero, gnss_bias_stddev_m): the two are
+      // correlated from the start, so a later map match corrects the bias as well.
       const double c = std::cos(s.x(kYaw)), sn = std::sin(s.x(kYaw));
-      s.x(kX) = e - (c * options.gnss_antenna_x_m - sn * options.gnss_antenna_y_m);
-      s.x(kY) = n - (sn * options.gnss_antenna_x_m + c * options.gnss_antenna_y_m);
+      s.x(kX) = e - (c * options.gnss_antenna_x_m - sn * options.gnss_antenna_y_m) - s.x(kGe);
+      s.x(kY) = n - (sn * options.gnss_antenna_x_m + c * options.gnss_antenna_y_m) - s.x(kGn);
       for (int i : {kX, kY}) {
         s.p.row(i).setZero();
         s.p.col(i).setZero();
-        s.p(i, i) = var;
+        s.p(i, i) = var + s.p(i + kGe, i + kGe);
+        s.p(i, i + kGe) = s.p(i + kGe, i) = -s.p(i + kGe, i + kGe);
       }
       s.position_initialised = true;
       results[0].outcome = Outcome::kAccepted;
@@ -728,7 +754,8 @@ struct RobotEkf::Impl {
                               ToSeconds(g.t_us - s.jump_first_t_us) >= options.gnss_jump_persist_s;
         if (persists && !map_in_use) {
           // The jump is real (multipath ended, the filter drifted): take it, with the position
-          // covariance grown by the innovation and the fix's noise inflated.
+          // covariance grown by the innovation and the fix's noise inflated (the bias keeps its
+          // estimate: without a map in use nothing tells a drift from a new bias).
           s = before;
           const Eigen::Vector2d nu = u.innovation.head<2>();
           s.p.block<2, 2>(kX, kX) += nu * nu.transpose();
@@ -897,34 +924,14 @@ struct RobotEkf::Impl {
         h.last_nis = u.nis;
         h.last_nis_ratio = u.nis / u.gate;
         s.map_jump_count = 0;
-        NotePinned(s, m);
+        s.map_accepted_t_us = m.t_us;
         o = Outcome::kJumpReaccepted;
       }
     } else {
       s.map_jump_count = 0;
-      NotePinned(s, m);
+      s.map_accepted_t_us = m.t_us;
     }
     return o;
-  }
-
-  // An accepted match: the directions it pins (variance under 1 m^2) join those pinned by the
-  // matches still in use (a wall across, then a road edge along: both).
-  void NotePinned(FilterState& s, const MapPoseSample& m) const {
-    const bool recent =
-        s.map_accepted_t_us >= 0 && ToSeconds(m.t_us - s.map_accepted_t_us) <= options.map_in_use_s;
-    Eigen::Matrix2d sum = recent ? s.map_pinned : Eigen::Matrix2d::Zero();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> mine(m.covariance.topLeftCorner<2, 2>());
-    for (int i = 0; i < 2; ++i) {
-      if (mine.eigenvalues()(i) < 1.0)
-        sum += mine.eigenvectors().col(i) * mine.eigenvectors().col(i).transpose();
-    }
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> both(sum);
-    s.map_pinned.setZero();
-    for (int i = 0; i < 2; ++i) {
-      if (both.eigenvalues()(i) > 0.5)
-        s.map_pinned += both.eigenvectors().col(i) * both.eigenvectors().col(i).transpose();
-    }
-    s.map_accepted_t_us = m.t_us;
   }
 
   // Applies one event to `s` (which ends at the event's time).
@@ -1078,7 +1085,9 @@ struct RobotEkf::Impl {
     e.speed_mps = s.x(kV);
     e.yaw_rate_radps = s.x(kR);
     e.gyro_bias_radps = s.x(kB);
-    e.covariance = s.p;
+    e.covariance = s.p.topLeftCorner<6, 6>();
+    e.gnss_bias_m = s.x.segment<2>(kGe);
+    e.gnss_bias_covariance = s.p.block<2, 2>(kGe, kGe);
     e.position_initialised = s.position_initialised;
     e.heading_initialised = s.heading_initialised;
     return e;
@@ -1112,9 +1121,10 @@ bool RobotEkf::Reset(int64_t t_us, const Vector6& state, const Matrix6& covarian
   m.events.clear();
   m.started = true;
   m.base = m.InitialState(t_us);
-  m.base.x = state;
+  // The GNSS bias keeps its prior (zero, gnss_bias_stddev_m), uncorrelated with the known pose.
+  m.base.x.head<6>() = state;
   m.base.x(kYaw) = Wrap(state(kYaw));
-  m.base.p = covariance;
+  m.base.p.topLeftCorner<6, 6>() = covariance;
   m.base.position_initialised = true;
   m.base.heading_initialised = true;
   m.now_us = std::max(m.now_us, t_us);

@@ -141,7 +141,8 @@ struct Scenario {
   double gyro_stddev = 0.005;
   double accel_noise = 0.2;
   double bias_walk = 1e-4;
-  double gnss_stddev_m = 1.0;
+  double gnss_stddev_m = 1.0;      // White: these fixes have no bias...
+  double gnss_bias_state_m = 0.0;  // ...so the filter is told so (gnss_bias_stddev_m).
   double gnss_vel_stddev = 0.3;
   double speed_stddev = 0.1;
   double rel_stddev_m = 0.02, rel_stddev_rad = 0.005;
@@ -161,6 +162,7 @@ RobotEkf::Options OptionsFor(const Scenario& sc) {
   o.gyro_bias_walk_radps_per_sqrt_s = sc.bias_walk;
   o.position_walk_m_per_sqrt_s = 0.0;
   o.gnss_velocity_stddev_mps = sc.gnss_vel_stddev;
+  o.gnss_bias_stddev_m = sc.gnss_bias_state_m;
   o.use_magnetometer = false;
   return o;
 }
@@ -246,7 +248,9 @@ SimRun Simulate(const Scenario& sc, const RobotEkf& conv, uint32_t seed) {
       g.fix_quality = 1;
       g.satellites = 9;
       g.hdop = 1.0;
-      g.position_stddev_m = sc.gnss_stddev_m;
+      // The receiver's own estimate covers its whole error (a bias included, when the filter
+      // is told to expect one).
+      g.position_stddev_m = std::hypot(sc.gnss_stddev_m, sc.gnss_bias_state_m);
       g.has_rmc = true;
       g.rmc_valid = true;
       g.rmc_mode = 'A';
@@ -343,61 +347,67 @@ void Delay(std::vector<Input>& inputs, int64_t delay_us) {
   Sort(inputs);
 }
 
+// Without and with the GNSS bias state.
 TEST(RobotEkf, OutOfOrderFusionEqualsInOrderFusion) {
-  Scenario sc;
-  sc.duration_s = 20.0;
-  auto conv = MakeEkf(OptionsFor(sc));
-  SimRun run = Simulate(sc, *conv, 11);
+  for (const double bias_state_m : {0.0, 2.0}) {
+    SCOPED_TRACE(bias_state_m);
+    Scenario sc;
+    sc.duration_s = 20.0;
+    sc.gnss_bias_state_m = bias_state_m;
+    auto conv = MakeEkf(OptionsFor(sc));
+    SimRun run = Simulate(sc, *conv, 11);
 
-  auto in_order = MakeEkf(OptionsFor(sc));
-  ASSERT_TRUE(in_order->Reset(0, run.x0_est, run.p0));
-  for (const Input& in : InSampleOrder(run.inputs)) Deliver(*in_order, in);
+    auto in_order = MakeEkf(OptionsFor(sc));
+    ASSERT_TRUE(in_order->Reset(0, run.x0_est, run.p0));
+    for (const Input& in : InSampleOrder(run.inputs)) Deliver(*in_order, in);
 
-  // Late GNSS (0.8 s), late ICP (0.35 s) and speed samples arriving in reverse pairs.
-  std::vector<Input> late = run.inputs;
-  Delay<GnssSample>(late, 800000);
-  Delay<RelativePoseSample>(late, 350000);
-  for (size_t i = 0; i + 1 < late.size(); ++i) {
-    if (std::holds_alternative<SpeedSample>(late[i].sample) &&
-        std::holds_alternative<ImuSample>(late[i + 1].sample)) {
-      std::swap(late[i], late[i + 1]);
-      ++i;
+    // Late GNSS (0.8 s), late ICP (0.35 s) and speed samples arriving in reverse pairs.
+    std::vector<Input> late = run.inputs;
+    Delay<GnssSample>(late, 800000);
+    Delay<RelativePoseSample>(late, 350000);
+    for (size_t i = 0; i + 1 < late.size(); ++i) {
+      if (std::holds_alternative<SpeedSample>(late[i].sample) &&
+          std::holds_alternative<ImuSample>(late[i + 1].sample)) {
+        std::swap(late[i], late[i + 1]);
+        ++i;
+      }
     }
+    auto out_of_order = MakeEkf(OptionsFor(sc));
+    ASSERT_TRUE(out_of_order->Reset(0, run.x0_est, run.p0));
+    for (const Input& in : late) Deliver(*out_of_order, in);
+
+    const int64_t t_end = run.truth.back().t_us;
+    const EkfEstimate a = in_order->Estimate(t_end);
+    const EkfEstimate b = out_of_order->Estimate(t_end);
+    ASSERT_TRUE(a.valid && b.valid);
+    EXPECT_NEAR(a.x_m, b.x_m, 1e-9);
+    EXPECT_NEAR(a.y_m, b.y_m, 1e-9);
+    EXPECT_NEAR(a.yaw_rad, b.yaw_rad, 1e-9);
+    EXPECT_NEAR(a.speed_mps, b.speed_mps, 1e-9);
+    EXPECT_NEAR(a.gyro_bias_radps, b.gyro_bias_radps, 1e-9);
+    EXPECT_LT((a.covariance - b.covariance).cwiseAbs().maxCoeff(), 1e-9);
+    // An estimate back in time (inside the history) agrees too.
+    const EkfEstimate a5 = in_order->Estimate(t_end - 5000000);
+    const EkfEstimate b5 = out_of_order->Estimate(t_end - 5000000);
+    EXPECT_NEAR(a5.x_m, b5.x_m, 1e-9);
+    EXPECT_NEAR(a5.yaw_rad, b5.yaw_rad, 1e-9);
+
+    const EkfHealth ha = in_order->Health();
+    const EkfHealth hb = out_of_order->Health();
+    const auto& ga = ha.sources[static_cast<size_t>(EkfSource::kGnssPosition)].counters;
+    const auto& gb = hb.sources[static_cast<size_t>(EkfSource::kGnssPosition)].counters;
+    EXPECT_EQ(ga.accepted, gb.accepted);
+    EXPECT_EQ(ga.gated, gb.gated);
+    EXPECT_EQ(ga.out_of_order, 0);
+    EXPECT_EQ(gb.out_of_order, gb.received);  // Every GNSS fix arrived after newer IMU samples.
+    EXPECT_GT(gb.accepted, 90);
+    EXPECT_GT(hb.repropagations, 0);
+    EXPECT_EQ(ha.repropagations, 0);
+    // And it is a good estimate, not merely the same one.
+    EXPECT_NEAR(a.x_m, run.truth.back().x(0), 1.5);
+    EXPECT_NEAR(a.y_m, run.truth.back().x(1), 1.5);
+    EXPECT_LT((a.gnss_bias_m - b.gnss_bias_m).cwiseAbs().maxCoeff(), 1e-9);
   }
-  auto out_of_order = MakeEkf(OptionsFor(sc));
-  ASSERT_TRUE(out_of_order->Reset(0, run.x0_est, run.p0));
-  for (const Input& in : late) Deliver(*out_of_order, in);
-
-  const int64_t t_end = run.truth.back().t_us;
-  const EkfEstimate a = in_order->Estimate(t_end);
-  const EkfEstimate b = out_of_order->Estimate(t_end);
-  ASSERT_TRUE(a.valid && b.valid);
-  EXPECT_NEAR(a.x_m, b.x_m, 1e-9);
-  EXPECT_NEAR(a.y_m, b.y_m, 1e-9);
-  EXPECT_NEAR(a.yaw_rad, b.yaw_rad, 1e-9);
-  EXPECT_NEAR(a.speed_mps, b.speed_mps, 1e-9);
-  EXPECT_NEAR(a.gyro_bias_radps, b.gyro_bias_radps, 1e-9);
-  EXPECT_LT((a.covariance - b.covariance).cwiseAbs().maxCoeff(), 1e-9);
-  // An estimate back in time (inside the history) agrees too.
-  const EkfEstimate a5 = in_order->Estimate(t_end - 5000000);
-  const EkfEstimate b5 = out_of_order->Estimate(t_end - 5000000);
-  EXPECT_NEAR(a5.x_m, b5.x_m, 1e-9);
-  EXPECT_NEAR(a5.yaw_rad, b5.yaw_rad, 1e-9);
-
-  const EkfHealth ha = in_order->Health();
-  const EkfHealth hb = out_of_order->Health();
-  const auto& ga = ha.sources[static_cast<size_t>(EkfSource::kGnssPosition)].counters;
-  const auto& gb = hb.sources[static_cast<size_t>(EkfSource::kGnssPosition)].counters;
-  EXPECT_EQ(ga.accepted, gb.accepted);
-  EXPECT_EQ(ga.gated, gb.gated);
-  EXPECT_EQ(ga.out_of_order, 0);
-  EXPECT_EQ(gb.out_of_order, gb.received);  // Every GNSS fix arrived after newer IMU samples.
-  EXPECT_GT(gb.accepted, 90);
-  EXPECT_GT(hb.repropagations, 0);
-  EXPECT_EQ(ha.repropagations, 0);
-  // And it is a good estimate, not merely the same one.
-  EXPECT_NEAR(a.x_m, run.truth.back().x(0), 1.5);
-  EXPECT_NEAR(a.y_m, run.truth.back().x(1), 1.5);
 }
 
 TEST(RobotEkf, LaggingSourceIsDetectedCountedAndDoesNotStopTheFilter) {
@@ -699,26 +709,33 @@ TEST(RobotEkf, GnssJumpIsRejectedThenReacceptedWhenItPersists) {
   EXPECT_NEAR(e.x_m, run.truth.back().x(0), 2.0);
 }
 
-// A GNSS biased 4 m east and 3 m north (multipath beside a building, a slowly wandering bias):
-// map-matched poses at the truth pull the filter onto the map and hold it there against the
-// GNSS; one whose covariance pins only y (a lone east-west wall) corrects y alone.
+// A GNSS biased 4 m east and 3 m north (multipath beside a building, a slowly wandering bias),
+// the start known to 10 m only: map-matched poses at the truth from 10 s to `map_until_s` pull
+// the filter onto the map. With the bias as a state (`bias_state_m` > 0) the filter learns it
+// there and keeps the estimate on the truth after the matches end; one whose covariance pins
+// only y (a lone east-west wall) corrects y alone.
 struct MapRun {
   EkfEstimate end;
   Vector6 truth;
   EkfSourceCounters map;
 };
-MapRun RunWithMapMatches(bool with_map, const Eigen::Matrix3d& map_cov, uint32_t seed) {
+MapRun RunWithMapMatches(bool with_map, const Eigen::Matrix3d& map_cov, uint32_t seed,
+                         double bias_state_m, double map_until_s = 40.0) {
   Scenario sc;
   sc.duration_s = 40.0;
+  sc.gnss_bias_state_m = bias_state_m;
   auto conv = MakeEkf(OptionsFor(sc));
   SimRun run = Simulate(sc, *conv, seed);
   auto ekf = MakeEkf(OptionsFor(sc));
-  EXPECT_TRUE(ekf->Reset(0, run.x0_est, run.p0));
+  Matrix6 p0 = run.p0;
+  p0(0, 0) = p0(1, 1) = 10.0 * 10.0;
+  EXPECT_TRUE(ekf->Reset(0, run.x0_est, p0));
   std::mt19937 rng(seed + 100);
   std::normal_distribution<double> n01(0.0, 1.0);
   const Eigen::LLT<Eigen::Matrix3d> chol(map_cov);
   std::size_t ti = 0;
   int64_t next_map_us = 10'000'000;
+  const auto map_until_us = static_cast<int64_t>(map_until_s * 1e6);
   for (Input in : run.inputs) {
     if (auto* g = std::get_if<GnssSample>(&in.sample)) {
       Eigen::Vector2d p = conv->ToEnu(g->lat_deg, g->lon_deg);
@@ -729,7 +746,8 @@ MapRun RunWithMapMatches(bool with_map, const Eigen::Matrix3d& map_cov, uint32_t
     const auto* imu = std::get_if<ImuSample>(&in.sample);
     if (imu == nullptr) continue;
     while (ti + 1 < run.truth.size() && run.truth[ti].t_us < imu->t_us) ++ti;
-    if (with_map && run.truth[ti].t_us == imu->t_us && imu->t_us >= next_map_us) {
+    if (with_map && run.truth[ti].t_us == imu->t_us && imu->t_us >= next_map_us &&
+        imu->t_us <= map_until_us) {
       next_map_us += 500'000;
       const Vector6& x = run.truth[ti].x;
       Eigen::Vector3d noise(n01(rng), n01(rng), n01(rng));
@@ -747,28 +765,47 @@ MapRun RunWithMapMatches(bool with_map, const Eigen::Matrix3d& map_cov, uint32_t
           ekf->Health().sources[static_cast<size_t>(EkfSource::kMapMatch)].counters};
 }
 
+double EndError(const MapRun& r) {
+  return std::hypot(r.end.x_m - r.truth(0), r.end.y_m - r.truth(1));
+}
+
 TEST(RobotEkf, MapMatchesHoldTheFilterOnTheMapAgainstABiasedGnss) {
   const Eigen::Matrix3d walls = Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.01 * 0.01).asDiagonal();
-  const MapRun gnss_only = RunWithMapMatches(false, walls, 21);
-  const MapRun mapped = RunWithMapMatches(true, walls, 21);
-  const auto err = [](const MapRun& r) {
-    return std::hypot(r.end.x_m - r.truth(0), r.end.y_m - r.truth(1));
-  };
+  const MapRun gnss_only = RunWithMapMatches(false, walls, 21, 3.0);
+  const MapRun mapped = RunWithMapMatches(true, walls, 21, 3.0);
   std::printf(
       "[ map match ] end error: GNSS only %.2f m, with map matches %.2f m (%lld accepted, "
-      "%lld gated, %lld taken as a jump)\n",
-      err(gnss_only), err(mapped), static_cast<long long>(mapped.map.accepted),
-      static_cast<long long>(mapped.map.gated), static_cast<long long>(mapped.map.jump_reaccepted));
-  EXPECT_GT(err(gnss_only), 3.0);
-  EXPECT_LT(err(mapped), 0.3);
-  EXPECT_GE(mapped.map.jump_reaccepted, 1);  // the first matches disagree by the 5 m bias
+      "%lld gated, %lld taken as a jump); GNSS bias learnt (%.2f, %.2f) m, true (4, 3)\n",
+      EndError(gnss_only), EndError(mapped), static_cast<long long>(mapped.map.accepted),
+      static_cast<long long>(mapped.map.gated), static_cast<long long>(mapped.map.jump_reaccepted),
+      mapped.end.gnss_bias_m.x(), mapped.end.gnss_bias_m.y());
+  EXPECT_GT(EndError(gnss_only), 3.0);  // nothing tells the bias from the position
+  EXPECT_LT(EndError(mapped), 0.3);
   EXPECT_GT(mapped.map.accepted, 40);
+  EXPECT_NEAR(mapped.end.gnss_bias_m.x(), 4.0, 0.3);
+  EXPECT_NEAR(mapped.end.gnss_bias_m.y(), 3.0, 0.3);
 
   // A lone east-west wall: y is known to 5 cm, x not at all (50 m).
   const Eigen::Matrix3d wall = Eigen::Vector3d(50.0 * 50.0, 0.05 * 0.05, 0.01 * 0.01).asDiagonal();
-  const MapRun lone = RunWithMapMatches(true, wall, 21);
+  const MapRun lone = RunWithMapMatches(true, wall, 21, 3.0);
   EXPECT_LT(std::abs(lone.end.y_m - lone.truth(1)), 0.3);
   EXPECT_GT(std::abs(lone.end.x_m - lone.truth(0)), 2.0);
+  EXPECT_NEAR(lone.end.gnss_bias_m.y(), 3.0, 0.3);
+}
+
+// Walls from 10 s to 20 s, then 20 s of open way with only the GNSS and odometry: the bias
+// learnt at the walls keeps the estimate on the truth. Fused as white noise (no bias state),
+// the same fixes pull it back onto the bias within seconds.
+TEST(RobotEkf, TheGnssBiasLearntAtTheWallsCarriesAlongTheWay) {
+  const Eigen::Matrix3d walls = Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.01 * 0.01).asDiagonal();
+  const MapRun with_state = RunWithMapMatches(true, walls, 22, 3.0, 20.0);
+  const MapRun white = RunWithMapMatches(true, walls, 22, 0.0, 20.0);
+  std::printf(
+      "[ gnss bias ] 20 s after the last wall: %.2f m off with the bias state, %.2f m fused as "
+      "white noise (bias 5 m)\n",
+      EndError(with_state), EndError(white));
+  EXPECT_LT(EndError(with_state), 0.6);
+  EXPECT_GT(EndError(white), 3.0);
 }
 
 TEST(RobotEkf, BadMapPosesAreRejectedAndCounted) {
