@@ -120,6 +120,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("camera.capture_width", &c.camera.capture_width, 16, 4096);
   r.Read("camera.capture_height", &c.camera.capture_height, 12, 4096);
   r.Read("camera.capture_rate_hz", &c.camera.capture_rate_hz, 1.0, 120.0);
+  r.Read("sim.motor_gain_error", &so.motor_gain_error, 0.0, 0.3);
   r.Read("sim.gnss_rate_hz", &so.gnss_rate_hz, 1.0, 10.0);
   r.Read("sim.gnss_baud", &so.gnss_baud, 4800, 921600);
   r.Read("sim.gnss_horizontal_cep_m", &so.gnss.horizontal_cep_m, 0.01, 100.0);
@@ -191,8 +192,13 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("estimation.gnss_antenna_y_m", &est.ekf.gnss_antenna_y_m, -5.0, 5.0);
   r.Read("estimation.gnss_min_satellites", &est.ekf.gnss_min_satellites, 0, 64);
   r.Read("estimation.gnss_max_hdop", &est.ekf.gnss_max_hdop, 0.1, 99.0);
+  r.Read("estimation.map_in_use_s", &est.ekf.map_in_use_s, 0.1, 600.0);
   r.Read("estimation.max_delay_s", &est.ekf.max_delay_s, 0.1, 60.0);
   r.Read("estimation.zero_velocity_after_s", &est.zero_velocity_after_s, 0.1, 10.0);
+  r.Read("estimation.motor_full_duty_speed_mps", &est.motor_full_duty_speed_mps, 0.01, 10.0);
+  r.Read("estimation.motor_speed_stddev_mps", &est.motor_speed_stddev_mps, 0.0, 2.0);
+  r.Read("estimation.motor_speed_stddev_fraction", &est.motor_speed_stddev_fraction, 0.0, 1.0);
+  r.Read("estimation.motor_speed_settle_s", &est.motor_speed_settle_s, 0.0, 5.0);
   r.Read("estimation.map_match_interval_s", &est.map_match_interval_s, 0.0, 60.0);
   r.Read("estimation.zero_velocity_stddev_mps", &est.zero_velocity_stddev_mps, 0.001, 1.0);
   r.Read("estimation.heading_init_min_speed_mps", &est.ekf.heading_init_min_speed_mps, 0.05, 50.0);

@@ -52,6 +52,15 @@ struct EstimationConfig {
   double mag_hard_iron_ut[3] = {0.0, 0.0, 0.0};  // subtracted from the raw field, base_link axes
   // Soft iron: the field is mag_soft_iron * (raw - hard iron); identity = none (row-major).
   double mag_soft_iron[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
+  // Speed from the motor's duty (there is no wheel encoder): duty x motor_full_duty_speed_mps
+  // (the firmware's duty map; the drive-speed calibration's figure), fused with a standard
+  // deviation of motor_speed_stddev_mps + motor_speed_stddev_fraction x |speed| at 10 Hz while
+  // the duty has been steady for motor_speed_settle_s (the motor's lag). It carries the speed
+  // where the lidar odometry has too few points and the GNSS is out. 0 stddev = off.
+  double motor_full_duty_speed_mps = 1.5;     // (0, 10]
+  double motor_speed_stddev_mps = 0.0;        // [0, 2]
+  double motor_speed_stddev_fraction = 0.15;  // [0, 1]
+  double motor_speed_settle_s = 0.5;          // [0, 5]
   // Zero-velocity updates: the motor without duty this long means the car stands, s, [0.1, 10];
   // the speed measured then is 0 with this standard deviation, m/s, (0, 1].
   double zero_velocity_after_s = 0.5;

@@ -57,6 +57,9 @@ struct SimulationOptions {
   double start_y_m = 0.0;
   double start_yaw_rad = 0.0;
   VehicleOptions vehicle;
+  // Per run, the vehicle's speed_gain is drawn uniformly from 1 +- this by the seed (a motor
+  // that is not the duty map's: what dead reckoning from the duty has to live with), [0, 0.3].
+  double motor_gain_error = 0.0;
   MegaModelOptions mega;
   drivers::X4EmitterOptions lidar;
   GnssReceiverOptions gnss;  // origin and seed are filled from the site and `seed`

@@ -20,7 +20,10 @@ struct VehicleOptions {
   double max_speed_mps = 1.5;           // (0, 10]
   double motor_time_constant_s = 0.25;  // first-order lag of the speed, [0, 5]
   double max_acceleration_mps2 = 1.5;   // (0, 20]
-  double max_step_s = 0.005;            // integration sub-step, (0, 0.1]
+  // The motor's steady speed per commanded speed (battery charge, load, tyres): the speed the
+  // duty is meant to give is not the speed it gives, [0.5, 1.5].
+  double speed_gain = 1.0;
+  double max_step_s = 0.005;  // integration sub-step, (0, 0.1]
   core::Status Validate() const;
 };
 

@@ -36,6 +36,8 @@ core::Status SimulationOptions::Validate() const {
   AUTOPILOT_RETURN_IF_ERROR(nmea.Validate());
   if (!(gnss_rate_hz >= 1 && gnss_rate_hz <= 10))
     return core::InvalidArgumentError("gnss_rate_hz must be in [1, 10]");
+  if (!(motor_gain_error >= 0.0 && motor_gain_error <= 0.3))
+    return core::InvalidArgumentError("motor_gain_error must be in [0, 0.3]");
   if (gnss_baud < 4800 || gnss_baud > 921600)
     return core::InvalidArgumentError("gnss_baud must be in [4800, 921600]");
   if (!(faults.lidar_garbage_bytes_per_s >= 0 && faults.lidar_garbage_bytes_per_s <= 1e5) ||
@@ -61,6 +63,11 @@ core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationO
   o.gnss.origin_lon_deg = site->origin.lon_deg;
   o.gnss.origin_alt_m = site->origin.alt_m;
   o.lidar.seed = SubSeed(options.seed, 2);
+  if (o.motor_gain_error > 0.0) {
+    std::mt19937_64 motor(SubSeed(options.seed, 5));
+    o.vehicle.speed_gain +=
+        std::uniform_real_distribution<double>(-o.motor_gain_error, o.motor_gain_error)(motor);
+  }
   AUTOPILOT_RETURN_IF_ERROR(o.gnss.Validate());
   if (!o.has_start_pose && !o.start_place.empty()) {
     const auto place = world->FindPlace(o.start_place);

@@ -18,6 +18,8 @@ core::Status VehicleOptions::Validate() const {
     return core::InvalidArgumentError("max_steering_rad must be in (0, 1.2]");
   if (!in(steering_slew_radps, 0, 50))
     return core::InvalidArgumentError("steering_slew_radps must be in (0, 50]");
+  if (!(speed_gain >= 0.5 && speed_gain <= 1.5))
+    return core::InvalidArgumentError("speed_gain must be in [0.5, 1.5]");
   if (!in(max_speed_mps, 0, 10))
     return core::InvalidArgumentError("max_speed_mps must be in (0, 10]");
   if (!(motor_time_constant_s >= 0 && motor_time_constant_s <= 5)) {
@@ -34,10 +36,10 @@ Vehicle::Vehicle(const VehicleOptions& options, const VehicleState& initial)
 
 void Vehicle::Step(const VehicleCommand& command, double dt_s) {
   if (!(dt_s > 0)) return;
-  const double v_cmd =
-      std::isfinite(command.speed_mps)
-          ? std::clamp(command.speed_mps, -options_.max_speed_mps, options_.max_speed_mps)
-          : 0.0;
+  const double v_cmd = std::isfinite(command.speed_mps)
+                           ? std::clamp(command.speed_mps * options_.speed_gain,
+                                        -options_.max_speed_mps, options_.max_speed_mps)
+                           : 0.0;
   const double d_cmd =
       std::isfinite(command.steering_rad)
           ? std::clamp(command.steering_rad, -options_.max_steering_rad, options_.max_steering_rad)
