@@ -11,6 +11,7 @@
 #include "autopilot/core/pi_mutex.hpp"
 #include "autopilot/estimation/lidar_odometry.hpp"
 #include "autopilot/estimation/map_matcher.hpp"
+#include "autopilot/estimation/motor_speed.hpp"
 #include "autopilot/estimation/odom_frame.hpp"
 #include "autopilot/estimation/robot_ekf.hpp"
 #include "autopilot/gnss_fix_t.hpp"
@@ -126,12 +127,8 @@ struct EstimationGraph::Impl {
   // Zero-velocity updates: the motor has had no duty since this time (-1: it is driving).
   core::TimeUs motor_idle_since_us = -1;
   core::TimeUs last_zero_speed_us = -1;
-  // Speed from the duty: the duty held within 0.02 of steady_duty since duty_steady_since_us.
-  float steady_duty = 0.0f;
-  core::TimeUs duty_steady_since_us = -1;
-  core::TimeUs last_motor_speed_us = -1;
-  double motor_gain = 1.0;  // learned: the odometry's speed per the duty's nominal speed
-  void LearnMotorGain(const autopilot::lidar_odometry_t& m);
+  // Speed from the motor's duty with its learned gain (estimation.motor_speed_stddev_mps > 0).
+  std::optional<estimation::MotorSpeed> motor_speed;
   std::int64_t gnss_seq = -1;
   std::int64_t odometry_seq = -1;
   // Map matching (none without building walls in the site map or with the interval 0).
@@ -212,21 +209,6 @@ void EstimationGraph::Impl::FuseGnss(const autopilot::gnss_fix_t& m, core::TimeU
   ekf->AddGnss(s);
 }
 
-// The motor is not its duty map (battery, load, tyres): where the lidar odometry measures the
-// forward motion well (its variance under 0.002 m^2 a match, the duty steady all along), its
-// speed over the duty's nominal one is learned, low-passed over ~20 matches (as ArduPilot Rover
-// learns its cruise throttle); the duty then gives that speed where the odometry has nothing.
-void EstimationGraph::Impl::LearnMotorGain(const autopilot::lidar_odometry_t& m) {
-  const double dt_s = core::ToSeconds(m.header.sample_time_us - m.from_time_us);
-  const double nominal = static_cast<double>(steady_duty) * config.motor_full_duty_speed_mps;
-  if (config.motor_speed_stddev_mps <= 0.0 || dt_s < 0.1 || duty_steady_since_us < 0 ||
-      duty_steady_since_us > m.from_time_us || std::abs(nominal) < 0.2 ||
-      !(m.covariance[0] < 0.002f))
-    return;
-  const double ratio = std::clamp(m.dx_m / dt_s / nominal, 0.5, 1.5);
-  motor_gain += (ratio - motor_gain) * 0.05;
-}
-
 void EstimationGraph::Impl::FuseOdometry(const autopilot::lidar_odometry_t& m,
                                          estimation::EkfSource source) {
   estimation::RelativePoseSample s;
@@ -254,7 +236,9 @@ void EstimationGraph::Impl::EkfStep(core::TaskContext& ctx) {
     odometry_seq = o->header.seq;
     if (o->header.valid) {
       FuseOdometry(o->payload);
-      LearnMotorGain(o->payload);
+      if (motor_speed)
+        motor_speed->OnOdometry(o->payload.from_time_us, o->payload.header.sample_time_us,
+                                o->payload.dx_m, o->payload.covariance[0]);
     }
   }
   if (const auto v = vo_out ? vo_out->Latest() : nullptr; v && v->header.seq != vo_seq) {
@@ -269,18 +253,9 @@ void EstimationGraph::Impl::EkfStep(core::TaskContext& ctx) {
     mega_seq = s->header.seq;
     const core::TimeUs t = s->header.sample_time_us;
     const float duty = s->payload.motor_duty;
-    if (!s->header.valid || std::abs(duty - steady_duty) > 0.02f) {
-      steady_duty = duty;
-      duty_steady_since_us = s->header.valid ? t : -1;
-    } else if (config.motor_speed_stddev_mps > 0.0 && std::abs(duty) > 0.005f &&
-               duty_steady_since_us >= 0 &&
-               t - duty_steady_since_us >= core::FromSeconds(config.motor_speed_settle_s) &&
-               t - last_motor_speed_us >= core::FromSeconds(0.1)) {
-      last_motor_speed_us = t;
-      const double v = static_cast<double>(duty) * config.motor_full_duty_speed_mps * motor_gain;
-      const double sd =
-          config.motor_speed_stddev_mps + config.motor_speed_stddev_fraction * std::abs(v);
-      ekf->AddSpeed({t, v, sd * sd});
+    if (motor_speed) {
+      if (const auto v = motor_speed->OnDuty(t, duty, s->header.valid))
+        ekf->AddSpeed({v->t_us, v->speed_mps, v->variance_m2ps2});
     }
     if (!s->header.valid || std::abs(duty) > 0.005f) {
       motor_idle_since_us = -1;
@@ -572,6 +547,16 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
   if (!lidar.ok()) return lidar.status();
   g->lidar = std::move(lidar).value();
   g->odometry = Logged<autopilot::lidar_odometry_t>(registry, kLidarOdometry);
+  if (g->config.motor_speed_stddev_mps > 0.0) {
+    estimation::MotorSpeed::Options mo;
+    mo.full_duty_speed_mps = g->config.motor_full_duty_speed_mps;
+    mo.stddev_mps = g->config.motor_speed_stddev_mps;
+    mo.stddev_fraction = g->config.motor_speed_stddev_fraction;
+    mo.settle_s = g->config.motor_speed_settle_s;
+    if (const core::Status st = mo.Validate(); !st.ok())
+      return core::InvalidArgumentError(config.path + ": [estimation] " + st.message());
+    g->motor_speed.emplace(mo);
+  }
   if (config.camera.visual_odometry) {
     g->camera = registry->FindLatest<DepthFrame>(kDepthImage);
     if (g->camera != nullptr) {

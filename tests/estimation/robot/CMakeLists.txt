@@ -23,3 +23,8 @@ autopilot_add_test(estimation_map_matcher_test
   SOURCES map_matcher_test.cpp
   LABELS unit
   DEPS autopilot::estimation_robot)
+
+autopilot_add_test(estimation_motor_speed_test
+  SOURCES motor_speed_test.cpp
+  LABELS unit
+  DEPS autopilot::estimation_robot)
