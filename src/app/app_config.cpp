@@ -193,6 +193,9 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("estimation.gnss_min_satellites", &est.ekf.gnss_min_satellites, 0, 64);
   r.Read("estimation.gnss_max_hdop", &est.ekf.gnss_max_hdop, 0.1, 99.0);
   r.Read("estimation.map_in_use_s", &est.ekf.map_in_use_s, 0.1, 600.0);
+  r.Read("estimation.gnss_bias_stddev_m", &est.ekf.gnss_bias_stddev_m, 0.0, 100.0);
+  r.Read("estimation.gnss_bias_time_constant_s", &est.ekf.gnss_bias_time_constant_s, 1.0, 1e5);
+  r.Read("estimation.gnss_residual_stddev_m", &est.ekf.gnss_residual_stddev_m, 0.0, 100.0);
   r.Read("estimation.max_delay_s", &est.ekf.max_delay_s, 0.1, 60.0);
   r.Read("estimation.zero_velocity_after_s", &est.zero_velocity_after_s, 0.1, 10.0);
   r.Read("estimation.motor_full_duty_speed_mps", &est.motor_full_duty_speed_mps, 0.01, 10.0);

@@ -342,6 +342,17 @@ struct NavigationGraph::Impl {
   // Shared between the tasks.
   std::mutex mu;
   std::shared_ptr<const mapping::Costmap2d> latest_costmap;
+  // What is on the arc ahead, per costmap: where it is along the odometer (odometer_m + the
+  // arc's free distance) and how fast it closes in (a walker coming towards the car).
+  const mapping::Costmap2d* arc_costmap = nullptr;
+  double arc_obstacle_at_m = -1.0;  // < 0: nothing on the arc
+  core::TimeUs arc_obstacle_t_us = 0;
+  double arc_closing_mps = 0.0;
+  // The newest scan's forward clearance and the closing speed of what it sees (controller).
+  std::int64_t proximity_seq = -1;
+  double scan_clearance_m = std::numeric_limits<double>::infinity();
+  core::TimeUs scan_clearance_t_us = 0;
+  double scan_closing_mps = 0.0;
   std::deque<TimedPose> pose_history;  // the controller's odom poses, for scan times
   bool driving = false;
   std::vector<Vec2> route;  // the route being driven, map frame
@@ -417,6 +428,8 @@ struct NavigationGraph::Impl {
   void CostmapStep(core::TaskContext& ctx);
   void PlannerStep(core::TaskContext& ctx);
   void ControllerStep(core::TaskContext& ctx);
+  void TrackArcObstacle(core::TimeUs now_us, double arc_free_m);
+  double ProximityClearance(core::TimeUs now_us, const planning::PathPose& odom, double speed_mps);
   void AlignStep(double dt_s, autopilot::drive_command_t* cmd);
   void BackupStep(core::TimeUs now_us, const planning::PathPose& odom,
                   autopilot::drive_command_t* cmd);
@@ -691,16 +704,29 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
   ob.distance_m = std::max(0.0, plan_free_m - (odometer_m - plan_odometer_m));
   // The arc the car is steering now, checked against the costmap over its braking distance: a
   // car cutting a corner or turning onto its plan brakes before it touches anything.
+  // It is checked over the braking distance plus what the car and a walker coming towards it
+  // close in min_ttc_s, so that the time-to-collision limit sees a pedestrian the local plan
+  // slides past before the car has turned away from them.
   const control::PathFollower::Options& fo = follower->options();
+  constexpr double kWalkerSpeedMps = 1.0;
   const double v = std::max(std::abs(static_cast<double>(e->speed_mps)), 0.3);
-  const double check_m = fo.stop_distance_m + v * v / (2.0 * fo.comfort_decel_mps2) + 0.4;
+  const double check_m = fo.stop_distance_m + v * v / (2.0 * fo.comfort_decel_mps2) + 0.4 +
+                         (v + kWalkerSpeedMps) * fo.min_ttc_s;
   double arc_free_m = std::numeric_limits<double>::infinity();
   if (latest_costmap) {
     const double kappa = std::tan(last_steering_rad) / fo.wheelbase_m;
     const double d = planning::ArcFreeDistance(*latest_costmap, odom, kappa, check_m, true);
     if (d < check_m) arc_free_m = d;
+    if (latest_costmap.get() != arc_costmap) {
+      arc_costmap = latest_costmap.get();
+      TrackArcObstacle(ctx.now_us, arc_free_m);
+    }
   }
+  if (!std::isfinite(arc_free_m)) arc_closing_mps = 0.0;
   ob.distance_m = std::min(ob.distance_m, arc_free_m);
+  ob.closing_speed_mps = arc_closing_mps;
+  if (fo.slow_clearance_m > 0.0)
+    ob.clearance_m = ProximityClearance(ctx.now_us, odom, e->speed_mps);
   const control::FollowerOutput out = follower->Update(st, ob, dt > 0 ? dt : 0.02);
   cmd.speed_mps = static_cast<float>(out.speed_mps);
   cmd.steering_rad = static_cast<float>(out.steering_rad);
@@ -725,16 +751,83 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
                  core::ToSeconds(ctx.now_us), arc_free_m);
   }
   control->Publish(ctx.now_us, std::move(cmd));
-  // Arrived: the follower stopped at the end of a plan that ends at the route's end, or the
+  // Arrived: the follower stopped at the end of a plan that ends at the route's end (and not
+  // short of it: a plan slid around an obstacle near the goal may end metres away), or the
   // estimate is stopped within the tolerance of the route's end.
   // Or the robot's projection on the route has reached its end and the car has stopped.
+  constexpr double kPlanEndNearGoalM = 0.5;
   const double to_end = route.empty() ? 1e9 : (Vec2(e->x_m, e->y_m) - route.back()).norm();
   const double remaining_m = route_length_m - progress_s_m;
   const bool stopped = std::abs(e->speed_mps) < 0.05 && out.speed_mps < 0.05;
-  if ((out.arrived && plan_reaches_goal) || (to_end < config.arrival_tolerance_m && stopped) ||
+  const bool plan_ends_at_goal =
+      plan_reaches_goal && !plan.empty() && !route.empty() &&
+      (plan.back() - route.back()).norm() < std::max(config.arrival_tolerance_m, kPlanEndNearGoalM);
+  if ((out.arrived && plan_ends_at_goal) || (to_end < config.arrival_tolerance_m && stopped) ||
       (plan_reaches_goal && remaining_m < config.arrival_tolerance_m && stopped)) {
     arrived_pending = true;
   }
+}
+
+// The proximity the controller slows by: the nearest obstacle ahead of the car's front or a
+// step beside its way, in the costmap or (a walker the costmap has not caught up with) in the
+// newest scan; less what a closing walker covers in a second, its closing speed taken from the
+// scan's clearance over successive scans.
+double NavigationGraph::Impl::ProximityClearance(core::TimeUs now_us,
+                                                 const planning::PathPose& odom, double speed_mps) {
+  constexpr double kWalkerBandM = 0.6;
+  constexpr double kLookS = 1.0;
+  const double max_m = follower->options().slow_clearance_m + 2.0;
+  if (const auto sc = scan->Latest(); sc && sc->header.valid && sc->header.seq != proximity_seq) {
+    proximity_seq = sc->header.seq;
+    const auto& a = sc->payload.angle_rad;
+    const auto& r = sc->payload.range_m;
+    std::vector<Eigen::Vector2d> pts;
+    pts.reserve(r.size());
+    for (std::size_t i = 0; i < r.size() && i < a.size(); ++i) {
+      if (r[i] > 0.05f && r[i] < max_m + 1.0f)
+        pts.emplace_back(config.lidar_x_m + r[i] * std::cos(a[i]), r[i] * std::sin(a[i]));
+    }
+    const double c = planning::ForwardClearance(pts, kWalkerBandM, max_m);
+    const double dt_s = core::ToSeconds(now_us - scan_clearance_t_us);
+    if (c < max_m && scan_clearance_m < max_m && dt_s > 0.0 && dt_s < 0.5) {
+      const double closing = (scan_clearance_m - c) / dt_s - std::max(0.0, speed_mps);
+      scan_closing_mps += 0.5 * (std::clamp(closing, 0.0, 2.0) - scan_closing_mps);
+    } else if (c >= max_m) {
+      scan_closing_mps = 0.0;
+    }
+    scan_clearance_m = c;
+    scan_clearance_t_us = now_us;
+  }
+  double clearance = scan_clearance_m;
+  if (latest_costmap) {
+    clearance =
+        std::min(clearance, planning::ForwardClearance(*latest_costmap, odom, kWalkerBandM, max_m));
+  }
+  return std::max(0.0, clearance - scan_closing_mps * kLookS);
+}
+
+// Once per costmap: the closing speed of what is on the arc ahead, from how its position along
+// the odometer changes (0 for a parked car, the walking speed for a pedestrian coming towards
+// the car), low-passed over a few costmaps; forgotten when the arc is free or what is on it
+// jumps (the car steered onto another arc, the obstacle left it).
+void NavigationGraph::Impl::TrackArcObstacle(core::TimeUs now_us, double arc_free_m) {
+  if (!std::isfinite(arc_free_m)) {
+    arc_obstacle_at_m = -1.0;
+    arc_closing_mps = 0.0;
+    return;
+  }
+  const double at_m = odometer_m + arc_free_m;
+  const double dt_s = core::ToSeconds(now_us - arc_obstacle_t_us);
+  if (arc_obstacle_at_m >= 0.0 && dt_s > 0.0 && dt_s < 0.5) {
+    const double closing = (arc_obstacle_at_m - at_m) / dt_s;
+    if (std::abs(closing) < 3.0) {
+      arc_closing_mps += 0.4 * (std::clamp(closing, 0.0, 2.0) - arc_closing_mps);
+    } else {
+      arc_closing_mps = 0.0;
+    }
+  }
+  arc_obstacle_at_m = at_m;
+  arc_obstacle_t_us = now_us;
 }
 
 bool NavigationGraph::Impl::Route(core::TimeUs now_us, std::string* why) {

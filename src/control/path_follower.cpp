@@ -37,6 +37,10 @@ core::Status PathFollower::Options::Validate() const {
     return bad("stop_distance_m must be in [0, 10]");
   }
   if (!In(min_ttc_s, 0.0, 30.0)) return bad("min_ttc_s must be in (0, 30]");
+  if (!(slow_clearance_m >= 0.0 && slow_clearance_m <= 20.0))
+    return bad("slow_clearance_m must be in [0, 20]");
+  if (!In(slow_speed_mps, 0.0, max_speed_mps))
+    return bad("slow_speed_mps must be in (0, max_speed_mps]");
   if (!In(goal_tolerance_m, 0.0, 2.0)) return bad("goal_tolerance_m must be in (0, 2]");
   if (!In(arrived_speed_mps, 0.0, 1.0)) return bad("arrived_speed_mps must be in (0, 1]");
   if (!(std::isfinite(actuator_lag_s) && actuator_lag_s >= 0.0 && actuator_lag_s <= 2.0)) {
@@ -178,9 +182,17 @@ FollowerOutput PathFollower::Update(const FollowerState& state, const FollowerOb
     lower(std::sqrt(o.max_lateral_accel_mps2 / std::abs(curvature)), "curvature");
   }
   if (std::isfinite(obstacle.distance_m)) {
-    const double room = std::max(0.0, obstacle.distance_m - o.stop_distance_m);
+    // The car keeps going about speed * actuator_lag_s after the command drops (as at the goal).
+    const double room = std::max(0.0, obstacle.distance_m - o.stop_distance_m -
+                                          o.actuator_lag_s * std::max(0.0, state.speed_mps));
     lower(std::sqrt(2.0 * a_c * room), "obstacle");
     lower(std::max(0.0, room / o.min_ttc_s - std::max(0.0, obstacle.closing_speed_mps)), "ttc");
+  }
+  if (o.slow_clearance_m > o.stop_distance_m && obstacle.clearance_m < o.slow_clearance_m) {
+    const double f = std::clamp(
+        (obstacle.clearance_m - o.stop_distance_m) / (o.slow_clearance_m - o.stop_distance_m), 0.0,
+        1.0);
+    lower(o.slow_speed_mps + (o.max_speed_mps - o.slow_speed_mps) * f, "proximity");
   }
   // The goal profile leaves room for the actuator's lag (the car keeps going about
   // speed * actuator_lag_s after the command drops) and aims at the near edge of the tolerance,

@@ -54,6 +54,16 @@ int Touching(const mapping::Costmap2d& g, const std::vector<Local>& pts, double 
   return n;
 }
 
+// From the footprint's front edge (x = front, |y| <= half_width) to a base_link point in the
+// zone ahead of it (x in [front, front + max_m], |y| <= half); max_m outside the zone.
+double FrontDistance(double bx, double by, double half, double max_m,
+                     const ChassisFootprint& footprint) {
+  const double x0 = footprint.front_m;
+  if (bx < x0 || bx > x0 + max_m || std::abs(by) > half) return max_m;
+  const double ey = std::max(0.0, std::abs(by) - footprint.half_width_m);
+  return std::min(max_m, std::hypot(bx - x0, ey));
+}
+
 }  // namespace
 
 double ArcFreeDistance(const mapping::Costmap2d& costmap, const PathPose& pose, double curvature,
@@ -96,6 +106,59 @@ double ArcFreeDistance(const mapping::Costmap2d& costmap, const PathPose& pose, 
     prev = s;
     if (s >= max_m) return max_m;
   }
+}
+
+double ForwardClearance(const mapping::Costmap2d& costmap, const PathPose& pose, double band_m,
+                        double max_m, const ChassisFootprint& footprint) {
+  if (!std::isfinite(pose.x_m) || !std::isfinite(pose.y_m) || !std::isfinite(pose.yaw_rad) ||
+      !(max_m > 0) || !(band_m >= 0) || costmap.cells.empty() || !(costmap.resolution_m > 0)) {
+    return 0.0;
+  }
+  const double c = std::cos(pose.yaw_rad);
+  const double sn = std::sin(pose.yaw_rad);
+  const double half = footprint.half_width_m + band_m;
+  // The zone ahead of the front edge, in base_link: x in [front, front + max_m], |y| <= half.
+  const double x0 = footprint.front_m, x1 = footprint.front_m + max_m;
+  double lo_x = 1e300, lo_y = 1e300, hi_x = -1e300, hi_y = -1e300;
+  for (const double bx : {x0, x1}) {
+    for (const double by : {-half, half}) {
+      const double mx = pose.x_m + c * bx - sn * by;
+      const double my = pose.y_m + sn * bx + c * by;
+      lo_x = std::min(lo_x, mx);
+      hi_x = std::max(hi_x, mx);
+      lo_y = std::min(lo_y, my);
+      hi_y = std::max(hi_y, my);
+    }
+  }
+  const double r = costmap.resolution_m;
+  const int col0 = std::max(0, static_cast<int>(std::floor((lo_x - costmap.origin_x_m) / r)));
+  const int col1 =
+      std::min(costmap.width - 1, static_cast<int>(std::floor((hi_x - costmap.origin_x_m) / r)));
+  const int row0 = std::max(0, static_cast<int>(std::floor((lo_y - costmap.origin_y_m) / r)));
+  const int row1 =
+      std::min(costmap.height - 1, static_cast<int>(std::floor((hi_y - costmap.origin_y_m) / r)));
+  double best = max_m;
+  for (int row = row0; row <= row1; ++row) {
+    for (int col = col0; col <= col1; ++col) {
+      if (costmap.AtCell(col, row) != mapping::Costmap2d::kLethal) continue;
+      const double dx = costmap.CellCentreX(col) - pose.x_m;
+      const double dy = costmap.CellCentreY(row) - pose.y_m;
+      best = std::min(best,
+                      FrontDistance(c * dx + sn * dy, -sn * dx + c * dy, half, max_m, footprint));
+    }
+  }
+  return best;
+}
+
+double ForwardClearance(const std::vector<Eigen::Vector2d>& points_base, double band_m,
+                        double max_m, const ChassisFootprint& footprint) {
+  if (!(max_m > 0) || !(band_m >= 0)) return 0.0;
+  const double half = footprint.half_width_m + band_m;
+  double best = max_m;
+  for (const Eigen::Vector2d& p : points_base) {
+    if (p.allFinite()) best = std::min(best, FrontDistance(p.x(), p.y(), half, max_m, footprint));
+  }
+  return best;
 }
 
 }  // namespace autopilot::planning

@@ -193,7 +193,7 @@ TEST(PathFollowerTest, SlowsAndStopsBeforeAnObstacle) {
   std::printf("[ follower ] obstacle: smallest gap %.3f m, speed 3 m before it %.2f m/s\n", min_gap,
               speed_at_3m);
   EXPECT_FALSE(r.arrived);
-  EXPECT_GT(min_gap, 0.25);  // stops near stop_distance_m, never touches
+  EXPECT_GT(min_gap, 0.35);  // stops at stop_distance_m (the actuator lag allowed for)
   EXPECT_LT(min_gap, 0.45);
   // Time-to-collision 1.5 s: at 3 m (2.6 m of room) at most 1.73 m/s, and the comfort braking
   // profile sqrt(2 * 0.6 * 2.6) = 1.77 m/s; cruise is 1 m/s, so not slowed yet.
@@ -212,6 +212,37 @@ TEST(PathFollowerTest, ApproachingObstacleLowersTheSpeedByTimeToCollision) {
   // (2.0 - 0.4) / 1.5 - 0.8 = 0.267 m/s: below sqrt(2 * 0.6 * 1.6) = 1.39 m/s.
   EXPECT_EQ(out.limit, "ttc");
   EXPECT_NEAR(out.target_speed_mps, 1.6 / 1.5 - 0.8, 1e-9);
+}
+
+// Something within slow_clearance_m of the front (a pedestrian beside the way): the target
+// falls linearly to slow_speed_mps at stop_distance_m; nothing near, no limit.
+TEST(PathFollowerTest, ObstacleProximityLowersTheSpeedLinearly) {
+  PathFollower::Options o;  // max 1.0, stop 0.4, slow_clearance 1.5, slow_speed 0.3
+  auto follower = PathFollower::Create(o);
+  ASSERT_TRUE(follower.ok());
+  follower->SetPath(Sample([](double t) { return Eigen::Vector2d(t, 0.0); }, 0.0, 50.0, 100));
+  const auto target = [&](double clearance_m) {
+    FollowerObstacle obs;
+    obs.clearance_m = clearance_m;
+    return follower->Update({0.0, 0.0, 0.0, 0.0}, obs, kDt);
+  };
+  FollowerOutput out = target(0.95);  // half-way: 0.3 + 0.7 * 0.5
+  EXPECT_EQ(out.limit, "proximity");
+  EXPECT_NEAR(out.target_speed_mps, 0.65, 1e-9);
+  out = target(0.2);  // inside the stop distance: the slow speed (the arc check stops the car)
+  EXPECT_NEAR(out.target_speed_mps, o.slow_speed_mps, 1e-9);
+  out = target(1.6);
+  EXPECT_EQ(out.limit, "max");
+  EXPECT_NEAR(out.target_speed_mps, o.max_speed_mps, 1e-9);
+  o.slow_clearance_m = 0.0;  // off
+  auto off = PathFollower::Create(o);
+  ASSERT_TRUE(off.ok());
+  off->SetPath(Sample([](double t) { return Eigen::Vector2d(t, 0.0); }, 0.0, 50.0, 100));
+  FollowerObstacle near;
+  near.clearance_m = 0.5;
+  EXPECT_EQ(off->Update({0.0, 0.0, 0.0, 0.0}, near, kDt).limit, "max");
+  o.slow_speed_mps = 2.0;  // above max_speed_mps
+  EXPECT_FALSE(PathFollower::Create(o).ok());
 }
 
 TEST(PathFollowerTest, NoPathOrBadInputStops) {

@@ -39,7 +39,10 @@ std::string LastLine(const std::string& text) {
 class SegmentationEvalTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = fs::temp_directory_path() / "segmentation_eval_test";
+    // One folder per test: ctest runs this fixture's tests as parallel processes.
+    root_ = fs::temp_directory_path() /
+            (std::string("segmentation_eval_test_") +
+             ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(root_);
     fs::create_directories(root_ / "images");
     fs::create_directories(root_ / "labels");

@@ -87,6 +87,26 @@ TEST(ArcCheckTest, AlreadyTouchingMayMoveAwayNotFurtherIn) {
   EXPECT_NEAR(ArcFreeDistance(g, {0.0, 0.0, 0.0}, 0.0, 2.0, false), 1.4 - kCar.rear_m, 2 * kCell);
 }
 
+// The nearest lethal cell ahead of the front edge, a band either side of the car's way; what is
+// beside the car (behind its front) or outside the band does not count.
+TEST(ArcCheckTest, ForwardClearanceMeasuresFromTheFrontWithinTheBand) {
+  Costmap2d g = Grid();
+  Box(&g, 1.5, 0.55, 1.6, 0.65, Costmap2d::kLethal);    // ahead, 0.38-0.48 m beside the car
+  Box(&g, 0.0, -0.45, 0.2, -0.35, Costmap2d::kLethal);  // beside the car, behind its front
+  Box(&g, 1.0, 1.5, 1.1, 1.6, Costmap2d::kLethal);      // outside the 0.6 m band
+  const double ahead_x = 1.5 + 0.5 * kCell - kCar.front_m;
+  const double beside_y = 0.55 + 0.5 * kCell - kCar.half_width_m;
+  EXPECT_NEAR(ForwardClearance(g, {0.0, 0.0, 0.0}, 0.6, 3.0), std::hypot(ahead_x, beside_y), kCell);
+  // Turned round, none of them is ahead: the full range.
+  EXPECT_DOUBLE_EQ(ForwardClearance(g, {0.0, 0.0, M_PI}, 0.6, 3.0), 3.0);
+  // Points in base_link: straight ahead and a step to the side.
+  EXPECT_NEAR(ForwardClearance({{2.0, 0.0}, {-1.0, 0.0}}, 0.6, 3.0), 2.0 - kCar.front_m, 1e-12);
+  EXPECT_NEAR(ForwardClearance({{1.0, -0.67}}, 0.6, 3.0),
+              std::hypot(1.0 - kCar.front_m, 0.67 - kCar.half_width_m), 1e-12);
+  EXPECT_DOUBLE_EQ(ForwardClearance({{1.0, -0.8}}, 0.6, 3.0), 3.0);
+  EXPECT_DOUBLE_EQ(ForwardClearance(g, {NAN, 0.0, 0.0}, 0.6, 3.0), 0.0);
+}
+
 TEST(ArcCheckTest, NonFiniteOrNoDistanceGivesZero) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   EXPECT_DOUBLE_EQ(ArcFreeDistance(Grid(), {nan, 0.0, 0.0}, 0.0, 2.0, true), 0.0);

@@ -9,7 +9,8 @@
 // steering is atan(wheelbase * curvature). L_d = clamp(look_ahead_time_s * v, min, max).
 // Speed target: min of max_speed_mps; sqrt(max_lateral_accel / |kappa|) at every path point
 // within the braking distance, lowered by what braking at comfort_decel allows before it;
-// sqrt(2 comfort_decel (d_obstacle - stop_distance)); (d_obstacle - stop_distance) / min_ttc_s;
+// with room = d_obstacle - stop_distance - actuator_lag_s v: sqrt(2 comfort_decel room) and
+// room / min_ttc_s - the obstacle's closing speed; the proximity limit (Options);
 // max(creep_speed_mps, sqrt(2 comfort_decel (d_goal - actuator_lag_s v))) until within
 // goal_tolerance_m (or no room is left), then 0. The
 // command follows the target with |accel| <= max_accel / max_decel and |jerk| <= max_jerk, the
@@ -45,6 +46,9 @@ struct FollowerObstacle {
   // when nothing is in the way (the local plan's free_distance_m).
   double distance_m = std::numeric_limits<double>::infinity();
   double closing_speed_mps = 0.0;  // the obstacle's own speed towards the robot, >= 0
+  // From the footprint's front to the nearest obstacle ahead of it, on the path or beside it
+  // (planning::ForwardClearance), m; +inf when none is near.
+  double clearance_m = std::numeric_limits<double>::infinity();
 };
 
 struct FollowerOutput {
@@ -56,8 +60,8 @@ struct FollowerOutput {
   double distance_to_goal_m = 0.0;  // along the path
   double look_ahead_m = 0.0;
   bool arrived = false;
-  std::string limit;  // what set the target: "max", "curvature", "obstacle", "ttc", "goal",
-                      // "arrived", "no path", "bad input"
+  std::string limit;  // what set the target: "max", "curvature", "obstacle", "ttc", "proximity",
+                      // "goal", "arrived", "no path", "bad input"
 };
 
 class PathFollower {
@@ -76,11 +80,17 @@ class PathFollower {
     double max_jerk_mps3 = 3.0;           // (0, 100]
     double stop_distance_m = 0.4;         // standstill this far from an obstacle, [0, 10]
     double min_ttc_s = 1.5;               // (0, 30]
-    double goal_tolerance_m = 0.05;       // (0, 2]
-    double arrived_speed_mps = 0.03;      // (0, 1]
-    double actuator_lag_s = 0.25;         // speed lag of the drive (the sim motor's time
-                                          // constant); the goal profile allows for it, [0, 2]
-    double creep_speed_mps = 0.06;        // least target short of the goal, (0, max_speed_mps]
+    // Obstacle proximity: with something within slow_clearance_m ahead (a pedestrian may step
+    // into the way), the target falls linearly from max_speed_mps at slow_clearance_m to
+    // slow_speed_mps at stop_distance_m. slow_clearance_m [0, 20] (0: off), slow_speed_mps
+    // (0, max_speed_mps].
+    double slow_clearance_m = 1.5;
+    double slow_speed_mps = 0.3;
+    double goal_tolerance_m = 0.05;   // (0, 2]
+    double arrived_speed_mps = 0.03;  // (0, 1]
+    double actuator_lag_s = 0.25;     // speed lag of the drive (the sim motor's time
+                                      // constant); the goal profile allows for it, [0, 2]
+    double creep_speed_mps = 0.06;    // least target short of the goal, (0, max_speed_mps]
     core::Status Validate() const;
   };
 

@@ -285,6 +285,7 @@ class RobotEkf {
     // carried, decaying, along ways where nothing else says where the robot is.
     double gnss_bias_stddev_m = 2.0;           // [0, 100].
     double gnss_bias_time_constant_s = 120.0;  // [1, 1e5].
+    double gnss_residual_stddev_m = 0.0;       // [0, 100].
 
     // Map matching. A match that disagrees with the filter is gated; map_jump_persist_matches
     // consecutive gated matches spanning map_jump_persist_s are taken as above (the filter was

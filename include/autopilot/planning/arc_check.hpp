@@ -14,6 +14,9 @@
 // going backwards (the rear axle follows the same circle). Thread-safety: a pure function.
 // Edges: a non-finite pose or curvature, or max_m <= 0, gives 0 (do not move).
 
+#include <Eigen/Core>
+#include <vector>
+
 #include "autopilot/mapping/costmap.hpp"
 #include "autopilot/planning/local_planner.hpp"
 
@@ -33,5 +36,16 @@ struct ChassisFootprint {
 double ArcFreeDistance(const mapping::Costmap2d& costmap, const PathPose& pose, double curvature,
                        double max_m, bool forward, const ChassisFootprint& footprint = {},
                        double step_m = 0.05);
+
+// Distance from the footprint's front edge to the nearest lethal cell ahead of it within
+// `band_m` either side of the footprint (where a walker a step away could enter the car's way),
+// up to max_m; max_m when there is none. The controller slows by it (PathFollower's
+// "proximity" limit). Cells behind the front edge do not count (a wall the car passes beside).
+// Edges as ArcFreeDistance (a non-finite pose gives 0).
+double ForwardClearance(const mapping::Costmap2d& costmap, const PathPose& pose, double band_m,
+                        double max_m, const ChassisFootprint& footprint = {});
+// The same for points in base_link (a scan, before the costmap has caught up with a walker).
+double ForwardClearance(const std::vector<Eigen::Vector2d>& points_base, double band_m,
+                        double max_m, const ChassisFootprint& footprint = {});
 
 }  // namespace autopilot::planning

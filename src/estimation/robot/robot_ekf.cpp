@@ -544,6 +544,7 @@ core::Status RobotEkf::Options::Validate() const {
   AP_CHECK(map_in_use_s, 1e-9, 600.0, "(0, 600]");
   AP_CHECK(gnss_bias_stddev_m, 0.0, 100.0, "[0, 100]");
   AP_CHECK(gnss_bias_time_constant_s, 1.0, 1e5, "[1, 1e5]");
+  AP_CHECK(gnss_residual_stddev_m, 0.0, 100.0, "[0, 100]");
   AP_CHECK(heading_init_min_speed_mps, 1e-9, 50.0, "(0, 50]");
   AP_CHECK(heading_init_baseline_m, 1e-9, 1000.0, "(0, 1000]");
   AP_CHECK(mag_declination_rad, -kPi, kPi, "[-pi, pi]");
@@ -717,7 +718,8 @@ struct RobotEkf::Impl {
     const double bias_var = options.gnss_bias_stddev_m * options.gnss_bias_stddev_m;
     const double floor_var =
         options.gnss_min_position_stddev_m * options.gnss_min_position_stddev_m;
-    const double var = std::max(floor_var, sd * sd - bias_var);
+    const double var = std::max({floor_var, sd * sd - bias_var,
+                                 options.gnss_residual_stddev_m * options.gnss_residual_stddev_m});
     const Eigen::Matrix2d r_pos = var * Eigen::Matrix2d::Identity();
 
     if (!s.position_initialised) {
