@@ -196,12 +196,15 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("estimation.gnss_bias_stddev_m", &est.ekf.gnss_bias_stddev_m, 0.0, 100.0);
   r.Read("estimation.gnss_bias_time_constant_s", &est.ekf.gnss_bias_time_constant_s, 1.0, 1e5);
   r.Read("estimation.gnss_residual_stddev_m", &est.ekf.gnss_residual_stddev_m, 0.0, 100.0);
+  r.Read("estimation.gnss_velocity_stddev_mps", &est.ekf.gnss_velocity_stddev_mps, 0.01, 10.0);
   r.Read("estimation.max_delay_s", &est.ekf.max_delay_s, 0.1, 60.0);
   r.Read("estimation.zero_velocity_after_s", &est.zero_velocity_after_s, 0.1, 10.0);
   r.Read("estimation.motor_full_duty_speed_mps", &est.motor_full_duty_speed_mps, 0.01, 10.0);
   r.Read("estimation.motor_speed_stddev_mps", &est.motor_speed_stddev_mps, 0.0, 2.0);
   r.Read("estimation.motor_speed_stddev_fraction", &est.motor_speed_stddev_fraction, 0.0, 1.0);
   r.Read("estimation.motor_speed_settle_s", &est.motor_speed_settle_s, 0.0, 5.0);
+  r.Read("estimation.motor_time_constant_s", &est.motor_time_constant_s, 0.0, 5.0);
+  r.Read("estimation.motor_max_accel_mps2", &est.motor_max_accel_mps2, 0.01, 20.0);
   r.Read("estimation.map_match_interval_s", &est.map_match_interval_s, 0.0, 60.0);
   r.Read("estimation.zero_velocity_stddev_mps", &est.zero_velocity_stddev_mps, 0.001, 1.0);
   r.Read("estimation.heading_init_min_speed_mps", &est.ekf.heading_init_min_speed_mps, 0.05, 50.0);

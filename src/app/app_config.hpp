@@ -61,6 +61,11 @@ struct EstimationConfig {
   double motor_speed_stddev_mps = 0.0;        // [0, 2]
   double motor_speed_stddev_fraction = 0.15;  // [0, 1]
   double motor_speed_settle_s = 0.5;          // [0, 5]
+  // With motor_time_constant_s > 0 the speed is measured through changes of duty too: the motor
+  // as a first-order lag of this time constant, s, [0, 5], with this acceleration cap, m/s^2,
+  // (0, 20] (the drive-speed calibration's step response).
+  double motor_time_constant_s = 0.0;
+  double motor_max_accel_mps2 = 1.5;
   // Zero-velocity updates: the motor without duty this long means the car stands, s, [0.1, 10];
   // the speed measured then is 0 with this standard deviation, m/s, (0, 1].
   double zero_velocity_after_s = 0.5;

@@ -207,6 +207,8 @@ void EstimationGraph::Impl::FuseGnss(const autopilot::gnss_fix_t& m, core::TimeU
   s.speed_mps = m.speed_mps;
   s.course_rad = m.course_deg * kDegToRad;
   ekf->AddGnss(s);
+  if (motor_speed && s.has_velocity && s.fix_quality > 0 && s.rmc_valid)
+    motor_speed->OnGroundSpeed(t_us, s.speed_mps);
 }
 
 void EstimationGraph::Impl::FuseOdometry(const autopilot::lidar_odometry_t& m,
@@ -553,6 +555,8 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
     mo.stddev_mps = g->config.motor_speed_stddev_mps;
     mo.stddev_fraction = g->config.motor_speed_stddev_fraction;
     mo.settle_s = g->config.motor_speed_settle_s;
+    mo.time_constant_s = g->config.motor_time_constant_s;
+    mo.max_accel_mps2 = g->config.motor_max_accel_mps2;
     if (const core::Status st = mo.Validate(); !st.ok())
       return core::InvalidArgumentError(config.path + ": [estimation] " + st.message());
     g->motor_speed.emplace(mo);

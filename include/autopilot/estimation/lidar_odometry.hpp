@@ -17,7 +17,10 @@
 // corridor) below `degenerate_eigen_ratio` marks the weak direction: the translation along it
 // is taken from the prior and its variance is raised by `degenerate_stddev_m`^2 (or the match
 // is rejected when `reject_degenerate`). Too few points (open space) or a low overlap reject
-// the match.
+// the match, and so does one ICP is too unsure of (a translation standard deviation above
+// `max_stddev_m`: a few scattered points, which ICP tends to match back onto the keyscan's own
+// alignment, reading too little motion scan after scan: fused, that systematic error would
+// drag the estimate back however wide its variance); the prior carries the pose through it.
 //
 // Keyscan policy: a new keyscan is taken when the current scan is more than `keyscan_distance_m`
 // or `keyscan_angle_rad` from it, its overlap falls below `keyscan_min_overlap`, or a match fails.
@@ -84,6 +87,8 @@ class LidarOdometry {
     // Covariance floor added to ICP's, m and rad, (0, 10].
     double min_stddev_m = 0.01;
     double min_stddev_rad = 0.002;
+    // ICP's translation standard deviation above this (before the floor): no match, m, (0, 100].
+    double max_stddev_m = 0.1;
     // Points closer than this (the robot itself) or farther are dropped, m.
     double min_range_m = 0.12;
     double max_range_m = 10.0;

@@ -266,8 +266,11 @@ class RobotEkf {
     // GNSS antenna in base_link, m, [-5, 5].
     double gnss_antenna_x_m = 0.0;
     double gnss_antenna_y_m = 0.0;
-    // GNSS velocity noise per axis, m/s, (0, 10].
-    double gnss_velocity_stddev_mps = 0.3;
+    // GNSS velocity noise per axis, m/s, (0, 10]. Doppler: the NEO-M8N's speed accuracy is
+    // 0.05 m/s; 0.1 allows for its course at walking speed. Unlike the position it has no
+    // wandering bias, so the speed it gives is the one reference a car without a wheel encoder
+    // has wherever the lidar sees too little.
+    double gnss_velocity_stddev_mps = 0.1;
     // Jump handling: after this many consecutive gated fixes spanning at least
     // gnss_jump_persist_s, the jump is accepted: the position covariance is inflated by the
     // innovation and the fix is fused with its noise scaled by gnss_jump_noise_factor.
@@ -279,13 +282,19 @@ class RobotEkf {
     // orbit: a Gauss-Markov time constant ~120 s for the NEO-M8N), not noise: 5 fixes a second
     // fused as independent would pull the estimate onto the bias. So the bias is a state: per
     // axis, stationary standard deviation gnss_bias_stddev_m (0: no bias state, every fix's
-    // error white), time constant gnss_bias_time_constant_s. A fix's white part is what its
-    // standard deviation leaves over the bias (at least gnss_min_position_stddev_m). Where a
-    // map match pins the pose, the difference to the fixes is the bias: it is learnt there and
-    // carried, decaying, along ways where nothing else says where the robot is.
+    // error white), time constant gnss_bias_time_constant_s. Where a map match pins the pose,
+    // the difference to the fixes is the bias: it is learnt there and carried, decaying, along
+    // ways where nothing else says where the robot is.
+    // What a fix has over the bias is fused with the larger of: what its standard deviation
+    // leaves over the bias, gnss_min_position_stddev_m, and gnss_residual_stddev_m. That
+    // residual is not white either: multipath beside buildings moves the fixes 3-10 m for
+    // seconds. Fused at 5 Hz as white it would be learnt into the bias within a second or two
+    // and carried away from the buildings; inflated by sqrt(correlation time x rate), ~2 m x
+    // sqrt(5 s x 5 Hz) = 10 m, the bias follows only what persists for tens of seconds. 0: no
+    // floor (white fixes, as in a synthetic test).
     double gnss_bias_stddev_m = 2.0;           // [0, 100].
     double gnss_bias_time_constant_s = 120.0;  // [1, 1e5].
-    double gnss_residual_stddev_m = 0.0;       // [0, 100].
+    double gnss_residual_stddev_m = 10.0;      // [0, 100].
 
     // Map matching. A match that disagrees with the filter is gated; map_jump_persist_matches
     // consecutive gated matches spanning map_jump_persist_s are taken as above (the filter was

@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <numbers>
 #include <optional>
@@ -72,6 +73,7 @@ core::Status LidarOdometry::Options::Validate() const {
     return bad("normal_max_distance_m", normal_max_distance_m, "(0, 5]");
   }
   if (!InRange(min_stddev_m, 1e-9, 10.0)) return bad("min_stddev_m", min_stddev_m, "(0, 10]");
+  if (!InRange(max_stddev_m, 1e-9, 100.0)) return bad("max_stddev_m", max_stddev_m, "(0, 100]");
   if (!InRange(min_stddev_rad, 1e-9, 10.0)) {
     return bad("min_stddev_rad", min_stddev_rad, "(0, 10]");
   }
@@ -271,6 +273,7 @@ LidarOdometryResult LidarOdometry::Process(const LidarScan& scan, const MotionPr
     r.icp_iterations = icp.iterations;
     Pose2d key_from_cur = icp.reference_from_current;
     Eigen::Matrix3d cov = icp.covariance;
+    const double worst_var_m2 = std::max(cov(0, 0), cov(1, 1));
     cov(0, 0) += o.min_stddev_m * o.min_stddev_m;
     cov(1, 1) += o.min_stddev_m * o.min_stddev_m;
     cov(2, 2) += o.min_stddev_rad * o.min_stddev_rad;
@@ -299,6 +302,16 @@ LidarOdometryResult LidarOdometry::Process(const LidarScan& scan, const MotionPr
       key_from_cur.y_m = tn.y();
       cov.topLeftCorner<2, 2>() +=
           o.degenerate_stddev_m * o.degenerate_stddev_m * weak_key * weak_key.transpose();
+    } else if (worst_var_m2 > o.max_stddev_m * o.max_stddev_m) {
+      // Dead-reckon through it, as through a rejected degenerate match.
+      m.key_from_prev = guess;
+      m.prev_t_us = scan.t_us;
+      char why[96];
+      std::snprintf(why, sizeof(why), "too uncertain (translation std %.2f m > %.2f m)",
+                    std::sqrt(worst_var_m2), o.max_stddev_m);
+      LidarOdometryResult bad = Invalid(why);
+      bad.min_eigen_ratio = r.min_eigen_ratio;
+      return bad;
     }
     // Increment prev -> current, covariance rotated into prev's frame (the error the two matches
     // share through the keyscan is neglected).

@@ -27,14 +27,22 @@ core::Status MotorSpeed::Options::Validate() const {
     return bad("min_learn_interval_s must be in [0, 10]");
   if (!(max_odometry_variance_m2 > 0.0)) return bad("max_odometry_variance_m2 must be > 0");
   if (!(min_learn_speed_mps > 0.0)) return bad("min_learn_speed_mps must be > 0");
+  if (!(ground_speed_hold_s >= 0.0 && ground_speed_hold_s <= 600.0))
+    return bad("ground_speed_hold_s must be in [0, 600]");
+  if (!(time_constant_s >= 0.0 && time_constant_s <= 5.0))
+    return bad("time_constant_s must be in [0, 5]");
+  if (!(max_accel_mps2 > 0.0 && max_accel_mps2 <= 20.0))
+    return bad("max_accel_mps2 must be in (0, 20]");
   return core::Status::Ok();
 }
 
 std::optional<MotorSpeedSample> MotorSpeed::OnDuty(std::int64_t t_us, double duty, bool valid) {
   if (!valid || !std::isfinite(duty)) {
     steady_since_us_ = -1;
+    has_model_ = false;
     return std::nullopt;
   }
+  if (options_.time_constant_s > 0.0) return Modelled(t_us, duty);
   if (steady_since_us_ < 0 || std::abs(duty - steady_duty_) > options_.steady_band) {
     steady_duty_ = duty;
     steady_since_us_ = t_us;
@@ -51,7 +59,58 @@ std::optional<MotorSpeedSample> MotorSpeed::OnDuty(std::int64_t t_us, double dut
   return MotorSpeedSample{t_us, v, sd * sd};
 }
 
+// The motor as a first-order lag towards duty x full-duty speed x gain, its acceleration
+// capped: a speed through changes of duty too, its standard deviation widened by the gap between
+// the model and its target (how wrong the lag model can be there).
+std::optional<MotorSpeedSample> MotorSpeed::Modelled(std::int64_t t_us, double duty) {
+  if (steady_since_us_ < 0 || std::abs(duty - steady_duty_) > options_.steady_band) {
+    steady_duty_ = duty;
+    steady_since_us_ = t_us;
+  }
+  const double target =
+      std::abs(duty) < options_.min_duty ? 0.0 : duty * options_.full_duty_speed_mps * gain_;
+  if (!has_model_ || t_us < model_t_us_ || static_cast<double>(t_us - model_t_us_) > kUsPerS) {
+    // No history (a start, a lost link): the model starts at its target, measuring nothing yet.
+    has_model_ = true;
+    model_speed_ = target;
+    model_t_us_ = t_us;
+    return std::nullopt;
+  }
+  const double dt_s = static_cast<double>(t_us - model_t_us_) / kUsPerS;
+  model_t_us_ = t_us;
+  const double wanted =
+      (target - model_speed_) * (1.0 - std::exp(-dt_s / options_.time_constant_s));
+  const double cap = options_.max_accel_mps2 * dt_s;
+  model_speed_ += std::clamp(wanted, -cap, cap);
+  if (std::abs(target) < 1e-9 && std::abs(model_speed_) < options_.min_learn_speed_mps * 0.25)
+    return std::nullopt;  // standing: the zero-velocity update's business
+  if (last_sample_us_ >= 0 &&
+      static_cast<double>(t_us - last_sample_us_) < kUsPerS / options_.rate_hz - 1.0)
+    return std::nullopt;
+  last_sample_us_ = t_us;
+  const double sd = options_.stddev_mps + options_.stddev_fraction * std::abs(model_speed_) +
+                    std::abs(target - model_speed_);
+  return MotorSpeedSample{t_us, model_speed_, sd * sd};
+}
+
+void MotorSpeed::OnGroundSpeed(std::int64_t t_us, double speed_mps) {
+  const double nominal = std::abs(steady_duty_) * options_.full_duty_speed_mps;
+  if (steady_since_us_ < 0 ||
+      static_cast<double>(t_us - steady_since_us_) < options_.settle_s * kUsPerS ||
+      nominal < options_.min_learn_speed_mps || !std::isfinite(speed_mps) || speed_mps < 0.0)
+    return;
+  last_ground_speed_us_ = t_us;
+  const double ratio = std::clamp(speed_mps / nominal, 0.5, 1.5);
+  gain_ += (ratio - gain_) * options_.learn_weight;
+  ++learned_;
+}
+
 void MotorSpeed::OnOdometry(std::int64_t t0_us, std::int64_t t1_us, double dx_m, double var_dx_m2) {
+  // The receiver's Doppler speed is the better teacher: the lidar's odometry along a featureless
+  // way can read little motion with a small variance (a degenerate match it cannot tell).
+  if (last_ground_speed_us_ >= 0 &&
+      static_cast<double>(t1_us - last_ground_speed_us_) < options_.ground_speed_hold_s * kUsPerS)
+    return;
   const double dt_s = static_cast<double>(t1_us - t0_us) / kUsPerS;
   const double nominal = steady_duty_ * options_.full_duty_speed_mps;
   if (steady_since_us_ < 0 || steady_since_us_ > t0_us || dt_s < options_.min_learn_interval_s ||

@@ -163,6 +163,7 @@ RobotEkf::Options OptionsFor(const Scenario& sc) {
   o.position_walk_m_per_sqrt_s = 0.0;
   o.gnss_velocity_stddev_mps = sc.gnss_vel_stddev;
   o.gnss_bias_stddev_m = sc.gnss_bias_state_m;
+  o.gnss_residual_stddev_m = 0.0;  // the synthetic fixes' noise is white
   o.use_magnetometer = false;
   return o;
 }
