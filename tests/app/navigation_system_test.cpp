@@ -330,16 +330,17 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   const std::string expect_last =
       "arrived=" + std::to_string(arrived) + "/20 collisions=" + std::to_string(collisions);
   EXPECT_EQ(lines.back(), expect_last);
-  // Targets: 20/20 within 1 m, no collision. Today (seed 1, this VM): 18 arrive, 17 of them
-  // within 1 m (0.05-0.27 m), one 3.0 m off; one mission touches an obstacle and ends blocked, one
-  // ends stuck. Walls in the
-  // lidar's range and the road's edges in the camera's pin the estimate across the way; along it,
-  // where no wall or junction is in view, odometry carries it. What holds is asserted with a
-  // margin of a mission or two (ENet's arithmetic may round differently on another CPU).
-  EXPECT_GE(arrived, 17) << lines.back();
-  EXPECT_GE(arrived_within_1m, 15) << lines.back();
-  EXPECT_GE(arrived_within_2m, 16) << lines.back();
-  EXPECT_LE(collisions, 2) << lines.back();
+  // Targets: 20/20 within 1 m, no collision. Today (seed 1, this VM): 20 arrive, no collision,
+  // 19 within 1 m (0.04-0.48 m); the Gatehouse start, whose first fixes multipath puts 8-10 m
+  // off beside the building, ends 11 m off (a wall match then locks onto the wrong offset). Walls
+  // in the lidar's range and the road's edges in the camera's pin the estimate (and with it the
+  // GNSS bias); along a way without either, the motor's speed (its gain learnt from the GNSS
+  // Doppler) and the bias-corrected GNSS carry it. What holds is asserted with a margin of a
+  // mission or two (ENet's arithmetic may round differently on another CPU).
+  EXPECT_GE(arrived, 19) << lines.back();
+  EXPECT_GE(arrived_within_1m, 17) << lines.back();
+  EXPECT_GE(arrived_within_2m, 18) << lines.back();
+  EXPECT_LE(collisions, 1) << lines.back();
   EXPECT_EQ(r.exit_code, arrived == 20 && collisions == 0 ? 0 : 1);
   std::printf("[ figures  ] %s\n", lines.back().c_str());
 }

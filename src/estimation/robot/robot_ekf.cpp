@@ -718,8 +718,11 @@ struct RobotEkf::Impl {
     const double bias_var = options.gnss_bias_stddev_m * options.gnss_bias_stddev_m;
     const double floor_var =
         options.gnss_min_position_stddev_m * options.gnss_min_position_stddev_m;
-    const double var = std::max({floor_var, sd * sd - bias_var,
-                                 options.gnss_residual_stddev_m * options.gnss_residual_stddev_m});
+    // One fix's own error over the bias; fused one after another, at least the residual floor
+    // (its time-correlated part, see the header).
+    const double fix_var = std::max(floor_var, sd * sd - bias_var);
+    const double var =
+        std::max(fix_var, options.gnss_residual_stddev_m * options.gnss_residual_stddev_m);
     const Eigen::Matrix2d r_pos = var * Eigen::Matrix2d::Identity();
 
     if (!s.position_initialised) {
@@ -731,7 +734,7 @@ struct RobotEkf::Impl {
       for (int i : {kX, kY}) {
         s.p.row(i).setZero();
         s.p.col(i).setZero();
-        s.p(i, i) = var + s.p(i + kGe, i + kGe);
+        s.p(i, i) = fix_var + s.p(i + kGe, i + kGe);
         s.p(i, i + kGe) = s.p(i + kGe, i) = -s.p(i + kGe, i + kGe);
       }
       s.position_initialised = true;
