@@ -344,8 +344,10 @@ struct NavigationGraph::Impl {
   std::shared_ptr<const mapping::Costmap2d> latest_costmap;
   // What is on the arc ahead, per costmap: where it is along the odometer (odometer_m + the
   // arc's free distance) and how fast it closes in (a walker coming towards the car).
-  const mapping::Costmap2d* arc_costmap = nullptr;
-  double arc_obstacle_at_m = -1.0;  // < 0: nothing on the arc
+  std::uint64_t costmap_seq = 0;      // counts the costmaps (under mu)
+  std::uint64_t arc_costmap_seq = 0;  // the one the arc was last tracked on
+  double arc_steering_rad = 0.0;      // the steering it was tracked with
+  double arc_obstacle_at_m = -1.0;    // < 0: nothing on the arc
   core::TimeUs arc_obstacle_t_us = 0;
   double arc_closing_mps = 0.0;
   // The newest scan's forward clearance and the closing speed of what it sees (controller).
@@ -505,6 +507,7 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   costmap_out->Publish(ctx.now_us, std::move(msg), valid);
   std::lock_guard<std::mutex> lock(mu);
   latest_costmap = std::move(grid);
+  ++costmap_seq;
 }
 
 void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
@@ -717,8 +720,8 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
     const double kappa = std::tan(last_steering_rad) / fo.wheelbase_m;
     const double d = planning::ArcFreeDistance(*latest_costmap, odom, kappa, check_m, true);
     if (d < check_m) arc_free_m = d;
-    if (latest_costmap.get() != arc_costmap) {
-      arc_costmap = latest_costmap.get();
+    if (costmap_seq != arc_costmap_seq) {
+      arc_costmap_seq = costmap_seq;
       TrackArcObstacle(ctx.now_us, arc_free_m);
     }
   }
@@ -759,9 +762,10 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
   const double to_end = route.empty() ? 1e9 : (Vec2(e->x_m, e->y_m) - route.back()).norm();
   const double remaining_m = route_length_m - progress_s_m;
   const bool stopped = std::abs(e->speed_mps) < 0.05 && out.speed_mps < 0.05;
-  const bool plan_ends_at_goal =
-      plan_reaches_goal && !plan.empty() && !route.empty() &&
-      (plan.back() - route.back()).norm() < std::max(config.arrival_tolerance_m, kPlanEndNearGoalM);
+  // The plan is in odom, the route in map.
+  const bool plan_ends_at_goal = plan_reaches_goal && !plan.empty() && !route.empty() &&
+                                 (plan.back() - MapToOdom(*e, {route.back()}).front()).norm() <
+                                     std::max(config.arrival_tolerance_m, kPlanEndNearGoalM);
   if ((out.arrived && plan_ends_at_goal) || (to_end < config.arrival_tolerance_m && stopped) ||
       (plan_reaches_goal && remaining_m < config.arrival_tolerance_m && stopped)) {
     arrived_pending = true;
@@ -777,8 +781,10 @@ double NavigationGraph::Impl::ProximityClearance(core::TimeUs now_us,
   constexpr double kWalkerBandM = 0.6;
   constexpr double kLookS = 1.0;
   const double max_m = follower->options().slow_clearance_m + 2.0;
+  constexpr core::TimeUs kScanMaxAgeUs = 500'000;
   if (const auto sc = scan->Latest(); sc && sc->header.valid && sc->header.seq != proximity_seq) {
     proximity_seq = sc->header.seq;
+    const core::TimeUs scan_t_us = sc->header.sample_time_us;
     const auto& a = sc->payload.angle_rad;
     const auto& r = sc->payload.range_m;
     std::vector<Eigen::Vector2d> pts;
@@ -788,7 +794,7 @@ double NavigationGraph::Impl::ProximityClearance(core::TimeUs now_us,
         pts.emplace_back(config.lidar_x_m + r[i] * std::cos(a[i]), r[i] * std::sin(a[i]));
     }
     const double c = planning::ForwardClearance(pts, kWalkerBandM, max_m);
-    const double dt_s = core::ToSeconds(now_us - scan_clearance_t_us);
+    const double dt_s = core::ToSeconds(scan_t_us - scan_clearance_t_us);
     if (c < max_m && scan_clearance_m < max_m && dt_s > 0.0 && dt_s < 0.5) {
       const double closing = (scan_clearance_m - c) / dt_s - std::max(0.0, speed_mps);
       scan_closing_mps += 0.5 * (std::clamp(closing, 0.0, 2.0) - scan_closing_mps);
@@ -796,14 +802,16 @@ double NavigationGraph::Impl::ProximityClearance(core::TimeUs now_us,
       scan_closing_mps = 0.0;
     }
     scan_clearance_m = c;
-    scan_clearance_t_us = now_us;
+    scan_clearance_t_us = scan_t_us;
   }
-  double clearance = scan_clearance_m;
+  // A scan older than kScanMaxAgeUs (the lidar stopped) says nothing now.
+  const bool scan_fresh = now_us - scan_clearance_t_us <= kScanMaxAgeUs;
+  double nearest_m = scan_fresh ? scan_clearance_m : max_m;
   if (latest_costmap) {
-    clearance =
-        std::min(clearance, planning::ForwardClearance(*latest_costmap, odom, kWalkerBandM, max_m));
+    nearest_m =
+        std::min(nearest_m, planning::ForwardClearance(*latest_costmap, odom, kWalkerBandM, max_m));
   }
-  return std::max(0.0, clearance - scan_closing_mps * kLookS);
+  return std::max(0.0, nearest_m - (scan_fresh ? scan_closing_mps : 0.0) * kLookS);
 }
 
 // Once per costmap: the closing speed of what is on the arc ahead, from how its position along
@@ -811,8 +819,13 @@ double NavigationGraph::Impl::ProximityClearance(core::TimeUs now_us,
 // the car), low-passed over a few costmaps; forgotten when the arc is free or what is on it
 // jumps (the car steered onto another arc, the obstacle left it).
 void NavigationGraph::Impl::TrackArcObstacle(core::TimeUs now_us, double arc_free_m) {
-  if (!std::isfinite(arc_free_m)) {
-    arc_obstacle_at_m = -1.0;
+  // Another arc (the car steered): what is on it is another contact point; start again.
+  constexpr double kSameArcRad = 0.05;
+  const bool same_arc = std::abs(last_steering_rad - arc_steering_rad) < kSameArcRad;
+  arc_steering_rad = last_steering_rad;
+  if (!std::isfinite(arc_free_m) || !same_arc) {
+    arc_obstacle_at_m = std::isfinite(arc_free_m) ? odometer_m + arc_free_m : -1.0;
+    arc_obstacle_t_us = now_us;
     arc_closing_mps = 0.0;
     return;
   }

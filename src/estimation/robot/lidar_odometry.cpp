@@ -273,7 +273,10 @@ LidarOdometryResult LidarOdometry::Process(const LidarScan& scan, const MotionPr
     r.icp_iterations = icp.iterations;
     Pose2d key_from_cur = icp.reference_from_current;
     Eigen::Matrix3d cov = icp.covariance;
-    const double worst_var_m2 = std::max(cov(0, 0), cov(1, 1));
+    const double worst_var_m2 =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov.topLeftCorner<2, 2>())
+            .eigenvalues()
+            .maxCoeff();
     cov(0, 0) += o.min_stddev_m * o.min_stddev_m;
     cov(1, 1) += o.min_stddev_m * o.min_stddev_m;
     cov(2, 2) += o.min_stddev_rad * o.min_stddev_rad;

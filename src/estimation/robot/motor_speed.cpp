@@ -7,6 +7,7 @@ namespace autopilot::estimation {
 
 namespace {
 constexpr double kUsPerS = 1e6;
+constexpr double kSettledMps = 0.02;  // the lag model this close to its target: settled
 }  // namespace
 
 core::Status MotorSpeed::Options::Validate() const {
@@ -94,12 +95,17 @@ std::optional<MotorSpeedSample> MotorSpeed::Modelled(std::int64_t t_us, double d
 }
 
 void MotorSpeed::OnGroundSpeed(std::int64_t t_us, double speed_mps) {
+  if (!std::isfinite(speed_mps) || speed_mps < 0.0) return;
+  last_ground_speed_us_ = t_us;  // a teacher is there, whether or not it teaches now
   const double nominal = std::abs(steady_duty_) * options_.full_duty_speed_mps;
-  if (steady_since_us_ < 0 ||
-      static_cast<double>(t_us - steady_since_us_) < options_.settle_s * kUsPerS ||
-      nominal < options_.min_learn_speed_mps || !std::isfinite(speed_mps) || speed_mps < 0.0)
-    return;
-  last_ground_speed_us_ = t_us;
+  // The motor settled: the duty held for settle_s and, with the lag model, the model at its
+  // target (a step up takes the capped acceleration's time, not only the time constant's).
+  const bool settled =
+      steady_since_us_ >= 0 &&
+      static_cast<double>(t_us - steady_since_us_) >= options_.settle_s * kUsPerS &&
+      (options_.time_constant_s <= 0.0 ||
+       std::abs(std::abs(model_speed_) - nominal * gain_) < kSettledMps);
+  if (!settled || nominal < options_.min_learn_speed_mps) return;
   const double ratio = std::clamp(speed_mps / nominal, 0.5, 1.5);
   gain_ += (ratio - gain_) * options_.learn_weight;
   ++learned_;
@@ -113,8 +119,12 @@ void MotorSpeed::OnOdometry(std::int64_t t0_us, std::int64_t t1_us, double dx_m,
     return;
   const double dt_s = static_cast<double>(t1_us - t0_us) / kUsPerS;
   const double nominal = steady_duty_ * options_.full_duty_speed_mps;
-  if (steady_since_us_ < 0 || steady_since_us_ > t0_us || dt_s < options_.min_learn_interval_s ||
-      !(dt_s > 0.0) || std::abs(nominal) < options_.min_learn_speed_mps || !std::isfinite(dx_m) ||
+  if (steady_since_us_ < 0 ||
+      static_cast<double>(t0_us - steady_since_us_) < options_.settle_s * kUsPerS ||
+      (options_.time_constant_s > 0.0 &&
+       std::abs(std::abs(model_speed_) - std::abs(nominal) * gain_) >= kSettledMps) ||
+      dt_s < options_.min_learn_interval_s || !(dt_s > 0.0) ||
+      std::abs(nominal) < options_.min_learn_speed_mps || !std::isfinite(dx_m) ||
       !(var_dx_m2 < options_.max_odometry_variance_m2))
     return;
   const double ratio = std::clamp(dx_m / dt_s / nominal, 0.5, 1.5);

@@ -734,9 +734,11 @@ struct RobotEkf::Impl {
       for (int i : {kX, kY}) {
         s.p.row(i).setZero();
         s.p.col(i).setZero();
-        s.p(i, i) = fix_var + s.p(i + kGe, i + kGe);
-        s.p(i, i + kGe) = s.p(i + kGe, i) = -s.p(i + kGe, i + kGe);
       }
+      const Eigen::Matrix2d p_bb = s.p.block<2, 2>(kGe, kGe);
+      s.p.block<2, 2>(kX, kX) = fix_var * Eigen::Matrix2d::Identity() + p_bb;
+      s.p.block<2, 2>(kX, kGe) = -p_bb;
+      s.p.block<2, 2>(kGe, kX) = -p_bb;
       s.position_initialised = true;
       results[0].outcome = Outcome::kAccepted;
     } else {
