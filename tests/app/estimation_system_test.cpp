@@ -240,7 +240,18 @@ TEST(EstimationSimTest, LidarOdometryTenSecondsLateIsFusedAtItsTime) {
   EXPECT_GT(lidar->accepted, 500);  // one per keyscan step, ~4 per second
   EXPECT_GT(lidar->out_of_order, 500);
   EXPECT_EQ(lidar->too_old, 0);
-  EXPECT_TRUE(lidar->in_use);  // fused late is still in use
+  // Fused late it is still in use: at most poses of the run (not where the lidar sees too little
+  // for a match it is sure of, on part of each lap).
+  std::size_t in_use = 0, poses = 0;
+  for (const auto& p : run.poses) {
+    if (const auto* s = Source(p, "relative_pose");
+        s != nullptr && p.header.publish_time_us >= 30'000'000) {
+      ++poses;
+      if (s->in_use) ++in_use;
+    }
+  }
+  std::printf("[ figures  ] lidar odometry in use at %zu of %zu poses\n", in_use, poses);
+  EXPECT_GT(in_use, poses / 2);
   EXPECT_NE(lidar->note.find("lagging"), std::string::npos) << lidar->note;
 }
 

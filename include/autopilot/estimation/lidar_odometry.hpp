@@ -88,7 +88,7 @@ class LidarOdometry {
     double min_stddev_m = 0.01;
     double min_stddev_rad = 0.002;
     // ICP's translation standard deviation above this (before the floor): no match, m, (0, 100].
-    double max_stddev_m = 0.1;
+    double max_stddev_m = 0.15;
     // Points closer than this (the robot itself) or farther are dropped, m.
     double min_range_m = 0.12;
     double max_range_m = 10.0;
