@@ -290,16 +290,18 @@ std::vector<Eigen::Vector2d> BaseToOdom(const mapping::Pose2d& at, std::size_t n
   return out;
 }
 
+// A map-frame point into the odom frame of the same estimate.
+Vec2 MapToOdom(const autopilot::pose_estimate_t& e, const Vec2& p) {
+  const estimation::Point2 q =
+      estimation::TransferPoint({e.x_m, e.y_m, e.yaw_rad}, AsOdomPose(OdomPose(e)), {p.x(), p.y()});
+  return {q.x_m, q.y_m};
+}
+
 // Map-frame points into the odom frame of the same estimate.
 std::vector<Vec2> MapToOdom(const autopilot::pose_estimate_t& e, const std::vector<Vec2>& pts) {
-  const estimation::OdomPose map{e.x_m, e.y_m, e.yaw_rad};
-  const estimation::OdomPose odom = AsOdomPose(OdomPose(e));
   std::vector<Vec2> out;
   out.reserve(pts.size());
-  for (const Vec2& p : pts) {
-    const estimation::Point2 q = estimation::TransferPoint(map, odom, {p.x(), p.y()});
-    out.emplace_back(q.x_m, q.y_m);
-  }
+  for (const Vec2& p : pts) out.push_back(MapToOdom(e, p));
   return out;
 }
 
@@ -352,6 +354,7 @@ struct NavigationGraph::Impl {
   double arc_closing_mps = 0.0;
   // The newest scan's forward clearance and the closing speed of what it sees (controller).
   std::int64_t proximity_seq = -1;
+  std::vector<Eigen::Vector2d> proximity_points;  // the scan in base_link
   double scan_clearance_m = std::numeric_limits<double>::infinity();
   core::TimeUs scan_clearance_t_us = 0;
   double scan_closing_mps = 0.0;
@@ -764,7 +767,7 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
   const bool stopped = std::abs(e->speed_mps) < 0.05 && out.speed_mps < 0.05;
   // The plan is in odom, the route in map.
   const bool plan_ends_at_goal = plan_reaches_goal && !plan.empty() && !route.empty() &&
-                                 (plan.back() - MapToOdom(*e, {route.back()}).front()).norm() <
+                                 (plan.back() - MapToOdom(*e, route.back())).norm() <
                                      std::max(config.arrival_tolerance_m, kPlanEndNearGoalM);
   if ((out.arrived && plan_ends_at_goal) || (to_end < config.arrival_tolerance_m && stopped) ||
       (plan_reaches_goal && remaining_m < config.arrival_tolerance_m && stopped)) {
@@ -787,8 +790,8 @@ double NavigationGraph::Impl::ProximityClearance(core::TimeUs now_us,
     const core::TimeUs scan_t_us = sc->header.sample_time_us;
     const auto& a = sc->payload.angle_rad;
     const auto& r = sc->payload.range_m;
-    std::vector<Eigen::Vector2d> pts;
-    pts.reserve(r.size());
+    std::vector<Eigen::Vector2d>& pts = proximity_points;  // reused: no allocation at 50 Hz
+    pts.clear();
     for (std::size_t i = 0; i < r.size() && i < a.size(); ++i) {
       if (r[i] > 0.05f && r[i] < max_m + 1.0f)
         pts.emplace_back(config.lidar_x_m + r[i] * std::cos(a[i]), r[i] * std::sin(a[i]));
