@@ -106,6 +106,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("camera.road_obstacle_max_range_m", &c.camera.road_obstacle_max_range_m, 1.0, 8.0);
   r.Read("camera.road_obstacle_min_confidence", &c.camera.road_obstacle_min_confidence, 0.5, 1.0);
   r.Read("camera.segmentation_interval_s", &c.camera.segmentation_interval_s, 0.05, 60.0);
+  r.Read("camera.segmentation_threads", &c.camera.segmentation_threads, 1, 16);
   c.camera.segmentation_model = "../models/enet_road.pt";
   r.Read("camera.segmentation_model", &c.camera.segmentation_model);
   c.camera.segmentation_model = resolve(c.camera.segmentation_model);

@@ -132,6 +132,11 @@ struct CameraConfig {
   double road_obstacle_min_confidence = 0.7;  // [0.5, 1]
   double segmentation_interval_s = 0.5;       // at most one segmentation this often, [0.05, 60]
   std::string segmentation_model;             // ENet weights; relative paths to the config's folder
+  // libtorch's intra-op threads for ENet, [1, 16]. Its OpenMP workers spin between and after
+  // parallel ops (libgomp's default wait policy), taking that core from the fixed-rate loops:
+  // with 2 threads on this 2-core machine a simulated second cost 40 % more CPU. More than 1
+  // only where cores are spare, or with OMP_WAIT_POLICY=PASSIVE in the environment.
+  int segmentation_threads = 1;
 
   // The robot's camera (`autopilot run`; the simulator renders its own): "astra" = colour from
   // V4L2 (colour_device, "" = none) and depth from OpenNI2 (depth_uri, "" = the first device,

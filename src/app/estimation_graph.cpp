@@ -595,7 +595,7 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
     so.model_path = config.camera.segmentation_model;
     so.input_width_px = config.camera.depth_width;
     so.input_height_px = config.camera.depth_height;
-    so.intra_op_threads = 2;
+    so.intra_op_threads = config.camera.segmentation_threads;
     auto segmenter = perception::RoadSegmenter::Create(so);
     if (!segmenter.ok()) {
       return core::InvalidArgumentError(

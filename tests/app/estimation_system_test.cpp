@@ -38,6 +38,10 @@ using testing::RunProgram;
 const std::string kBin = AUTOPILOT_BIN;
 const std::string kSimConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml";
 constexpr double kRunS = 180.0;
+// A guard against a hung run, not a time limit (under ctest's 600 s). A run takes ~0.2x its
+// simulated time here; with ENet on 2 OpenMP threads it took 1-1.3x beside another system test,
+// and a loaded CI machine passed the 240 s this was.
+constexpr double kHangGuardS = 540.0;
 
 std::string Temp(const std::string& name) { return ::testing::TempDir() + "/" + name; }
 
@@ -85,7 +89,7 @@ SimRun SimCircle(const std::string& name,
   const std::string log_path = Temp(name + ".lcm");
   const auto r = RunProgram({kBin, "sim", "--config", config, "--duration", std::to_string(kRunS),
                              "--speed", "0", "--log", log_path, "--lcm-url", ""},
-                            240.0);
+                            kHangGuardS);
   EXPECT_EQ(r.exit_code, 0) << r.err;
   auto logged = app::ReadLoggedTrajectories(log_path);
   EXPECT_TRUE(logged.ok()) << logged.status().ToString();
