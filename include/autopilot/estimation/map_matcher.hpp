@@ -6,7 +6,8 @@
 // grid around the prior (`search_radius_m`, `yaw_window_rad`) is scored by the mean likelihood
 // exp(-d^2 / 2 sigma^2) of the scan's points, d their distance to the nearest wall; the best is
 // refined on a grid of one cell. Points on things the map lacks (cars, bins, people) score ~0 at
-// every pose and only dilute the score.
+// every pose and only dilute the score. The buildings are solid: a point scores only where the
+// ray to it came from outside them (`solid_probe_m`), so no pose inside a building matches.
 //
 // The covariance comes from the score landscape: the spread of every pose scoring within
 // `ambiguity_fraction` of the best, plus the grid's own quantisation. A corner pins x, y and
@@ -14,8 +15,10 @@
 // correct only what the walls show; the pose moves from the prior along the pinned directions
 // only (along a loose one the best is an arbitrary pick among equals). Too few points near a
 // wall after the match, a landscape that pins no direction (parallel walls, a repeating
-// facade), or a best against the search window's edge in a pinned direction (the optimum may
-// lie beyond) is no match, with the reason.
+// facade), a best against the search window's edge in a pinned direction (the optimum may
+// lie beyond), or a best from which the scan's beams pass through the walls the map puts in
+// front of it (`max_seen_through_fraction`: something the map lacks, fitted to a wall) is no
+// match, with the reason.
 //
 // Units and frames: metres, radians; walls in the site's ENU map frame, scan points in
 // base_link (x forward, y left) at one time, the prior and the result base_link in map.
@@ -64,6 +67,23 @@ class MapMatcher {
     double max_stddev_m = 3.0;          // wider landscape: no match, (0, 100]
     // With areas and outward directions: the probes each side of a point, (0, 2] m.
     double side_probe_m = 0.3;
+    // Without areas the rings are buildings, solid: a point scores only where the probe this
+    // far back toward the sensor (at most half its range) lies outside every ring, as the ray
+    // passed there. A wall then never matches its building's far face seen from inside (a
+    // square gatehouse's west face matched as its east one, the pose 8 m off inside it), and a
+    // pose inside a building scores nothing. It tolerates outlines drawn this much too wide.
+    // 0: the rings are thin walls, seen from either side. [0, 2] m.
+    double solid_probe_m = 0.5;
+    // Without areas, the best pose is checked against what the map says the lidar must see
+    // from it: on each 1-degree beam with a mapped wall within seen_through_reach x
+    // max_range_m, a return within seen_through_tolerance_m (or 5 % of the range) of the wall
+    // confirms it, a nearer one is an obstacle in front of it, and a farther one or none means
+    // the beam went through the wall. More than this fraction seen through: no match. A parked
+    // box's corner fits a building's corner perfectly, but from that pose the building's faces
+    // run on for metres where the scan saw nothing (a 7 m jump on the campaign before this).
+    double max_seen_through_fraction = 0.3;  // (0, 1]; 1 turns the check off
+    double seen_through_reach = 0.8;         // (0, 1]
+    double seen_through_tolerance_m = 0.3;   // (0, 2]
     core::Status Validate() const;
   };
   // For the road's edges seen by the camera (perception::RoadEdgePoints) against the map's
@@ -94,15 +114,18 @@ class MapMatcher {
     Eigen::Vector2d a, b;
   };
   MapMatcher(std::vector<Segment> segments, const Options& options,
-             std::vector<std::vector<Eigen::Vector2d>> areas, std::vector<int> area_depth)
+             std::vector<std::vector<Eigen::Vector2d>> areas, std::vector<int> area_depth,
+             std::vector<std::vector<Eigen::Vector2d>> solids)
       : segments_(std::move(segments)),
         options_(options),
         areas_(std::move(areas)),
-        area_depth_(std::move(area_depth)) {}
+        area_depth_(std::move(area_depth)),
+        solids_(std::move(solids)) {}
   std::vector<Segment> segments_;
   Options options_;
   std::vector<std::vector<Eigen::Vector2d>> areas_;  // the rings again, when they bound areas
   std::vector<int> area_depth_;
+  std::vector<std::vector<Eigen::Vector2d>> solids_;  // the rings again, when they are solid
 };
 
 }  // namespace autopilot::estimation

@@ -15,6 +15,65 @@ constexpr double kUninformativeVarM2 = 1e4;
 constexpr double kUninformativeVarRad2 = 1.0;
 // A direction whose landscape spread is wider than this is left to the other sources.
 constexpr double kLooseStddevM = 1.0;
+// The seen-through check: 1-degree beams; a pose with fewer beams onto a mapped wall is not
+// judged by it.
+constexpr int kBeams = 360;
+constexpr int kMinCheckedBeams = 20;
+
+struct SeenThrough {
+  int beams = 0;    // beams with a mapped wall in reach and no return in front of it
+  int through = 0;  // of them, no return at the wall
+};
+
+// `points` in base_link; the pose at (col, row) cells of `dist` (the walls' distance field, in
+// cells), heading `yaw`.
+SeenThrough SeenThroughAt(const MapMatcher::Options& o, const std::vector<Eigen::Vector2d>& points,
+                          const cv::Mat& dist, double col, double row, double yaw) {
+  const double res = o.resolution_m;
+  const auto bin = [](double bearing) {
+    const double u = (bearing + M_PI) / (2.0 * M_PI);
+    return std::clamp(static_cast<int>(std::floor(u * kBeams)), 0, kBeams - 1);
+  };
+  // Per beam, the ranges of all the scan's points in range (not only the decimated ones).
+  std::vector<std::vector<float>> seen(kBeams);
+  for (const Eigen::Vector2d& p : points) {
+    seen[static_cast<std::size_t>(bin(std::atan2(p.y(), p.x())))].push_back(
+        static_cast<float>(p.norm()));
+  }
+  SeenThrough out;
+  const double reach_m = o.seen_through_reach * o.max_range_m;
+  for (int b = 0; b < kBeams; ++b) {
+    // The first mapped wall along the beam's centre, within a cell of it.
+    const double a = yaw - M_PI + (b + 0.5) * 2.0 * M_PI / kBeams;
+    const double dc = std::cos(a) / res, dr = std::sin(a) / res;
+    double wall_m = -1.0;
+    for (double r = o.min_range_m; r <= reach_m; r += 0.5 * res) {
+      const int c = static_cast<int>(std::floor(col + r * dc));
+      const int w = static_cast<int>(std::floor(row + r * dr));
+      if (c < 0 || c >= dist.cols || w < 0 || w >= dist.rows) break;
+      if (dist.at<float>(w, c) <= 1.0F) {
+        wall_m = r;
+        break;
+      }
+    }
+    if (wall_m < 0.0) continue;
+    // The scan on this beam and its neighbours (a wall met at a grazing angle spans beams): a
+    // return at the wall confirms it, a nearer one is something in front of it, and only
+    // returns from beyond it, or none, say the beam went through where the map has a wall.
+    const double tol_m = std::max(o.seen_through_tolerance_m, 0.05 * wall_m);
+    bool at = false, nearer = false;
+    for (int k = b - 1; k <= b + 1; ++k) {
+      for (float r : seen[static_cast<std::size_t>((k + kBeams) % kBeams)]) {
+        if (std::abs(r - wall_m) <= tol_m) at = true;
+        if (r < wall_m - tol_m) nearer = true;
+      }
+    }
+    if (!at && nearer) continue;
+    ++out.beams;
+    if (!at) ++out.through;
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -41,6 +100,13 @@ core::Status MapMatcher::Options::Validate() const {
     return bad("ambiguity_fraction must be in (0, 1)");
   if (!(max_stddev_m > 0 && max_stddev_m <= 100)) return bad("max_stddev_m must be in (0, 100]");
   if (!(side_probe_m > 0 && side_probe_m <= 2)) return bad("side_probe_m must be in (0, 2]");
+  if (!(solid_probe_m >= 0 && solid_probe_m <= 2)) return bad("solid_probe_m must be in [0, 2]");
+  if (!(max_seen_through_fraction > 0 && max_seen_through_fraction <= 1))
+    return bad("max_seen_through_fraction must be in (0, 1]");
+  if (!(seen_through_reach > 0 && seen_through_reach <= 1))
+    return bad("seen_through_reach must be in (0, 1]");
+  if (!(seen_through_tolerance_m > 0 && seen_through_tolerance_m <= 2))
+    return bad("seen_through_tolerance_m must be in (0, 2]");
   return core::Status::Ok();
 }
 
@@ -70,9 +136,16 @@ core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vec
       if ((a - b).norm() > 1e-6) segments.push_back({a, b});
     }
   }
-  std::vector<std::vector<Eigen::Vector2d>> areas;
-  if (!area_depth.empty()) areas = std::move(walls);
-  return MapMatcher(std::move(segments), options, std::move(areas), std::move(area_depth));
+  std::vector<std::vector<Eigen::Vector2d>> areas, solids;
+  if (!area_depth.empty()) {
+    areas = std::move(walls);
+  } else if (options.solid_probe_m > 0.0) {
+    for (auto& ring : walls) {
+      if (ring.size() >= 3) solids.push_back(std::move(ring));  // fewer: a wall, no inside
+    }
+  }
+  return MapMatcher(std::move(segments), options, std::move(areas), std::move(area_depth),
+                    std::move(solids));
 }
 
 MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior,
@@ -162,12 +235,37 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     }
   }
 
+  // Solid buildings (255 inside): the ones in the window, filled.
+  const bool solid = !sided && !solids_.empty();
+  cv::Mat building;
+  if (solid) {
+    building = cv::Mat(n, n, CV_8U, cv::Scalar(0));
+    for (const auto& ring : solids_) {
+      Eigen::Vector2d lo = ring.front(), hi = ring.front();
+      for (const Eigen::Vector2d& p : ring) {
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+      }
+      if (hi.x() < x0 || lo.x() > x0 + 2 * half || hi.y() < y0 || lo.y() > y0 + 2 * half) continue;
+      std::vector<cv::Point> poly;
+      for (const Eigen::Vector2d& p : ring) poly.push_back(px(p));
+      cv::fillPoly(building, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(255));
+    }
+  }
+
   // Score of a pose: the points rotated by yaw, at (x, y) in cells from the prior's cell; with
-  // sides, a point counts only with its inner probe inside an area and its outer one outside.
+  // sides, a point counts only with its inner probe inside an area and its outer one outside;
+  // with solid buildings, only with its free-space probe (toward the sensor) outside them.
   const double cx = (prior.x_m - x0) / res;
   const double cy = (prior.y_m - y0) / res;
   std::vector<int> pc(pts.size()), pr(pts.size());
   std::vector<int> ic(sided ? pts.size() : 0), ir(ic.size()), oc(ic.size()), orr(ic.size());
+  std::vector<int> fc(solid ? pts.size() : 0), fr(fc.size());
+  std::vector<Eigen::Vector2d> free_probe(fc.size());
+  for (std::size_t i = 0; i < free_probe.size(); ++i) {
+    const double r = pts[i].norm();
+    free_probe[i] = pts[i] * (1.0 - std::min(o.solid_probe_m, 0.5 * r) / r);
+  }
   const auto rotate = [&](double yaw) {
     const double c = std::cos(yaw), s = std::sin(yaw);
     const auto cell = [&](const Eigen::Vector2d& q, int* col, int* row) {
@@ -176,6 +274,7 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     };
     for (std::size_t i = 0; i < pts.size(); ++i) {
       cell(pts[i], &pc[i], &pr[i]);
+      if (solid) cell(free_probe[i], &fc[i], &fr[i]);
       if (!sided) continue;
       cell(pts[i] - o.side_probe_m * outs[i], &ic[i], &ir[i]);
       cell(pts[i] + o.side_probe_m * outs[i], &oc[i], &orr[i]);
@@ -184,12 +283,16 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
   const auto in_area = [&](int c, int r) {
     return c >= 0 && c < n && r >= 0 && r < n && inside.at<std::uint8_t>(r, c) != 0;
   };
+  const auto in_building = [&](int c, int r) {
+    return c >= 0 && c < n && r >= 0 && r < n && building.at<std::uint8_t>(r, c) != 0;
+  };
   const auto score = [&](int dc, int dr) {
     double sum = 0.0;
     for (std::size_t i = 0; i < pts.size(); ++i) {
       const int c = pc[i] + dc, r = pr[i] + dr;
       if (c < 0 || c >= n || r < 0 || r >= n) continue;
       if (sided && (!in_area(ic[i] + dc, ir[i] + dr) || in_area(oc[i] + dc, orr[i] + dr))) continue;
+      if (solid && in_building(fc[i] + dc, fr[i] + dr)) continue;
       sum += like.at<float>(r, c);
     }
     return sum / static_cast<double>(pts.size());
@@ -254,6 +357,7 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
                   in_area(oc[i] + fine.dc, orr[i] + fine.dr))) {
       continue;
     }
+    if (solid && in_building(fc[i] + fine.dc, fr[i] + fine.dr)) continue;
     ++out.inliers;
   }
 
@@ -297,6 +401,17 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
                   out.points);
     out.reason = why;
     return out;
+  }
+  if (areas_.empty()) {  // walls seen by a lidar all round (not a camera's road edges)
+    const SeenThrough st = SeenThroughAt(o, all, dist, cx + fine.dc, cy + fine.dr, fine.yaw);
+    if (st.beams >= kMinCheckedBeams &&
+        st.through > o.max_seen_through_fraction * static_cast<double>(st.beams)) {
+      std::snprintf(why, sizeof(why),
+                    "the map's walls at the best pose are not there: %d of %d beams saw through",
+                    st.through, st.beams);
+      out.reason = why;
+      return out;
+    }
   }
   if (at_edge) {
     std::snprintf(why, sizeof(why), "best at the search window's edge (%.1f m off the prior)",

@@ -129,5 +129,61 @@ TEST(MapMatcherTest, NoWallsTooFewPointsOrABadPriorAreNoMatchWithTheReason) {
   EXPECT_FALSE(MapMatcher::Create(rings, bad).ok());
 }
 
+// The campaign's Gatehouse start: an 8 m square building, the robot 0.5 m west of its west face
+// looking at it, so the scan is one wall 0.5 m ahead. Inside the building, 0.5 m west of its
+// east face, the same line fits as well; the first fixes put the prior there. Buildings are
+// solid (the ray to a wall point came from outside), so that pose is never a match, and with
+// the prior close enough the true one is found.
+TEST(MapMatcherTest, AWallNeverMatchesItsBuildingsFarFaceSeenFromInside) {
+  const std::vector<Ring> rings = {Box(8.0, -4.0, 16.0, 4.0)};
+  const Pose2d truth{7.5, 0.0, 0.0};
+  const std::vector<Eigen::Vector2d> scan = Scan(rings, truth, 5);
+  const Pose2d inside{15.5, -1.0, 0.0};  // 8 m off: beyond the 6 m window
+
+  MapMatcher::Options thin;
+  thin.solid_probe_m = 0.0;              // walls seen from either side, as before
+  thin.max_seen_through_fraction = 1.0;  // and no check of the walls the pose should see
+  auto thin_matcher = MapMatcher::Create(rings, thin);
+  ASSERT_TRUE(thin_matcher.ok());
+  const MapMatch wrong = thin_matcher->Match(scan, inside);
+  ASSERT_TRUE(wrong.valid) << wrong.reason;
+  EXPECT_NEAR(wrong.pose.x_m, 15.5, 0.1);  // locked onto the east face, from inside
+
+  const MapMatcher matcher = Make(rings);
+  const MapMatch none = matcher.Match(scan, inside);
+  EXPECT_FALSE(none.valid && std::abs(none.pose.x_m - 15.5) < 1.0) << none.pose.x_m;
+
+  const MapMatch found = matcher.Match(scan, {11.0, -1.0, 0.0});  // 3.5 m off, both in reach
+  ASSERT_TRUE(found.valid) << found.reason;
+  EXPECT_NEAR(found.pose.x_m, truth.x_m, 0.08);
+  EXPECT_NEAR(found.pose.y_m, -1.0, 0.05);  // along the wall: the prior's
+  EXPECT_LT(found.covariance(0, 0), 0.1);
+  EXPECT_GT(found.covariance(1, 1), 100.0);
+}
+
+// The campaign's jump on Meadow Lane: in the open the scan holds one parked box, 1.4 m off, and
+// its corner fits a building's corner 5 m from the prior perfectly. From that pose the map says
+// the building's faces run on for metres where the scan saw nothing: no match.
+TEST(MapMatcherTest, ABoxsCornerIsNotABuildingsCornerWhoseFacesAreNotSeen) {
+  const std::vector<Ring> map = {Box(0.0, 0.0, 8.0, 8.0)};
+  const Pose2d truth{16.0, -9.0, 0.0};
+  const std::vector<Ring> world = {map[0], Box(14.0, -8.0, 15.0, -7.0)};  // the box's corner
+  const std::vector<Eigen::Vector2d> scan = Scan(world, truth, 7);        // at (15, -8)
+  const Pose2d prior{12.5, -5.0, 0.0};
+
+  MapMatcher::Options unchecked;
+  unchecked.max_seen_through_fraction = 1.0;
+  auto blind = MapMatcher::Create(map, unchecked);
+  ASSERT_TRUE(blind.ok());
+  const MapMatch wrong = blind->Match(scan, prior);
+  ASSERT_TRUE(wrong.valid) << wrong.reason;  // the box as the building's south-east corner
+  EXPECT_NEAR(wrong.pose.x_m, 9.0, 0.1);
+  EXPECT_NEAR(wrong.pose.y_m, -1.0, 0.1);
+
+  const MapMatch m = Make(map).Match(scan, prior);
+  EXPECT_FALSE(m.valid);
+  EXPECT_NE(m.reason.find("beams saw through"), std::string::npos) << m.reason;
+}
+
 }  // namespace
 }  // namespace autopilot::estimation
