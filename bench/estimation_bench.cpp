@@ -188,8 +188,6 @@ void BenchMapMatcher(int runs, std::mt19937_64* rng) {
       walls.push_back({a.x(), a.y(), b.x(), b.y()});
     }
   }
-  auto made = MapMatcher::Create(rings, MapMatcher::Options{});
-  if (!made.ok()) return;
   std::normal_distribution<double> noise(0.0, 0.01);
   const double tx = 0.5, ty = -1.0, tyaw = 0.3;
   std::vector<Eigen::Vector2d> scan;
@@ -197,26 +195,40 @@ void BenchMapMatcher(int runs, std::mt19937_64* rng) {
     const double a = -M_PI + i * 2.0 * M_PI / 720;
     double r = std::numeric_limits<double>::infinity();
     for (const auto& w : walls)
-      r = std::min(r, autopilot::bench::RayToSegmentM(tx, ty, std::cos(tyaw + a),
-                                                      std::sin(tyaw + a), w));
+      r = std::min(
+          r, autopilot::bench::RayToSegmentM(tx, ty, std::cos(tyaw + a), std::sin(tyaw + a), w));
     if (r > 10.0) continue;
     r += noise(*rng);
     scan.emplace_back(r * std::cos(a), r * std::sin(a));
   }
-  std::vector<double> us;
-  int invalid = 0;
-  double worst_m = 0.0;
+  // The defaults against thin walls without the seen-through check (the matcher before session
+  // 7), interleaved so that both see the same machine load.
+  MapMatcher::Options thin;
+  thin.solid_buildings = false;
+  thin.max_seen_through_fraction = 1.0;
+  auto checked = MapMatcher::Create(rings, MapMatcher::Options{});
+  auto plain = MapMatcher::Create(rings, thin);
+  if (!checked.ok() || !plain.ok()) return;
+  std::vector<double> us[2];
+  int invalid[2] = {0, 0};
+  double worst_m[2] = {0.0, 0.0};
   for (int i = 0; i < runs; ++i) {
-    const auto t0 = Clock::now();
-    const MapMatch m = made->Match(scan, {tx + 3.0, ty - 1.6, tyaw + 0.03});
-    us.push_back(Us(t0));
-    invalid += m.valid ? 0 : 1;
-    worst_m = std::max(worst_m, std::hypot(m.pose.x_m - tx, m.pose.y_m - ty));
+    for (int k = 0; k < 2; ++k) {
+      const auto t0 = Clock::now();
+      const MapMatch m =
+          (k == 0 ? *checked : *plain).Match(scan, {tx + 3.0, ty - 1.6, tyaw + 0.03});
+      us[k].push_back(Us(t0));
+      invalid[k] += m.valid ? 0 : 1;
+      worst_m[k] = std::max(worst_m[k], std::hypot(m.pose.x_m - tx, m.pose.y_m - ty));
+    }
   }
-  char name[96];
-  std::snprintf(name, sizeof(name), "map match, %zu points, prior 3.4 m off (%d invalid, err %.2f m)",
-                scan.size(), invalid, worst_m);
-  Print(name, us);
+  for (int k = 0; k < 2; ++k) {
+    char name[120];
+    std::snprintf(name, sizeof(name),
+                  "map match%s, %zu points, prior 3.4 m off (%d invalid, err %.2f m)",
+                  k == 0 ? "" : " (thin walls, unchecked)", scan.size(), invalid[k], worst_m[k]);
+    Print(name, us[k]);
+  }
 }
 
 }  // namespace

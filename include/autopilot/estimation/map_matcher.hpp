@@ -6,8 +6,8 @@
 // grid around the prior (`search_radius_m`, `yaw_window_rad`) is scored by the mean likelihood
 // exp(-d^2 / 2 sigma^2) of the scan's points, d their distance to the nearest wall; the best is
 // refined on a grid of one cell. Points on things the map lacks (cars, bins, people) score ~0 at
-// every pose and only dilute the score. The buildings are solid: a point scores only where the
-// ray to it came from outside them (`solid_probe_m`), so no pose inside a building matches.
+// every pose and only dilute the score. The buildings are solid: no pose inside one matches
+// (`solid_buildings`).
 //
 // The covariance comes from the score landscape: the spread of every pose scoring within
 // `ambiguity_fraction` of the best, plus the grid's own quantisation. A corner pins x, y and
@@ -67,13 +67,12 @@ class MapMatcher {
     double max_stddev_m = 3.0;          // wider landscape: no match, (0, 100]
     // With areas and outward directions: the probes each side of a point, (0, 2] m.
     double side_probe_m = 0.3;
-    // Without areas the rings are buildings, solid: a point scores only where the probe this
-    // far back toward the sensor (at most half its range) lies outside every ring, as the ray
-    // passed there. A wall then never matches its building's far face seen from inside (a
-    // square gatehouse's west face matched as its east one, the pose 8 m off inside it), and a
-    // pose inside a building scores nothing. It tolerates outlines drawn this much too wide.
-    // 0: the rings are thin walls, seen from either side. [0, 2] m.
-    double solid_probe_m = 0.5;
+    // Without areas the rings are buildings, solid: a pose more than building_margin_m inside
+    // one (an outline drawn that much too wide still holds the true pose) scores nothing. A
+    // wall then never matches its building's far face seen from inside (a square gatehouse's
+    // west face matched as its east one, the pose 8 m off inside it). false: thin walls.
+    bool solid_buildings = true;
+    double building_margin_m = 0.3;  // [0, 2]
     // Without areas, the best pose is checked against what the map says the lidar must see
     // from it: on each 1-degree beam with a mapped wall within seen_through_reach x
     // max_range_m, a return within seen_through_tolerance_m (or 5 % of the range) of the wall

@@ -100,7 +100,8 @@ core::Status MapMatcher::Options::Validate() const {
     return bad("ambiguity_fraction must be in (0, 1)");
   if (!(max_stddev_m > 0 && max_stddev_m <= 100)) return bad("max_stddev_m must be in (0, 100]");
   if (!(side_probe_m > 0 && side_probe_m <= 2)) return bad("side_probe_m must be in (0, 2]");
-  if (!(solid_probe_m >= 0 && solid_probe_m <= 2)) return bad("solid_probe_m must be in [0, 2]");
+  if (!(building_margin_m >= 0 && building_margin_m <= 2))
+    return bad("building_margin_m must be in [0, 2]");
   if (!(max_seen_through_fraction > 0 && max_seen_through_fraction <= 1))
     return bad("max_seen_through_fraction must be in (0, 1]");
   if (!(seen_through_reach > 0 && seen_through_reach <= 1))
@@ -139,7 +140,7 @@ core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vec
   std::vector<std::vector<Eigen::Vector2d>> areas, solids;
   if (!area_depth.empty()) {
     areas = std::move(walls);
-  } else if (options.solid_probe_m > 0.0) {
+  } else if (options.solid_buildings) {
     for (auto& ring : walls) {
       if (ring.size() >= 3) solids.push_back(std::move(ring));  // fewer: a wall, no inside
     }
@@ -255,17 +256,11 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
 
   // Score of a pose: the points rotated by yaw, at (x, y) in cells from the prior's cell; with
   // sides, a point counts only with its inner probe inside an area and its outer one outside;
-  // with solid buildings, only with its free-space probe (toward the sensor) outside them.
+  // with solid buildings, a pose more than building_margin_m inside one scores nothing.
   const double cx = (prior.x_m - x0) / res;
   const double cy = (prior.y_m - y0) / res;
   std::vector<int> pc(pts.size()), pr(pts.size());
   std::vector<int> ic(sided ? pts.size() : 0), ir(ic.size()), oc(ic.size()), orr(ic.size());
-  std::vector<int> fc(solid ? pts.size() : 0), fr(fc.size());
-  std::vector<Eigen::Vector2d> free_probe(fc.size());
-  for (std::size_t i = 0; i < free_probe.size(); ++i) {
-    const double r = pts[i].norm();
-    free_probe[i] = pts[i] * (1.0 - std::min(o.solid_probe_m, 0.5 * r) / r);
-  }
   const auto rotate = [&](double yaw) {
     const double c = std::cos(yaw), s = std::sin(yaw);
     const auto cell = [&](const Eigen::Vector2d& q, int* col, int* row) {
@@ -274,7 +269,6 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     };
     for (std::size_t i = 0; i < pts.size(); ++i) {
       cell(pts[i], &pc[i], &pr[i]);
-      if (solid) cell(free_probe[i], &fc[i], &fr[i]);
       if (!sided) continue;
       cell(pts[i] - o.side_probe_m * outs[i], &ic[i], &ir[i]);
       cell(pts[i] + o.side_probe_m * outs[i], &oc[i], &orr[i]);
@@ -283,16 +277,20 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
   const auto in_area = [&](int c, int r) {
     return c >= 0 && c < n && r >= 0 && r < n && inside.at<std::uint8_t>(r, c) != 0;
   };
-  const auto in_building = [&](int c, int r) {
-    return c >= 0 && c < n && r >= 0 && r < n && building.at<std::uint8_t>(r, c) != 0;
+  const int pose_c = static_cast<int>(std::floor(cx)), pose_r = static_cast<int>(std::floor(cy));
+  const float margin_cells = static_cast<float>(o.building_margin_m / res);
+  const auto in_building = [&](int dc, int dr) {
+    const int c = pose_c + dc, r = pose_r + dr;
+    return c >= 0 && c < n && r >= 0 && r < n && building.at<std::uint8_t>(r, c) != 0 &&
+           dist.at<float>(r, c) > margin_cells;
   };
   const auto score = [&](int dc, int dr) {
+    if (solid && in_building(dc, dr)) return 0.0;
     double sum = 0.0;
     for (std::size_t i = 0; i < pts.size(); ++i) {
       const int c = pc[i] + dc, r = pr[i] + dr;
       if (c < 0 || c >= n || r < 0 || r >= n) continue;
       if (sided && (!in_area(ic[i] + dc, ir[i] + dr) || in_area(oc[i] + dc, orr[i] + dr))) continue;
-      if (solid && in_building(fc[i] + dc, fr[i] + dr)) continue;
       sum += like.at<float>(r, c);
     }
     return sum / static_cast<double>(pts.size());
@@ -357,7 +355,6 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
                   in_area(oc[i] + fine.dc, orr[i] + fine.dr))) {
       continue;
     }
-    if (solid && in_building(fc[i] + fine.dc, fr[i] + fine.dr)) continue;
     ++out.inliers;
   }
 

@@ -132,8 +132,7 @@ TEST(MapMatcherTest, NoWallsTooFewPointsOrABadPriorAreNoMatchWithTheReason) {
 // The campaign's Gatehouse start: an 8 m square building, the robot 0.5 m west of its west face
 // looking at it, so the scan is one wall 0.5 m ahead. Inside the building, 0.5 m west of its
 // east face, the same line fits as well; the first fixes put the prior there. Buildings are
-// solid (the ray to a wall point came from outside), so that pose is never a match, and with
-// the prior close enough the true one is found.
+// solid, so that pose is never a match, and with the prior close enough the true one is found.
 TEST(MapMatcherTest, AWallNeverMatchesItsBuildingsFarFaceSeenFromInside) {
   const std::vector<Ring> rings = {Box(8.0, -4.0, 16.0, 4.0)};
   const Pose2d truth{7.5, 0.0, 0.0};
@@ -141,7 +140,7 @@ TEST(MapMatcherTest, AWallNeverMatchesItsBuildingsFarFaceSeenFromInside) {
   const Pose2d inside{15.5, -1.0, 0.0};  // 8 m off: beyond the 6 m window
 
   MapMatcher::Options thin;
-  thin.solid_probe_m = 0.0;              // walls seen from either side, as before
+  thin.solid_buildings = false;          // walls seen from either side, as before
   thin.max_seen_through_fraction = 1.0;  // and no check of the walls the pose should see
   auto thin_matcher = MapMatcher::Create(rings, thin);
   ASSERT_TRUE(thin_matcher.ok());
