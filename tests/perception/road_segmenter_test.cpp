@@ -30,7 +30,12 @@ class RoadSegmenterTest : public ::testing::Test {
       }
     }
     model_->eval();
-    path_ = (std::filesystem::temp_directory_path() / "road_segmenter_test.pt").string();
+    // One file per test: ctest runs the suite's tests as parallel processes, and one's
+    // TearDown would remove the weights another is loading.
+    path_ = (std::filesystem::temp_directory_path() /
+             (std::string("road_segmenter_test_") +
+              ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".pt"))
+                .string();
     enet::SaveEnet(model_, path_);
   }
   void TearDown() override { std::filesystem::remove(path_); }
