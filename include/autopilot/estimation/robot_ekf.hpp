@@ -305,6 +305,17 @@ class RobotEkf {
     double map_jump_noise_factor = 4.0;  // [1, 1e6] (variance factor).
     double map_in_use_s = 5.0;           // (0, 600].
 
+    // Relative poses (lidar and visual odometry) persistently farther off than their covariance
+    // says: the mean NIS of a source's last relative_nis_window samples (with the covariance it
+    // reported) over its 3 degrees of freedom scales that covariance, between 1 and
+    // relative_max_noise_scale (covariance matching). The X4's ICP runs at a mean of ~4.3 for
+    // its translation's 2 (in the simulator and on the real MRPT sena log alike). A person walking
+    // 1 m behind the car at its speed holds ICP still (0.003 m a scan against 0.11 m, reported as
+    // 0.03 m sure): fused at face value, each of 7 scans a second pulled the speed 7-13 % low. 0
+    // samples: off.
+    int relative_nis_window = 14;             // [0, 64] (2 s of the X4's 7 Hz).
+    double relative_max_noise_scale = 100.0;  // [1, 1e6].
+
     // Heading initialisation from GNSS.
     double heading_init_min_speed_mps = 1.0;  // (0, 50].
     double heading_init_baseline_m = 5.0;     // (0, 1000].

@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <GeographicLib/LocalCartesian.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <deque>
@@ -24,6 +25,7 @@ using Matrix6 = RobotEkf::Matrix6;
 
 constexpr double kPi = std::numbers::pi;
 constexpr int kX = 0, kY = 1, kYaw = 2, kV = 3, kR = 4, kB = 5;
+constexpr int kMaxRelativeNisWindow = 64;  // Options::relative_nis_window at most
 // The filter's own state appends the GNSS receiver's bias (east, north, m) to the public six.
 constexpr int kGe = 6, kGn = 7, kN = 8;
 using Vector8 = Eigen::Matrix<double, kN, 1>;
@@ -91,8 +93,12 @@ struct Update {
   Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
   double gate = 0.0;  // <= 0: not gated.
   double antenna_x_m = 0.0, antenna_y_m = 0.0, interval_s = 0.0;
+  // Relative poses: the covariance the source reported, when r is scaled from it.
+  bool scaled = false;
+  Eigen::Matrix3d r_reported = Eigen::Matrix3d::Identity();
   // Out:
   double nis = 0.0;
+  double nis_reported = 0.0;  // with r_reported
   bool gated = false;
   Eigen::Vector3d innovation = Eigen::Vector3d::Zero();
 };
@@ -215,6 +221,14 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 2, 2> {
     }
     const Eigen::VectorXd nun = nu.head(n);
     u.nis = nun.dot(llt.solve(nun));
+    if (u.model == Model::kRelative) {
+      Eigen::MatrixXd reported = sn;
+      if (u.scaled) reported += (u.r_reported - u.r).topLeftCorner(n, n);
+      const Eigen::LLT<Eigen::MatrixXd> llt_reported(reported);
+      u.nis_reported = llt_reported.info() == Eigen::Success
+                           ? nun.dot(llt_reported.solve(nun))
+                           : std::numeric_limits<double>::infinity();
+    }
     u.innovation = nu;
     u.gated = u.gate > 0.0 && !(u.nis <= u.gate);
     if (u.gated) return;
@@ -333,6 +347,23 @@ struct FilterState {
   int map_jump_count = 0;
   int64_t map_jump_first_t_us = 0;
   int64_t map_accepted_t_us = -1;
+  // Per relative source (lidar, visual odometry): the NIS of its last samples, with the
+  // covariance each reported.
+  struct NisWindow {
+    std::array<double, kMaxRelativeNisWindow> nis{};
+    int count = 0, next = 0;
+    double Mean() const {
+      double sum = 0.0;
+      for (int i = 0; i < count; ++i) sum += nis[static_cast<std::size_t>(i)];
+      return count > 0 ? sum / count : 0.0;
+    }
+    void Push(double v, int window) {
+      nis[static_cast<std::size_t>(next)] = v;
+      next = (next + 1) % window;
+      count = std::min(count + 1, window);
+    }
+  };
+  std::array<NisWindow, 2> relative_nis;
 };
 
 enum class Outcome : uint8_t {
@@ -541,6 +572,8 @@ core::Status RobotEkf::Options::Validate() const {
   AP_CHECK(map_jump_persist_matches, 1, 1000, "[1, 1000]");
   AP_CHECK(map_jump_persist_s, 0.0, 600.0, "[0, 600]");
   AP_CHECK(map_jump_noise_factor, 1.0, 1e6, "[1, 1e6]");
+  AP_CHECK(relative_nis_window, 0, kMaxRelativeNisWindow, "[0, 64]");
+  AP_CHECK(relative_max_noise_scale, 1.0, 1e6, "[1, 1e6]");
   AP_CHECK(map_in_use_s, 1e-9, 600.0, "(0, 600]");
   AP_CHECK(gnss_bias_stddev_m, 0.0, 100.0, "[0, 100]");
   AP_CHECK(gnss_bias_time_constant_s, 1.0, 1e5, "[1, 1e5]");
@@ -959,10 +992,22 @@ struct RobotEkf::Impl {
       u.model = Model::kRelative;
       u.dim = 3;
       u.z << r.dx_m, r.dy_m, r.dyaw_rad;
-      u.r = r.covariance;
       u.interval_s = ToSeconds(r.t1_us - r.t0_us);
       u.gate = gate[3];
+      u.r = r.covariance;
+      // The covariance scaled by the source's recent consistency.
+      const int window = options.relative_nis_window;
+      FilterState::NisWindow& w = s.relative_nis[rel->source == EkfSource::kVisualOdometry ? 1 : 0];
+      if (window > 0 && w.count == window) {
+        const double scale = std::clamp(w.Mean() / 3.0, 1.0, options.relative_max_noise_scale);
+        if (scale > 1.0) {
+          u.scaled = true;
+          u.r_reported = r.covariance;
+          u.r = scale * r.covariance;
+        }
+      }
       ev.results[0] = {rel->source, Correct(s, u, rel->source)};
+      if (window > 0 && std::isfinite(u.nis_reported)) w.Push(u.nis_reported, window);
     } else if (const auto* mp = std::get_if<MapPoseSample>(&ev.payload)) {
       ev.results[0] = {EkfSource::kMapMatch, ApplyMapPose(s, *mp)};
     } else if (const auto* sp = std::get_if<SpeedSample>(&ev.payload)) {

@@ -553,6 +553,54 @@ TEST(RobotEkf, BeatsRawGnssAndRidesOutAGnssOutage) {
   EXPECT_LT(err_3s_after, 2.0);
 }
 
+// The lidar odometry held still for 20 s (a person walking 1 m behind the car at its speed:
+// ICP fits them and reads no motion, as sure of it as ever) while the GNSS Doppler says 1.5
+// m/s. Fused at face value, 7 increments a second outweigh 5 Doppler fixes; with the
+// covariance scaled by the increments' recent NIS (covariance matching) the speed holds.
+TEST(RobotEkf, ARelativeSourceThatReadsNoMotionIsOutweighedOnceItsInnovationsShowIt) {
+  Scenario sc;
+  sc.duration_s = 40.0;
+  sc.speed = false;  // no wheel speed: the Doppler and the odometry only
+  sc.gnss_vel_stddev = 0.1;
+  auto conv = MakeEkf(OptionsFor(sc));
+  SimRun run = Simulate(sc, *conv, 23);
+  const int64_t still_from = 15000000, still_to = 35000000;
+  for (Input& in : run.inputs) {
+    if (auto* r = std::get_if<RelativePoseSample>(&in.sample)) {
+      if (r->t0_us >= still_from && r->t1_us <= still_to) r->dx_m = r->dy_m = 0.0;
+    }
+  }
+  const auto run_with = [&](int window) {
+    RobotEkf::Options o = OptionsFor(sc);
+    o.relative_nis_window = window;
+    auto ekf = MakeEkf(o);
+    EXPECT_TRUE(ekf->Reset(0, run.x0_est, run.p0));
+    double speed_err = 0.0, pos_err = 0.0;
+    int n = 0;
+    size_t ti = 0;
+    for (const Input& in : run.inputs) {
+      Deliver(*ekf, in);
+      if (!std::holds_alternative<ImuSample>(in.sample)) continue;
+      const Truth& tr = run.truth[ti++];
+      if (tr.t_us < still_from + 5000000 || tr.t_us > still_to || tr.t_us % 100000 != 0) continue;
+      const EkfEstimate e = ekf->Estimate(tr.t_us);
+      speed_err += std::abs(e.speed_mps - tr.x(3));
+      pos_err = std::hypot(e.x_m - tr.x(0), e.y_m - tr.x(1));
+      ++n;
+    }
+    return std::make_pair(speed_err / n, pos_err);
+  };
+  const auto [plain_speed, plain_pos] = run_with(0);
+  const auto [matched_speed, matched_pos] = run_with(14);
+  std::printf(
+      "odometry held still 20 s at 1.5 m/s: mean speed error %.3f m/s, position error at the end "
+      "%.2f m; with covariance matching %.3f m/s, %.2f m\n",
+      plain_speed, plain_pos, matched_speed, matched_pos);
+  EXPECT_GT(plain_speed, 0.1);
+  EXPECT_LT(matched_speed, 0.5 * plain_speed);
+  EXPECT_LT(matched_pos, 0.5 * plain_pos);
+}
+
 TEST(RobotEkf, LidarOdometryTenSecondsLateStillEstimates) {
   Scenario sc;
   sc.duration_s = 30.0;
