@@ -134,8 +134,8 @@ struct CameraConfig {
   std::string segmentation_model;             // ENet weights; relative paths to the config's folder
   // libtorch's intra-op threads for ENet, [1, 16]. Its OpenMP workers spin between and after
   // parallel ops (libgomp's default wait policy), taking that core from the fixed-rate loops:
-  // with 2 threads on this 2-core machine a simulated second cost 40 % more CPU. More than 1
-  // only where cores are spare, or with OMP_WAIT_POLICY=PASSIVE in the environment.
+  // with 2 threads, two sims side by side on this 2-core machine took 2.5-4x the wall time of
+  // 1 thread. More than 1 only where cores are spare, or with OMP_WAIT_POLICY=PASSIVE set.
   int segmentation_threads = 1;
 
   // The robot's camera (`autopilot run`; the simulator renders its own): "astra" = colour from
