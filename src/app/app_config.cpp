@@ -199,7 +199,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("estimation.gnss_residual_stddev_m", &est.ekf.gnss_residual_stddev_m, 0.0, 100.0);
   r.Read("estimation.gnss_velocity_stddev_mps", &est.ekf.gnss_velocity_stddev_mps, 0.01, 10.0);
   r.Read("estimation.max_delay_s", &est.ekf.max_delay_s, 0.1, 60.0);
-  r.Read("estimation.relative_nis_window", &est.ekf.relative_nis_window, 0, 64);
+  r.Read("estimation.relative_nis_window", &est.ekf.relative_nis_window, 0, 32);
   r.Read("estimation.zero_velocity_after_s", &est.zero_velocity_after_s, 0.1, 10.0);
   r.Read("estimation.motor_full_duty_speed_mps", &est.motor_full_duty_speed_mps, 0.01, 10.0);
   r.Read("estimation.motor_speed_stddev_mps", &est.motor_speed_stddev_mps, 0.0, 2.0);

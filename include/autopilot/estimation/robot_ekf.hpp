@@ -313,7 +313,7 @@ class RobotEkf {
     // 1 m behind the car at its speed holds ICP still (0.003 m a scan against 0.11 m, reported as
     // 0.03 m sure): fused at face value, each of 7 scans a second pulled the speed 7-13 % low. 0
     // samples: off.
-    int relative_nis_window = 14;             // [0, 64] (2 s of the X4's 7 Hz).
+    int relative_nis_window = 14;             // [0, 32] (2 s of the X4's 7 Hz).
     double relative_max_noise_scale = 100.0;  // [1, 1e6].
 
     // Heading initialisation from GNSS.

@@ -21,8 +21,8 @@ constexpr int kBeams = 360;
 constexpr int kMinCheckedBeams = 20;
 
 struct SeenThrough {
-  int beams = 0;    // beams with a mapped wall in reach and no return in front of it
-  int through = 0;  // of them, no return at the wall
+  int beams = 0;    // beams with a mapped wall in reach, not hidden by a nearer return alone
+  int through = 0;  // of them, no return at the wall (none, or only beyond it)
 };
 
 // `points` in base_link; the pose at (col, row) cells of `dist` (the walls' distance field, in

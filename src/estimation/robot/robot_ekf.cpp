@@ -25,7 +25,7 @@ using Matrix6 = RobotEkf::Matrix6;
 
 constexpr double kPi = std::numbers::pi;
 constexpr int kX = 0, kY = 1, kYaw = 2, kV = 3, kR = 4, kB = 5;
-constexpr int kMaxRelativeNisWindow = 64;  // Options::relative_nis_window at most
+constexpr int kMaxRelativeNisWindow = 32;  // Options::relative_nis_window at most
 // The filter's own state appends the GNSS receiver's bias (east, north, m) to the public six.
 constexpr int kGe = 6, kGn = 7, kN = 8;
 using Vector8 = Eigen::Matrix<double, kN, 1>;
@@ -98,7 +98,7 @@ struct Update {
   Eigen::Matrix3d r_reported = Eigen::Matrix3d::Identity();
   // Out:
   double nis = 0.0;
-  double nis_reported = 0.0;  // with r_reported
+  double nis_reported = std::numeric_limits<double>::quiet_NaN();  // with r_reported; NaN: none
   bool gated = false;
   Eigen::Vector3d innovation = Eigen::Vector3d::Zero();
 };
@@ -572,7 +572,7 @@ core::Status RobotEkf::Options::Validate() const {
   AP_CHECK(map_jump_persist_matches, 1, 1000, "[1, 1000]");
   AP_CHECK(map_jump_persist_s, 0.0, 600.0, "[0, 600]");
   AP_CHECK(map_jump_noise_factor, 1.0, 1e6, "[1, 1e6]");
-  AP_CHECK(relative_nis_window, 0, kMaxRelativeNisWindow, "[0, 64]");
+  AP_CHECK(relative_nis_window, 0, kMaxRelativeNisWindow, "[0, 32]");
   AP_CHECK(relative_max_noise_scale, 1.0, 1e6, "[1, 1e6]");
   AP_CHECK(map_in_use_s, 1e-9, 600.0, "(0, 600]");
   AP_CHECK(gnss_bias_stddev_m, 0.0, 100.0, "[0, 100]");
