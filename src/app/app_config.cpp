@@ -222,6 +222,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("navigation.lidar_x_m", &nav.lidar_x_m, -2.0, 2.0);
   c.estimation.lidar_x_m = nav.lidar_x_m;
   r.Read("navigation.blocked_confirm_s", &nav.blocked_confirm_s, 0.0, 60.0);
+  r.Read("navigation.ir_guard_m", &nav.ir_guard_m, 0.0, 1.0);
   r.Read("navigation.failsafe_timeout_s", &nav.failsafe_timeout_s, 0.1, 600.0);
   r.Read("navigation.max_reroutes", &nav.max_reroutes, 0, 100);
   r.Read("navigation.sim_pedestrians_yield", &nav.sim_pedestrians_yield);

@@ -89,6 +89,9 @@ struct NavigationConfig {
   double costmap_resolution_m = 0.1;  // [0.02, 0.5]
   double lidar_x_m = 0.12;            // lidar centre ahead of the rear axle (base_link), m
   double blocked_confirm_s = 3.0;     // kBlocked this long (not a passing pedestrian): re-route
+  // No forward command while an IR ranger reads nearer than this, m, [0, 1], 0 = off: the
+  // firmware latches a stop (an operator's resume) at its ir_stop_mm (120 mm) with one.
+  double ir_guard_m = 0.2;
   double failsafe_timeout_s = 20.0;   // driving refused by safety this long: the mission fails
   int max_reroutes = 5;               // [0, 100]
   bool sim_pedestrians_yield = true;  // sim with a goal: pedestrians give way to the robot

@@ -405,6 +405,7 @@ struct NavigationGraph::Impl {
   double backup_from_m = -1.0;
   double backup_steering_rad = 0.0;
   int backups = 0;
+  std::int64_t ir_holds_count = 0;  // controller steps whose forward command the IR guard held
   StepTimes costmap_times, planner_times, controller_times, mission_times;
   // Planner task statistics.
   int plans = 0, slid = 0, ompl = 0, blocked = 0, plan_errors = 0;
@@ -435,6 +436,7 @@ struct NavigationGraph::Impl {
   void ControllerStep(core::TaskContext& ctx);
   void TrackArcObstacle(core::TimeUs now_us, double arc_free_m);
   double ProximityClearance(core::TimeUs now_us, const planning::PathPose& odom, double speed_mps);
+  double NearestIrM() const;
   void AlignStep(double dt_s, autopilot::drive_command_t* cmd);
   void BackupStep(core::TimeUs now_us, const planning::PathPose& odom,
                   autopilot::drive_command_t* cmd);
@@ -737,12 +739,24 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
   cmd.speed_mps = static_cast<float>(out.speed_mps);
   cmd.steering_rad = static_cast<float>(out.steering_rad);
   cmd.reason = arc_free_m < check_m && out.speed_mps < 0.05 ? "swept arc blocked" : out.limit;
+  // The firmware latches a stop, which only an operator's resume releases, when an IR ranger
+  // reads nearer than its ir_stop_mm while the command is forward at all (someone beside the
+  // front corner the swept arc passes): forward is held at 0 while one reads nearer than
+  // ir_guard_m, and the hold backs up like the arc's.
+  const bool ir_holds = NearestIrM() < config.ir_guard_m;
+  if (ir_holds && cmd.speed_mps > 0.0f) {
+    cmd.speed_mps = 0.0f;
+    follower->Halt();
+    cmd.reason = "IR guard";
+    ++ir_holds_count;
+  }
   last_limit = cmd.reason;
   last_steering_rad = out.steering_rad;
-  // Held by the arc (not by the plan, not at the goal) for kArcHoldS: back up a little, steering
-  // the other way, so the next try meets the plan at a better angle (a three-point turn).
+  // Held by the arc or the IR guard (not by the plan, not at the goal) for kArcHoldS: back up a
+  // little, steering the other way, so the next try meets the plan at a better angle (a
+  // three-point turn).
   constexpr double kArcHoldS = 1.5;
-  const bool arc_holds = arc_free_m < fo.stop_distance_m + 0.15 && !plan.empty() &&
+  const bool arc_holds = (arc_free_m < fo.stop_distance_m + 0.15 || ir_holds) && !plan.empty() &&
                          out.distance_to_goal_m > 1.0 && std::abs(e->speed_mps) < 0.05;
   if (!arc_holds) {
     arc_held_since_us = -1;
@@ -773,6 +787,17 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
       (plan_reaches_goal && remaining_m < config.arrival_tolerance_m && stopped)) {
     arrived_pending = true;
   }
+}
+
+// The nearest of the IR rangers' readings in the newest valid MEGA_STATE, m; infinity with none.
+double NavigationGraph::Impl::NearestIrM() const {
+  double nearest = std::numeric_limits<double>::infinity();
+  if (const auto m = mega->Latest(); m && m->header.valid) {
+    for (const float r : m->payload.ir_range_m) {
+      if (r >= 0.0f) nearest = std::min(nearest, static_cast<double>(r));
+    }
+  }
+  return nearest;
 }
 
 // The proximity the controller slows by: the nearest obstacle ahead of the car's front or a
@@ -1010,11 +1035,11 @@ void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core
   summary.line = line;
   std::fprintf(stderr,
                "navigation: %d plans (%d slid, %d ompl, %d blocked, %d errors), %d re-routes, "
-               "%d backups; %lld depth frames, %lld camera obstacle points; %lld not-road "
-               "boundaries, %lld points\n",
+               "%d backups, %lld IR-guard holds; %lld depth frames, %lld camera obstacle points; "
+               "%lld not-road boundaries, %lld points\n",
                plans, slid, ompl, blocked, plan_errors, mission->reroutes(), backups,
-               static_cast<long long>(depth_frames), static_cast<long long>(depth_points),
-               static_cast<long long>(road_boundaries),
+               static_cast<long long>(ir_holds_count), static_cast<long long>(depth_frames),
+               static_cast<long long>(depth_points), static_cast<long long>(road_boundaries),
                static_cast<long long>(road_boundary_points));
   if (launch.goals_from_lcm) {
     // The operator's missions: one line each, and the pilot waits for the next goal.

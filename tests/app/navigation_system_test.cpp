@@ -298,6 +298,32 @@ TEST(NavigationSystemTest, TheNotRoadBoundaryFeedsTheCostmapAndTheDeliveryArrive
   EXPECT_GE(points, 1000);
 }
 
+// The IR guard (navigation.ir_guard_m): seed 1's mission 6 ends on the footway to Hale Library's
+// door, where a walker coming out stands yielding in front of the car while it winds around
+// them. The car turned with the walker 0.25 m off its left IR ranger and 0.11 m by the time it
+// stopped, and the firmware latched its stop (only an operator's resume releases it): "failsafe:
+// firmware stop latched: IR left" before the guard. With it, forward is held while an IR reads
+// nearer than 0.2 m, the car backs up instead, and the delivery arrives.
+TEST(NavigationSystemTest, TheIrGuardKeepsAWalkerAtTheFrontCornerFromLatchingTheFirmware) {
+  const auto r = RunProgram({kBin, "sim", "--config", kSimConfig, "--speed", "0", "--seed", "1",
+                             "--campaign", "20", "--campaign-only", "6", "--lcm-url", ""},
+                            300.0);
+  const auto lines = Lines(r.out);
+  ASSERT_EQ(lines.size(), 2u) << r.out << r.err;
+  std::printf("[ figures  ] %s\n", lines[0].c_str());
+  EXPECT_NE(lines[0].find("goal=\"Hale Library\""), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find("mission=arrived"), std::string::npos) << lines[0];
+  EXPECT_EQ(r.err.find("stop latched"), std::string::npos);
+  long long holds = 0;
+  const auto at = r.err.find(" IR-guard holds");
+  ASSERT_NE(at, std::string::npos) << r.err;
+  const auto from = r.err.rfind(", ", at);
+  ASSERT_EQ(std::sscanf(r.err.c_str() + from, ", %lld IR-guard holds", &holds), 1);
+  std::printf("[ figures  ] %lld controller steps held by the IR guard\n", holds);
+  EXPECT_GT(holds, 0);
+  EXPECT_EQ(lines.back(), "arrived=1/1 collisions=0");
+}
+
 // 20 seeded deliveries between named places, two boxes on each route, walking pedestrians and a
 // 4 s GNSS outage per mission. What holds today is asserted; the arrival count and distances are
 // printed (see the README for what fails and why). One process, one result: OMPL's sampler is

@@ -100,6 +100,12 @@ class PathFollower {
   // speed command carries over so a new plan does not jerk the car.
   void SetPath(const std::vector<Eigen::Vector2d>& path);
   FollowerOutput Update(const FollowerState& state, const FollowerObstacle& obstacle, double dt_s);
+  // Something outside the follower held the car (the IR guard): its speed command is 0 now, and
+  // the next Update ramps up from there under the acceleration and jerk limits.
+  void Halt() {
+    speed_cmd_ = 0.0;
+    accel_cmd_ = 0.0;
+  }
 
   const Options& options() const { return options_; }
 
