@@ -53,6 +53,11 @@ void Print(const char* name, std::vector<double> us) {
               us[us.size() / 2], us[std::min(us.size() - 1, us.size() * 99 / 100)], us.back());
 }
 
+double Median(std::vector<double> us) {
+  std::sort(us.begin(), us.end());
+  return us[us.size() / 2];
+}
+
 double Us(Clock::time_point t0) {
   return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
 }
@@ -202,33 +207,40 @@ void BenchMapMatcher(int runs, std::mt19937_64* rng) {
     scan.emplace_back(r * std::cos(a), r * std::sin(a));
   }
   // The defaults against thin walls without the seen-through check (the matcher before session
-  // 7), interleaved so that both see the same machine load.
+  // 7), and the defaults with a prior whose 4 m std widens the window to 12 m (the start beside
+  // a building), interleaved so that all see the same machine load.
   MapMatcher::Options thin;
   thin.solid_buildings = false;
   thin.max_seen_through_fraction = 1.0;
   auto checked = MapMatcher::Create(rings, MapMatcher::Options{});
   auto plain = MapMatcher::Create(rings, thin);
   if (!checked.ok() || !plain.ok()) return;
-  std::vector<double> us[2];
-  int invalid[2] = {0, 0};
-  double worst_m[2] = {0.0, 0.0};
+  constexpr int kVariants = 3;
+  const double prior_std_m[kVariants] = {0.0, 0.0, 4.0};
+  std::vector<double> us[kVariants];
+  int invalid[kVariants] = {0, 0, 0};
+  double worst_m[kVariants] = {0.0, 0.0, 0.0};
   for (int i = 0; i < runs; ++i) {
-    for (int k = 0; k < 2; ++k) {
+    for (int k = 0; k < kVariants; ++k) {
       const auto t0 = Clock::now();
       const MapMatch m =
-          (k == 0 ? *checked : *plain).Match(scan, {tx + 3.0, ty - 1.6, tyaw + 0.03});
+          (k == 1 ? *plain : *checked)
+              .Match(scan, {tx + 3.0, ty - 1.6, tyaw + 0.03}, nullptr, prior_std_m[k]);
       us[k].push_back(Us(t0));
       invalid[k] += m.valid ? 0 : 1;
       worst_m[k] = std::max(worst_m[k], std::hypot(m.pose.x_m - tx, m.pose.y_m - ty));
     }
   }
-  for (int k = 0; k < 2; ++k) {
+  const char* const what[kVariants] = {"", " (thin walls, unchecked)",
+                                       " (prior std 4 m: 12 m window)"};
+  for (int k = 0; k < kVariants; ++k) {
     char name[120];
     std::snprintf(name, sizeof(name),
-                  "map match%s, %zu points, prior 3.4 m off (%d invalid, err %.2f m)",
-                  k == 0 ? "" : " (thin walls, unchecked)", scan.size(), invalid[k], worst_m[k]);
+                  "map match%s, %zu points, prior 3.4 m off (%d invalid, err %.2f m)", what[k],
+                  scan.size(), invalid[k], worst_m[k]);
     Print(name, us[k]);
   }
+  std::printf("map match 12 m window / 6 m: %.2fx (p50)\n", Median(us[2]) / Median(us[0]));
 }
 
 }  // namespace

@@ -25,8 +25,8 @@
 // Thread-safety: Match() is const; one instance may serve several threads. Cost: one distance
 // field of (2 (search_radius_m + max_range_m) / resolution_m)^2 cells and
 // (2 search_radius_m / search_step_m + 1)^2 x yaw steps x points lookups; ~10 ms here for the
-// defaults and 200 points. Edges: non-finite points are dropped, a non-finite prior is an
-// invalid match; never throws.
+// defaults and 200 points (the window widened by an uncertain prior costs more). Edges: non-finite
+// points are dropped, a non-finite prior is an invalid match; never throws.
 
 #include <Eigen/Core>
 #include <string>
@@ -51,8 +51,14 @@ struct MapMatch {
 class MapMatcher {
  public:
   struct Options {
-    double resolution_m = 0.05;         // distance field cell, [0.01, 0.5]
-    double search_radius_m = 6.0;       // translation window half-width, (0, 30]
+    double resolution_m = 0.05;    // distance field cell, [0.01, 0.5]
+    double search_radius_m = 6.0;  // translation window half-width, (0, 30]
+    // A prior less certain than that widens the window to prior_sigmas x its position std
+    // (Match's prior_stddev_m), at most max_search_radius_m [search_radius_m, 30]: the first
+    // fixes beside a building, multipath 10 m off while the filter claims 4 m, still find the
+    // walls and the way the car stands at. Each doubling of the window quadruples the cost.
+    double prior_sigmas = 3.0;  // [0, 10]; 0: the window is always search_radius_m
+    double max_search_radius_m = 12.0;
     double search_step_m = 0.2;         // coarse translation step, [resolution_m, 2]
     double yaw_window_rad = 0.06;       // yaw window half-width, [0, 1]
     double yaw_step_rad = 0.015;        // coarse yaw step, (0, 0.5]
@@ -102,8 +108,13 @@ class MapMatcher {
   // area ends there (perception::FindRoadEdges). A point then scores only where the probe
   // side_probe_m behind it lies inside an area and the one ahead outside: the road's left
   // edge never matches the map's right one, a mirror pose across the way scores nothing.
+  // `prior_stddev_m`: the prior's position std (the larger axis), which sizes the window
+  // (Options::prior_sigmas); 0 keeps search_radius_m.
   MapMatch Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior,
-                 const std::vector<Eigen::Vector2d>* outward = nullptr) const;
+                 const std::vector<Eigen::Vector2d>* outward = nullptr,
+                 double prior_stddev_m = 0.0) const;
+  // The translation window's half-width Match uses for a prior with this position std.
+  double SearchRadius(double prior_stddev_m) const;
 
   std::size_t wall_count() const { return segments_.size(); }
   const Options& options() const { return options_; }

@@ -83,6 +83,9 @@ core::Status MapMatcher::Options::Validate() const {
     return bad("resolution_m must be in [0.01, 0.5]");
   if (!(search_radius_m > 0 && search_radius_m <= 30))
     return bad("search_radius_m must be in (0, 30]");
+  if (!(prior_sigmas >= 0 && prior_sigmas <= 10)) return bad("prior_sigmas must be in [0, 10]");
+  if (!(max_search_radius_m >= search_radius_m && max_search_radius_m <= 30))
+    return bad("max_search_radius_m must be in [search_radius_m, 30]");
   if (!(search_step_m >= resolution_m && search_step_m <= 2))
     return bad("search_step_m must be in [resolution_m, 2]");
   if (!(yaw_window_rad >= 0 && yaw_window_rad <= 1)) return bad("yaw_window_rad must be in [0, 1]");
@@ -149,9 +152,17 @@ core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vec
                     std::move(solids));
 }
 
-MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior,
-                           const std::vector<Eigen::Vector2d>* outward) const {
+double MapMatcher::SearchRadius(double prior_stddev_m) const {
   const Options& o = options_;
+  if (!(prior_stddev_m > 0.0)) return o.search_radius_m;  // NaN too
+  return std::clamp(o.prior_sigmas * prior_stddev_m, o.search_radius_m, o.max_search_radius_m);
+}
+
+MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2d& prior,
+                           const std::vector<Eigen::Vector2d>* outward,
+                           double prior_stddev_m) const {
+  const Options& o = options_;
+  const double radius = SearchRadius(prior_stddev_m);
   const bool sided = outward != nullptr && outward->size() == scan.size() && !areas_.empty();
   MapMatch out;
   char why[160];
@@ -186,7 +197,7 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
 
   // The walls near the prior, as a likelihood field.
   const double res = o.resolution_m;
-  const double half = o.search_radius_m + o.max_range_m + 1.0;
+  const double half = radius + o.max_range_m + 1.0;
   const double x0 = prior.x_m - half;
   const double y0 = prior.y_m - half;
   const int n = static_cast<int>(std::ceil(2.0 * half / res));
@@ -301,7 +312,7 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     double yaw, score;
   };
   const int step = std::max(1, static_cast<int>(std::lround(o.search_step_m / res)));
-  const int reach = static_cast<int>(std::floor(o.search_radius_m / res / step)) * step;
+  const int reach = static_cast<int>(std::floor(radius / res / step)) * step;
   const int yaw_steps = static_cast<int>(std::floor(o.yaw_window_rad / o.yaw_step_rad + 1e-9));
   std::vector<Cand> cands;
   Cand best{0, 0, prior.yaw_rad, -1.0};
@@ -387,7 +398,7 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     kept += along * dir;
     // The best against the window's edge in a pinned direction: the true optimum may lie beyond
     // (a parallel facade, a row of cars); not a match.
-    if (std::abs(along) > o.search_radius_m - o.search_step_m) at_edge = true;
+    if (std::abs(along) > radius - o.search_step_m) at_edge = true;
   }
   out.pose = {prior.x_m + kept.x(), prior.y_m + kept.y(), yaw_pinned ? fine.yaw : prior.yaw_rad};
   out.offset_m = kept.norm();

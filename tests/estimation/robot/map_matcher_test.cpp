@@ -85,6 +85,38 @@ TEST(MapMatcherTest, ALoneWallCorrectsAcrossItAndLeavesAlongItLoose) {
   EXPECT_NEAR(m.pose.x_m, 2.5, 0.05);    // and the pose keeps the prior's x
 }
 
+// The campaign's Hale Library start: the first fixes, multipath beside the building, put the
+// prior 10 m off while the filter claims 3.8 m. The window then spans three of the prior's
+// sigmas (at most max_search_radius_m), and the corner is found from there; the default 6 m
+// window does not reach it.
+TEST(MapMatcherTest, AnUncertainPriorWidensTheWindowToItsSigmas) {
+  const std::vector<Ring> rings = {Box(2.0, 2.0, 20.0, 15.0), Box(-15.0, -12.0, -3.0, 1.0)};
+  const Pose2d truth{0.5, -1.0, 0.3};
+  const Pose2d prior{7.5, 5.5, 0.31};  // 9.5 m off
+  const MapMatcher matcher = Make(rings);
+  EXPECT_DOUBLE_EQ(matcher.SearchRadius(0.0), 6.0);
+  EXPECT_DOUBLE_EQ(matcher.SearchRadius(1.5), 6.0);
+  EXPECT_DOUBLE_EQ(matcher.SearchRadius(3.0), 9.0);
+  EXPECT_DOUBLE_EQ(matcher.SearchRadius(50.0), 12.0);
+  EXPECT_DOUBLE_EQ(matcher.SearchRadius(std::numeric_limits<double>::quiet_NaN()), 6.0);
+  const std::vector<Eigen::Vector2d> scan = Scan(rings, truth, 5);
+  const MapMatch narrow = matcher.Match(scan, prior);
+  EXPECT_FALSE(narrow.valid &&
+               std::hypot(narrow.pose.x_m - truth.x_m, narrow.pose.y_m - truth.y_m) < 1.0)
+      << "the 6 m window reached the truth 9.5 m away";
+  const MapMatch wide = matcher.Match(scan, prior, nullptr, 3.8);
+  ASSERT_TRUE(wide.valid) << wide.reason;
+  EXPECT_NEAR(wide.pose.x_m, truth.x_m, 0.08);
+  EXPECT_NEAR(wide.pose.y_m, truth.y_m, 0.08);
+  EXPECT_NEAR(wide.offset_m, std::hypot(7.0, 6.5), 0.1);
+  MapMatcher::Options bad;
+  bad.max_search_radius_m = 5.0;  // below search_radius_m
+  EXPECT_FALSE(MapMatcher::Create(rings, bad).ok());
+  bad = {};
+  bad.prior_sigmas = -1.0;
+  EXPECT_FALSE(MapMatcher::Create(rings, bad).ok());
+}
+
 TEST(MapMatcherTest, ThingsTheMapLacksDiluteButDoNotMoveTheMatch) {
   const std::vector<Ring> rings = {Box(2.0, 2.0, 20.0, 15.0), Box(-15.0, -12.0, -3.0, 1.0)};
   // Parked cars and a bin the map does not have.
