@@ -226,6 +226,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("navigation.failsafe_timeout_s", &nav.failsafe_timeout_s, 0.1, 600.0);
   r.Read("navigation.max_reroutes", &nav.max_reroutes, 0, 100);
   r.Read("navigation.sim_pedestrians_yield", &nav.sim_pedestrians_yield);
+  r.Read("navigation.sim_pedestrian_patience_s", &nav.sim_pedestrian_patience_s, 0.0, 600.0);
   r.Read("navigation.campaign_min_route_m", &nav.campaign_min_route_m, 1.0, 1e4);
   r.Read("navigation.campaign_max_route_m", &nav.campaign_max_route_m, 1.0, 1e4);
   r.Read("navigation.campaign_obstacles", &nav.campaign_obstacles, 0, 20);

@@ -95,6 +95,8 @@ struct NavigationConfig {
   double failsafe_timeout_s = 20.0;   // driving refused by safety this long: the mission fails
   int max_reroutes = 5;               // [0, 100]
   bool sim_pedestrians_yield = true;  // sim with a goal: pedestrians give way to the robot
+  // ... and one kept waiting this long walks around it, s, [0, 600].
+  double sim_pedestrian_patience_s = 4.0;
   // `autopilot sim --campaign N`: deliveries between named places this far apart by route.
   double campaign_min_route_m = 15.0;  // (0, 1e4]
   double campaign_max_route_m = 90.0;  // [min, 1e4]

@@ -303,6 +303,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     p->config.navigation.mission_timeout_s = launch.mission_timeout_s;
   if (!launch.goal.empty() || launch.goals_from_lcm)
     p->config.sim.pedestrians_yield = p->config.navigation.sim_pedestrians_yield;
+  p->config.sim.pedestrian_patience_s = p->config.navigation.sim_pedestrian_patience_s;
   p->launch_goals_from_lcm = launch.goals_from_lcm;
   if (launch.gnss_outage_from_s >= 0) {
     p->config.sim.gnss.faults.silent_from_s = launch.gnss_outage_from_s;

@@ -147,15 +147,17 @@ class Clearance {
   // Footprint at the truth pose, the pedestrians at time t_s; capped at kRange.
   // With yielding pedestrians the copy gives way to the truth pose as the simulator's do (at
   // 10 Hz instead of 100 Hz, so its pedestrians may drift from the simulator's a little).
-  double At(double x, double y, double yaw, double t_s, bool yielding, double margin_m) {
+  double At(double x, double y, double yaw, double t_s, bool yielding, double margin_m,
+            double pass_margin_m) {
     const Vec2 u(std::cos(yaw), std::sin(yaw));
     const Vec2 n(-u.y(), u.x());
     const Vec2 c = Vec2(x, y) + u * (0.5 * v_.length_m - v_.rear_overhang_m);
     if (yielding) {
       sim::Circle k;
       k.centre = {c.x(), c.y()};
-      k.radius_m = 0.5 * std::hypot(v_.length_m, v_.width_m) + margin_m;
-      world_.SetKeepOut(k);
+      const double circumscribed = 0.5 * std::hypot(v_.length_m, v_.width_m);
+      k.radius_m = circumscribed + margin_m;
+      world_.SetKeepOut(k, pass_margin_m > 0.0 ? circumscribed + pass_margin_m : 0.0);
     }
     if (t_s > world_.time_s()) world_.Step(t_s - world_.time_s());
     const double hl = 0.5 * v_.length_m;
@@ -325,6 +327,7 @@ struct NavigationGraph::Impl {
   sim::VehicleOptions vehicle;
   bool pedestrians_yield = false;
   double yield_margin_m = 0.4;
+  double pass_margin_m = 0.0;
 
   const core::LatestChannel<autopilot::pose_estimate_t>* pose = nullptr;
   const core::LatestChannel<autopilot::scan_t>* scan = nullptr;
@@ -370,6 +373,8 @@ struct NavigationGraph::Impl {
   double plan_odometer_m = 0.0;
   double odometer_m = 0.0;
   core::TimeUs blocked_since_us = -1;
+  core::TimeUs touching_since_us = -1;  // the plan found the footprint touching, since
+  std::int64_t touching_plans = 0;
   double blocked_at_s_m = -1.0;
   bool blocked_pending = false;
   bool arrived_pending = false;
@@ -568,6 +573,32 @@ void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
     blocked_since_us = -1;
     return;
   }
+  // Something stands against the car (a walker who stepped close, a box it brushed): no edge of
+  // the route is to blame, and a re-route would not move it. The car backs away from it (the
+  // follower's backup, while the rear is free) every kTouchRetryS while it lasts, and waits.
+  constexpr double kTouchRetryS = 3.0;
+  if (p.status == planning::LocalPlanStatus::kBlocked && p.touching) {
+    ++blocked;
+    ++touching_plans;
+    plan.clear();
+    new_plan = true;
+    plan_free_m = 0.0;
+    blocked_since_us = -1;
+    if (touching_since_us < 0 ||
+        ctx.now_us - touching_since_us >= core::FromSeconds(kTouchRetryS)) {
+      touching_since_us = ctx.now_us;
+      if (backup_from_m < 0.0) {
+        backup_from_m = odometer_m;
+        backup_steering_rad =
+            -std::copysign(follower->options().max_steering_rad, last_steering_rad);
+        ++backups;
+        std::fprintf(stderr, "navigation: t=%.1f s %s: backing up\n", core::ToSeconds(ctx.now_us),
+                     p.reason.c_str());
+      }
+    }
+    return;
+  }
+  touching_since_us = -1;
   if (p.status == planning::LocalPlanStatus::kBlocked) {
     ++blocked;
     if (blocked_since_us < 0) {
@@ -996,7 +1027,7 @@ void NavigationGraph::Impl::Score(core::TimeUs now_us) {
   if (clearance && goal_sent) {
     const double c =
         clearance->At(s.x_m, s.y_m, s.yaw_rad, core::ToSeconds(t->header.sample_time_us),
-                      pedestrians_yield, yield_margin_m);
+                      pedestrians_yield, yield_margin_m, pass_margin_m);
     if (summary.min_clearance_m < 0 || c < summary.min_clearance_m) summary.min_clearance_m = c;
   }
   if (trace.truth.empty() || (trace.truth.back() - Vec2(s.x_m, s.y_m)).norm() > 0.2)
@@ -1035,11 +1066,12 @@ void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core
   summary.line = line;
   std::fprintf(stderr,
                "navigation: %d plans (%d slid, %d ompl, %d blocked, %d errors), %d re-routes, "
-               "%d backups, %lld IR-guard holds; %lld depth frames, %lld camera obstacle points; "
-               "%lld not-road boundaries, %lld points\n",
+               "%d backups, %lld IR-guard holds, %lld plans touching; %lld depth frames, %lld "
+               "camera obstacle points; %lld not-road boundaries, %lld points\n",
                plans, slid, ompl, blocked, plan_errors, mission->reroutes(), backups,
-               static_cast<long long>(ir_holds_count), static_cast<long long>(depth_frames),
-               static_cast<long long>(depth_points), static_cast<long long>(road_boundaries),
+               static_cast<long long>(ir_holds_count), static_cast<long long>(touching_plans),
+               static_cast<long long>(depth_frames), static_cast<long long>(depth_points),
+               static_cast<long long>(road_boundaries),
                static_cast<long long>(road_boundary_points));
   if (launch.goals_from_lcm) {
     // The operator's missions: one line each, and the pilot waits for the next goal.
@@ -1085,6 +1117,7 @@ void NavigationGraph::Impl::StartMission(const std::string& goal, core::TimeUs n
   align_driven_m = 0.0;
   backup_from_m = -1.0;
   arc_held_since_us = -1;
+  touching_since_us = -1;
 }
 
 void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
@@ -1199,6 +1232,7 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   g->vehicle = config.sim.vehicle;
   g->pedestrians_yield = config.sim.pedestrians_yield;
   g->yield_margin_m = config.sim.pedestrian_yield_margin_m;
+  g->pass_margin_m = config.sim.pedestrian_pass_margin_m;
   const auto bad = [&](const std::string& what, const core::Status& s) {
     return core::InvalidArgumentError(config.path + ": [navigation] " + what + ": " + s.message());
   };
@@ -1268,6 +1302,7 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
     if (!site.ok()) return site.status();
     sim::World::Options wo = sim::WorldOptionsFromSite(*site, launch.seed);
     wo.placed_boxes = launch.placed_boxes;
+    wo.pedestrian_patience_s = config.sim.pedestrian_patience_s;
     auto world = sim::World::FromOsmFile(site->map_path, wo);
     if (!world.ok()) return world.status();
     g->clearance.emplace(std::move(world).value(), config.sim.vehicle);

@@ -706,6 +706,7 @@ core::StatusOr<LocalPlan> LocalPlanner::Plan(const std::vector<Eigen::Vector2d>&
   }
   if (Margin(field, o.footprint, 0.0, robot.x_m, robot.y_m, robot.yaw_rad) < 0.0) {
     plan.reason = "the robot's footprint touches an obstacle";
+    plan.touching = true;
     return Finish(std::move(plan), base, field, o);
   }
   const SlideResult slid = Slide(base, field, o);

@@ -298,14 +298,21 @@ TEST(NavigationSystemTest, TheNotRoadBoundaryFeedsTheCostmapAndTheDeliveryArrive
   EXPECT_GE(points, 1000);
 }
 
-// The IR guard (navigation.ir_guard_m): seed 1's mission 6 ends on the footway to Hale Library's
-// door, where a walker coming out stands yielding in front of the car while it winds around
-// them. The car turned with the walker 0.25 m off its left IR ranger and 0.11 m by the time it
-// stopped, and the firmware latched its stop (only an operator's resume releases it): "failsafe:
-// firmware stop latched: IR left" before the guard. With it, forward is held while an IR reads
-// nearer than 0.2 m, the car backs up instead, and the delivery arrives.
-TEST(NavigationSystemTest, TheIrGuardKeepsAWalkerAtTheFrontCornerFromLatchingTheFirmware) {
-  const auto r = RunProgram({kBin, "sim", "--config", kSimConfig, "--speed", "0", "--seed", "1",
+// A walker who never walks around the car (sim_pedestrian_patience_s 600): seed 1's mission 6
+// ends on the footway to Hale Library's door, where one coming out stops, yielding, in front
+// of the car and stays. Before the IR guard the car wound past them with them 0.25 m off its
+// left IR ranger, 0.11 m by the time it stopped, and the firmware latched its stop, which only
+// an operator's resume releases ("failsafe: firmware stop latched: IR left"); later, with the
+// wider start-up match, it brushed them, its own footprint touched them in the costmap, and the
+// plans blocked there re-routed it five times ("blocked after 5 re-routes"). Now forward is
+// held while an IR reads nearer than ir_guard_m, a plan blocked at the car's own footprint backs
+// it away instead of re-routing, and the delivery arrives. Which of the two acts depends on the
+// exact path; both counters are printed.
+TEST(NavigationSystemTest, AWalkerWhoNeverGivesWayIsPassedWithoutALatchOrAReroute) {
+  const std::string config =
+      WriteSimConfig(Temp("patient_walkers"),
+                     {{"sim_pedestrian_patience_s = 4.0", "sim_pedestrian_patience_s = 600.0"}});
+  const auto r = RunProgram({kBin, "sim", "--config", config, "--speed", "0", "--seed", "1",
                              "--campaign", "20", "--campaign-only", "6", "--lcm-url", ""},
                             300.0);
   const auto lines = Lines(r.out);
@@ -314,13 +321,21 @@ TEST(NavigationSystemTest, TheIrGuardKeepsAWalkerAtTheFrontCornerFromLatchingThe
   EXPECT_NE(lines[0].find("goal=\"Hale Library\""), std::string::npos) << lines[0];
   EXPECT_NE(lines[0].find("mission=arrived"), std::string::npos) << lines[0];
   EXPECT_EQ(r.err.find("stop latched"), std::string::npos);
-  long long holds = 0;
+  long long holds = 0, touching = 0, reroutes = 0;
   const auto at = r.err.find(" IR-guard holds");
   ASSERT_NE(at, std::string::npos) << r.err;
   const auto from = r.err.rfind(", ", at);
-  ASSERT_EQ(std::sscanf(r.err.c_str() + from, ", %lld IR-guard holds", &holds), 1);
-  std::printf("[ figures  ] %lld controller steps held by the IR guard\n", holds);
-  EXPECT_GT(holds, 0);
+  ASSERT_EQ(std::sscanf(r.err.c_str() + from, ", %lld IR-guard holds, %lld plans touching", &holds,
+                        &touching),
+            2);
+  const auto rr = r.err.rfind(" re-routes", at);
+  ASSERT_NE(rr, std::string::npos);
+  ASSERT_EQ(std::sscanf(r.err.c_str() + r.err.rfind(", ", rr), ", %lld re-routes", &reroutes), 1);
+  std::printf(
+      "[ figures  ] %lld controller steps held by the IR guard, %lld plans touching, "
+      "%lld re-routes\n",
+      holds, touching, reroutes);
+  EXPECT_EQ(reroutes, 0);
   EXPECT_EQ(lines.back(), "arrived=1/1 collisions=0");
 }
 

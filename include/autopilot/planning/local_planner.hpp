@@ -78,6 +78,9 @@ struct LocalPlan {
   // FollowerObstacle::distance_m, less what the robot has driven since the plan.
   double free_distance_m = 0.0;
   std::string reason;  // kBlocked: why
+  // kBlocked because the footprint where the robot stands already touches an obstacle (someone
+  // stepped close, a box it brushed): nothing ahead on the route is to blame.
+  bool touching = false;
 };
 
 class LocalPlanner {

@@ -76,6 +76,10 @@ struct SimulationOptions {
   // People wait about a metre from a moving robot, not a step in front of it (closer than its
   // stopping distance plus the sensing latency, ~0.5 m at 0.8 m/s, no robot can avoid them).
   double pedestrian_yield_margin_m = 0.8;  // beyond the footprint's circumscribed circle
+  // Kept waiting (World::Options::pedestrian_patience_s), they walk around it this far beyond
+  // the circumscribed circle, off the way if it is narrow; 0: they wait until it moves.
+  double pedestrian_pass_margin_m = 0.4;
+  double pedestrian_patience_s = 4.0;  // World::Options::pedestrian_patience_s
   core::Status Validate() const;
 };
 

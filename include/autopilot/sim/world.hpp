@@ -172,6 +172,9 @@ class World {
     double pedestrian_cross_probability = 0.25;  // chance to cross a road at a node, [0, 1]
     double pedestrian_max_pause_s = 4.0;         // pause drawn in [0, this] at a node, [0, 60]
     double pedestrian_cross_min_width_m = 3.0;   // crossing only ways at least this wide, >= 0
+    // A walker kept waiting this long by the keep-out (SetKeepOut) walks around it, [0, 600]:
+    // nobody stands in front of a stopped robot on a footway for a minute.
+    double pedestrian_patience_s = 4.0;
 
     double lidar_height_m = 0.2;              // scan plane of RayCast without a height, [0, 10]
     double grid_cell_m = 2.0;                 // spatial index cell edge, [0.25, 50]
@@ -196,9 +199,15 @@ class World {
   // Advances the pedestrians by dt_s (>= 0; negative or non-finite does nothing).
   void Step(double dt_s);
   // Pedestrians that would step closer into this circle (plus their own radius) wait instead:
-  // people giving way to the robot. Unset (the default) they walk blind, and their positions
-  // depend only on the total time stepped; set, they depend on the circle over time too.
-  void SetKeepOut(std::optional<Circle> keep_out) { keep_out_ = keep_out; }
+  // people giving way to the robot. One kept waiting pedestrian_patience_s walks around it,
+  // keeping pass_radius_m (plus their radius) from its centre, on the side they are on, then
+  // goes on where they were going; pass_radius_m 0: they wait for as long as it takes. Unset
+  // (the default) they walk blind, and their positions depend only on the total time stepped;
+  // set, they depend on the circle over time too.
+  void SetKeepOut(std::optional<Circle> keep_out, double pass_radius_m = 0.0) {
+    keep_out_ = keep_out;
+    pass_radius_m_ = pass_radius_m;
+  }
   double time_s() const { return time_s_; }
   // Pedestrian i as a circle at the current time.
   const std::vector<Circle>& pedestrians() const { return pedestrian_circles_; }
@@ -251,6 +260,7 @@ class World {
   std::vector<Circle> pedestrian_circles_;
   double time_s_ = 0.0;
   std::optional<Circle> keep_out_;
+  double pass_radius_m_ = 0.0;
 };
 
 // World options from a site's settings and a seed.

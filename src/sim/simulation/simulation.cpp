@@ -38,6 +38,11 @@ core::Status SimulationOptions::Validate() const {
     return core::InvalidArgumentError("gnss_rate_hz must be in [1, 10]");
   if (!(motor_gain_error >= 0.0 && motor_gain_error <= 0.3))
     return core::InvalidArgumentError("motor_gain_error must be in [0, 0.3]");
+  if (!(pedestrian_yield_margin_m >= 0.0 && pedestrian_yield_margin_m <= 10.0) ||
+      !(pedestrian_pass_margin_m >= 0.0 && pedestrian_pass_margin_m <= pedestrian_yield_margin_m))
+    return core::InvalidArgumentError(
+        "pedestrian margins: need 0 <= pass <= yield <= 10 m (pass beyond yield would walk the "
+        "walkers into the circle they wait at)");
   if (gnss_baud < 4800 || gnss_baud > 921600)
     return core::InvalidArgumentError("gnss_baud must be in [4800, 921600]");
   if (!(faults.lidar_garbage_bytes_per_s >= 0 && faults.lidar_garbage_bytes_per_s <= 1e5) ||
@@ -54,6 +59,7 @@ core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationO
   if (!site.ok()) return site.status();
   World::Options wo = WorldOptionsFromSite(*site, options.seed);
   wo.placed_boxes = options.placed_boxes;
+  wo.pedestrian_patience_s = options.pedestrian_patience_s;
   AUTOPILOT_RETURN_IF_ERROR(wo.Validate());
   auto world = World::FromOsmFile(site->map_path, wo);
   if (!world.ok()) return world.status();
@@ -253,9 +259,11 @@ void Simulation::Step(core::TimeUs now_us, DeviceBytes* out) {
     const double ahead = 0.5 * vo.length_m - vo.rear_overhang_m;
     Circle keep_out;
     keep_out.centre = {v.x_m + ahead * std::cos(v.yaw_rad), v.y_m + ahead * std::sin(v.yaw_rad)};
-    keep_out.radius_m =
-        0.5 * std::hypot(vo.length_m, vo.width_m) + options_.pedestrian_yield_margin_m;
-    world_.SetKeepOut(keep_out);
+    const double circumscribed = 0.5 * std::hypot(vo.length_m, vo.width_m);
+    keep_out.radius_m = circumscribed + options_.pedestrian_yield_margin_m;
+    world_.SetKeepOut(keep_out, options_.pedestrian_pass_margin_m > 0.0
+                                    ? circumscribed + options_.pedestrian_pass_margin_m
+                                    : 0.0);
   }
   world_.Step(dt_s);
   if (!collision_.collided) {

@@ -222,6 +222,8 @@ core::Status World::Options::Validate() const {
         "pedestrian_max_pause_s not in [0, 60]");
   check(pedestrian_cross_min_width_m >= 0 && std::isfinite(pedestrian_cross_min_width_m),
         "pedestrian_cross_min_width_m < 0");
+  check(pedestrian_patience_s >= 0 && pedestrian_patience_s <= 600,
+        "pedestrian_patience_s not in [0, 600]");
   check(lidar_height_m >= 0 && lidar_height_m <= 10, "lidar_height_m not in [0, 10]");
   check(grid_cell_m >= 0.25 && grid_cell_m <= 50, "grid_cell_m not in [0.25, 50]");
   check(sky_directions >= 4 && sky_directions <= 720, "sky_directions not in [4, 720]");
@@ -293,10 +295,20 @@ void World::Step(double dt_s) {
     Walker next = w;
     AdvanceWalker(*static_, dt_s, &next);
     const Point2 c = keep_out_->centre;
-    const double r = keep_out_->radius_m + static_->options.pedestrian_radius_m;
+    const double own = static_->options.pedestrian_radius_m;
+    const bool around = pass_radius_m_ > 0.0 && w.phase == Walker::Phase::kDetour;
+    const double r = (around ? pass_radius_m_ : keep_out_->radius_m) + own;
     const double d0 = Norm(Sub(w.Position(), c));
     const double d1 = Norm(Sub(next.Position(), c));
-    if (d1 < r && d1 < d0) continue;  // waits for the robot
+    if (d1 < r && d1 < d0) {  // waits for the robot
+      w.waited_s += dt_s;
+      if (pass_radius_m_ > 0.0 && w.waited_s >= static_->options.pedestrian_patience_s) {
+        StartDetour(c, pass_radius_m_ + own, &w);
+        w.waited_s = 0.0;
+      }
+      continue;
+    }
+    next.waited_s = 0.0;
     w = std::move(next);
   }
   time_s_ += dt_s;

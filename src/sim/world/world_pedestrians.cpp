@@ -58,6 +58,17 @@ void StartWalk(const World::Static& s, World::Walker* w, Point2 here) {
 void NextLeg(const World::Static& s, World::Walker* w) {
   const Point2 here = w->leg_end;
   const World::Options& o = s.options;
+  if (w->phase == World::Walker::Phase::kDetour) {
+    // Beside the circle, past it, then the rest of the interrupted leg (still a detour, so that
+    // the pass radius holds while it leaves); at its end the leg's own phase decides what next.
+    if (w->detour_left > 0) {
+      const Point2 to = w->detour_left == 2 ? w->detour_to : w->resume_to;
+      --w->detour_left;
+      StartLeg(w, here, to, Norm(Sub(to, here)) / w->speed_mps);
+      return;
+    }
+    w->phase = w->resume_phase;
+  }
   if (w->phase == World::Walker::Phase::kWalk) {
     const WalkEdge& e = s.walk_edges[static_cast<std::size_t>(w->edge)];
     if (2.0 * e.half_width_m >= o.pedestrian_cross_min_width_m &&
@@ -117,6 +128,34 @@ std::vector<World::Walker> SpawnWalkers(const World::Static& s) {
     walkers.push_back(w);
   }
   return walkers;
+}
+
+// Two waypoints abreast of the circle's near and far sides, kWide x its radius out on the
+// walker's side: the legs here -> near -> far -> on clear the circle as long as the walker starts
+// at least ~1.2 radii from its centre (the keep-out's yield radius is wider than the pass one).
+void StartDetour(Point2 centre, double radius_m, World::Walker* w) {
+  constexpr double kWide = 1.15;
+  const Point2 here = w->Position();
+  if (w->phase != World::Walker::Phase::kDetour) {
+    w->resume_to = w->leg_end;
+    w->resume_phase = w->phase;
+  }
+  Point2 u = Sub(w->resume_to, here);
+  if (Norm(u) < 1e-6) u = Sub(centre, here);
+  const double nu = Norm(u);
+  u = nu > 1e-9 ? Scale(u, 1.0 / nu) : Point2{1.0, 0.0};
+  const Point2 n{-u.y_m, u.x_m};
+  const Point2 rel = Sub(here, centre);
+  const double b = rel.x_m * n.x_m + rel.y_m * n.y_m;
+  const double side = std::abs(b) > 0.05 ? (b > 0 ? 1.0 : -1.0) : static_cast<double>(w->side);
+  const double out = kWide * radius_m;
+  const Point2 abreast = Add(centre, Scale(n, side * out));
+  const Point2 near = Add(abreast, Scale(u, -0.5 * out));
+  w->detour_to = Add(abreast, Scale(u, 0.5 * out));
+  w->detour_left = 2;
+  w->phase = World::Walker::Phase::kDetour;
+  w->leg_elapsed_s = 0.0;
+  StartLeg(w, here, near, Norm(Sub(near, here)) / w->speed_mps);
 }
 
 void AdvanceWalker(const World::Static& s, double dt_s, World::Walker* w) {

@@ -152,7 +152,7 @@ struct World::Static {
 
 // One pedestrian: a sequence of straight legs, each drawn when the previous one ends.
 struct World::Walker {
-  enum class Phase : std::uint8_t { kWalk, kCross, kPause };
+  enum class Phase : std::uint8_t { kWalk, kCross, kPause, kDetour };
   Rng rng{0};
   double speed_mps = 1.0;
   double lateral_fraction = 0.5;  // of the way's half width, from the centreline
@@ -165,6 +165,14 @@ struct World::Walker {
   Point2 leg_end;
   double leg_duration_s = 1.0;
   double leg_elapsed_s = 0.0;
+  double waited_s = 0.0;  // kept waiting by the keep-out since the last step
+  // Walking around the keep-out (kDetour): legs to the waypoint beside it, to detour_to past
+  // it, then to resume_to, where the leg it interrupted (in resume_phase) was going;
+  // detour_left counts the legs after the current one.
+  int detour_left = 0;
+  Point2 detour_to;
+  Point2 resume_to;
+  Phase resume_phase = Phase::kWalk;
   Point2 Position() const;
 };
 
@@ -179,6 +187,9 @@ void BuildIndex(World::Static* s);
 // Pedestrians (world_pedestrians.cpp).
 std::vector<World::Walker> SpawnWalkers(const World::Static& s);
 void AdvanceWalker(const World::Static& s, double dt_s, World::Walker* w);
+// From where it stands, walk around the circle (centre, radius: the walker's centre keeps out
+// of it) on the side it is on, then on to where its leg was going.
+void StartDetour(Point2 centre, double radius_m, World::Walker* w);
 // Queries on the static part alone (world.cpp), used while placing obstacles too.
 bool StaticIsDrivable(const World::Static& s, Point2 p);
 // Index of a solid overlapping the polygon, or -1.

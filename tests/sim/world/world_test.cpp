@@ -351,6 +351,65 @@ TEST(WorldTest, PedestriansAreReproducibleMoveAndStayOnTheWays) {
             HitKind::kPedestrian);
 }
 
+// Giving way (SetKeepOut): a walker meeting the robot's circle stops outside it; kept waiting
+// pedestrian_patience_s, they walk around it at the pass radius and go on; without a pass
+// radius they wait for as long as the circle stays.
+struct KeptWalker {
+  double wait_start_s = -1.0;   // when they stopped
+  double moved_again_s = -1.0;  // when they moved on
+  double min_distance_m = 1e9;  // their centre to the circle's, from the start
+  double walked_after_m = 0.0;  // path length once moving again
+};
+
+KeptWalker MeetTheCircle(double pass_radius_m, double for_s) {
+  World::Options o = EmptyOptions();
+  o.pedestrians = 1;
+  o.seed = 3;
+  o.pedestrian_max_pause_s = 0.0;
+  o.pedestrian_cross_probability = 0.0;
+  o.pedestrian_patience_s = 3.0;
+  World world = Synthetic(o);
+  const Point2 p0 = world.pedestrians()[0].centre;
+  world.Step(0.1);
+  const Point2 p1 = world.pedestrians()[0].centre;
+  const double step = std::hypot(p1.x_m - p0.x_m, p1.y_m - p0.y_m);
+  EXPECT_GT(step, 0.05);
+  // The robot 1.2 m ahead on the walker's line: they walk 0.35 m more, to 0.6 + 0.25 m off.
+  Circle robot;
+  robot.centre = {p1.x_m + 1.2 * (p1.x_m - p0.x_m) / step, p1.y_m + 1.2 * (p1.y_m - p0.y_m) / step};
+  robot.radius_m = 0.6;
+  world.SetKeepOut(robot, pass_radius_m);
+  KeptWalker k;
+  Point2 last = p1;
+  for (int i = 1; i <= static_cast<int>(for_s / 0.01); ++i) {
+    world.Step(0.01);
+    const Point2 p = world.pedestrians()[0].centre;
+    const double moved = std::hypot(p.x_m - last.x_m, p.y_m - last.y_m);
+    k.min_distance_m =
+        std::min(k.min_distance_m, std::hypot(p.x_m - robot.centre.x_m, p.y_m - robot.centre.y_m));
+    if (moved < 1e-9 && k.wait_start_s < 0) k.wait_start_s = i * 0.01;
+    if (moved > 1e-9 && k.wait_start_s >= 0 && k.moved_again_s < 0) k.moved_again_s = i * 0.01;
+    if (k.moved_again_s >= 0) k.walked_after_m += moved;
+    last = p;
+  }
+  return k;
+}
+
+TEST(WorldTest, AWalkerKeptWaitingByTheRobotWalksAroundIt) {
+  const KeptWalker k = MeetTheCircle(0.45, 15.0);
+  ASSERT_GE(k.wait_start_s, 0.0) << "never stopped for the circle";
+  EXPECT_NEAR(k.wait_start_s, 0.35 / 0.8, 0.35 / 0.8);  // at walking speed 0.8-1.5 m/s
+  ASSERT_GE(k.moved_again_s, 0.0) << "still waiting after 15 s";
+  EXPECT_NEAR(k.moved_again_s - k.wait_start_s, 3.0, 0.05);  // pedestrian_patience_s
+  EXPECT_GE(k.min_distance_m, 0.45 + 0.25 - 1e-6);           // the pass radius and their own
+  EXPECT_GT(k.walked_after_m, 5.0);
+
+  const KeptWalker still = MeetTheCircle(0.0, 30.0);
+  ASSERT_GE(still.wait_start_s, 0.0);
+  EXPECT_LT(still.moved_again_s, 0.0) << "moved at " << still.moved_again_s << " s";
+  EXPECT_GE(still.min_distance_m, 0.6 + 0.25 - 1e-6);
+}
+
 // A crossing leg runs straight across the road (velocity normal to it); walking never does.
 int CrossingSteps(double cross_probability) {
   World::Options o = EmptyOptions();
