@@ -351,7 +351,6 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   ASSERT_EQ(lines.size(), 21u) << r.out << r.err;
   int arrived = 0;
   int arrived_within_1m = 0;
-  int arrived_within_2m = 0;
   int collisions = 0;
   for (int i = 0; i < 20; ++i) {
     const std::string& l = lines[static_cast<std::size_t>(i)];
@@ -363,7 +362,6 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
       ++arrived;
       EXPECT_GT(f.at("min_clearance_m"), 0.0) << l;
       if (f.at("goal_error_m") < 1.0) ++arrived_within_1m;
-      if (f.at("goal_error_m") < 2.0) ++arrived_within_2m;
     } else {
       EXPECT_NE(l.find("mission=failed reason="), std::string::npos) << l;
     }
@@ -371,17 +369,12 @@ TEST(NavigationSystemTest, CampaignOfTwentyDeliveries) {
   const std::string expect_last =
       "arrived=" + std::to_string(arrived) + "/20 collisions=" + std::to_string(collisions);
   EXPECT_EQ(lines.back(), expect_last);
-  // Targets: 20/20 within 1 m, no collision. Today (seed 1, this VM): 20 arrive, no collision,
-  // 19 within 1 m (0.04-0.48 m); the Gatehouse start, whose first fixes multipath puts 8-10 m
-  // off beside the building, ends 11 m off (a wall match then locks onto the wrong offset). Walls
-  // in the lidar's range and the road's edges in the camera's pin the estimate (and with it the
-  // GNSS bias); along a way without either, the motor's speed (its gain learnt from the GNSS
-  // Doppler) and the bias-corrected GNSS carry it. What holds is asserted with a margin of a
-  // mission or two (ENet's arithmetic may round differently on another CPU).
-  EXPECT_GE(arrived, 19) << lines.back();
-  EXPECT_GE(arrived_within_1m, 17) << lines.back();
-  EXPECT_GE(arrived_within_2m, 18) << lines.back();
-  EXPECT_LE(collisions, 1) << lines.back();
+  // The target: 20/20 within 1 m, no collision. Session 8 (seed 1, an AMD EPYC VM): all 20
+  // within 1 m, 0.03-0.77 m. Session 7's code reproduced there what it gave on an Intel Xeon VM
+  // (mission 6's IR latch, mission 19 0.19 m off). Seed 2 (run by hand): 20/20, all within 1 m.
+  EXPECT_EQ(arrived, 20) << lines.back();
+  EXPECT_EQ(arrived_within_1m, 20) << lines.back();
+  EXPECT_EQ(collisions, 0) << lines.back();
   EXPECT_EQ(r.exit_code, arrived == 20 && collisions == 0 ? 0 : 1);
   std::printf("[ figures  ] %s\n", lines.back().c_str());
 }

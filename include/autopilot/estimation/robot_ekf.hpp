@@ -311,8 +311,11 @@ class RobotEkf {
     // relative_max_noise_scale (covariance matching). The X4's ICP runs at a mean of ~4.3 for
     // its translation's 2 (in the simulator and on the real MRPT sena log alike). A person walking
     // 1 m behind the car at its speed holds ICP still (0.003 m a scan against 0.11 m, reported as
-    // 0.03 m sure): fused at face value, each of 7 scans a second pulled the speed 7-13 % low. 0
-    // samples: off.
+    // 0.03 m sure): fused at face value, each of 7 scans a second pulled the speed 7-13 % low.
+    // The mean NIS calls that a ~4x overconfidence and still let it pull 5 %; a bias shows in
+    // the mean of the whitened innovations instead: n |mean|^2, chi-square with 3 degrees of
+    // freedom for an honest source, n times the NIS for one off the same way every scan. Past
+    // its 99.9 % point (16.3) it scales the covariance by itself over 3. 0 samples: off.
     int relative_nis_window = 14;             // [0, 32] (2 s of the X4's 7 Hz).
     double relative_max_noise_scale = 100.0;  // [1, 1e6].
 

@@ -99,6 +99,9 @@ struct Update {
   // Out:
   double nis = 0.0;
   double nis_reported = std::numeric_limits<double>::quiet_NaN();  // with r_reported; NaN: none
+  // The innovation whitened by the reported innovation covariance (L^-1 nu, S = L L^T): mean 0,
+  // unit covariance for a source that is right about itself.
+  Eigen::Vector3d white_reported = Eigen::Vector3d::Zero();
   bool gated = false;
   Eigen::Vector3d innovation = Eigen::Vector3d::Zero();
 };
@@ -225,9 +228,13 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 2, 2> {
       Eigen::MatrixXd reported = sn;
       if (u.scaled) reported += (u.r_reported - u.r).topLeftCorner(n, n);
       const Eigen::LLT<Eigen::MatrixXd> llt_reported(reported);
-      u.nis_reported = llt_reported.info() == Eigen::Success
-                           ? nun.dot(llt_reported.solve(nun))
-                           : std::numeric_limits<double>::infinity();
+      if (llt_reported.info() == Eigen::Success) {
+        const Eigen::VectorXd white = llt_reported.matrixL().solve(nun);
+        u.white_reported.head(n) = white;
+        u.nis_reported = white.squaredNorm();
+      } else {
+        u.nis_reported = std::numeric_limits<double>::infinity();
+      }
     }
     u.innovation = nu;
     u.gated = u.gate > 0.0 && !(u.nis <= u.gate);
@@ -347,18 +354,28 @@ struct FilterState {
   int map_jump_count = 0;
   int64_t map_jump_first_t_us = 0;
   int64_t map_accepted_t_us = -1;
-  // Per relative source (lidar, visual odometry): the NIS of its last samples, with the
-  // covariance each reported.
+  // Per relative source (lidar, visual odometry): the NIS of its last samples and their
+  // whitened innovations, with the covariance each reported.
   struct NisWindow {
     std::array<double, kMaxRelativeNisWindow> nis{};
+    std::array<Eigen::Vector3d, kMaxRelativeNisWindow> white{};
     int count = 0, next = 0;
     double Mean() const {
       double sum = 0.0;
       for (int i = 0; i < count; ++i) sum += nis[static_cast<std::size_t>(i)];
       return count > 0 ? sum / count : 0.0;
     }
-    void Push(double v, int window) {
+    // n |mean whitened innovation|^2: chi-square with 3 degrees of freedom for a source that is
+    // right about itself, whatever its scatter; n times the NIS for one that is off the same way
+    // sample after sample (a bias the mean NIS alone calls a mere 4x overconfidence).
+    double BiasStatistic() const {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (int i = 0; i < count; ++i) sum += white[static_cast<std::size_t>(i)];
+      return count > 0 ? sum.squaredNorm() / count : 0.0;
+    }
+    void Push(double v, const Eigen::Vector3d& w, int window) {
       nis[static_cast<std::size_t>(next)] = v;
+      white[static_cast<std::size_t>(next)] = w;
       next = (next + 1) % window;
       count = std::min(count + 1, window);
     }
@@ -999,7 +1016,12 @@ struct RobotEkf::Impl {
       const int window = options.relative_nis_window;
       FilterState::NisWindow& w = s.relative_nis[rel->source == EkfSource::kVisualOdometry ? 1 : 0];
       if (window > 0 && w.count == window) {
-        const double scale = std::clamp(w.Mean() / 3.0, 1.0, options.relative_max_noise_scale);
+        // A persistent bias (the statistic past its chi-square 99.9 % point) scales by the
+        // statistic itself: its mean innovation then sits within a sigma of the window's.
+        constexpr double kBiasChi2 = 16.27;  // 3 degrees of freedom, 99.9 %
+        const double bias = w.BiasStatistic();
+        const double scale = std::clamp(std::max(w.Mean(), bias > kBiasChi2 ? bias : 0.0) / 3.0,
+                                        1.0, options.relative_max_noise_scale);
         if (scale > 1.0) {
           u.scaled = true;
           u.r_reported = r.covariance;
@@ -1007,7 +1029,8 @@ struct RobotEkf::Impl {
         }
       }
       ev.results[0] = {rel->source, Correct(s, u, rel->source)};
-      if (window > 0 && std::isfinite(u.nis_reported)) w.Push(u.nis_reported, window);
+      if (window > 0 && std::isfinite(u.nis_reported))
+        w.Push(u.nis_reported, u.white_reported, window);
     } else if (const auto* mp = std::get_if<MapPoseSample>(&ev.payload)) {
       ev.results[0] = {EkfSource::kMapMatch, ApplyMapPose(s, *mp)};
     } else if (const auto* sp = std::get_if<SpeedSample>(&ev.payload)) {

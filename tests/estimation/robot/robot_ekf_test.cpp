@@ -598,7 +598,7 @@ TEST(RobotEkf, ARelativeSourceThatReadsNoMotionIsOutweighedOnceItsInnovationsSho
       plain_speed, plain_pos, matched_speed, matched_pos);
   EXPECT_GT(plain_speed, 0.1);
   EXPECT_LT(matched_speed, 0.5 * plain_speed);
-  EXPECT_LT(matched_pos, 0.5 * plain_pos);
+  EXPECT_LT(matched_pos, 0.25 * plain_pos);  // 0.22 with the bias statistic, 0.29 without it
 }
 
 TEST(RobotEkf, LidarOdometryTenSecondsLateStillEstimates) {
