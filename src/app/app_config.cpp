@@ -223,6 +223,10 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   c.estimation.lidar_x_m = nav.lidar_x_m;
   r.Read("navigation.blocked_confirm_s", &nav.blocked_confirm_s, 0.0, 60.0);
   r.Read("navigation.ir_guard_m", &nav.ir_guard_m, 0.0, 1.0);
+  if (nav.ir_guard_m > 0.0 && nav.ir_guard_m <= 0.12) {
+    r.AddError("navigation.ir_guard_m",
+               "must be 0 (off) or beyond the firmware's 0.12 m IR stop, or it guards nothing");
+  }
   r.Read("navigation.failsafe_timeout_s", &nav.failsafe_timeout_s, 0.1, 600.0);
   r.Read("navigation.max_reroutes", &nav.max_reroutes, 0, 100);
   r.Read("navigation.sim_pedestrians_yield", &nav.sim_pedestrians_yield);

@@ -373,7 +373,9 @@ struct NavigationGraph::Impl {
   double plan_odometer_m = 0.0;
   double odometer_m = 0.0;
   core::TimeUs blocked_since_us = -1;
-  core::TimeUs touching_since_us = -1;  // the plan found the footprint touching, since
+  core::TimeUs touching_since_us = -1;  // the last backup for a touching footprint
+  core::TimeUs touching_first_us = -1;  // the plans have found the footprint touching since
+  double touching_side = 1.0;           // the next such backup's steering side
   std::int64_t touching_plans = 0;
   double blocked_at_s_m = -1.0;
   bool blocked_pending = false;
@@ -575,9 +577,20 @@ void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
   }
   // Something stands against the car (a walker who stepped close, a box it brushed): no edge of
   // the route is to blame, and a re-route would not move it. The car backs away from it (the
-  // follower's backup, while the rear is free) every kTouchRetryS while it lasts, and waits.
+  // follower's backup, while the rear is free) every kTouchRetryS while it lasts, steering the
+  // other way each time, and waits; still touching after kTouchGiveUpS (wedged), the plans
+  // count as blocked, which re-routes and in the end fails the mission.
   constexpr double kTouchRetryS = 3.0;
-  if (p.status == planning::LocalPlanStatus::kBlocked && p.touching) {
+  constexpr double kTouchGiveUpS = 30.0;
+  const bool touching = p.status == planning::LocalPlanStatus::kBlocked && p.touching;
+  if (!touching) {
+    touching_first_us = -1;
+    touching_since_us = -1;
+  } else if (touching_first_us < 0) {
+    touching_first_us = ctx.now_us;
+    touching_side = last_steering_rad > 0.0 ? -1.0 : 1.0;
+  }
+  if (touching && ctx.now_us - touching_first_us < core::FromSeconds(kTouchGiveUpS)) {
     ++blocked;
     ++touching_plans;
     plan.clear();
@@ -589,8 +602,8 @@ void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
       touching_since_us = ctx.now_us;
       if (backup_from_m < 0.0) {
         backup_from_m = odometer_m;
-        backup_steering_rad =
-            -std::copysign(follower->options().max_steering_rad, last_steering_rad);
+        backup_steering_rad = touching_side * follower->options().max_steering_rad;
+        touching_side = -touching_side;
         ++backups;
         std::fprintf(stderr, "navigation: t=%.1f s %s: backing up\n", core::ToSeconds(ctx.now_us),
                      p.reason.c_str());
@@ -598,7 +611,6 @@ void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
     }
     return;
   }
-  touching_since_us = -1;
   if (p.status == planning::LocalPlanStatus::kBlocked) {
     ++blocked;
     if (blocked_since_us < 0) {
@@ -660,6 +672,10 @@ void NavigationGraph::Impl::AlignStep(double dt_s, autopilot::drive_command_t* c
   }
   if (ahead_m < 2.5 || nearest_m < 0.6) {  // also someone close beside the car
     cmd->reason = "heading alignment: way ahead not clear";
+    return;
+  }
+  if (NearestIrM() < config.ir_guard_m) {
+    cmd->reason = "heading alignment: IR guard";
     return;
   }
   cmd->speed_mps = static_cast<float>(kAlignSpeedMps);
@@ -1118,6 +1134,7 @@ void NavigationGraph::Impl::StartMission(const std::string& goal, core::TimeUs n
   backup_from_m = -1.0;
   arc_held_since_us = -1;
   touching_since_us = -1;
+  touching_first_us = -1;
 }
 
 void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {

@@ -315,7 +315,10 @@ class RobotEkf {
     // The mean NIS calls that a ~4x overconfidence and still let it pull 5 %; a bias shows in
     // the mean of the whitened innovations instead: n |mean|^2, chi-square with 3 degrees of
     // freedom for an honest source, n times the NIS for one off the same way every scan. Past
-    // its 99.9 % point (16.3) it scales the covariance by itself over 3. 0 samples: off.
+    // its 99.9 % point (16.3) times the scatter the mean NIS shows (mean / 3, at least 1) it
+    // scales the covariance by itself over 3. It cannot tell a biased source from a filter off
+    // the same way (a speed wrong for seconds): the GNSS Doppler is what keeps that apart. 0
+    // samples: off.
     int relative_nis_window = 14;             // [0, 32] (2 s of the X4's 7 Hz).
     double relative_max_noise_scale = 100.0;  // [1, 1e6].
 

@@ -1016,12 +1016,16 @@ struct RobotEkf::Impl {
       const int window = options.relative_nis_window;
       FilterState::NisWindow& w = s.relative_nis[rel->source == EkfSource::kVisualOdometry ? 1 : 0];
       if (window > 0 && w.count == window) {
-        // A persistent bias (the statistic past its chi-square 99.9 % point) scales by the
-        // statistic itself: its mean innovation then sits within a sigma of the window's.
+        // A persistent bias scales by the statistic itself (its mean innovation then sits
+        // within a sigma of the window's): the statistic past its chi-square 99.9 % point
+        // once divided by the scatter the mean NIS shows (the X4's honest ICP runs ~1.4x its
+        // reported variance, which alone would pass the point one window in a hundred).
         constexpr double kBiasChi2 = 16.27;  // 3 degrees of freedom, 99.9 %
+        const double mean = w.Mean();
         const double bias = w.BiasStatistic();
-        const double scale = std::clamp(std::max(w.Mean(), bias > kBiasChi2 ? bias : 0.0) / 3.0,
-                                        1.0, options.relative_max_noise_scale);
+        const bool biased = bias > kBiasChi2 * std::max(1.0, mean / 3.0);
+        const double scale = std::clamp(std::max(mean, biased ? bias : 0.0) / 3.0, 1.0,
+                                        options.relative_max_noise_scale);
         if (scale > 1.0) {
           u.scaled = true;
           u.r_reported = r.covariance;

@@ -289,6 +289,7 @@ void World::Step(double dt_s) {
   if (!(dt_s > 0.0) || !std::isfinite(dt_s)) return;
   for (Walker& w : walkers_) {
     if (!keep_out_) {
+      w.waited_s = 0.0;
       AdvanceWalker(*static_, dt_s, &w);
       continue;
     }

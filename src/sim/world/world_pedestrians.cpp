@@ -152,6 +152,9 @@ void StartDetour(Point2 centre, double radius_m, World::Walker* w) {
   const Point2 abreast = Add(centre, Scale(n, side * out));
   const Point2 near = Add(abreast, Scale(u, -0.5 * out));
   w->detour_to = Add(abreast, Scale(u, 0.5 * out));
+  // Going to where the circle stands (the robot waits on the walker's node or at its door):
+  // that leg ends past it instead, or the walker would circle it for as long as it stays.
+  if (Norm(Sub(w->resume_to, centre)) < out) w->resume_to = w->detour_to;
   w->detour_left = 2;
   w->phase = World::Walker::Phase::kDetour;
   w->leg_elapsed_s = 0.0;

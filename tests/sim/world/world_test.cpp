@@ -361,13 +361,19 @@ struct KeptWalker {
   double walked_after_m = 0.0;  // path length once moving again
 };
 
-KeptWalker MeetTheCircle(double pass_radius_m, double for_s) {
+// One walker who never pauses or crosses, patient for 3 s.
+World::Options OneWalker() {
   World::Options o = EmptyOptions();
   o.pedestrians = 1;
   o.seed = 3;
   o.pedestrian_max_pause_s = 0.0;
   o.pedestrian_cross_probability = 0.0;
   o.pedestrian_patience_s = 3.0;
+  return o;
+}
+
+KeptWalker MeetTheCircle(double pass_radius_m, double for_s) {
+  const World::Options o = OneWalker();
   World world = Synthetic(o);
   const Point2 p0 = world.pedestrians()[0].centre;
   world.Step(0.1);
@@ -408,6 +414,48 @@ TEST(WorldTest, AWalkerKeptWaitingByTheRobotWalksAroundIt) {
   ASSERT_GE(still.wait_start_s, 0.0);
   EXPECT_LT(still.moved_again_s, 0.0) << "moved at " << still.moved_again_s << " s";
   EXPECT_GE(still.min_distance_m, 0.6 + 0.25 - 1e-6);
+}
+
+// The robot waiting where the walker's leg ends (on their node, at a door): they walk around it
+// and on from past it, not round and round it for as long as it stays.
+TEST(WorldTest, AWalkerWhoseLegEndsAtTheRobotGoesOnPastIt) {
+  const World::Options o = OneWalker();
+  // Where the first leg ends: the first turn of a walker left alone.
+  World alone = Synthetic(o);
+  Point2 end{};
+  Point2 last = alone.pedestrians()[0].centre;
+  Point2 step{0.0, 0.0};
+  for (int i = 0; i < 20000; ++i) {
+    alone.Step(0.01);
+    const Point2 p = alone.pedestrians()[0].centre;
+    const Point2 d{p.x_m - last.x_m, p.y_m - last.y_m};
+    const double n = std::hypot(d.x_m, d.y_m), m = std::hypot(step.x_m, step.y_m);
+    if (n > 1e-9 && m > 1e-9 && (d.x_m * step.x_m + d.y_m * step.y_m) / (n * m) < 0.94) {
+      end = last;
+      break;
+    }
+    if (n > 1e-9) step = d;
+    last = p;
+  }
+  ASSERT_TRUE(std::hypot(end.x_m, end.y_m) > 0.0) << "the walker never turned";
+  World world = Synthetic(o);
+  Circle robot;
+  robot.centre = end;
+  robot.radius_m = 0.6;
+  world.SetKeepOut(robot, 0.45);
+  double min_m = 1e9, far_m = 0.0;
+  double arrived_s = -1.0;  // when they first stood within 1 m of it
+  for (int i = 0; i < 20000; ++i) {
+    world.Step(0.01);
+    const Point2 p = world.pedestrians()[0].centre;
+    const double d = std::hypot(p.x_m - end.x_m, p.y_m - end.y_m);
+    min_m = std::min(min_m, d);
+    if (d < 1.0 && arrived_s < 0) arrived_s = i * 0.01;
+    if (arrived_s >= 0 && i * 0.01 > arrived_s + 30.0) far_m = std::max(far_m, d);
+  }
+  ASSERT_GE(arrived_s, 0.0) << "never reached the robot";
+  EXPECT_GE(min_m, 0.45 + 0.25 - 1e-6);
+  EXPECT_GT(far_m, 3.0) << "still circling the robot 30 s after reaching it";
 }
 
 // A crossing leg runs straight across the road (velocity normal to it); walking never does.
