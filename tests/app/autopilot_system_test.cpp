@@ -425,13 +425,28 @@ TEST(AutopilotSimTest, TheSeedIsRecorded) {
   EXPECT_EQ(log.info[0].seed, 7);
 }
 
+// RUNTIME_STATS messages in a log being written (0 while it does not exist yet; a half-written
+// last event ends the read).
+int StatsSoFar(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return 0;
+  lcm::LogFile f(path, "r");
+  if (!f.good()) return 0;
+  int n = 0;
+  while (const lcm::LogEvent* e = f.readNextEvent()) n += e->channel == "RUNTIME_STATS" ? 1 : 0;
+  return n;
+}
+
 // SIGINT/SIGTERM: drive output to zero first, then the tasks, then the log; within a second.
 void ExpectOrderlyStop(const std::vector<std::string>& argv, const std::string& log_path, int sig,
                        const std::string& config_name) {
   Subprocess p(argv);
   // Past the 1 s statistics even when loading the binary's libraries (libtorch, MRPT, PCL)
-  // takes a second on a loaded machine.
+  // takes a second or two on a loaded machine (CI's -j2 once took longer than 2.5 s): at least
+  // 2.5 s, then until the log holds the first statistics, at most 10 s.
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  for (int i = 0; i < 30 && StatsSoFar(log_path) == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
   const auto asked = std::chrono::steady_clock::now();
   p.Signal(sig);
   const auto r = p.Wait(5.0);
