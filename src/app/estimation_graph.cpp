@@ -1,6 +1,5 @@
 #include "estimation_graph.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <GeographicLib/LocalCartesian.hpp>
 #include <algorithm>
 #include <cmath>
@@ -34,12 +33,6 @@
 
 namespace autopilot::app {
 namespace {
-
-// The larger axis of an estimate's position std, m: what sizes a map match's search window.
-double PositionStddevM(const estimation::EkfEstimate& e) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(e.covariance.topLeftCorner<2, 2>());
-  return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
-}
 
 constexpr double kDegToRad = M_PI / 180.0;
 
@@ -475,7 +468,8 @@ void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& revolution,
     pts.emplace_back(c * x - s * p.y_m + e.speed_mps * dt, s * x + c * p.y_m);
   }
   const estimation::MapMatch m =
-      matcher->Match(pts, {e.x_m, e.y_m, e.yaw_rad}, nullptr, PositionStddevM(e));
+      matcher->Match(pts, {e.x_m, e.y_m, e.yaw_rad}, nullptr,
+                     estimation::LargerAxisStddevM(e.covariance.topLeftCorner<2, 2>()));
   map_match->Publish(revolution.t_us, MatchMessage(m, e), m.valid);
 }
 
@@ -523,7 +517,7 @@ void EstimationGraph::Impl::SegmentationStep(core::TaskContext& ctx) {
     const perception::RoadEdgePoints edges =
         perception::FindRoadEdges(camera_model, seg->mask, frame.depth_m, {0.6, 8.0, 0.06});
     m = road_matcher->Match(edges.points, {prior->x_m, prior->y_m, prior->yaw_rad}, &edges.outward,
-                            PositionStddevM(*prior));
+                            estimation::LargerAxisStddevM(prior->covariance.topLeftCorner<2, 2>()));
   }
   road_match->Publish(t, MatchMessage(m, *prior), m.valid);
 }

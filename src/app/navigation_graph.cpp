@@ -447,6 +447,7 @@ struct NavigationGraph::Impl {
   void AlignStep(double dt_s, autopilot::drive_command_t* cmd);
   void BackupStep(core::TimeUs now_us, const planning::PathPose& odom,
                   autopilot::drive_command_t* cmd);
+  void StartBackup(core::TimeUs now_us, double steering_rad, const std::string& why);
   void MissionStep(core::TaskContext& ctx);
   void StartMission(const std::string& goal, core::TimeUs now_us);
   void Act(const planning::MissionOutput& out, core::TimeUs now_us);
@@ -601,12 +602,8 @@ void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
         ctx.now_us - touching_since_us >= core::FromSeconds(kTouchRetryS)) {
       touching_since_us = ctx.now_us;
       if (backup_from_m < 0.0) {
-        backup_from_m = odometer_m;
-        backup_steering_rad = touching_side * follower->options().max_steering_rad;
+        StartBackup(ctx.now_us, touching_side * follower->options().max_steering_rad, p.reason);
         touching_side = -touching_side;
-        ++backups;
-        std::fprintf(stderr, "navigation: t=%.1f s %s: backing up\n", core::ToSeconds(ctx.now_us),
-                     p.reason.c_str());
       }
     }
     return;
@@ -680,6 +677,16 @@ void NavigationGraph::Impl::AlignStep(double dt_s, autopilot::drive_command_t* c
   }
   cmd->speed_mps = static_cast<float>(kAlignSpeedMps);
   cmd->reason = "heading alignment: straight ahead";
+}
+
+// Starts a backup (BackupStep drives it) from here with this steering, and says why.
+void NavigationGraph::Impl::StartBackup(core::TimeUs now_us, double steering_rad,
+                                        const std::string& why) {
+  backup_from_m = odometer_m;
+  backup_steering_rad = steering_rad;
+  ++backups;
+  std::fprintf(stderr, "navigation: t=%.1f s %s: backing up\n", core::ToSeconds(now_us),
+               why.c_str());
 }
 
 // Backing up (recovery): slowly, steering the other way, while the rear's arc is clear, for at
@@ -811,11 +818,9 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
     arc_held_since_us = ctx.now_us;
   } else if (ctx.now_us - arc_held_since_us >= core::FromSeconds(kArcHoldS)) {
     arc_held_since_us = -1;
-    backup_from_m = odometer_m;
-    backup_steering_rad = -std::copysign(fo.max_steering_rad, out.steering_rad);
-    ++backups;
-    std::fprintf(stderr, "navigation: t=%.1f s swept arc blocked %.2f m ahead: backing up\n",
-                 core::ToSeconds(ctx.now_us), arc_free_m);
+    char why[64];
+    std::snprintf(why, sizeof(why), "swept arc blocked %.2f m ahead", arc_free_m);
+    StartBackup(ctx.now_us, -std::copysign(fo.max_steering_rad, out.steering_rad), why);
   }
   control->Publish(ctx.now_us, std::move(cmd));
   // Arrived: the follower stopped at the end of a plan that ends at the route's end (and not

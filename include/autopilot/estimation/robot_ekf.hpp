@@ -162,6 +162,10 @@ struct EkfSourceCounters {
   int64_t jump_reaccepted = 0;   // GNSS, map match: a persistent jump taken, noise inflated.
 };
 
+// The larger axis of a position covariance as a standard deviation, m (EkfHealth's
+// position_stddev_m; what sizes a map match's search window).
+double LargerAxisStddevM(const Eigen::Matrix2d& position_covariance);
+
 // What the filter knows at one time.
 struct EkfEstimate {
   bool valid = false;  // False before any input, or when t is older than the history.

@@ -1312,6 +1312,11 @@ Eigen::Vector2d RobotEkf::ToEnu(double lat_deg, double lon_deg, double alt_m) co
   return {e, n};
 }
 
+double LargerAxisStddevM(const Eigen::Matrix2d& position_covariance) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(position_covariance);
+  return std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
+}
+
 EkfHealth RobotEkf::Health() const {
   const Impl& m = *impl_;
   const Options& o = m.options;
@@ -1323,8 +1328,7 @@ EkfHealth RobotEkf::Health() const {
   const FilterState& s = m.Newest();
   h.position_initialised = m.started && s.position_initialised;
   h.heading_initialised = m.started && s.heading_initialised;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(s.p.block<2, 2>(kX, kX));
-  h.position_stddev_m = std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
+  h.position_stddev_m = LargerAxisStddevM(s.p.block<2, 2>(kX, kX));
   h.heading_stddev_rad = std::sqrt(std::max(0.0, s.p(kYaw, kYaw)));
   const int64_t timeout_us = static_cast<int64_t>(std::llround(o.source_timeout_s * 1e6));
   for (EkfSourceHealth& sh : h.sources) {
