@@ -4,10 +4,10 @@
 #include <cmath>
 #include <utility>
 
+#include "autopilot/core/angles.hpp"
+
 namespace autopilot::estimation {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 bool InRange(double v, double lo_exclusive, double hi_inclusive) {
   return std::isfinite(v) && v > lo_exclusive && v <= hi_inclusive;
@@ -41,12 +41,7 @@ LandmarkEkf::LandmarkEkf(const Options& options, std::vector<LandmarkXy> landmar
   state_(2) = WrapAngle(state_(2));
 }
 
-double LandmarkEkf::WrapAngle(double angle_rad) {
-  if (!std::isfinite(angle_rad)) return angle_rad;
-  double a = std::remainder(angle_rad, 2.0 * kPi);  // [-pi, pi]
-  if (a <= -kPi) a += 2.0 * kPi;
-  return a;
-}
+double LandmarkEkf::WrapAngle(double angle_rad) { return core::WrapAngleRad(angle_rad); }
 
 LandmarkEkf::State LandmarkEkf::Motion(const State& s, double v_mps, double om_radps, double dt_s) {
   State out;

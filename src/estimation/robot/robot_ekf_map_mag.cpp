@@ -1,0 +1,92 @@
+// The absolute corrections besides GNSS: the magnetometer heading (with its field checks) and the
+// map-matched pose (gated, with the jump rule).
+
+#include <cmath>
+
+#include "robot_ekf_internal.hpp"
+
+namespace autopilot::estimation {
+
+using namespace ekf_internal;
+
+Outcome RobotEkf::Impl::ApplyMag(FilterState& s, const ImuSample& m) {
+  if (!options.use_magnetometer) return Outcome::kNone;
+  if (!std::isfinite(m.mag_x_ut) || !std::isfinite(m.mag_y_ut) || !std::isfinite(m.mag_z_ut)) {
+    return Outcome::kRejectedQuality;
+  }
+  const double horizontal = std::hypot(m.mag_x_ut, m.mag_y_ut);
+  const double norm = std::hypot(horizontal, m.mag_z_ut);
+  if (std::abs(norm - options.mag_expected_norm_ut) > options.mag_norm_tolerance_ut) {
+    return Outcome::kRejectedQuality;
+  }
+  const double inclination = std::atan2(-m.mag_z_ut, horizontal);  // z up: field points down.
+  if (std::abs(inclination - options.mag_expected_inclination_rad) >
+      options.mag_inclination_tolerance_rad) {
+    return Outcome::kRejectedQuality;
+  }
+  const double yaw =
+      WrapAngleRad(kPi / 2 - options.mag_declination_rad - std::atan2(m.mag_y_ut, m.mag_x_ut));
+  // Heading without a trusted magnetometer comes from GNSS; the magnetometer only refines it.
+  // A calibrated one (mag_initialises_heading) sets it at rest from a reading that passed the
+  // field norm and inclination checks.
+  if (!s.heading_initialised) {
+    if (!options.mag_initialises_heading) return Outcome::kNone;
+    s.x(kYaw) = yaw;
+    s.p.row(kYaw).setZero();
+    s.p.col(kYaw).setZero();
+    s.p(kYaw, kYaw) = options.mag_heading_stddev_rad * options.mag_heading_stddev_rad;
+    s.heading_initialised = true;
+    return Outcome::kAccepted;
+  }
+  if (std::abs(WrapAngleRad(yaw - s.x(kYaw))) > options.mag_max_disagreement_rad) {
+    return Outcome::kRejectedQuality;
+  }
+  Update u;
+  u.model = Model::kHeading;
+  u.dim = 1;
+  u.z(0) = yaw;
+  u.r.setIdentity();
+  u.r(0, 0) = options.mag_heading_stddev_rad * options.mag_heading_stddev_rad;
+  u.gate = gate[1];
+  return Correct(s, u, EkfSource::kMagnetometer);
+}
+
+// A map-matched pose: gated against the filter; a persistent disagreement is taken with the
+// covariance grown by it (the GNSS jump rule).
+Outcome RobotEkf::Impl::ApplyMapPose(FilterState& s, const MapPoseSample& m) {
+  if (!s.position_initialised || !s.heading_initialised) return Outcome::kNone;
+  Update u;
+  u.model = Model::kPose;
+  u.dim = 3;
+  u.z << m.x_m, m.y_m, m.yaw_rad;
+  u.r = m.covariance;
+  u.gate = gate[3];
+  const FilterState before = s;
+  Outcome o = Correct(s, u, EkfSource::kMapMatch);
+  if (o == Outcome::kGated) {
+    if (s.map_jump_count == 0) s.map_jump_first_t_us = m.t_us;
+    ++s.map_jump_count;
+    if (s.map_jump_count >= options.map_jump_persist_matches &&
+        ToSeconds(m.t_us - s.map_jump_first_t_us) >= options.map_jump_persist_s) {
+      s = before;
+      const Eigen::Vector3d nu = u.innovation;
+      s.p.block<3, 3>(kX, kX) += nu * nu.transpose();
+      Update u2 = u;
+      u2.r *= options.map_jump_noise_factor;
+      u2.gate = 0.0;
+      Correct(s, u2, EkfSource::kMapMatch);
+      EkfSourceHealth& h = health[static_cast<size_t>(Index(EkfSource::kMapMatch))];
+      h.last_nis = u.nis;
+      h.last_nis_ratio = u.nis / u.gate;
+      s.map_jump_count = 0;
+      s.map_accepted_t_us = m.t_us;
+      o = Outcome::kJumpReaccepted;
+    }
+  } else {
+    s.map_jump_count = 0;
+    s.map_accepted_t_us = m.t_us;
+  }
+  return o;
+}
+
+}  // namespace autopilot::estimation
