@@ -34,16 +34,12 @@ add_subdirectory(src/mapping)
 add_subdirectory(src/planning)
 add_subdirectory(src/perception)
 add_subdirectory(src/calibration)
-# The 360-degree catadioptric camera's unwarp; guarded while it is being written.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/omni/CMakeLists.txt)
-  add_subdirectory(src/omni)
-endif()
+# The 360-degree catadioptric camera's unwarp.
+add_subdirectory(src/omni)
 add_subdirectory(src/app)
 add_subdirectory(tools/render_frames)
-# The Mega firmware (avr-gcc) and its host-built core; guarded while it is being written.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLists.txt)
-  add_subdirectory(firmware)
-endif()
+# The Mega firmware (avr-gcc) and its host-built core.
+add_subdirectory(firmware)
 
 if(AUTOPILOT_BUILD_TESTS)
   add_subdirectory(tests)

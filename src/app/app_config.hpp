@@ -107,8 +107,8 @@ struct NavigationConfig {
   double campaign_gnss_outage_s = 4.0;  // one GNSS outage of this length per mission, 0 = none
 };
 
-// [camera]: the Orbbec Astra's depth camera. On the robot its OpenNI2 driver is not written yet
-// (issue 7), so `depth` is off there; the simulator renders it.
+// [camera]: the Orbbec Astra (colour through V4L2, depth through OpenNI2 on the robot; the
+// simulator renders both).
 struct CameraConfig {
   bool depth = false;              // depth obstacles into the costmap
   double mount_x_m = 0.2;          // ahead of the rear axle (base_link), m, [-2, 2]

@@ -5,7 +5,5 @@ autopilot_add_module(mapping
   PUBLIC_DEPS autopilot::core autopilot::msgs Eigen3::Eigen
   PRIVATE_DEPS autopilot::dep_octomap autopilot::dep_opencv)
 
-# The OSM map and router (issue 6), guarded while it is being written.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/route/CMakeLists.txt)
-  add_subdirectory(route)
-endif()
+# The OSM map and router.
+add_subdirectory(route)

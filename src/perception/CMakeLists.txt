@@ -10,7 +10,5 @@ autopilot_add_module(perception
   PUBLIC_DEPS autopilot::core Eigen3::Eigen
   PRIVATE_DEPS autopilot::dep_pcl autopilot::dep_opencv autopilot::dep_torch)
 
-# ENet road segmentation (module perception_enet); guarded while it is being written.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/enet/CMakeLists.txt)
-  add_subdirectory(enet)
-endif()
+# ENet road segmentation (module perception_enet).
+add_subdirectory(enet)

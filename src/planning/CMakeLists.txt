@@ -1,7 +1,6 @@
 autopilot_add_module(planning
   SOURCES
     arc_check.cpp
-    geometric_planner.cpp
     local_planner.cpp
     mission.cpp
     path_smoothing.cpp

@@ -45,7 +45,7 @@ add_dependencies(estimation_system_test autopilot)
 target_include_directories(estimation_system_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
 target_compile_definitions(estimation_system_test PRIVATE AUTOPILOT_BIN="$<TARGET_FILE:autopilot>")
 
-# The delivery mission (issue 6) through the binary: --goal, --campaign, --report, COSTMAP.
+# The delivery mission through the binary: --goal, --campaign, --report, COSTMAP.
 # The 20-mission campaign takes ~4 min alone here, up to twice that beside other tests.
 autopilot_add_test(navigation_system_test
   SOURCES navigation_system_test.cpp subprocess.cpp

@@ -3,8 +3,6 @@ autopilot_add_test(estimation_test
   LABELS unit
   DEPS autopilot::estimation)
 
-foreach(part landmarks carmen robot)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
-    add_subdirectory(${part})
-  endif()
-endforeach()
+add_subdirectory(landmarks)
+add_subdirectory(carmen)
+add_subdirectory(robot)

@@ -3,9 +3,4 @@ autopilot_add_test(mapping_local_costmap_test
   LABELS unit
   DEPS autopilot::mapping)
 
-# Subfolders written separately (the OSM route graph); guarded while they are being written.
-foreach(part route)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
-    add_subdirectory(${part})
-  endif()
-endforeach()
+add_subdirectory(route)

@@ -1,8 +1,3 @@
-autopilot_add_test(planning_test
-  SOURCES geometric_planner_test.cpp
-  LABELS unit
-  DEPS autopilot::planning)
-
 autopilot_add_test(planning_local_planner_test
   SOURCES local_planner_test.cpp
   LABELS unit

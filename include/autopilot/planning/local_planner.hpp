@@ -2,7 +2,8 @@
 // The local planner (10 Hz): the thesis's "sliding waypoints" over the local costmap, with an
 // OMPL fallback for an Ackermann car when sliding cannot free the path.
 //
-// 1. The global route (a polyline in the map frame) is cropped to look_ahead_m from the robot's
+// 1. The global route (a polyline in the costmap's frame) is cropped to look_ahead_m from the
+// robot's
 //    projection on it and sampled every waypoint_spacing_m.
 // 2. Circle-point collision checks: the footprint is a set of circles along base_link x; a
 //    waypoint collides when an obstacle point (a costmap cell with cost >= obstacle_cost, taken
@@ -22,7 +23,9 @@
 //    curvature stays <= 1 / turning_radius_m. No path: the plan is kBlocked, with the route
 //    distance of the first collision, so the router can block that edge and re-route.
 //
-// Units and frames: SI; route, robot pose and output in the ENU `map` frame (the costmap's).
+// Units and frames: SI; route, robot pose and output in the costmap's frame (the navigation
+// shell passes the odom frame, REP-105: the route comes in through the estimate's map -> odom
+// transform, so a GNSS correction moves the route, never the obstacles).
 // Thread-safety: Plan() is const and keeps no state; one call at a time per instance. Seeding:
 // the first Create() sets OMPL's process-wide seed; every plan seeds its own sampler, RRT* and
 // simplifier with Options::seed, so a plan bounded by ompl_max_iterations repeats exactly for
@@ -45,7 +48,7 @@
 
 namespace autopilot::planning {
 
-// A pose on a path, map frame: position of base_link and heading.
+// A pose on a path, in the costmap's frame: position of base_link and heading.
 struct PathPose {
   double x_m = 0.0;
   double y_m = 0.0;

@@ -17,6 +17,4 @@ target_link_libraries(autopilot_perception_enet_internal
   INTERFACE autopilot::perception_enet autopilot::dep_torch autopilot::dep_opencv)
 add_library(autopilot::perception_enet_internal ALIAS autopilot_perception_enet_internal)
 
-if(EXISTS ${PROJECT_SOURCE_DIR}/tools/train_enet/CMakeLists.txt)
-  add_subdirectory(${PROJECT_SOURCE_DIR}/tools/train_enet ${CMAKE_BINARY_DIR}/tools/train_enet)
-endif()
+add_subdirectory(${PROJECT_SOURCE_DIR}/tools/train_enet ${CMAKE_BINARY_DIR}/tools/train_enet)
