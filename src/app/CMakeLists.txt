@@ -50,8 +50,9 @@ autopilot_add_command(commands/segment_command.cpp autopilot::perception_enet)
 autopilot_add_command(commands/calibrate_command.cpp autopilot::calibration_tools)
 autopilot_add_command(commands/omni_command.cpp autopilot::omni_tool)
 
-# Navigation (issue 6): the mission's shells and its report picture.
-target_sources(autopilot_app PRIVATE navigation_graph.cpp mission_report.cpp)
+# Navigation: the mission's shells; the simulator's scoring, campaign and report (sim_mission).
+target_sources(autopilot_app PRIVATE navigation_graph.cpp navigation_costmap.cpp navigation_planner.cpp
+                                     navigation_controller.cpp navigation_mission.cpp)
 target_link_libraries(autopilot_app PUBLIC autopilot::mapping autopilot::mapping_route
                       autopilot::mapping_route_tool autopilot::planning autopilot::sim_world
-                      autopilot::perception PRIVATE autopilot::dep_opencv)
+                      autopilot::sim_mission autopilot::perception)

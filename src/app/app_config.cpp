@@ -137,6 +137,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   r.Read("sim.faults.link_garbage_bytes_per_s", &so.faults.link_garbage_bytes_per_s, 0.0, 1e5);
   r.Read("sim.faults.imu_freeze_from_s", &so.mega.imu_freeze_from_s, -1.0, 1e7);
   r.Read("sim.faults.imu_freeze_for_s", &so.mega.imu_freeze_for_s, 0.0, 1e7);
+  r.Read("sim.faults.battery_low_at_s", &so.mega.battery_low_at_s, -1.0, 1e7);
   r.Read("sim.faults.gnss_silent_from_s", &so.gnss.faults.silent_from_s, -1.0, 1e7);
   r.Read("sim.faults.gnss_silent_for_s", &so.gnss.faults.silent_for_s, 0.0, 1e7);
   r.Read("sim.faults.gnss_freeze_from_s", &so.gnss.faults.freeze_from_s, -1.0, 1e7);

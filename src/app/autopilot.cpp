@@ -127,6 +127,7 @@ struct Autopilot::Parts {
   std::unique_ptr<SensorGraph> sensors;
   std::unique_ptr<EstimationGraph> estimation;
   std::unique_ptr<NavigationGraph> navigation;  // with a goal, or goals from the operator
+  std::vector<TaskRow> rows;                    // the table's rows this run runs
   bool launch_goals_from_lcm = false;
   const core::LatestChannel<autopilot::pose_estimate_t>* pose = nullptr;
   std::vector<const core::ChannelBase*> safety_inputs;
@@ -246,13 +247,8 @@ struct Autopilot::Parts {
     if (const auto c = drive_command->Latest(); c && c->payload.enabled) {
       in.commanded_speed_mps = c->payload.speed_mps;
     }
-    // The runner names the first task that stopped: "task lidar_driver has not completed ...".
-    if (const core::Status alive = runner->CheckAlive();
-        !alive.ok() && alive.code() == core::StatusCode::kUnavailable) {
-      const std::string& m = alive.message();
-      const std::size_t a = m.find(' ') + 1;
-      in.stopped_tasks.push_back(m.substr(a, m.find(' ', a) - a));
-    }
+    // The tasks the runner finds stopped (hung in an activation, or a periodic one silent).
+    in.stopped_tasks = runner->StoppedTasks();
     const safety::SupervisorVerdict v = supervisor->Step(in);
     autopilot::safety_status_t out{};
     out.drive_allowed = v.drive_allowed;
@@ -269,6 +265,15 @@ struct Autopilot::Parts {
     out.reason = v.reason;
     out.failing = v.reasons;
     out.num_checks = static_cast<std::int32_t>(out.failing.size());
+    out.return_to_start = v.return_to_start;
+    for (const safety::Fault f : v.active) {
+      out.faults.push_back(safety::FaultName(f));
+      if (out.return_fault.empty() &&
+          config.supervisor.PolicyFor(f).action == safety::Action::kReturnToStart) {
+        out.return_fault = safety::FaultName(f);
+      }
+    }
+    out.num_faults = static_cast<std::int32_t>(out.faults.size());
     safety_status->Publish(ctx.now_us, std::move(out));
   }
 
@@ -428,21 +433,41 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     if (!navigation.ok()) return navigation.status();
     p->navigation = std::move(navigation).value();
   }
+  // The rows of this run, checked as wiring before any starts.
   for (const TaskRow& row : TaskTable()) {
-    if (row.sim_only && !simulate) continue;
+    if (row.when.sim_only && !simulate) continue;
     // Navigation rows run with a mission; then the controller, not the script, drives.
-    if (row.navigation && !parts->navigation) continue;
+    if (row.when.mission && !parts->navigation) continue;
     if (row.spec.name == kCameraTask) {
       if (!parts->sensors || !parts->sensors->has_camera_driver()) continue;
-    } else if (row.camera && !parts->estimation->has_camera_task(row.spec.name)) {
+    } else if (row.when.configured && !parts->estimation->has_task(row.spec.name)) {
       continue;
     }
     if (row.spec.name == kSimScriptTask && parts->navigation) continue;
-    if (row.device && launch.mode == Mode::kReplay) continue;
-    core::TaskSpec spec = row.spec;
-    const TaskOverride& o = parts->config.tasks.at(spec.name);
-    spec.priority = o.priority;
-    spec.cpu = o.cpu;
+    if (row.when.live_only && launch.mode == Mode::kReplay) continue;
+    TaskRow r = row;
+    const TaskOverride& o = parts->config.tasks.at(r.spec.name);
+    r.spec.priority = o.priority;
+    r.spec.cpu = o.cpu;
+    p->rows.push_back(std::move(r));
+  }
+  if (p->replay) p->rows.push_back(ReplayRow());
+  std::vector<std::string> external = ExternalChannels();
+  // Replay re-runs estimation only: the gate holds zero without a controller or a supervisor.
+  if (launch.mode == Mode::kReplay)
+    external.insert(external.end(), {kControlCommand, kSafetyStatus});
+  AUTOPILOT_RETURN_IF_ERROR(CheckWiring(p->rows, external));
+  for (const TaskRow& row : p->rows) {
+    for (const std::string& out : row.outputs) {
+      if (out.back() != '?' && reg.Find(out) == nullptr) {
+        return core::InternalError("task table: " + row.spec.name + " writes " + out +
+                                   ", which this run has not registered");
+      }
+    }
+  }
+  for (const TaskRow& row : p->rows) {
+    const core::TaskSpec& spec = row.spec;
+    if (spec.name == kReplayTask) continue;
     core::TaskStep step;
     if (spec.name == kDriveGateTask) {
       step = [parts](core::TaskContext& ctx) { parts->DriveGateStep(ctx); };
@@ -536,6 +561,8 @@ std::vector<std::string> Autopilot::StartupWarnings() const {
     return rt->scheduling_warnings();
   return {};
 }
+
+const std::vector<TaskRow>& Autopilot::tasks() const { return parts_->rows; }
 
 bool Autopilot::started() const { return parts_->runner->start_time_us() >= 0; }
 

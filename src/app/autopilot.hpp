@@ -13,6 +13,7 @@
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/time.hpp"
 #include "autopilot/sim/world.hpp"
+#include "task_table.hpp"
 
 namespace autopilot::app {
 
@@ -46,12 +47,15 @@ struct LaunchOptions {
 // How a mission ended (Run() with a goal).
 struct MissionSummary {
   bool arrived = false;
-  std::string line;  // "mission=arrived distance_m=..." / "mission=failed reason=..."
+  bool returned = false;  // back at the start after a return to start (a low battery)
+  // "mission=arrived distance_m=...", "mission=returned reason=battery_low ...",
+  // "mission=failed reason=...".
+  std::string line;
   double distance_m = 0.0;
   double time_s = 0.0;
   int collisions = 0;
   double min_clearance_m = -1.0;
-  double goal_error_m = -1.0;  // sim: truth distance to the route's end
+  double goal_error_m = -1.0;  // sim: truth distance to the route's end (the start, returned)
 };
 
 struct RunSummary {
@@ -73,6 +77,8 @@ class Autopilot {
   // Sticky and idempotent; callable before Run (Run then returns at once).
   void RequestStop();
   bool started() const;
+  // The task table's rows this run runs, as configured (priority, CPU) and checked.
+  const std::vector<TaskRow>& tasks() const;
   core::Status CheckAlive() const;
   // Scheduling requests the system refused (complete once started()).
   std::vector<std::string> StartupWarnings() const;

@@ -36,6 +36,23 @@ namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
 
+// A scan's returns as lidar-frame points with their own times (no return, or a non-finite
+// one, dropped); the revolution's time is its last sample's.
+estimation::LidarScan ScanPoints(const autopilot::scan_t& in, core::TimeUs start_us) {
+  estimation::LidarScan points;
+  const std::size_t n =
+      std::min({in.angle_rad.size(), in.range_m.size(), in.time_offset_us.size()});
+  points.t_us = n > 0 ? start_us + in.time_offset_us[n - 1] : start_us;
+  points.points.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = in.range_m[i];
+    if (!(r > 0.0) || !std::isfinite(r)) continue;
+    points.points.push_back({r * std::cos(in.angle_rad[i]), r * std::sin(in.angle_rad[i]),
+                             start_us + in.time_offset_us[i]});
+  }
+  return points;
+}
+
 // Receiver UTC -> process clock. A fix is stamped with the time it was measured: its UTC minus
 // the process clock's UTC offset (the host's clock is NTP-synced on the robot; the simulator's is
 // exact). A receiver that lags then shows as late fixes the EKF fuses at their time, or drops past
@@ -122,6 +139,7 @@ struct EstimationGraph::Impl {
   std::unique_ptr<estimation::LidarOdometry> lidar;
   std::deque<autopilot::lidar_odometry_t> delayed;
   std::int64_t scan_seq = -1;
+  std::int64_t match_scan_seq = -1;  // the map matching task's
   std::int64_t imu_seq = -1;
   std::int64_t mega_seq = -1;
   // Zero-velocity updates: the motor has had no duty since this time (-1: it is driving).
@@ -166,6 +184,7 @@ struct EstimationGraph::Impl {
 
   void EkfStep(core::TaskContext& ctx);
   void LidarOdometryStep(core::TaskContext& ctx);
+  void MapMatchingStep(core::TaskContext& ctx);
   void FuseImu(const autopilot::imu_t& m, core::TimeUs t_us);
   void FuseGnss(const autopilot::gnss_fix_t& m, core::TimeUs t_us);
   void FuseOdometry(const autopilot::lidar_odometry_t& m,
@@ -364,18 +383,7 @@ void EstimationGraph::Impl::LidarOdometryStep(core::TaskContext& ctx) {
   if (m && m->header.seq != scan_seq) {
     scan_seq = m->header.seq;
     const autopilot::scan_t& in = m->payload;
-    estimation::LidarScan points;
-    const core::TimeUs start_us = m->header.sample_time_us;
-    const std::size_t n =
-        std::min({in.angle_rad.size(), in.range_m.size(), in.time_offset_us.size()});
-    points.t_us = n > 0 ? start_us + in.time_offset_us[n - 1] : start_us;
-    points.points.reserve(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const double r = in.range_m[i];
-      if (!(r > 0.0) || !std::isfinite(r)) continue;
-      points.points.push_back({r * std::cos(in.angle_rad[i]), r * std::sin(in.angle_rad[i]),
-                               start_us + in.time_offset_us[i]});
-    }
+    const estimation::LidarScan points = ScanPoints(in, m->header.sample_time_us);
     estimation::MotionPrior prior;
     if (const auto p = pose->Latest(); p && p->header.valid) {
       prior.valid = true;
@@ -385,10 +393,6 @@ void EstimationGraph::Impl::LidarOdometryStep(core::TaskContext& ctx) {
     if (!m->header.valid || !in.complete) {
       lidar->Restart();  // a cut revolution: start again from the next whole one
     } else {
-      if (matcher && (last_match_us < 0 || ctx.now_us - last_match_us >=
-                                               core::FromSeconds(config.map_match_interval_s))) {
-        MatchToMap(points, ctx.now_us);
-      }
       const estimation::LidarOdometryResult r = lidar->Process(points, prior);
       if (r.valid || !r.reason.empty()) {
         autopilot::lidar_odometry_t out{};
@@ -448,6 +452,21 @@ void EstimationGraph::Impl::VisualOdometryStep(core::TaskContext& ctx) {
   const bool valid = r.valid && vo_previous_us >= 0;
   vo_previous_us = t;
   vo_out->Publish(t, std::move(out), valid);
+}
+
+// Each whole scan, at most every map_match_interval_s: against the map's walls (MatchToMap). Its
+// own row, after lidar odometry: a 12 m search window (an unsure prior) takes longer than the
+// odometry's budget.
+void EstimationGraph::Impl::MapMatchingStep(core::TaskContext& ctx) {
+  const auto m = scan->Latest();
+  if (!m || m->header.seq == match_scan_seq) return;
+  match_scan_seq = m->header.seq;
+  if (!m->header.valid || !m->payload.complete) return;
+  if (last_match_us >= 0 &&
+      ctx.now_us - last_match_us < core::FromSeconds(config.map_match_interval_s)) {
+    return;
+  }
+  MatchToMap(ScanPoints(m->payload, m->header.sample_time_us), ctx.now_us);
 }
 
 // The scan, deskewed to its last point with the estimate's speed and yaw rate and moved to
@@ -635,13 +654,15 @@ core::TaskStep EstimationGraph::StepFor(const std::string& task) {
   Impl* g = impl_.get();
   if (task == kEkfTask) return [g](core::TaskContext& ctx) { g->EkfStep(ctx); };
   if (task == kLidarOdometryTask) return [g](core::TaskContext& ctx) { g->LidarOdometryStep(ctx); };
+  if (task == kMapMatchingTask) return [g](core::TaskContext& ctx) { g->MapMatchingStep(ctx); };
   if (task == kVisualOdometryTask)
     return [g](core::TaskContext& ctx) { g->VisualOdometryStep(ctx); };
   if (task == kSegmentationTask) return [g](core::TaskContext& ctx) { g->SegmentationStep(ctx); };
   return {};
 }
 
-bool EstimationGraph::has_camera_task(const std::string& task) const {
+bool EstimationGraph::has_task(const std::string& task) const {
+  if (task == kMapMatchingTask) return impl_->matcher.has_value();
   if (task == kVisualOdometryTask) return impl_->vo != nullptr;
   if (task == kSegmentationTask) return impl_->segmenter != nullptr;
   return false;

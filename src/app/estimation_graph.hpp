@@ -1,7 +1,7 @@
 #pragma once
-// The estimation side of the task graph: the lidar odometry task (SCAN -> LIDAR_ODOMETRY) and
-// the EKF task (IMU, GNSS_FIX, LIDAR_ODOMETRY -> POSE_ESTIMATE), thin shells around the cores in
-// src/estimation. Message conversion to and from the cores' types happens here and nowhere else.
+// The estimation side of the task graph: the lidar odometry task (SCAN -> LIDAR_ODOMETRY), the
+// map matching task (SCAN against the map's walls -> MAP_MATCH) and the EKF task (IMU, GNSS_FIX,
+// LIDAR_ODOMETRY, MAP_MATCH -> POSE_ESTIMATE), thin shells around the cores in src/estimation. Message conversion to and from the cores' types happens here and nowhere else.
 // With a camera, the visual odometry task (DEPTH_IMAGE -> VISUAL_ODOMETRY) and the segmentation
 // task (DEPTH_IMAGE colour -> ENet -> ROAD_MATCH, ROAD_BOUNDARY) join them.
 // Thread-safety: built at start-up; each step is called by its own task. The tasks share
@@ -34,9 +34,9 @@ class EstimationGraph {
   // The step of a task of the table this graph runs, or an empty function.
   core::TaskStep StepFor(const std::string& task);
   const core::LatestChannel<autopilot::pose_estimate_t>* pose() const;
-  // Whether a camera row of the table (visual_odometry, segmentation) runs in this run: its option
-  // is on and camera frames exist.
-  bool has_camera_task(const std::string& task) const;
+  // Whether a configured row of the table (map_matching, visual_odometry, segmentation) runs in
+  // this run: its option is on (and camera frames exist for the camera rows).
+  bool has_task(const std::string& task) const;
 
  private:
   struct Impl;

@@ -10,6 +10,7 @@
 
 #include "app_config.hpp"
 #include "autopilot.hpp"
+#include "autopilot/sim/campaign.hpp"
 #include "commands/commands.hpp"
 #include "navigation_graph.hpp"
 #include "service.hpp"
@@ -101,8 +102,15 @@ int RunCampaign(const LaunchOptions& base, int count, int only) {
     std::fprintf(stderr, "autopilot: %s\n", config.status().ToString().c_str());
     return 2;
   }
-  auto missions =
-      autopilot::app::PlanCampaign(*config, count, static_cast<std::uint64_t>(base.seed));
+  const autopilot::app::NavigationConfig& nav = config->navigation;
+  autopilot::sim::CampaignOptions co;
+  co.min_route_m = nav.campaign_min_route_m;
+  co.max_route_m = nav.campaign_max_route_m;
+  co.obstacles = nav.campaign_obstacles;
+  co.obstacle_height_m = nav.campaign_obstacle_height_m;
+  co.gnss_outage_s = nav.campaign_gnss_outage_s;
+  auto missions = autopilot::sim::PlanCampaign(config->site_path, co, count,
+                                               static_cast<std::uint64_t>(base.seed));
   if (!missions.ok()) {
     std::fprintf(stderr, "autopilot: campaign: %s\n", missions.status().ToString().c_str());
     return 2;
@@ -113,7 +121,7 @@ int RunCampaign(const LaunchOptions& base, int count, int only) {
   for (int i = 0; i < count; ++i) {
     if (only >= 0 && i != only) continue;
     ++ran;
-    const autopilot::app::CampaignMission& m = (*missions)[static_cast<std::size_t>(i)];
+    const autopilot::sim::CampaignMission& m = (*missions)[static_cast<std::size_t>(i)];
     LaunchOptions launch = base;
     launch.seed = base.seed * 1000 + i;
     launch.goal = m.goal_place;
@@ -189,6 +197,19 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
 
+  // `autopilot tasks`: the table as this config runs it, with a mission (the service's
+  // --goals-from-lcm), built as the run would be and checked, without starting anything.
+  std::string tasks_config = AUTOPILOT_CONFIG_DIR "/sim.toml";
+  std::string tasks_mode = "sim";
+  CLI::App* tasks =
+      app.add_subcommand("tasks",
+                         "Print the task table as the robot will run it: rate or trigger, budget, "
+                         "priority, CPU, inputs -> outputs");
+  tasks->add_option("--config", tasks_config, "Configuration file (TOML)")
+      ->check(CLI::ExistingFile);
+  tasks->add_option("--mode", tasks_mode, "sim or run (the robot: steady clock, its devices)")
+      ->check(CLI::IsMember({"sim", "run"}));
+
   // Tool subcommands (decode, eval, estop, ...): commands/commands.hpp lists them.
   CLI::App* eval =
       app.add_subcommand("eval", "Evaluate an estimator on a dataset and print its error figures");
@@ -208,6 +229,20 @@ int main(int argc, char** argv) {
   }
 
   if (tool_exit.has_value()) return *tool_exit;
+  if (tasks->parsed()) {
+    LaunchOptions t;
+    t.mode = tasks_mode == "run" ? Mode::kRun : Mode::kSim;
+    t.config_path = tasks_config;
+    t.lcm_url = "";
+    t.goals_from_lcm = true;
+    auto pilot = autopilot::app::Autopilot::Create(t);
+    if (!pilot.ok()) {
+      std::fprintf(stderr, "autopilot: %s\n", pilot.status().ToString().c_str());
+      return 2;
+    }
+    std::printf("%s", autopilot::app::FormatTaskTable((*pilot)->tasks()).c_str());
+    return 0;
+  }
 
   LaunchOptions launch;
   launch.mode = sim->parsed() ? Mode::kSim : run->parsed() ? Mode::kRun : Mode::kReplay;
@@ -294,7 +329,7 @@ int main(int argc, char** argv) {
   if (summary.mission) {
     std::printf("%s\n", summary.mission->line.c_str());
     std::fflush(stdout);
-    return summary.mission->arrived ? 0 : 1;
+    return summary.mission->arrived ? 0 : summary.mission->returned ? 3 : 1;
   }
   return 0;
 }

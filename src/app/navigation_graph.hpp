@@ -1,13 +1,18 @@
 #pragma once
-// The navigation side of the task graph (issue 6), thin shells around the cores:
+// The navigation side of the task graph, thin shells around the cores (one file each:
+// navigation_costmap.cpp, navigation_planner.cpp, navigation_controller.cpp,
+// navigation_mission.cpp; their shared state in navigation_internal.hpp):
 //   costmap (10 Hz): SCAN + MEGA_STATE IR + POSE_ESTIMATE -> mapping::LocalCostmap -> COSTMAP;
 //   local_planner (10 Hz): route + pose + costmap -> planning::LocalPlanner;
+//   local_planner also publishes LOCAL_PATH (odom frame) and runs the touching retry;
 //   path_controller (50 Hz): the plan -> control::PathFollower -> CONTROL_COMMAND (the drive
-//     gate clamps it to the safety supervisor's verdict);
+//     gate clamps it to the safety supervisor's verdict), with control::DriveBehaviour's
+//     heading alignment, IR guard, arc hold and backups;
 //   mission (10 Hz): planning::Mission fed with the goal (once the estimate has converged), the
 //     router's answers (mapping::Router over the site's OSM map), the planner's kBlocked (the
 //     edge is blocked in the router and the route found again), the follower's arrival and the
-//     supervisor's refusals; it ends the run when the mission ends.
+//     supervisor's verdict (a refusal is a failsafe, RETURN_TO_START drives back to the start);
+//     it publishes ROUTE and MISSION_STATE and ends the run when the mission ends.
 // Navigation reads POSE_ESTIMATE only. In `autopilot sim` the mission's scoring line (distance
 // driven, collisions, least clearance) is taken from SIM_TRUTH and a copy of the simulated
 // world, never used to drive.
@@ -46,7 +51,7 @@ struct NavigationLaunch {
 
 class NavigationGraph {
  public:
-  // Registers COSTMAP; POSE_ESTIMATE, SCAN, MEGA_STATE, SAFETY_STATUS (and SIM_TRUTH in sim)
+  // Registers COSTMAP, ROUTE, LOCAL_PATH, MISSION_STATE; POSE_ESTIMATE, SCAN, MEGA_STATE, SAFETY_STATUS (and SIM_TRUTH in sim)
   // must exist. `finished` is called once, from the mission task, when the mission ends.
   static core::StatusOr<std::unique_ptr<NavigationGraph>> Create(
       const AppConfig& config, const NavigationLaunch& launch, core::ChannelRegistry* registry,
@@ -66,19 +71,5 @@ class NavigationGraph {
   explicit NavigationGraph(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
-
-// `autopilot sim --campaign N`: N deliveries between named places of the site whose route is
-// campaign_min_route_m..campaign_max_route_m long, each with campaign_obstacles boxes on its
-// route (beside its centre line, passable) and a GNSS outage, drawn from `seed`.
-struct CampaignMission {
-  std::string start_place;
-  std::string goal_place;
-  double route_length_m = 0.0;
-  std::vector<sim::PlacedBox> boxes;
-  double gnss_outage_from_s = -1.0;
-  double gnss_outage_for_s = 0.0;
-};
-core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const AppConfig& config, int count,
-                                                          std::uint64_t seed);
 
 }  // namespace autopilot::app

@@ -1,7 +1,9 @@
 #include "task_table.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <string>
 
 namespace autopilot::app {
@@ -11,33 +13,108 @@ using core::PeriodFromRateUs;
 const std::vector<TaskRow>& TaskTable() {
   // Within one instant of the virtual clock, higher priorities run first: the simulated devices,
   // then safety, the link (telemetry in, command out), the gate, the other drivers, telemetry.
-  // Later capabilities add their rows (estimation, mapping, planning, control; ARCHITECTURE.md).
   static const std::vector<TaskRow> table = {
-      //  name               period_us               trig budget_us prio cpu   sim_only device
-      {{kSimDevicesTask, PeriodFromRateUs(100.0), "", 5'000, 90, -1}, true, true},
-      {{kSafetyTask, PeriodFromRateUs(100.0), "", 500, 88, -1}, false, true},
-      {{kLinkTask, PeriodFromRateUs(100.0), "", 1'000, 85, -1}, false, true},
-      {{kDriveGateTask, PeriodFromRateUs(50.0), "", 1'000, 80, -1}, false, false},
-      {{kLidarTask, PeriodFromRateUs(100.0), "", 2'000, 70, -1}, false, true},
-      {{kGnssTask, PeriodFromRateUs(100.0), "", 1'000, 60, -1}, false, true},
+      {.spec = {kSimDevicesTask, PeriodFromRateUs(100.0), "", 5'000, 90, -1},
+       .when = {.sim_only = true, .live_only = true},
+       .inputs = {kLidarTx, kLinkTx},
+       .outputs = {kLidarRx, kGnssRx, kLinkRx, kSimTruth, "DEPTH_IMAGE?"},
+       .what = "world, vehicle, X4, NEO-M8N, Mega (and the Astra's frames) on the wire"},
+      {.spec = {kSafetyTask, PeriodFromRateUs(100.0), "", 500, 88, -1},
+       .when = {.live_only = true},
+       .inputs = {kMegaState, kDriveCommand, "GNSS_FIX?", "POSE_ESTIMATE?", kEstopReceived,
+                  kOperatorCommandReceived},
+       .outputs = {kSafetyStatus},
+       .what = "ages and validity of safety.required, firmware, EKF, battery -> drive verdict"},
+      {.spec = {kLinkTask, PeriodFromRateUs(100.0), "", 1'000, 85, -1},
+       .when = {.live_only = true},
+       .inputs = {"LINK_RX?", kDriveCommand, kSafetyStatus},
+       .outputs = {kImu, kMegaState, kLinkStats, "LINK_TX?"},
+       .what = "the Mega's link: telemetry in, drive commands and latch clears out"},
+      {.spec = {kDriveGateTask, PeriodFromRateUs(50.0), "", 1'000, 80, -1},
+       .when = {},
+       .inputs = {kControlCommand, kSafetyStatus},
+       .outputs = {kDriveCommand},
+       .what = "the controller's request clamped to the supervisor's verdict"},
+      {.spec = {kLidarTask, PeriodFromRateUs(100.0), "", 2'000, 70, -1},
+       .when = {.live_only = true},
+       .inputs = {"LIDAR_RX?"},
+       .outputs = {kScan, kLidarStats, "LIDAR_TX?"},
+       .what = "YDLIDAR X4 bytes -> scans (7 Hz revolutions)"},
+      {.spec = {kGnssTask, PeriodFromRateUs(100.0), "", 1'000, 60, -1},
+       .when = {.live_only = true},
+       .inputs = {"GNSS_RX?"},
+       .outputs = {kGnssFix, kGnssStats},
+       .what = "NMEA bytes -> fixes (lat/lon and site ENU)"},
       // The robot's RGB-D camera (any camera option; the simulator renders its own frames).
-      {{kCameraTask, PeriodFromRateUs(100.0), "", 5'000, 39, -1}, false, true, false, true},
+      {.spec = {kCameraTask, PeriodFromRateUs(100.0), "", 5'000, 39, -1},
+       .when = {.live_only = true, .configured = true},
+       .inputs = {},
+       .outputs = {kDepthImage, kCameraStats},
+       .what = "the Astra (V4L2 colour + OpenNI2 depth) or a recorded folder -> RGB-D frames"},
       // Estimation: the EKF runs on each IMU sample (100 Hz), lidar odometry on each scan.
-      {{kEkfTask, 0, kImu, 2'000, 75, -1}, false, false},
-      {{kLidarOdometryTask, 0, kScan, 60'000, 40, -1}, false, false},
+      {.spec = {kEkfTask, 0, kImu, 2'000, 75, -1},
+       .when = {},
+       .inputs = {kImu, kGnssFix, kMegaState, "LIDAR_ODOMETRY?", "MAP_MATCH?", "ROAD_MATCH?",
+                  "VISUAL_ODOMETRY?"},
+       .outputs = {kPoseEstimate},
+       .what = "EKF (MRPT): map- and odom-frame pose, late measurements at their sample time"},
+      {.spec = {kLidarOdometryTask, 0, kScan, 60'000, 40, -1},
+       .when = {},
+       .inputs = {kScan, kPoseEstimate},
+       .outputs = {kLidarOdometry},
+       .what = "deskewed ICP to keyscans (MRPT), degeneracy check, covariance"},
+      // The scan against the map's walls, every estimation.map_match_interval_s: its own row,
+      // since a 12 m window (an unsure prior) takes 45-135 ms.
+      {.spec = {kMapMatchingTask, 0, kScan, 150'000, 36, -1},
+       .when = {.configured = true},
+       .inputs = {kScan, kPoseEstimate},
+       .outputs = {kMapMatch},
+       .what = "correlative match to the OSM walls (distance field), covariance from the score"},
       // RGB-D visual odometry on each camera frame (camera.visual_odometry only).
-      {{kVisualOdometryTask, 0, kDepthImage, 60'000, 38, -1}, false, false, false, true},
+      {.spec = {kVisualOdometryTask, 0, kDepthImage, 60'000, 38, -1},
+       .when = {.configured = true},
+       .inputs = {kDepthImage},
+       .outputs = {kVisualOdometry},
+       .what = "ORB + depth, SQPnP RANSAC -> relative poses"},
       // ENet on the colour frames (camera.road_edges, road_obstacles): the road's edges matched
       // to the map, the not-road boundary for the costmap.
-      {{kSegmentationTask, 0, kDepthImage, 80'000, 37, -1}, false, false, false, true},
+      {.spec = {kSegmentationTask, 0, kDepthImage, 80'000, 37, -1},
+       .when = {.configured = true},
+       .inputs = {kDepthImage, kPoseEstimate},
+       .outputs = {"ROAD_MATCH?", "ROAD_BOUNDARY?"},
+       .what = "ENet road mask -> road edges matched to the map; the not-road boundary"},
       // Navigation (with a mission only): costmap and local plan at 10 Hz, the path follower at
       // 50 Hz publishing CONTROL_COMMAND, the mission (router, state machine) at 10 Hz.
-      {{kCostmapTask, PeriodFromRateUs(10.0), "", 30'000, 35, -1}, false, false, true},
-      {{kLocalPlannerTask, PeriodFromRateUs(10.0), "", 50'000, 30, -1}, false, false, true},
-      {{kPathControllerTask, PeriodFromRateUs(50.0), "", 2'000, 65, -1}, false, false, true},
-      {{kMissionTask, PeriodFromRateUs(10.0), "", 20'000, 20, -1}, false, false, true},
-      {{kSimScriptTask, PeriodFromRateUs(50.0), "", 200, 50, -1}, true, false},
-      {{kTelemetryTask, PeriodFromRateUs(10.0), "", 20'000, 10, -1}, false, false},
+      {.spec = {kCostmapTask, PeriodFromRateUs(10.0), "", 30'000, 35, -1},
+       .when = {.mission = true},
+       .inputs = {kScan, kMegaState, kPoseEstimate, "DEPTH_IMAGE?", "ROAD_BOUNDARY?"},
+       .outputs = {kCostmap},
+       .what = "OctoMap rolling costmap in the odom frame: scan, IR, camera layers"},
+      {.spec = {kLocalPlannerTask, PeriodFromRateUs(10.0), "", 50'000, 30, -1},
+       .when = {.mission = true},
+       .inputs = {kRoute, kPoseEstimate, kCostmap},
+       .outputs = {kLocalPath},
+       .what = "sliding waypoints, OMPL Dubins fallback; touching retry"},
+      {.spec = {kPathControllerTask, PeriodFromRateUs(50.0), "", 2'000, 65, -1},
+       .when = {.mission = true},
+       .inputs = {kLocalPath, kPoseEstimate, kCostmap, kScan, kMegaState, kSafetyStatus},
+       .outputs = {kControlCommand},
+       .what = "pure pursuit, swept-arc check, IR guard, backups, heading alignment"},
+      {.spec = {kMissionTask, PeriodFromRateUs(10.0), "", 20'000, 20, -1},
+       .when = {.mission = true},
+       .inputs = {kPoseEstimate, kSafetyStatus, "SIM_TRUTH?"},
+       .outputs = {kRoute, kMissionState},
+       .what = "goal, A* router over OSM, mission state machine, failsafe, return to start"},
+      {.spec = {kSimScriptTask, PeriodFromRateUs(50.0), "", 200, 50, -1},
+       .when = {.sim_only = true},
+       .inputs = {},
+       .outputs = {kControlCommand},
+       .what = "sim without a mission: sim.script's segments as drive requests"},
+      {.spec = {kTelemetryTask, PeriodFromRateUs(10.0), "", 20'000, 10, -1},
+       .when = {},
+       .inputs = {},
+       .outputs = {"RUNTIME_STATS"},
+       .what = "every logged channel -> LCM and the log; RUNTIME_STATS at 1 Hz"},
   };
   return table;
 }
@@ -48,9 +125,87 @@ std::vector<core::TaskSpec> TaskSpecs() {
   return out;
 }
 
-const core::TaskSpec& ReplayTask() {
-  static const core::TaskSpec row = {kReplayTask, PeriodFromRateUs(1000.0), "", 1'000, 0, -1};
+const TaskRow& ReplayRow() {
+  static const TaskRow row = {
+      .spec = {kReplayTask, PeriodFromRateUs(1000.0), "", 1'000, 0, -1},
+      .when = {},
+      .inputs = {},
+      .outputs = {kScan, kImu, kGnssFix, kMegaState},
+      .what = "the log's driver outputs into their channels at their sample times"};
   return row;
+}
+
+const core::TaskSpec& ReplayTask() { return ReplayRow().spec; }
+
+const std::vector<std::string>& ExternalChannels() {
+  static const std::vector<std::string> external = {kRunInfo, kEstopReceived,
+                                                    kOperatorCommandReceived};
+  return external;
+}
+
+namespace {
+
+std::string Bare(const std::string& name) {
+  return !name.empty() && name.back() == '?' ? name.substr(0, name.size() - 1) : name;
+}
+
+}  // namespace
+
+core::Status CheckWiring(const std::vector<TaskRow>& rows,
+                         const std::vector<std::string>& external) {
+  std::map<std::string, std::string> writer;  // channel -> the row writing it
+  for (const TaskRow& row : rows) {
+    for (const std::string& o : row.outputs) {
+      const std::string c = Bare(o);
+      const auto [it, fresh] = writer.emplace(c, row.spec.name);
+      if (!fresh) {
+        return core::InvalidArgumentError("task table: channel " + c + " has two writers: " +
+                                          it->second + " and " + row.spec.name);
+      }
+    }
+  }
+  for (const TaskRow& row : rows) {
+    for (const std::string& in : row.inputs) {
+      if (in.empty() || in.back() == '?') continue;
+      if (writer.count(in) != 0) continue;
+      if (std::find(external.begin(), external.end(), in) != external.end()) continue;
+      return core::InvalidArgumentError("task table: " + row.spec.name + " reads " + in +
+                                        ", which no task of this run publishes");
+    }
+  }
+  return core::Status::Ok();
+}
+
+std::string FormatTaskTable(const std::vector<TaskRow>& rows) {
+  const auto join = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (const std::string& x : v) s += (s.empty() ? "" : ", ") + x;
+    return s.empty() ? std::string("-") : s;
+  };
+  std::string out;
+  char line[256];
+  std::snprintf(line, sizeof(line), "%-18s %-20s %9s %4s %4s  %s\n", "task", "rate / trigger",
+                "budget", "prio", "cpu", "inputs -> outputs");
+  out += line;
+  for (const TaskRow& row : rows) {
+    const core::TaskSpec& t = row.spec;
+    char rate[64];
+    if (t.periodic()) {
+      std::snprintf(rate, sizeof(rate), "%g Hz", 1e6 / static_cast<double>(t.period_us));
+    } else {
+      std::snprintf(rate, sizeof(rate), "each %s", t.trigger_channel.c_str());
+    }
+    char budget[32];
+    std::snprintf(budget, sizeof(budget), "%g ms", static_cast<double>(t.budget_us) / 1e3);
+    char cpu[16];
+    std::snprintf(cpu, sizeof(cpu), "%s", t.cpu < 0 ? "any" : std::to_string(t.cpu).c_str());
+    std::snprintf(line, sizeof(line), "%-18s %-20s %9s %4d %4s  ", t.name.c_str(), rate, budget,
+                  t.priority, cpu);
+    out += line;
+    out += join(row.inputs) + " -> " + join(row.outputs) + "\n";
+    out += std::string(19, ' ') + row.what + "\n";
+  }
+  return out;
 }
 
 const std::vector<core::ChannelSpec>& ChannelTable() {
@@ -75,6 +230,9 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kVisualOdometry, "autopilot.lidar_odometry_t", 10.0, true},
       {kRoadMatch, "autopilot.map_match_t", 2.0, true},
       {kCostmap, "autopilot.costmap_t", 10.0, true},
+      {kRoute, "autopilot.route_t", 0.0, true},
+      {kLocalPath, "autopilot.local_path_t", 10.0, true},
+      {kMissionState, "autopilot.mission_state_t", 10.0, true},
       {kEstopReceived, "autopilot.estop_t", 0.0, true},
       {kOperatorCommandReceived, "autopilot.operator_command_t", 0.0, true},
       {kDepthImage, "app.DepthFrame", 10.0, false},

@@ -2,6 +2,7 @@
 // The robot in two tables: every task (rate or trigger, budget, priority, CPU) and every
 // channel (type, nominal rate, logged). Reading these is reading the robot.
 
+#include <string>
 #include <vector>
 
 #include "autopilot/core/channel.hpp"
@@ -30,6 +31,9 @@ inline constexpr const char* kRoadBoundary = "ROAD_BOUNDARY";
 inline constexpr const char* kVisualOdometry = "VISUAL_ODOMETRY";
 inline constexpr const char* kRoadMatch = "ROAD_MATCH";
 inline constexpr const char* kCostmap = "COSTMAP";
+inline constexpr const char* kRoute = "ROUTE";
+inline constexpr const char* kLocalPath = "LOCAL_PATH";
+inline constexpr const char* kMissionState = "MISSION_STATE";
 // The operator's e-stop and commands: the LCM channels the robot listens on, and the channels of
 // what it received (logged under their own names, so the robot never hears its own log echo).
 inline constexpr const char* kEstop = "ESTOP";
@@ -55,6 +59,7 @@ inline constexpr const char* kCameraTask = "camera_driver";
 inline constexpr const char* kSimScriptTask = "sim_script";
 inline constexpr const char* kTelemetryTask = "telemetry";
 inline constexpr const char* kLidarOdometryTask = "lidar_odometry";
+inline constexpr const char* kMapMatchingTask = "map_matching";
 inline constexpr const char* kVisualOdometryTask = "visual_odometry";
 inline constexpr const char* kSegmentationTask = "segmentation";
 inline constexpr const char* kEkfTask = "ekf";
@@ -64,19 +69,43 @@ inline constexpr const char* kLocalPlannerTask = "local_planner";
 inline constexpr const char* kPathControllerTask = "path_controller";
 inline constexpr const char* kMissionTask = "mission";
 
-// Every row; `sim_only` rows run only in `autopilot sim`; `device` rows need the devices (or
-// their simulation) and do not run in replay (it plays their logged outputs instead).
+// Where a row runs, as named flags; all false: in every mode, always.
+struct RunsWhen {
+  bool sim_only = false;   // only in `autopilot sim`
+  bool live_only = false;  // not in replay: it needs the devices (or their simulation) or feeds
+                           // them; replay plays the logged outputs of these rows instead
+  bool mission = false;    // only with a mission (--goal, --campaign, --goals-from-lcm)
+  bool configured = false;  // only when its option is on (map matching; the camera rows:
+                            // depth, visual_odometry, road_edges)
+};
+
+// One row of the robot: its task (rate or trigger, budget, priority, CPU), where it runs, the
+// channels it reads and writes ("NAME?": read when present, e.g. a camera layer), and what it
+// does, in one line. Start-up checks the rows that run (CheckWiring).
 struct TaskRow {
   core::TaskSpec spec;
-  bool sim_only = false;
-  bool device = false;
-  bool navigation = false;  // runs only with a mission (--goal, --campaign)
-  bool camera = false;      // runs only with its camera option (depth, visual_odometry, road_edges)
+  RunsWhen when;
+  std::vector<std::string> inputs;
+  std::vector<std::string> outputs;
+  std::string what;
 };
 const std::vector<TaskRow>& TaskTable();
 std::vector<core::TaskSpec> TaskSpecs();  // all rows, for the config's [tasks.*]
 // The extra row of `autopilot replay`: plays the log in 1 ms steps of the virtual clock.
+const TaskRow& ReplayRow();
 const core::TaskSpec& ReplayTask();
+// Channels published outside any task: RUN_INFO at start-up, the operator's e-stop and commands
+// (the LCM listener's thread).
+const std::vector<std::string>& ExternalChannels();
+
+// The rows that run, checked as wiring: every input a row requires has a publisher among them
+// (or is external), and no channel has two writers. InvalidArgument naming the first fault.
+core::Status CheckWiring(const std::vector<TaskRow>& rows,
+                         const std::vector<std::string>& external);
+
+// `autopilot tasks`: the rows as a table (name, rate or trigger, budget, priority, CPU,
+// inputs -> outputs).
+std::string FormatTaskTable(const std::vector<TaskRow>& rows);
 // Channels the app registers (RUNTIME_STATS is the telemetry task's own).
 const std::vector<core::ChannelSpec>& ChannelTable();
 const core::ChannelSpec& ChannelSpecOf(const char* name);

@@ -107,29 +107,46 @@ DurationUs Runner::Activate(std::size_t index, TimeUs release_us, TimeUs start_u
   return exec_us;
 }
 
+std::string Runner::NotAliveReason(std::size_t i, TimeUs start, TimeUs now) const {
+  const TaskSpec& spec = specs_[i];
+  const TimeUs since = slots_[i]->in_activation_since.load(std::memory_order_acquire);
+  const DurationUs hang_after = std::max<DurationUs>(10 * spec.budget_us, kUsPerSecond);
+  if (since >= 0 && now - since > hang_after) {
+    return "task " + spec.name + " stuck in one activation for " +
+           std::to_string(ToSeconds(now - since)) + " s";
+  }
+  if (spec.periodic()) {
+    const DurationUs silent_after = std::max<DurationUs>(10 * spec.period_us, kUsPerSecond);
+    const TimeUs last = slots_[i]->last_finish_us.load(std::memory_order_acquire);
+    const TimeUs ref = last >= 0 ? last : start;
+    if (now - ref > silent_after) {
+      return "task " + spec.name + " has not completed an activation for " +
+             std::to_string(ToSeconds(now - ref)) + " s";
+    }
+  }
+  return "";
+}
+
 Status Runner::CheckAlive() const {
   const TimeUs start = start_time_us();
   if (start < 0) return FailedPreconditionError("runner not started");
   const TimeUs now = clock_.NowUs();
   for (std::size_t i = 0; i < slots_.size(); ++i) {
-    const TaskSpec& spec = specs_[i];
-    const TimeUs since = slots_[i]->in_activation_since.load(std::memory_order_acquire);
-    const DurationUs hang_after = std::max<DurationUs>(10 * spec.budget_us, kUsPerSecond);
-    if (since >= 0 && now - since > hang_after) {
-      return UnavailableError("task " + spec.name + " stuck in one activation for " +
-                              std::to_string(ToSeconds(now - since)) + " s");
-    }
-    if (spec.periodic()) {
-      const DurationUs silent_after = std::max<DurationUs>(10 * spec.period_us, kUsPerSecond);
-      const TimeUs last = slots_[i]->last_finish_us.load(std::memory_order_acquire);
-      const TimeUs ref = last >= 0 ? last : start;
-      if (now - ref > silent_after) {
-        return UnavailableError("task " + spec.name + " has not completed an activation for " +
-                                std::to_string(ToSeconds(now - ref)) + " s");
-      }
-    }
+    std::string reason = NotAliveReason(i, start, now);
+    if (!reason.empty()) return UnavailableError(std::move(reason));
   }
   return Status::Ok();
+}
+
+std::vector<std::string> Runner::StoppedTasks() const {
+  std::vector<std::string> out;
+  const TimeUs start = start_time_us();
+  if (start < 0) return out;
+  const TimeUs now = clock_.NowUs();
+  for (std::size_t i = 0; i < slots_.size(); ++i) {
+    if (!NotAliveReason(i, start, now).empty()) out.push_back(specs_[i].name);
+  }
+  return out;
 }
 
 class RealtimeRunner::Impl {

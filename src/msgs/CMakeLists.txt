@@ -19,5 +19,8 @@ autopilot_lcm_types(autopilot_msgs JAR autopilot_msgs
     estimator_source_t.lcm
     pose_estimate_t.lcm
     lidar_odometry_t.lcm
-    map_match_t.lcm)
+    map_match_t.lcm
+    route_t.lcm
+    local_path_t.lcm
+    mission_state_t.lcm)
 add_library(autopilot::msgs ALIAS autopilot_msgs)

@@ -18,6 +18,8 @@ const char* MissionStateName(MissionState state) {
       return "failsafe";
     case MissionState::kFailed:
       return "failed";
+    case MissionState::kReturned:
+      return "returned";
   }
   return "unknown";
 }
@@ -38,6 +40,8 @@ const char* MissionActionName(MissionAction action) {
       return "report_arrived";
     case MissionAction::kReportFailed:
       return "report_failed";
+    case MissionAction::kReportReturned:
+      return "report_returned";
   }
   return "unknown";
 }
@@ -50,6 +54,10 @@ core::Status Mission::Options::Validate() const {
   if (!(routing_timeout_s > 0.0 && routing_timeout_s <= 600.0)) {
     return core::InvalidArgumentError(
         "planning::Mission::Options: routing_timeout_s must be in (0, 600]");
+  }
+  if (!(failsafe_timeout_s > 0.0 && failsafe_timeout_s <= 600.0)) {
+    return core::InvalidArgumentError(
+        "planning::Mission::Options: failsafe_timeout_s must be in (0, 600]");
   }
   return core::Status::Ok();
 }
@@ -92,6 +100,8 @@ MissionOutput Mission::Handle(const MissionEvent& e) {
       goal_ = e.goal;
       reroutes_ = 0;
       blocked_at_s_m_ = -1.0;
+      returning_ = false;
+      return_reason_.clear();
       if (state_ == MissionState::kFailsafe) {
         ++goal_id_;  // answers to the old goal's requests are stale now
         return Output(MissionAction::kNone, "goal waits for the failsafe to clear");
@@ -118,12 +128,21 @@ MissionOutput Mission::Handle(const MissionEvent& e) {
       return RequestRoute(e.time_us, MissionAction::kRequestReroute);
     case Type::kArrived:
       if (state_ != MissionState::kDriving) return Ignore("arrived");
+      if (returning_) {
+        state_ = MissionState::kReturned;
+        return Output(MissionAction::kReportReturned, return_reason_);
+      }
       state_ = MissionState::kArrived;
       return Output(MissionAction::kReportArrived);
     case Type::kFailsafe:
-      if (state_ == MissionState::kFailsafe) return Ignore("failsafe");
+      if (state_ == MissionState::kFailsafe) {
+        if (!e.reason.empty()) failsafe_reason_ = e.reason;  // the newest, for a timeout
+        return Ignore("failsafe");
+      }
       state_ = MissionState::kFailsafe;
-      return Output(MissionAction::kStop, e.reason.empty() ? std::string("failsafe") : e.reason);
+      failsafe_since_us_ = e.time_us;
+      failsafe_reason_ = e.reason.empty() ? std::string("failsafe") : e.reason;
+      return Output(MissionAction::kStop, failsafe_reason_);
     case Type::kFailsafeCleared:
       if (state_ != MissionState::kFailsafe) return Ignore("failsafe_cleared");
       // The robot may have moved: a goal still to reach is routed again from where it is.
@@ -133,8 +152,25 @@ MissionOutput Mission::Handle(const MissionEvent& e) {
     case Type::kCancel:
       goal_.clear();
       ++goal_id_;
+      returning_ = false;
       state_ = state_ == MissionState::kFailsafe ? MissionState::kFailsafe : MissionState::kIdle;
       return Output(MissionAction::kStop, e.reason.empty() ? std::string("cancelled") : e.reason);
+    case Type::kReturnToStart:
+      if (returning_ || goal_.empty() || e.goal.empty()) return Ignore("return_to_start");
+      if (state_ != MissionState::kRouting && state_ != MissionState::kDriving &&
+          state_ != MissionState::kFailsafe) {
+        return Ignore("return_to_start");
+      }
+      returning_ = true;
+      return_reason_ = e.reason.empty() ? std::string("return_to_start") : e.reason;
+      goal_ = e.goal;
+      reroutes_ = 0;
+      blocked_at_s_m_ = -1.0;
+      if (state_ == MissionState::kFailsafe) {
+        ++goal_id_;
+        return Output(MissionAction::kNone, "return to start waits for the failsafe to clear");
+      }
+      return RequestRoute(e.time_us, MissionAction::kRequestRoute);
   }
   return Ignore("unknown event");
 }
@@ -145,6 +181,12 @@ MissionOutput Mission::Tick(core::TimeUs now_us) {
     state_ = MissionState::kFailed;
     ++goal_id_;
     return Output(MissionAction::kReportFailed, "no route within the routing timeout");
+  }
+  if (state_ == MissionState::kFailsafe && !goal_.empty() &&
+      core::ToSeconds(now_us - failsafe_since_us_) > options_.failsafe_timeout_s) {
+    state_ = MissionState::kFailed;
+    ++goal_id_;
+    return Output(MissionAction::kReportFailed, "failsafe: " + failsafe_reason_);
   }
   return Output(MissionAction::kNone);
 }

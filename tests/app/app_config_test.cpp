@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -74,6 +75,61 @@ TEST(AppConfigTest, CameraSourceKeys) {
 TEST(AppConfigTest, TableRowsAreValid) {
   for (const auto& row : TaskTable()) EXPECT_TRUE(row.spec.Validate().ok()) << row.spec.name;
   for (const auto& ch : ChannelTable()) EXPECT_FALSE(ch.type.empty()) << ch.name;
+}
+
+// The rows named here, from the table.
+std::vector<TaskRow> Rows(const std::vector<std::string>& names) {
+  std::vector<TaskRow> out;
+  for (const auto& row : TaskTable()) {
+    if (std::find(names.begin(), names.end(), row.spec.name) != names.end()) out.push_back(row);
+  }
+  EXPECT_EQ(out.size(), names.size());
+  return out;
+}
+
+TEST(TaskTableTest, CheckWiringRefusesAnUnpublishedInputAndASecondWriter) {
+  const std::vector<std::string> sim = {"sim_devices",    "safety_supervisor", "mega_link",
+                                        "drive_gate",     "lidar_driver",      "gnss_driver",
+                                        "ekf",            "lidar_odometry",    "costmap",
+                                        "local_planner",  "path_controller",   "mission",
+                                        "telemetry"};
+  EXPECT_TRUE(CheckWiring(Rows(sim), ExternalChannels()).ok())
+      << CheckWiring(Rows(sim), ExternalChannels()).message();
+  // The script beside the controller: two writers of CONTROL_COMMAND.
+  std::vector<std::string> both = sim;
+  both.push_back("sim_script");
+  const core::Status two = CheckWiring(Rows(both), ExternalChannels());
+  EXPECT_FALSE(two.ok());
+  EXPECT_NE(two.message().find("CONTROL_COMMAND has two writers: path_controller and sim_script"),
+            std::string::npos)
+      << two.message();
+  // No mission: nothing publishes the route the local planner reads.
+  std::vector<std::string> no_mission = sim;
+  no_mission.erase(std::find(no_mission.begin(), no_mission.end(), "mission"));
+  const core::Status unread = CheckWiring(Rows(no_mission), ExternalChannels());
+  EXPECT_FALSE(unread.ok());
+  EXPECT_NE(unread.message().find("local_planner reads ROUTE, which no task of this run publishes"),
+            std::string::npos)
+      << unread.message();
+  // Without the operator's channels as external, the supervisor's inputs have no publisher.
+  EXPECT_FALSE(CheckWiring(Rows(sim), {}).ok());
+  // Optional inputs ("NAME?") need no publisher: the costmap without a camera.
+  EXPECT_TRUE(CheckWiring(Rows({"costmap", "lidar_driver", "mega_link", "ekf", "drive_gate",
+                                "safety_supervisor", "gnss_driver", "path_controller",
+                                "local_planner", "mission", "lidar_odometry"}),
+                          ExternalChannels())
+                  .ok());
+}
+
+TEST(TaskTableTest, FormatsEveryRowWithItsChannels) {
+  const std::string t = FormatTaskTable(Rows({"ekf", "path_controller"}));
+  EXPECT_NE(t.find("ekf                each IMU                  2 ms   75  any  IMU, GNSS_FIX"),
+            std::string::npos)
+      << t;
+  EXPECT_NE(t.find("path_controller    50 Hz                     2 ms   65  any  LOCAL_PATH"),
+            std::string::npos)
+      << t;
+  EXPECT_NE(t.find("-> CONTROL_COMMAND"), std::string::npos) << t;
 }
 
 // The calibration tools' file reaches the estimator: the [magnetometer] block written by

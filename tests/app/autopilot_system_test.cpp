@@ -539,6 +539,43 @@ TEST(AutopilotLcmSpyTest, TypesJarDecodesEveryChannelOfTheLog) {
   }
 }
 
+// A delivery's log holds what navigation decided: the route (ROUTE), the local plans
+// (LOCAL_PATH) and the mission's state (MISSION_STATE), and the jar decodes them as lcm-spy
+// does. 25 s of the Main Building delivery: converged, routed and driving.
+TEST(AutopilotLcmSpyTest, TypesJarDecodesTheNavigationChannelsOfADelivery) {
+  const std::string path = Temp("spy_mission.lcm");
+  const auto run = RunProgram({kBin, "sim", "--duration", "25", "--speed", "0", "--seed", "1",
+                               "--goal", "Main Building", "--log", path, "--lcm-url", ""},
+                              120.0);
+  // Stopped by --duration before the goal: a failed mission, the log complete.
+  ASSERT_EQ(run.exit_code, 1) << run.err;
+  EXPECT_NE(run.out.find("stopped before the mission ended"), std::string::npos) << run.out;
+  const std::string cp = std::string(LCM_JAR) + ":" + MSGS_JAR + ":" + DECODE_CHECK_DIR;
+  const auto r = RunProgram({JAVA_BIN, "-cp", cp, "DecodeLog", MSGS_JAR, path}, 120.0);
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  for (const char* ch : {"ROUTE autopilot.route_t", "LOCAL_PATH autopilot.local_path_t",
+                         "MISSION_STATE autopilot.mission_state_t"}) {
+    EXPECT_NE(r.out.find(ch), std::string::npos) << ch << "\n" << r.out;
+  }
+  EXPECT_EQ(r.out.find("DECODE FAILED"), std::string::npos) << r.out;
+}
+
+// `autopilot tasks`: the table as the sim config runs it with a mission, checked as wiring:
+// the navigation rows with their channels, the script (no mission) and the robot's camera
+// driver (sim renders frames) absent.
+TEST(AutopilotTasksTest, PrintsTheTableAsTheConfigRunsIt) {
+  const auto r = RunProgram({kBin, "tasks"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* row :
+       {"local_planner      10 Hz", "ROUTE, POSE_ESTIMATE, COSTMAP -> LOCAL_PATH",
+        "mission            10 Hz", "-> ROUTE, MISSION_STATE", "ekf                each IMU",
+        "lidar_odometry     each SCAN", "safety_supervisor  100 Hz"}) {
+    EXPECT_NE(r.out.find(row), std::string::npos) << row << "\n" << r.out;
+  }
+  EXPECT_EQ(r.out.find("sim_script"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("camera_driver"), std::string::npos) << r.out;
+}
+
 }  // namespace
 }  // namespace autopilot
 

@@ -198,6 +198,31 @@ std::string WriteSimConfig(const std::filesystem::path& dir,
   return path;
 }
 
+// A low battery on the way (`[sim.faults] battery_low_at_s`: the pack reads 21.3 V, below
+// safety.battery_low_v): the supervisor's RETURN_TO_START (after its 5 s raise) makes the mission
+// route back to where its goal went in and drive there; it ends as returned, exit 3, no
+// collision, the truth at the start.
+TEST(NavigationSystemTest, ALowBatteryDrivesTheRobotBackToItsStart) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(Temp("battery_low"));
+  const std::string config_path =
+      WriteSimConfig(dir, {{"battery_low_at_s = -1.0", "battery_low_at_s = 20.0"}});
+  const auto r = RunProgram({kBin, "sim", "--config", config_path, "--speed", "0", "--seed", "1",
+                             "--goal", "Main Building", "--lcm-url", ""},
+                            300.0);
+  EXPECT_EQ(r.exit_code, 3) << r.err << r.out;
+  const auto lines = Lines(r.out);
+  ASSERT_FALSE(lines.empty()) << r.err;
+  const std::string& last = lines.back();
+  ASSERT_EQ(last.rfind("mission=returned reason=battery_low ", 0), 0u) << last << r.err;
+  const auto f = Figures(last);
+  EXPECT_EQ(f.at("collisions"), 0.0) << last;
+  EXPECT_LT(f.at("start_error_m"), 1.5) << last;
+  EXPECT_GT(f.at("distance_m"), 10.0) << last;  // it drove out, then back
+  EXPECT_NE(r.err.find("battery_low: returning to the start"), std::string::npos) << r.err;
+  std::printf("[ figures  ] %s\n", last.c_str());
+}
+
 // The operator's goal over LCM: `autopilot sim --goals-from-lcm` idles until an authenticated
 // `goal` arrives (sent by `autopilot command goal PLACE --key-file K`), delivers it, prints the
 // mission's line and waits for the next; the sender refuses a goal without a place or a key.

@@ -7,3 +7,8 @@ autopilot_add_test(control_path_follower_test
   SOURCES path_follower_test.cpp
   LABELS unit
   DEPS autopilot::control autopilot::sim_vehicle)
+
+autopilot_add_test(control_drive_behaviour_test
+  SOURCES drive_behaviour_test.cpp
+  LABELS unit
+  DEPS autopilot::control)

@@ -350,10 +350,13 @@ TEST(RealtimeRunnerTest, CheckAliveNamesAStuckTask) {
   while (runner.start_time_us() < 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_TRUE(runner.CheckAlive().ok()) << runner.CheckAlive().message();
+  EXPECT_TRUE(runner.StoppedTasks().empty());
   std::this_thread::sleep_for(std::chrono::milliseconds(1'100));
   const Status alive = runner.CheckAlive();
   EXPECT_FALSE(alive.ok());
   EXPECT_NE(alive.message().find("stuck"), std::string::npos) << alive.message();
+  // The supervisor's field: the names, not a message to parse.
+  EXPECT_EQ(runner.StoppedTasks(), std::vector<std::string>{"stuck"});
   release = true;
   runner.RequestStop();
   t.join();

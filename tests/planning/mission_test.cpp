@@ -123,6 +123,74 @@ TEST(MissionTest, FailsafeStopsAndResumesByRoutingAgain) {
   EXPECT_EQ(idle.Handle(Ev(Type::kFailsafeCleared)).state, MissionState::kIdle);
 }
 
+// One failsafe timer, the mission's: a failsafe that lasts failsafe_timeout_s fails it with the
+// newest reason; an idle failsafe (no goal) never does.
+TEST(MissionTest, AFailsafeThatLastsFailsTheMissionWithItsNewestReason) {
+  Mission::Options o;
+  o.failsafe_timeout_s = 20.0;
+  Mission m = MakeMission(o);
+  MissionOutput out = m.Handle(Goal("lab"));
+  out = m.Handle(RouteReady(out.goal_id));
+  MissionEvent failsafe = Ev(Type::kFailsafe, 1'000'000);
+  failsafe.reason = "EKF position std 2.4 m > 2.0 m";
+  EXPECT_EQ(m.Handle(failsafe).action, MissionAction::kStop);
+  failsafe.time_us = 5'000'000;
+  failsafe.reason = "lidar silent since 0.8 s";
+  EXPECT_EQ(m.Handle(failsafe).action, MissionAction::kNone);  // the same failsafe, reason kept
+  EXPECT_EQ(m.Tick(21'000'000).action, MissionAction::kNone);
+  out = m.Tick(21'000'001);
+  EXPECT_EQ(out.state, MissionState::kFailed);
+  EXPECT_EQ(out.action, MissionAction::kReportFailed);
+  EXPECT_EQ(out.reason, "failsafe: lidar silent since 0.8 s");
+  Mission idle = MakeMission(o);
+  idle.Handle(Ev(Type::kFailsafe, 0));
+  EXPECT_EQ(idle.Tick(100'000'000).state, MissionState::kFailsafe);
+  Mission::Options bad;
+  bad.failsafe_timeout_s = 0.0;
+  EXPECT_FALSE(Mission::Create(bad).ok());
+}
+
+// Return to start: the goal becomes the start, routed from where the robot is; arriving there
+// reports returned with the reason, not arrived. Taken once; during a failsafe it waits.
+TEST(MissionTest, ReturnToStartRoutesBackAndReportsReturned) {
+  Mission m = MakeMission();
+  MissionOutput out = m.Handle(Goal("Main Building"));
+  out = m.Handle(RouteReady(out.goal_id));
+  ASSERT_EQ(out.state, MissionState::kDriving);
+  MissionEvent back = Ev(Type::kReturnToStart, 20'000'000);
+  back.goal = "start";
+  back.reason = "battery_low";
+  out = m.Handle(back);
+  EXPECT_EQ(out.state, MissionState::kRouting);
+  EXPECT_EQ(out.action, MissionAction::kRequestRoute);
+  EXPECT_EQ(out.goal, "start");
+  EXPECT_TRUE(m.returning());
+  EXPECT_EQ(m.Handle(back).action, MissionAction::kNone);  // once
+  out = m.Handle(RouteReady(out.goal_id));
+  EXPECT_EQ(out.action, MissionAction::kStartDriving);
+  out = m.Handle(Ev(Type::kArrived));
+  EXPECT_EQ(out.state, MissionState::kReturned);
+  EXPECT_EQ(out.action, MissionAction::kReportReturned);
+  EXPECT_EQ(out.reason, "battery_low");
+  EXPECT_STREQ(MissionStateName(out.state), "returned");
+  // Asked for during a failsafe, it waits for the clear, then routes to the start.
+  Mission f = MakeMission();
+  out = f.Handle(Goal("lab"));
+  out = f.Handle(RouteReady(out.goal_id));
+  f.Handle(Ev(Type::kFailsafe));
+  out = f.Handle(back);
+  EXPECT_EQ(out.state, MissionState::kFailsafe);
+  out = f.Handle(Ev(Type::kFailsafeCleared));
+  EXPECT_EQ(out.action, MissionAction::kRequestRoute);
+  EXPECT_EQ(out.goal, "start");
+  // Nothing to return from while idle; a new goal ends the return.
+  Mission idle = MakeMission();
+  EXPECT_EQ(idle.Handle(back).action, MissionAction::kNone);
+  EXPECT_FALSE(idle.returning());
+  out = m.Handle(Goal("dorm"));
+  EXPECT_FALSE(m.returning());
+}
+
 TEST(MissionTest, EventsThatDoNotApplyAreIgnoredAndCounted) {
   Mission m = MakeMission();
   MissionOutput out = m.Handle(RouteReady(0));

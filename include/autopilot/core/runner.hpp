@@ -51,11 +51,15 @@ class Runner {
   // max(10 budgets, 1 s)) and every periodic task has completed an activation within
   // max(10 periods, 1 s). The reason names the first task that is not.
   Status CheckAlive() const;
+  // The names of the tasks CheckAlive finds not alive, in table order (empty before Run).
+  std::vector<std::string> StoppedTasks() const;
 
  protected:
   Runner(const Clock& clock, ChannelRegistry* registry);
 
   struct Slot;  // one task with its bookkeeping (runner.cpp)
+  // Why task i is not alive at `now` ("" when it is).
+  std::string NotAliveReason(std::size_t i, TimeUs start, TimeUs now) const;
   // A publish on the trigger channel of task `index`, from the publisher's thread.
   virtual void OnTrigger(std::size_t index) = 0;
   const Clock& clock_;

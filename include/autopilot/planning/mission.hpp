@@ -1,6 +1,8 @@
 #pragma once
 // The delivery mission's state machine: idle -> routing -> driving -> arrived, with
-// blocked -> re-route, failsafe (from the safety supervisor) and failure. A pure core: it takes
+// blocked -> re-route, failsafe (from the safety supervisor), failure, and return to start (the
+// supervisor's RETURN_TO_START, e.g. a low battery): the goal becomes the start, routed again
+// from where the robot is, and reaching it ends the mission as returned. A pure core: it takes
 // events (from the CLI's --goal, an LCM operator command, the router, the local planner, the
 // controller and the supervisor) and says what to do next; the shell does it.
 //
@@ -9,7 +11,9 @@
 // Edges: an event that does not apply in the current state (e.g. route_ready while idle, a
 // stale answer to an old goal) changes nothing and is counted in ignored_events() with the
 // reason in the output. A new goal replaces the current one from any state; during failsafe it
-// waits until the failsafe clears. Re-routes beyond max_reroutes fail the mission.
+// waits until the failsafe clears. Re-routes beyond max_reroutes fail the mission. A failsafe
+// that lasts failsafe_timeout_s fails it (Tick), with the newest failsafe reason. Return to
+// start is taken once per mission; asked for while in failsafe it waits for the clear.
 
 #include <cstdint>
 #include <string>
@@ -19,7 +23,7 @@
 
 namespace autopilot::planning {
 
-enum class MissionState { kIdle, kRouting, kDriving, kArrived, kFailsafe, kFailed };
+enum class MissionState { kIdle, kRouting, kDriving, kArrived, kFailsafe, kFailed, kReturned };
 const char* MissionStateName(MissionState state);
 
 struct MissionEvent {
@@ -32,12 +36,13 @@ struct MissionEvent {
     kFailsafe,         // the supervisor took over: reason
     kFailsafeCleared,  // the supervisor allows driving again
     kCancel,           // the operator stops the mission
+    kReturnToStart,    // the supervisor asks to head back: goal = the start, reason = why
   };
   Type type = Type::kGoal;
   core::TimeUs time_us = 0;
   std::string goal;              // kGoal
   std::uint64_t goal_id = 0;     // kRouteReady / kRouteFailed: which request it answers
-  std::string reason;            // kRouteFailed, kFailsafe, kCancel
+  std::string reason;            // kRouteFailed, kFailsafe, kCancel, kReturnToStart
   double blocked_at_s_m = -1.0;  // kBlocked: route arc length of the obstacle
 };
 
@@ -49,6 +54,7 @@ enum class MissionAction {
   kStop,            // stop the car (cancel, failsafe)
   kReportArrived,
   kReportFailed,
+  kReportReturned,  // back at the start after a return to start (reason: why it returned)
 };
 const char* MissionActionName(MissionAction action);
 
@@ -65,8 +71,9 @@ struct MissionOutput {
 class Mission {
  public:
   struct Options {
-    int max_reroutes = 5;             // re-routes per goal before failing, [0, 100]
-    double routing_timeout_s = 10.0;  // a route request without an answer fails, (0, 600]
+    int max_reroutes = 5;              // re-routes per goal before failing, [0, 100]
+    double routing_timeout_s = 10.0;   // a route request without an answer fails, (0, 600]
+    double failsafe_timeout_s = 20.0;  // in failsafe this long fails the mission, (0, 600]
     core::Status Validate() const;
   };
 
@@ -78,7 +85,10 @@ class Mission {
 
   MissionState state() const { return state_; }
   const std::string& goal() const { return goal_; }
+  std::uint64_t goal_id() const { return goal_id_; }
   int reroutes() const { return reroutes_; }
+  bool returning() const { return returning_; }
+  const std::string& return_reason() const { return return_reason_; }
   std::uint64_t ignored_events() const { return ignored_; }
 
  private:
@@ -95,6 +105,10 @@ class Mission {
   int reroutes_ = 0;
   double blocked_at_s_m_ = -1.0;
   std::uint64_t ignored_ = 0;
+  core::TimeUs failsafe_since_us_ = 0;
+  std::string failsafe_reason_;
+  bool returning_ = false;
+  std::string return_reason_;
 };
 
 }  // namespace autopilot::planning

@@ -53,6 +53,11 @@ struct MegaModelOptions {
   // [imu_freeze_from_s, imu_freeze_from_s + imu_freeze_for_s) of the model's time; < 0 = never.
   double imu_freeze_from_s = -1.0;
   double imu_freeze_for_s = 0.0;
+  // Fault: from battery_low_at_s of the model's time the main pack reads at most
+  // battery_low_fault_v (a pack run down early: below the supervisor's low threshold, above
+  // its critical one); < 0 = never.
+  double battery_low_at_s = -1.0;
+  double battery_low_fault_v = 21.3;
   core::Status Validate() const;
 };
 

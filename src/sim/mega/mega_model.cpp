@@ -214,6 +214,10 @@ VehicleCommand MegaModel::Step(core::TimeUs now_us, const VehicleState& truth,
   if (now_us >= next_telemetry_us_) {
     link::Telemetry t = Sense(now_us, truth, in, dt_s);
     const double t_s = core::ToSeconds(now_us - first_step_us_);
+    if (options_.battery_low_at_s >= 0 && t_s >= options_.battery_low_at_s) {
+      t.battery_main_mv =
+          std::min(t.battery_main_mv, ClampU16(options_.battery_low_fault_v * 1000.0));
+    }
     if (options_.imu_freeze_from_s >= 0 && t_s >= options_.imu_freeze_from_s &&
         t_s < options_.imu_freeze_from_s + options_.imu_freeze_for_s) {
       std::copy(std::begin(last_imu_.accel_raw), std::end(last_imu_.accel_raw),

@@ -14,7 +14,7 @@
 #include "autopilot/mapping/route_graph.hpp"
 #include "autopilot/sim/world.hpp"
 
-namespace autopilot::app {
+namespace autopilot::sim {
 
 struct MissionTrace {
   std::vector<std::vector<Eigen::Vector2d>> routes;  // first, then each re-route
@@ -29,7 +29,7 @@ struct MissionTrace {
 // with a 15 m margin, at most max_side_px on its longer side. An empty trace is InvalidArgument;
 // an unwritable path is Internal.
 core::Status WriteMissionReport(const std::string& path, const mapping::RouteGraph& graph,
-                                const sim::World* world, const MissionTrace& trace,
+                                const World* world, const MissionTrace& trace,
                                 const std::string& caption, int max_side_px = 1400);
 
-}  // namespace autopilot::app
+}  // namespace autopilot::sim

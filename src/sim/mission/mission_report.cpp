@@ -1,14 +1,14 @@
-#include "mission_report.hpp"
+#include "autopilot/sim/mission_report.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-namespace autopilot::app {
+namespace autopilot::sim {
 
 core::Status WriteMissionReport(const std::string& path, const mapping::RouteGraph& graph,
-                                const sim::World* world, const MissionTrace& trace,
+                                const World* world, const MissionTrace& trace,
                                 const std::string& caption, int max_side_px) {
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e18);
   Eigen::Vector2d hi = -lo;
@@ -83,4 +83,4 @@ core::Status WriteMissionReport(const std::string& path, const mapping::RouteGra
   return core::Status::Ok();
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::sim

@@ -1,0 +1,392 @@
+#include "navigation_internal.hpp"
+
+namespace autopilot::app {
+
+void NavigationGraph::Impl::PublishRoute(core::TimeUs now_us) {
+  autopilot::route_t m{};
+  m.header.sample_time_us = now_us;
+  m.route_id = static_cast<std::int64_t>(route_id);
+  m.goal = route_goal;
+  m.length_m = static_cast<float>(route_length_m);
+  const bool valid = FillPoints(route, &m);
+  route_out->Publish(now_us, std::move(m), valid);
+}
+
+void NavigationGraph::Impl::PublishMissionState(core::TimeUs now_us) {
+  autopilot::mission_state_t m{};
+  m.header.sample_time_us = now_us;
+  m.state = planning::MissionStateName(mission->state());
+  m.goal = mission->goal();
+  m.goal_id = static_cast<std::int64_t>(mission->goal_id());
+  m.returning = mission->returning();
+  m.return_reason = mission->return_reason();
+  m.reroutes = mission->reroutes();
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    m.driving = driving;
+    m.route_length_m = static_cast<float>(route_length_m);
+    m.progress_m = static_cast<float>(progress_s_m);
+    m.limit = last_limit;
+  }
+  mission_state_out->Publish(now_us, std::move(m));
+}
+
+bool NavigationGraph::Impl::Route(core::TimeUs now_us, std::string* why) {
+  const auto e = Estimate(now_us);
+  if (!e) {
+    *why = "no converged estimate to route from";
+    return false;
+  }
+  mapping::Router& router = *routing->router;
+  auto from = router.SnapXy(e->x_m, e->y_m);
+  if (!from.ok()) {
+    *why = "start: " + from.status().message();
+    return false;
+  }
+  auto to = return_xy ? router.SnapXy(return_xy->x(), return_xy->y())
+                      : router.Snap(goal_latlon->first, goal_latlon->second);
+  if (!to.ok()) {
+    *why = "goal: " + to.status().message();
+    return false;
+  }
+  auto r = router.FindRoute(*from, *to);
+  if (!r.ok()) {
+    *why = r.status().message();
+    return false;
+  }
+  const Vec2 here(e->x_m, e->y_m);
+  const std::vector<Vec2> routed = mapping::RouteXy(*r);
+  // The robot's own position first, when it is off the route's start.
+  std::vector<Vec2> xy;
+  xy.reserve(routed.size() + 2);
+  if (!routed.empty() && (routed.front() - here).norm() > 0.05) xy.push_back(here);
+  xy.insert(xy.end(), routed.begin(), routed.end());
+  if (xy.size() < 2) xy.push_back(xy.empty() ? here : xy.back());
+  // Corners as arcs the car can follow without cutting them (a 1.2 m arc passes 0.5 m inside a
+  // right-angle corner: on the pavement of a 2 m footway, where the kerbs are not).
+  constexpr double kCornerRadiusM = 1.2;
+  xy = planning::RoundCorners(xy, kCornerRadiusM);
+  std::lock_guard<std::mutex> lock(mu);
+  route = std::move(xy);
+  route_length_m = mapping::PolylineLength(route);
+  progress_s_m = 0.0;
+  ++route_id;
+  route_goal = return_xy ? "start" : current_goal;
+  if (first_route.empty()) first_route = route;
+  trace.routes.push_back(route);
+  blocked_since_us = -1;
+  blocked_pending = false;
+  plan.clear();
+  new_plan = true;
+  plan_free_m = 0.0;
+  PublishRoute(now_us);
+  return true;
+}
+
+void NavigationGraph::Impl::Act(const planning::MissionOutput& out, core::TimeUs now_us) {
+  if (out.action != planning::MissionAction::kNone) {
+    std::fprintf(stderr, "navigation: t=%.1f s mission %s -> %s%s%s\n", core::ToSeconds(now_us),
+                 planning::MissionStateName(out.state), planning::MissionActionName(out.action),
+                 out.reason.empty() ? "" : ": ", out.reason.c_str());
+  }
+  switch (out.action) {
+    case planning::MissionAction::kRequestRoute:
+    case planning::MissionAction::kRequestReroute: {
+      if (out.action == planning::MissionAction::kRequestReroute) {
+        std::vector<Vec2> r;
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          r = route;
+          driving = false;
+        }
+        Vec2 p, dir;
+        mapping::PointAtArc(r, std::max(0.0, out.blocked_at_s_m), &p, &dir);
+        auto edge = routing->router->BlockEdgeNearXy(p.x(), p.y());
+        std::fprintf(stderr, "navigation: route blocked at s=%.1f m (%.1f, %.1f): %s\n",
+                     out.blocked_at_s_m, p.x(), p.y(),
+                     edge.ok() ? ("edge " + std::to_string(*edge) + " blocked").c_str()
+                               : edge.status().message().c_str());
+        trace.blocked.push_back(p);
+      }
+      std::string why;
+      planning::MissionEvent ev;
+      ev.time_us = now_us;
+      ev.goal_id = out.goal_id;
+      if (Route(now_us, &why)) {
+        ev.type = planning::MissionEvent::Type::kRouteReady;
+      } else {
+        ev.type = planning::MissionEvent::Type::kRouteFailed;
+        ev.reason = "no route: " + why;
+      }
+      Act(mission->Handle(ev), now_us);
+      break;
+    }
+    case planning::MissionAction::kStartDriving: {
+      std::lock_guard<std::mutex> lock(mu);
+      driving = true;
+      break;
+    }
+    case planning::MissionAction::kStop: {
+      std::lock_guard<std::mutex> lock(mu);
+      driving = false;
+      break;
+    }
+    case planning::MissionAction::kReportArrived:
+      Finish(true, "", now_us);
+      break;
+    case planning::MissionAction::kReportFailed:
+      Finish(false, out.reason, now_us);
+      break;
+    case planning::MissionAction::kReportReturned:
+      Finish(false, out.reason, now_us, /*returned=*/true);
+      break;
+    case planning::MissionAction::kNone:
+      break;
+  }
+}
+
+// Scoring (sim): distance, collisions and clearance from the truth; never used to drive.
+void NavigationGraph::Impl::Score(core::TimeUs now_us) {
+  (void)now_us;
+  if (!truth) return;
+  const auto t = truth->Latest();
+  if (!t || t->header.seq == truth_seq) return;
+  truth_seq = t->header.seq;
+  const autopilot::sim_truth_t& s = t->payload;
+  if (last_truth)
+    summary.distance_m += std::hypot(s.x_m - last_truth->x_m, s.y_m - last_truth->y_m);
+  if (s.collided && !last_collided) {
+    ++summary.collisions;
+    std::fprintf(stderr, "navigation: collision with %s at (%.2f, %.2f)\n",
+                 s.collision_with.c_str(), s.x_m, s.y_m);
+  }
+  last_collided = s.collided;
+  last_truth = s;
+  if (clearance && goal_sent) {
+    const double c =
+        clearance->At(s.x_m, s.y_m, s.yaw_rad, core::ToSeconds(t->header.sample_time_us),
+                      pedestrians_yield, yield_margin_m, pass_margin_m);
+    if (summary.min_clearance_m < 0 || c < summary.min_clearance_m) summary.min_clearance_m = c;
+  }
+  if (trace.truth.empty() || (trace.truth.back() - Vec2(s.x_m, s.y_m)).norm() > 0.2)
+    trace.truth.emplace_back(s.x_m, s.y_m);
+}
+
+void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core::TimeUs now_us,
+                                   bool returned) {
+  if (done) return;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    done = true;
+    driving = false;
+  }
+  summary.arrived = arrived;
+  summary.returned = returned;
+  summary.time_s = core::ToSeconds(now_us);
+  if (last_truth && !route.empty()) {
+    summary.goal_error_m =
+        std::hypot(last_truth->x_m - route.back().x(), last_truth->y_m - route.back().y());
+  }
+  char line[512];
+  if (arrived) {
+    std::snprintf(line, sizeof(line),
+                  "mission=arrived distance_m=%.2f time_s=%.2f collisions=%d min_clearance_m=%.3f "
+                  "goal_error_m=%.3f",
+                  summary.distance_m, summary.time_s, summary.collisions, summary.min_clearance_m,
+                  summary.goal_error_m);
+  } else if (returned) {
+    std::snprintf(line, sizeof(line),
+                  "mission=returned reason=%s distance_m=%.2f time_s=%.2f collisions=%d "
+                  "min_clearance_m=%.3f start_error_m=%.3f",
+                  reason.c_str(), summary.distance_m, summary.time_s, summary.collisions,
+                  summary.min_clearance_m, summary.goal_error_m);
+  } else {
+    std::string r = reason.empty() ? "unknown" : reason;
+    std::replace(r.begin(), r.end(), '\n', ' ');
+    std::snprintf(line, sizeof(line),
+                  "mission=failed reason=\"%s\" distance_m=%.2f time_s=%.2f collisions=%d "
+                  "min_clearance_m=%.3f",
+                  r.c_str(), summary.distance_m, summary.time_s, summary.collisions,
+                  summary.min_clearance_m);
+  }
+  summary.line = line;
+  std::fprintf(stderr,
+               "navigation: %d plans (%d slid, %d ompl, %d blocked, %d errors), %d re-routes, "
+               "%d backups, %lld IR-guard holds, %lld plans touching; %lld depth frames, %lld "
+               "camera obstacle points; %lld not-road boundaries, %lld points\n",
+               plans, slid, ompl, blocked, plan_errors, mission->reroutes(), behaviour->backups(),
+               static_cast<long long>(behaviour->ir_holds()),
+               static_cast<long long>(behaviour->touching_plans()),
+               static_cast<long long>(depth_frames), static_cast<long long>(depth_points),
+               static_cast<long long>(road_boundaries),
+               static_cast<long long>(road_boundary_points));
+  if (launch.goals_from_lcm) {
+    // The operator's missions: one line each, and the pilot waits for the next goal.
+    std::printf("goal=\"%s\" %s\n", current_goal.c_str(), summary.line.c_str());
+    std::fflush(stdout);
+    return;
+  }
+  if (finished_callback) finished_callback();
+}
+
+// A new mission (an operator's goal): the per-mission state starts afresh; one still being
+// driven ends as replaced.
+void NavigationGraph::Impl::StartMission(const std::string& goal, core::TimeUs now_us) {
+  if (!current_goal.empty() && !done) Finish(false, "replaced by the goal '" + goal + "'", now_us);
+  std::fprintf(stderr, "navigation: t=%.1f s goal from the operator: %s\n", core::ToSeconds(now_us),
+               goal.c_str());
+  current_goal = goal;
+  goal_latlon.reset();
+  goal_error.clear();
+  if (auto ll = mapping::ResolveGoal(*routing->places, goal); ll.ok()) {
+    goal_latlon = *ll;
+  } else {
+    goal_error = ll.status().message();
+  }
+  goal_sent = false;
+  start_us = now_us;
+  start_xy.reset();
+  return_xy.reset();
+  summary = MissionSummary{};
+  first_route.clear();
+  std::lock_guard<std::mutex> lock(mu);  // the planner and controller tasks share the rest
+  trace = sim::MissionTrace{};
+  awaiting_goal = false;
+  done = false;
+  mission_started = false;
+  driving = false;
+  route.clear();
+  plan.clear();
+  new_plan = true;
+  arrived_pending = false;
+  blocked_pending = false;
+  blocked_since_us = -1;
+  progress_s_m = 0.0;
+  behaviour->Reset();
+}
+
+void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
+  std::optional<std::string> incoming;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    incoming.swap(pending_goal);
+  }
+  if (incoming) StartMission(*incoming, ctx.now_us);
+  if (done || current_goal.empty()) return;
+  if (start_us < 0) start_us = ctx.now_us;
+  Score(ctx.now_us);
+  if (!goal_error.empty()) {
+    Finish(false, goal_error, ctx.now_us);
+    return;
+  }
+  if (ctx.now_us - start_us > core::FromSeconds(config.mission_timeout_s)) {
+    Finish(false,
+           std::string("timeout after ") +
+               std::to_string(static_cast<int>(config.mission_timeout_s)) + " s in state " +
+               planning::MissionStateName(mission->state()),
+           ctx.now_us);
+    return;
+  }
+  const auto e = Estimate(ctx.now_us);
+  if (e && (trace.estimate.empty() || (trace.estimate.back() - Vec2(e->x_m, e->y_m)).norm() > 0.2))
+    trace.estimate.emplace_back(e->x_m, e->y_m);
+  const auto sv = safety->Latest();
+  const bool allowed = sv && sv->payload.drive_allowed;
+  if ((ctx.now_us - start_us) % core::FromSeconds(10.0) == 0) {
+    std::lock_guard<std::mutex> lock(mu);
+    std::fprintf(stderr,
+                 "navigation: t=%.0f s estimate %s (%.2f, %.2f) truth (%.2f, %.2f) driving=%d "
+                 "limit=%s free=%.2f plan=%zu safety=%s\n",
+                 core::ToSeconds(ctx.now_us), e ? "ok" : "none", e ? e->x_m : 0.0, e ? e->y_m : 0.0,
+                 last_truth ? last_truth->x_m : 0.0, last_truth ? last_truth->y_m : 0.0,
+                 driving ? 1 : 0, last_limit.c_str(), plan_free_m, plan.size(),
+                 sv ? sv->payload.reason.c_str() : "none");
+    if (!e) {
+      const auto raw = pose->Latest();
+      std::fprintf(stderr, "navigation: estimate not usable: %s\n",
+                   raw ? raw->payload.status.c_str() : "no POSE_ESTIMATE");
+    }
+  }
+  if (!goal_sent) {
+    // The goal goes in once the estimate has converged and the supervisor allows driving.
+    if (!e || !allowed) return;
+    planning::MissionEvent ev;
+    ev.type = planning::MissionEvent::Type::kGoal;
+    ev.time_us = ctx.now_us;
+    ev.goal = current_goal;
+    goal_sent = true;
+    start_xy = Vec2(e->x_m, e->y_m);
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      mission_started = true;
+    }
+    Act(mission->Handle(ev), ctx.now_us);
+    return;
+  }
+  // The supervisor's verdict drives the mission: a refusal is a failsafe (the gate already
+  // holds the car; planning::Mission stops it, and fails the mission when it lasts), its clear
+  // routes again from where the robot is, and RETURN_TO_START heads back to the start.
+  if (!allowed) {
+    planning::MissionEvent ev;
+    ev.type = planning::MissionEvent::Type::kFailsafe;
+    ev.time_us = ctx.now_us;
+    ev.reason = sv ? sv->payload.reason : std::string("no safety verdict");
+    Act(mission->Handle(ev), ctx.now_us);
+  } else if (mission->state() == planning::MissionState::kFailsafe) {
+    planning::MissionEvent ev;
+    ev.type = planning::MissionEvent::Type::kFailsafeCleared;
+    ev.time_us = ctx.now_us;
+    Act(mission->Handle(ev), ctx.now_us);
+    return;
+  }
+  if (sv && sv->payload.return_to_start && !mission->returning() && start_xy) {
+    std::string why =
+        sv->payload.return_fault.empty() ? "return_to_start" : sv->payload.return_fault;
+    std::transform(why.begin(), why.end(), why.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return_xy = start_xy;
+    std::fprintf(stderr, "navigation: t=%.1f s %s: returning to the start (%.2f, %.2f)\n",
+                 core::ToSeconds(ctx.now_us), why.c_str(), start_xy->x(), start_xy->y());
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      driving = false;
+    }
+    planning::MissionEvent ev;
+    ev.type = planning::MissionEvent::Type::kReturnToStart;
+    ev.time_us = ctx.now_us;
+    ev.goal = "start";
+    ev.reason = why;
+    Act(mission->Handle(ev), ctx.now_us);
+    return;
+  }
+  bool arrived = false, blocked_now = false;
+  double blocked_s = -1.0;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    arrived = arrived_pending;
+    arrived_pending = false;
+    if (blocked_pending && driving) {
+      blocked_now = true;
+      blocked_s = blocked_at_s_m;
+      blocked_pending = false;
+    }
+  }
+  if (arrived && mission->state() == planning::MissionState::kDriving) {
+    planning::MissionEvent ev;
+    ev.type = planning::MissionEvent::Type::kArrived;
+    ev.time_us = ctx.now_us;
+    Act(mission->Handle(ev), ctx.now_us);
+    return;
+  }
+  if (blocked_now) {
+    planning::MissionEvent ev;
+    ev.type = planning::MissionEvent::Type::kBlocked;
+    ev.time_us = ctx.now_us;
+    ev.blocked_at_s_m = blocked_s;
+    Act(mission->Handle(ev), ctx.now_us);
+    return;
+  }
+  Act(mission->Tick(ctx.now_us), ctx.now_us);
+}
+
+}  // namespace autopilot::app
