@@ -49,6 +49,7 @@ set_source_files_properties(commands/route_command.cpp PROPERTIES
 autopilot_add_command(commands/segment_command.cpp autopilot::perception_enet)
 autopilot_add_command(commands/calibrate_command.cpp autopilot::calibration_tools)
 autopilot_add_command(commands/omni_command.cpp autopilot::omni_tool)
+autopilot_add_command(commands/config_command.cpp)
 
 # Navigation: the mission's shells; the simulator's scoring, campaign and report (sim_mission).
 target_sources(autopilot_app PRIVATE navigation_graph.cpp navigation_costmap.cpp navigation_planner.cpp

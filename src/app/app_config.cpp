@@ -1,8 +1,13 @@
 #include "app_config.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <sstream>
+#include <string_view>
+#include <utility>
+#include <variant>
 
 #include "autopilot/calibration/calibration_file.hpp"
 #include "autopilot/core/config.hpp"
@@ -24,6 +29,448 @@ perception::PinholeCamera DepthCameraOf(const CameraConfig& camera) {
 }
 
 namespace {
+
+// The declaration table: every key of the config once, with its unit, range (or choices), doc
+// and the AppConfig field it fills; that field's initialiser is its default.
+template <typename T>
+using Field = T& (*)(AppConfig&);
+// CONFIG_FIELD(navigation.lidar_x_m): [](AppConfig& c) -> auto& { return c.navigation.lidar_x_m; }
+#define CONFIG_FIELD(member) [](AppConfig& c) -> auto& { return c.member; }
+
+struct Degrees {  // read in degrees, kept in radians
+  Field<double> radians;
+};
+struct PerTask {  // tasks.<task>.<member> for each task of the table; defaults from the table
+  int TaskOverride::*member;
+};
+struct Parsed {  // read and checked by its own code after the loop (a format of its own)
+  const char* default_value;
+};
+using Binding = std::variant<Field<bool>, Field<int>, Field<double>, Field<std::string>,
+                             Field<std::vector<std::string>>, Degrees, PerTask, Parsed>;
+
+struct KeyDecl {
+  const char* key;
+  const char* unit;
+  double min = 0.0;
+  double max = 0.0;
+  std::vector<std::string> choices;  // a string key takes only these
+  Binding field;
+  const char* doc;
+};
+
+KeyDecl Number(const char* key, const char* unit, double min, double max, Field<double> field,
+               const char* doc) {
+  return {key, unit, min, max, {}, field, doc};
+}
+KeyDecl Number(const char* key, const char* unit, int min, int max, Field<int> field,
+               const char* doc) {
+  return {key, unit, static_cast<double>(min), static_cast<double>(max), {}, field, doc};
+}
+KeyDecl Angle(const char* key, double min_deg, double max_deg, Field<double> radians,
+              const char* doc) {
+  return {key, "deg", min_deg, max_deg, {}, Degrees{radians}, doc};
+}
+KeyDecl Flag(const char* key, Field<bool> field, const char* doc) {
+  return {key, "-", 0.0, 0.0, {}, field, doc};
+}
+KeyDecl Text(const char* key, Field<std::string> field, const char* doc) {
+  return {key, "-", 0.0, 0.0, {}, field, doc};
+}
+KeyDecl Choice(const char* key, std::vector<std::string> choices, Field<std::string> field,
+               const char* doc) {
+  return {key, "-", 0.0, 0.0, std::move(choices), field, doc};
+}
+KeyDecl List(const char* key, Field<std::vector<std::string>> field, const char* doc) {
+  return {key, "-", 0.0, 0.0, {}, field, doc};
+}
+
+const std::vector<KeyDecl>& Declarations() {
+  static const std::vector<KeyDecl> keys = {
+      Text("telemetry.lcm_url", CONFIG_FIELD(sink.lcm_url),
+           "LCM provider of the live telemetry (ttl=0: this host only); \"\" = no network output"),
+      Number("telemetry.log_flush_period_s", "s", 0.01, 60.0,
+             CONFIG_FIELD(sink.log_flush_period_s), "--log is flushed at least this often"),
+      Number("telemetry.stats_period_s", "s", 0.1, 60.0, CONFIG_FIELD(telemetry.stats_period_s),
+             "period of RUNTIME_STATS"),
+
+      Number("drive_gate.command_timeout_s", "s", 0.001, 1.0,
+             CONFIG_FIELD(drive_gate.command_timeout_s),
+             "a control command older than this: the gate drives zero"),
+      Number("drive_gate.safety_timeout_s", "s", 0.001, 1.0,
+             CONFIG_FIELD(drive_gate.safety_timeout_s),
+             "a safety verdict older than this: the gate drives zero"),
+      Number("drive_gate.max_speed_mps", "m/s", 0.01, 5.0, CONFIG_FIELD(drive_gate.max_speed_mps),
+             "commands are clamped to +- this"),
+      Number("drive_gate.max_steering_rad", "rad", 0.01, 1.0,
+             CONFIG_FIELD(drive_gate.max_steering_rad), "commands are clamped to +- this"),
+
+      {"tasks.<task>.priority", "-", 0, 99, {}, PerTask{&TaskOverride::priority},
+       "SCHED_FIFO priority on the robot; on the virtual clock only the order of ties"},
+      // A CPU this machine lacks is a scheduling warning at start, not a config error: the same
+      // robot config is checked on developer machines with fewer cores.
+      {"tasks.<task>.cpu", "-", -1, 63, {}, PerTask{&TaskOverride::cpu},
+       "the CPU the task is pinned to, -1 = any"},
+
+      Text("site.settings", CONFIG_FIELD(site_path),
+           "the site's settings (map, ENU origin, way widths), relative to this file"),
+
+      Text("lidar.port", CONFIG_FIELD(lidar.port), "the YDLIDAR X4's serial device"),
+      Number("lidar.baud", "baud", 50, 4'000'000, CONFIG_FIELD(lidar.baud), "its baud rate"),
+      Text("link.port", CONFIG_FIELD(link.port), "the Arduino Mega's serial device"),
+      Number("link.baud", "baud", 50, 4'000'000, CONFIG_FIELD(link.baud), "its baud rate"),
+      Choice("gnss.source", {"serial", "tcp", "udp"}, CONFIG_FIELD(gnss.kind),
+             "where the NMEA comes from: the receiver's port, a phone over TCP, or UDP"),
+      Text("gnss.port", CONFIG_FIELD(gnss.port), "the receiver's serial device (source serial)"),
+      Number("gnss.baud", "baud", 50, 4'000'000, CONFIG_FIELD(gnss.baud), "its baud rate"),
+      Text("gnss.host", CONFIG_FIELD(gnss.host), "the NMEA server (source tcp)"),
+      Number("gnss.net_port", "-", 1, 65535, CONFIG_FIELD(gnss.net_port),
+             "the NMEA server's or the UDP listener's port (source tcp or udp)"),
+
+      Flag("camera.depth", CONFIG_FIELD(camera.depth),
+           "depth obstacles into the costmap (the simulator renders the Astra's frames)"),
+      Number("camera.mount_x_m", "m", -2.0, 2.0, CONFIG_FIELD(camera.mount_x_m),
+             "the camera ahead of the rear axle (base_link)"),
+      Number("camera.mount_z_m", "m", 0.01, 3.0, CONFIG_FIELD(camera.mount_z_m),
+             "the camera above the ground"),
+      Number("camera.pitch_deg", "deg", -30.0, 80.0, CONFIG_FIELD(camera.pitch_deg),
+             "the camera looking down"),
+      Number("camera.depth_width", "px", 16, 640, CONFIG_FIELD(camera.depth_width),
+             "the depth frame's width (the Astra's 640x480 binned)"),
+      Number("camera.depth_height", "px", 12, 480, CONFIG_FIELD(camera.depth_height),
+             "the depth frame's height"),
+      Number("camera.depth_rate_hz", "Hz", 0.1, 30.0, CONFIG_FIELD(camera.depth_rate_hz),
+             "frames at most this often (the simulator renders one each 1 / this)"),
+      Number("camera.obstacle_memory_s", "s", 0.1, 60.0, CONFIG_FIELD(camera.obstacle_memory_s),
+             "camera obstacle points stay in the costmap this long"),
+      Flag("camera.visual_odometry", CONFIG_FIELD(camera.visual_odometry),
+           "RGB-D visual odometry on the registered colour frames, fused by the EKF (needs depth)"),
+      Flag("camera.road_edges", CONFIG_FIELD(camera.road_edges),
+           "ENet's road edges matched to the map's drivable outline localise across the way"),
+      Flag("camera.road_obstacles", CONFIG_FIELD(camera.road_obstacles),
+           "ENet's not-road boundary into the costmap as obstacle points"),
+      Number("camera.road_obstacle_max_range_m", "m", 1.0, 8.0,
+             CONFIG_FIELD(camera.road_obstacle_max_range_m), "not-road boundary points up to this"),
+      Number("camera.road_obstacle_min_confidence", "-", 0.5, 1.0,
+             CONFIG_FIELD(camera.road_obstacle_min_confidence),
+             "least not-road probability of a boundary point"),
+      Number("camera.segmentation_interval_s", "s", 0.05, 60.0,
+             CONFIG_FIELD(camera.segmentation_interval_s), "at most one segmentation this often"),
+      Number("camera.segmentation_threads", "-", 1, 16, CONFIG_FIELD(camera.segmentation_threads),
+             "libtorch intra-op threads; more only where cores are spare (OpenMP workers spin)"),
+      Text("camera.segmentation_model", CONFIG_FIELD(camera.segmentation_model),
+           "the ENet weights, relative to this file"),
+      Choice("camera.source", {"astra", "folder"}, CONFIG_FIELD(camera.source),
+             "the robot's camera: the Astra (V4L2 colour, OpenNI2 depth) or a recording"),
+      Text("camera.colour_device", CONFIG_FIELD(camera.colour_device),
+           "the Astra's V4L2 colour node; \"\" = depth only"),
+      Text("camera.depth_uri", CONFIG_FIELD(camera.depth_uri),
+           "OpenNI2 device URI or an .oni recording; \"\" = the first device"),
+      Text("camera.folder", CONFIG_FIELD(camera.folder),
+           "the recording (frames.csv, PNGs) of source folder, relative to this file"),
+      Flag("camera.folder_loop", CONFIG_FIELD(camera.folder_loop),
+           "replay the folder again at its end"),
+      Number("camera.capture_width", "px", 16, 4096, CONFIG_FIELD(camera.capture_width),
+             "the devices' mode (scaled to depth_width x depth_height)"),
+      Number("camera.capture_height", "px", 12, 4096, CONFIG_FIELD(camera.capture_height),
+             "the devices' mode"),
+      Number("camera.capture_rate_hz", "Hz", 1.0, 120.0, CONFIG_FIELD(camera.capture_rate_hz),
+             "the devices' frame rate"),
+
+      Flag("estimation.use_magnetometer", CONFIG_FIELD(estimation.use_magnetometer),
+           "fuse the magnetometer's heading"),
+      Flag("estimation.mag_initialises_heading",
+           CONFIG_FIELD(estimation.ekf.mag_initialises_heading),
+           "a magnetometer reading sets the heading at rest (calibrated); false: the GNSS course"),
+      Number("estimation.mag_hard_iron_x_ut", "uT", -1000.0, 1000.0,
+             CONFIG_FIELD(estimation.mag_hard_iron_ut[0]),
+             "hard iron subtracted from the raw field, base_link x"),
+      Number("estimation.mag_hard_iron_y_ut", "uT", -1000.0, 1000.0,
+             CONFIG_FIELD(estimation.mag_hard_iron_ut[1]), "hard iron, base_link y"),
+      Number("estimation.mag_hard_iron_z_ut", "uT", -1000.0, 1000.0,
+             CONFIG_FIELD(estimation.mag_hard_iron_ut[2]), "hard iron, base_link z"),
+      Angle("estimation.mag_declination_deg", -180.0, 180.0,
+            CONFIG_FIELD(estimation.ekf.mag_declination_rad),
+            "the site's declination (WMM), east positive"),
+      Angle("estimation.mag_inclination_deg", -90.0, 90.0,
+            CONFIG_FIELD(estimation.ekf.mag_expected_inclination_rad),
+            "the site's inclination (WMM), downward positive"),
+      Number("estimation.mag_field_norm_ut", "uT", 1.0, 1000.0,
+             CONFIG_FIELD(estimation.ekf.mag_expected_norm_ut), "the site's field strength (WMM)"),
+      Number("estimation.gnss_antenna_x_m", "m", -5.0, 5.0,
+             CONFIG_FIELD(estimation.ekf.gnss_antenna_x_m), "the GNSS antenna in base_link, x"),
+      Number("estimation.gnss_antenna_y_m", "m", -5.0, 5.0,
+             CONFIG_FIELD(estimation.ekf.gnss_antenna_y_m), "the GNSS antenna in base_link, y"),
+      Number("estimation.gnss_min_satellites", "-", 0, 64,
+             CONFIG_FIELD(estimation.ekf.gnss_min_satellites),
+             "a fix with fewer fails the EKF's quality gate"),
+      Number("estimation.gnss_max_hdop", "-", 0.1, 99.0,
+             CONFIG_FIELD(estimation.ekf.gnss_max_hdop),
+             "a fix with a larger HDOP fails the quality gate"),
+      Number("estimation.map_in_use_s", "s", 0.1, 600.0, CONFIG_FIELD(estimation.ekf.map_in_use_s),
+             "GNSS jumps are not re-accepted this long after an accepted map match"),
+      Number("estimation.gnss_bias_stddev_m", "m", 0.0, 100.0,
+             CONFIG_FIELD(estimation.ekf.gnss_bias_stddev_m),
+             "the receiver's wandering bias, stationary standard deviation; 0 = no bias state"),
+      Number("estimation.gnss_bias_time_constant_s", "s", 1.0, 1e5,
+             CONFIG_FIELD(estimation.ekf.gnss_bias_time_constant_s),
+             "the bias's Gauss-Markov time constant"),
+      Number("estimation.gnss_residual_stddev_m", "m", 0.0, 100.0,
+             CONFIG_FIELD(estimation.ekf.gnss_residual_stddev_m),
+             "least noise of a fix over the bias (multipath is not white); 0 = no floor"),
+      Number("estimation.gnss_velocity_stddev_mps", "m/s", 0.01, 10.0,
+             CONFIG_FIELD(estimation.ekf.gnss_velocity_stddev_mps),
+             "GNSS velocity noise per axis"),
+      Number("estimation.max_delay_s", "s", 0.1, 60.0, CONFIG_FIELD(estimation.ekf.max_delay_s),
+             "history for late measurements; older ones are dropped"),
+      Number("estimation.relative_nis_window", "-", 0, 32,
+             CONFIG_FIELD(estimation.ekf.relative_nis_window),
+             "odometry samples whose mean NIS scales their covariance; 0 = off"),
+      Number("estimation.zero_velocity_after_s", "s", 0.1, 10.0,
+             CONFIG_FIELD(estimation.zero_velocity_after_s),
+             "the motor without duty this long: the car stands (zero-velocity update)"),
+      Number("estimation.motor_full_duty_speed_mps", "m/s", 0.01, 10.0,
+             CONFIG_FIELD(estimation.motor_full_duty_speed_mps),
+             "the speed at full duty (the drive-speed calibration's)"),
+      Number("estimation.motor_speed_stddev_mps", "m/s", 0.0, 2.0,
+             CONFIG_FIELD(estimation.motor_speed_stddev_mps),
+             "noise of the speed from the duty, fixed part; 0 = not fused"),
+      Number("estimation.motor_speed_stddev_fraction", "-", 0.0, 1.0,
+             CONFIG_FIELD(estimation.motor_speed_stddev_fraction),
+             "noise of the speed from the duty, fraction of |speed|"),
+      Number("estimation.motor_speed_settle_s", "s", 0.0, 5.0,
+             CONFIG_FIELD(estimation.motor_speed_settle_s),
+             "the duty steady this long before its speed is fused (the motor's lag)"),
+      Number("estimation.motor_time_constant_s", "s", 0.0, 5.0,
+             CONFIG_FIELD(estimation.motor_time_constant_s),
+             "the motor as a first-order lag: speed through changes of duty too; 0 = off"),
+      Number("estimation.motor_max_accel_mps2", "m/s^2", 0.01, 20.0,
+             CONFIG_FIELD(estimation.motor_max_accel_mps2), "the lag model's acceleration cap"),
+      Number("estimation.map_match_interval_s", "s", 0.0, 60.0,
+             CONFIG_FIELD(estimation.map_match_interval_s),
+             "a scan against the site map's walls this often, fused as a pose; 0 = off"),
+      Number("estimation.zero_velocity_stddev_mps", "m/s", 0.001, 1.0,
+             CONFIG_FIELD(estimation.zero_velocity_stddev_mps),
+             "the standing speed's standard deviation"),
+      Number("estimation.heading_init_min_speed_mps", "m/s", 0.05, 50.0,
+             CONFIG_FIELD(estimation.ekf.heading_init_min_speed_mps),
+             "the GNSS course sets the heading above this speed ..."),
+      Number("estimation.heading_init_baseline_m", "m", 0.1, 1000.0,
+             CONFIG_FIELD(estimation.ekf.heading_init_baseline_m), "... after this much driving"),
+
+      Number("navigation.mission_timeout_s", "s", 1.0, 1e5,
+             CONFIG_FIELD(navigation.mission_timeout_s), "a mission not arrived by then fails"),
+      Number("navigation.max_speed_mps", "m/s", 0.05, 5.0, CONFIG_FIELD(navigation.max_speed_mps),
+             "the path follower's cruise speed"),
+      Number("navigation.arrival_tolerance_m", "m", 0.05, 5.0,
+             CONFIG_FIELD(navigation.arrival_tolerance_m),
+             "stopped with the estimate this close to the route's end: arrived"),
+      Number("navigation.look_ahead_m", "m", 1.0, 50.0, CONFIG_FIELD(navigation.look_ahead_m),
+             "the local planner's horizon"),
+      Number("navigation.costmap_window_m", "m", 4.0, 100.0,
+             CONFIG_FIELD(navigation.costmap_window_m), "the local costmap's edge"),
+      Number("navigation.costmap_resolution_m", "m", 0.02, 0.5,
+             CONFIG_FIELD(navigation.costmap_resolution_m), "the local costmap's cell"),
+      Number("navigation.lidar_x_m", "m", -2.0, 2.0, CONFIG_FIELD(navigation.lidar_x_m),
+             "the lidar's centre ahead of the rear axle (base_link)"),
+      Number("navigation.blocked_confirm_s", "s", 0.0, 60.0,
+             CONFIG_FIELD(navigation.blocked_confirm_s),
+             "blocked this long (not a passing pedestrian): re-route"),
+      Number("navigation.ir_guard_m", "m", 0.0, 1.0, CONFIG_FIELD(navigation.ir_guard_m),
+             "no forward while an IR ranger reads nearer; 0 = off, else > the firmware's 0.12"),
+      Number("navigation.failsafe_timeout_s", "s", 0.1, 600.0,
+             CONFIG_FIELD(navigation.failsafe_timeout_s),
+             "safety refusing to drive this long fails the mission"),
+      Number("navigation.max_reroutes", "-", 0, 100, CONFIG_FIELD(navigation.max_reroutes),
+             "re-routes before a blocked mission fails"),
+
+      List("safety.required", CONFIG_FIELD(safety.required),
+           "the inputs (channels) that must be fresh and valid to drive"),
+      Number("safety.stale_after_periods", "-", 1.5, 100.0,
+             CONFIG_FIELD(safety.stale_after_periods),
+             "an input older than this many of its nominal periods is stale"),
+      Text("safety.operator_key_file", CONFIG_FIELD(operator_key_file),
+           "hex HMAC-SHA256 key of operator commands, relative to this file; \"\" = none accepted"),
+      Flag("safety.auto_arm", CONFIG_FIELD(supervisor.auto_arm),
+           "arm once ready without the operator's authenticated arm"),
+      Flag("safety.check_ekf", CONFIG_FIELD(check_ekf),
+           "arming waits for a converged estimate and a known heading"),
+      Number("safety.ekf_max_position_std_m", "m", 0.01, 100.0,
+             CONFIG_FIELD(supervisor.ekf_max_position_std_m),
+             "a larger position standard deviation: EKF unhealthy (WAIT)"),
+      Number("safety.max_speed_mps", "m/s", 0.01, 10.0, CONFIG_FIELD(supervisor.max_speed_mps),
+             "the speed limit without a restricting fault"),
+      Number("safety.creep_speed_mps", "m/s", 0.01, 10.0, CONFIG_FIELD(supervisor.creep_speed_mps),
+             "the speed limit under CREEP (e.g. no usable GNSS fix)"),
+      Number("safety.battery_low_v", "V", 0.1, 100.0, CONFIG_FIELD(supervisor.battery_low_v),
+             "the main pack below this: battery low"),
+      Number("safety.battery_critical_v", "V", 0.1, 100.0,
+             CONFIG_FIELD(supervisor.battery_critical_v),
+             "the main pack below this: battery critical"),
+      Number("safety.gnss_min_sats", "-", 0, 64, CONFIG_FIELD(supervisor.gnss_min_sats),
+             "fewer satellites: no usable fix"),
+      Number("safety.gnss_max_hdop", "-", 0.1, 100.0, CONFIG_FIELD(supervisor.gnss_max_hdop),
+             "a larger HDOP: no usable fix"),
+
+      Text("calibration.file", CONFIG_FIELD(calibration_path),
+           "the calibration tools' file, relative to this file; its [magnetometer] replaces "
+           "estimation.mag_*; \"\" = none"),
+
+      Text("sim.start_place", CONFIG_FIELD(sim.start_place),
+           "start on the road nearest this named place's entrance"),
+      Number("sim.motor_gain_error", "-", 0.0, 0.3, CONFIG_FIELD(sim.motor_gain_error),
+             "the motor's speed per commanded speed is drawn per run from 1 +- this"),
+      Number("sim.gnss_rate_hz", "Hz", 1.0, 10.0, CONFIG_FIELD(sim.gnss_rate_hz),
+             "the receiver's fix rate"),
+      Number("sim.gnss_baud", "baud", 4800, 921600, CONFIG_FIELD(sim.gnss_baud),
+             "the receiver's UART"),
+      Number("sim.gnss_horizontal_cep_m", "m", 0.01, 100.0,
+             CONFIG_FIELD(sim.gnss.horizontal_cep_m),
+             "the receiver's CEP: a wandering bias (Gauss-Markov) plus white noise"),
+      Number("sim.gnss_bias_time_constant_s", "s", 1.0, 7200.0,
+             CONFIG_FIELD(sim.gnss.bias_time_constant_s), "the bias's time constant"),
+      Number("sim.gnss_time_to_first_fix_s", "s", 0.0, 3600.0,
+             CONFIG_FIELD(sim.gnss.time_to_first_fix_s),
+             "no fix before this (hot start ~1, warm ~3, cold ~26)"),
+      Number("sim.lidar_scan_frequency_hz", "Hz", 5.0, 12.0,
+             CONFIG_FIELD(sim.lidar.scan_frequency_hz), "the X4's head turns this often"),
+      {"sim.script", "-", 0.0, 0.0, {}, Parsed{"[]"},
+       "the test command without a goal: \"duration_s speed_mps steering_rad\" held in turn"},
+      Flag("sim.pedestrians_yield", CONFIG_FIELD(navigation.sim_pedestrians_yield),
+           "with a goal, pedestrians give way to the robot"),
+      Number("sim.pedestrian_patience_s", "s", 0.0, 600.0,
+             CONFIG_FIELD(navigation.sim_pedestrian_patience_s),
+             "one kept waiting this long walks around the robot"),
+      Number("sim.camera_brightness_min", "-", 0.05, 1.2, CONFIG_FIELD(camera.sim_brightness_min),
+             "the scene's light is drawn per run from [this, 1.2]"),
+      Number("sim.camera_pixel_noise_dn", "DN", 0.0, 50.0, CONFIG_FIELD(camera.sim_pixel_noise),
+             "Gaussian noise of each rendered pixel"),
+
+      Number("sim.faults.lidar_silent_from_s", "s", -1.0, 1e7,
+             CONFIG_FIELD(sim.faults.lidar_silent_from_s),
+             "the lidar sends nothing from then (< 0 = never) ..."),
+      Number("sim.faults.lidar_silent_for_s", "s", 0.0, 1e7,
+             CONFIG_FIELD(sim.faults.lidar_silent_for_s), "... for this long"),
+      Number("sim.faults.lidar_garbage_bytes_per_s", "B/s", 0.0, 1e5,
+             CONFIG_FIELD(sim.faults.lidar_garbage_bytes_per_s),
+             "random bytes mixed into the lidar's stream"),
+      Number("sim.faults.link_silent_from_s", "s", -1.0, 1e7,
+             CONFIG_FIELD(sim.faults.link_silent_from_s),
+             "the Mega's telemetry stops then (< 0 = never) ..."),
+      Number("sim.faults.link_silent_for_s", "s", 0.0, 1e7,
+             CONFIG_FIELD(sim.faults.link_silent_for_s), "... for this long"),
+      Number("sim.faults.link_garbage_bytes_per_s", "B/s", 0.0, 1e5,
+             CONFIG_FIELD(sim.faults.link_garbage_bytes_per_s),
+             "random bytes mixed into the link's stream"),
+      Number("sim.faults.imu_freeze_from_s", "s", -1.0, 1e7,
+             CONFIG_FIELD(sim.mega.imu_freeze_from_s),
+             "the IMU repeats its last counts from then (< 0 = never) ..."),
+      Number("sim.faults.imu_freeze_for_s", "s", 0.0, 1e7, CONFIG_FIELD(sim.mega.imu_freeze_for_s),
+             "... for this long"),
+      Number("sim.faults.battery_low_at_s", "s", -1.0, 1e7,
+             CONFIG_FIELD(sim.mega.battery_low_at_s),
+             "the main pack reads 21.3 V from then on (< 0 = never)"),
+      Number("sim.faults.gnss_silent_from_s", "s", -1.0, 1e7,
+             CONFIG_FIELD(sim.gnss.faults.silent_from_s),
+             "the receiver sends nothing from then (< 0 = never) ..."),
+      Number("sim.faults.gnss_silent_for_s", "s", 0.0, 1e7,
+             CONFIG_FIELD(sim.gnss.faults.silent_for_s), "... for this long"),
+      Number("sim.faults.gnss_freeze_from_s", "s", -1.0, 1e7,
+             CONFIG_FIELD(sim.gnss.faults.freeze_from_s),
+             "every epoch repeats the last from then (< 0 = never) ..."),
+      Number("sim.faults.gnss_freeze_for_s", "s", 0.0, 1e7,
+             CONFIG_FIELD(sim.gnss.faults.freeze_for_s), "... for this long"),
+      Number("sim.faults.gnss_jump_at_s", "s", -1.0, 1e7, CONFIG_FIELD(sim.gnss.faults.jump_at_s),
+             "the reported position jumps then (< 0 = never) ..."),
+      Number("sim.faults.gnss_jump_east_m", "m", -1e4, 1e4,
+             CONFIG_FIELD(sim.gnss.faults.jump_east_m), "... by this east ..."),
+      Number("sim.faults.gnss_jump_north_m", "m", -1e4, 1e4,
+             CONFIG_FIELD(sim.gnss.faults.jump_north_m), "... and this north ..."),
+      Number("sim.faults.gnss_jump_for_s", "s", -1.0, 1e7,
+             CONFIG_FIELD(sim.gnss.faults.jump_for_s),
+             "... for this long (<= 0: the rest of the run)"),
+      Number("sim.faults.gnss_delay_s", "s", 0.0, 60.0, CONFIG_FIELD(sim.gnss.faults.delay_s),
+             "every epoch comes out this late, stamped with its measurement time"),
+      Number("sim.faults.lidar_odometry_delay_s", "s", 0.0, 60.0,
+             CONFIG_FIELD(estimation.lidar_odometry_delay_s),
+             "each lidar odometry result reaches the EKF this late (a lagging source)"),
+
+      Number("sim.campaign.min_route_m", "m", 1.0, 1e4,
+             CONFIG_FIELD(navigation.campaign_min_route_m),
+             "`sim --campaign`: deliveries between named places at least this far apart by route"),
+      Number("sim.campaign.max_route_m", "m", 1.0, 1e4,
+             CONFIG_FIELD(navigation.campaign_max_route_m), "... and at most this (>= min)"),
+      Number("sim.campaign.obstacles", "-", 0, 20, CONFIG_FIELD(navigation.campaign_obstacles),
+             "boxes placed on each route"),
+      Number("sim.campaign.obstacle_height_m", "m", 0.05, 3.0,
+             CONFIG_FIELD(navigation.campaign_obstacle_height_m),
+             "their height: below the lidar's plane (~0.2 m) only the depth camera sees them"),
+      Number("sim.campaign.mission_timeout_s", "s", 1.0, 1e5,
+             CONFIG_FIELD(navigation.campaign_mission_timeout_s),
+             "replaces navigation.mission_timeout_s in a campaign"),
+      Number("sim.campaign.gnss_outage_s", "s", 0.0, 60.0,
+             CONFIG_FIELD(navigation.campaign_gnss_outage_s),
+             "one GNSS outage of this length per mission; 0 = none"),
+  };
+  return keys;
+}
+
+#undef CONFIG_FIELD
+
+// Keys that moved: the old name is refused naming the new one.
+constexpr std::pair<std::string_view, std::string_view> kMovedKeys[] = {
+    {"navigation.campaign_min_route_m", "sim.campaign.min_route_m"},
+    {"navigation.campaign_max_route_m", "sim.campaign.max_route_m"},
+    {"navigation.campaign_obstacles", "sim.campaign.obstacles"},
+    {"navigation.campaign_obstacle_height_m", "sim.campaign.obstacle_height_m"},
+    {"navigation.campaign_mission_timeout_s", "sim.campaign.mission_timeout_s"},
+    {"navigation.campaign_gnss_outage_s", "sim.campaign.gnss_outage_s"},
+    {"navigation.sim_pedestrians_yield", "sim.pedestrians_yield"},
+    {"navigation.sim_pedestrian_patience_s", "sim.pedestrian_patience_s"},
+    {"camera.sim_brightness_min", "sim.camera_brightness_min"},
+    {"camera.sim_pixel_noise", "sim.camera_pixel_noise_dn"},
+};
+
+template <typename... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+
+// Reads `d`'s key (or `key`, when given) into its field of `c` with its declared range.
+void ReadKey(core::ConfigReader& r, const KeyDecl& d, std::string_view key,
+             const std::vector<core::TaskSpec>& table, AppConfig& c) {
+  std::visit(
+      Overloaded{
+          [&](Field<bool> f) { r.Read(key, &f(c)); },
+          [&](Field<int> f) {
+            r.Read(key, &f(c), static_cast<int>(d.min), static_cast<int>(d.max));
+          },
+          [&](Field<double> f) { r.Read(key, &f(c), d.min, d.max); },
+          [&](Field<std::string> f) {
+            if (d.choices.empty()) {
+              r.Read(key, &f(c));
+            } else {
+              r.ReadChoice(key, &f(c), d.choices);
+            }
+          },
+          [&](Field<std::vector<std::string>> f) { r.Read(key, &f(c)); },
+          [&](Degrees f) {
+            double deg = f.radians(c) * 180.0 / M_PI;
+            r.Read(key, &deg, d.min, d.max);
+            f.radians(c) = deg * M_PI / 180.0;
+          },
+          [&](PerTask f) {
+            const std::string_view leaf = key.substr(key.rfind('.') + 1);
+            for (const core::TaskSpec& spec : table) {
+              int* value = &(c.tasks[spec.name].*f.member);
+              r.Read("tasks." + spec.name + "." + std::string(leaf), value,
+                     static_cast<int>(d.min), static_cast<int>(d.max));
+            }
+          },
+          [](Parsed) {},
+      },
+      d.field);
+}
 
 // The calibration tools' file: read strictly by its own reader; what the autopilot uses of it
 // today is the magnetometer (the EKF's heading at rest).
@@ -47,6 +494,56 @@ core::Status ApplyCalibration(AppConfig* c) {
   return core::Status::Ok();
 }
 
+// "0.45", "240", "1e5": a number as the doc shows it.
+std::string FormatNumber(double v) {
+  if (v == std::floor(v) && std::abs(v) < 1e15) {
+    long long n = static_cast<long long>(v);
+    int zeros = 0;
+    while (n != 0 && n % 10 == 0) {
+      n /= 10;
+      ++zeros;
+    }
+    if (zeros >= 4 && n > -10 && n < 10) return std::to_string(n) + "e" + std::to_string(zeros);
+    return std::to_string(static_cast<long long>(v));
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
+
+ConfigKeyDoc DocOf(const KeyDecl& d) {
+  AppConfig c;  // the defaults
+  ConfigKeyDoc doc{d.key, d.unit, "-", "", d.doc};
+  std::visit(Overloaded{
+                 [&](Field<bool> f) { doc.default_value = f(c) ? "true" : "false"; },
+                 [&](Field<int> f) { doc.default_value = std::to_string(f(c)); },
+                 [&](Field<double> f) { doc.default_value = FormatNumber(f(c)); },
+                 [&](Field<std::string> f) { doc.default_value = Quoted(f(c)); },
+                 [&](Field<std::vector<std::string>> f) {
+                   std::string list;
+                   for (const auto& s : f(c)) list += (list.empty() ? "" : ", ") + Quoted(s);
+                   doc.default_value = "[" + list + "]";
+                 },
+                 [&](Degrees f) { doc.default_value = FormatNumber(f.radians(c) * 180.0 / M_PI); },
+                 [&](PerTask) { doc.default_value = "the task table's"; },
+                 [&](Parsed p) { doc.default_value = p.default_value; },
+             },
+             d.field);
+  const bool numeric = std::holds_alternative<Field<int>>(d.field) ||
+                       std::holds_alternative<Field<double>>(d.field) ||
+                       std::holds_alternative<Degrees>(d.field) ||
+                       std::holds_alternative<PerTask>(d.field);
+  if (numeric) doc.range = "[" + FormatNumber(d.min) + ", " + FormatNumber(d.max) + "]";
+  if (!d.choices.empty()) {
+    std::string list;
+    for (const auto& s : d.choices) list += (list.empty() ? "" : ", ") + s;
+    doc.range = "{" + list + "}";
+  }
+  return doc;
+}
+
 }  // namespace
 
 core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
@@ -56,25 +553,21 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   core::ConfigReader r(*file);
   AppConfig c;
   c.path = path;
+  for (const core::TaskSpec& spec : table) c.tasks[spec.name] = {spec.priority, spec.cpu};
+  for (const KeyDecl& d : Declarations()) ReadKey(r, d, d.key, table, c);
 
-  r.Read("telemetry.lcm_url", &c.sink.lcm_url);
-  r.Read("telemetry.log_flush_period_s", &c.sink.log_flush_period_s, 0.01, 60.0);
-  r.Read("telemetry.stats_period_s", &c.telemetry.stats_period_s, 0.1, 60.0);
-
-  r.Read("drive_gate.command_timeout_s", &c.drive_gate.command_timeout_s, 0.001, 1.0);
-  r.Read("drive_gate.safety_timeout_s", &c.drive_gate.safety_timeout_s, 0.001, 1.0);
-  r.Read("drive_gate.max_speed_mps", &c.drive_gate.max_speed_mps, 0.01, 5.0);
-  r.Read("drive_gate.max_steering_rad", &c.drive_gate.max_steering_rad, 0.01, 1.0);
-
-  for (const core::TaskSpec& spec : table) {
-    TaskOverride o{spec.priority, spec.cpu};
-    const std::string prefix = "tasks." + spec.name + ".";
-    r.Read(prefix + "priority", &o.priority, 0, 99);
-    // A CPU this machine lacks is a scheduling warning at start, not a config error: the same
-    // robot config is checked on developer machines with fewer cores.
-    r.Read(prefix + "cpu", &o.cpu, -1, 63);
-    c.tasks[spec.name] = o;
+  // A key under its old name: refused naming the new one (read into a copy, so that it is not
+  // also reported as unknown).
+  for (const auto& [old_key, new_key] : kMovedKeys) {
+    if (!r.Has(old_key)) continue;
+    for (const KeyDecl& d : Declarations()) {
+      if (d.key != new_key) continue;
+      AppConfig ignored;
+      ReadKey(r, d, old_key, table, ignored);
+      r.AddError(old_key, "has moved to '" + std::string(new_key) + "'");
+    }
   }
+
   // Paths in the config are relative to the config file's folder.
   const std::filesystem::path base = std::filesystem::path(path).parent_path();
   const auto resolve = [&](const std::string& p) {
@@ -82,71 +575,17 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
                ? p
                : (base / p).lexically_normal().string();
   };
-  c.site_path = "../maps/campus/site.toml";
-  r.Read("site.settings", &c.site_path);
   c.site_path = resolve(c.site_path);
+  c.camera.segmentation_model = resolve(c.camera.segmentation_model);
+  c.camera.folder = resolve(c.camera.folder);
+  c.operator_key_file = resolve(c.operator_key_file);
+  c.calibration_path = resolve(c.calibration_path);
 
   sim::SimulationOptions& so = c.sim;
   so.site_path = c.site_path;
-  so.start_place = "Hale Library";
-  r.Read("sim.start_place", &so.start_place);
-  r.Read("camera.depth", &c.camera.depth);
-  r.Read("camera.mount_x_m", &c.camera.mount_x_m, -2.0, 2.0);
-  r.Read("camera.mount_z_m", &c.camera.mount_z_m, 0.01, 3.0);
-  r.Read("camera.pitch_deg", &c.camera.pitch_deg, -30.0, 80.0);
-  r.Read("camera.depth_width", &c.camera.depth_width, 16, 640);
-  r.Read("camera.depth_height", &c.camera.depth_height, 12, 480);
-  r.Read("camera.depth_rate_hz", &c.camera.depth_rate_hz, 0.1, 30.0);
-  r.Read("camera.obstacle_memory_s", &c.camera.obstacle_memory_s, 0.1, 60.0);
-  r.Read("camera.visual_odometry", &c.camera.visual_odometry);
-  r.Read("camera.sim_brightness_min", &c.camera.sim_brightness_min, 0.05, 1.2);
-  r.Read("camera.sim_pixel_noise", &c.camera.sim_pixel_noise, 0.0, 50.0);
-  r.Read("camera.road_edges", &c.camera.road_edges);
-  r.Read("camera.road_obstacles", &c.camera.road_obstacles);
-  r.Read("camera.road_obstacle_max_range_m", &c.camera.road_obstacle_max_range_m, 1.0, 8.0);
-  r.Read("camera.road_obstacle_min_confidence", &c.camera.road_obstacle_min_confidence, 0.5, 1.0);
-  r.Read("camera.segmentation_interval_s", &c.camera.segmentation_interval_s, 0.05, 60.0);
-  r.Read("camera.segmentation_threads", &c.camera.segmentation_threads, 1, 16);
-  c.camera.segmentation_model = "../models/enet_road.pt";
-  r.Read("camera.segmentation_model", &c.camera.segmentation_model);
-  c.camera.segmentation_model = resolve(c.camera.segmentation_model);
-  r.ReadChoice("camera.source", &c.camera.source, {"astra", "folder"});
-  r.Read("camera.colour_device", &c.camera.colour_device);
-  r.Read("camera.depth_uri", &c.camera.depth_uri);
-  r.Read("camera.folder", &c.camera.folder);
-  c.camera.folder = resolve(c.camera.folder);
+  so.gnss.time_known_s = std::min(so.gnss.time_known_s, so.gnss.time_to_first_fix_s);
   if (c.camera.source == "folder" && c.camera.folder.empty())
     r.AddError("camera.folder", "camera.source = \"folder\" needs the recording's folder");
-  r.Read("camera.folder_loop", &c.camera.folder_loop);
-  r.Read("camera.capture_width", &c.camera.capture_width, 16, 4096);
-  r.Read("camera.capture_height", &c.camera.capture_height, 12, 4096);
-  r.Read("camera.capture_rate_hz", &c.camera.capture_rate_hz, 1.0, 120.0);
-  r.Read("sim.motor_gain_error", &so.motor_gain_error, 0.0, 0.3);
-  r.Read("sim.gnss_rate_hz", &so.gnss_rate_hz, 1.0, 10.0);
-  r.Read("sim.gnss_baud", &so.gnss_baud, 4800, 921600);
-  r.Read("sim.gnss_horizontal_cep_m", &so.gnss.horizontal_cep_m, 0.01, 100.0);
-  r.Read("sim.gnss_bias_time_constant_s", &so.gnss.bias_time_constant_s, 1.0, 7200.0);
-  r.Read("sim.gnss_time_to_first_fix_s", &so.gnss.time_to_first_fix_s, 0.0, 3600.0);
-  so.gnss.time_known_s = std::min(so.gnss.time_known_s, so.gnss.time_to_first_fix_s);
-  r.Read("sim.lidar_scan_frequency_hz", &so.lidar.scan_frequency_hz, 5.0, 12.0);
-  r.Read("sim.faults.lidar_silent_from_s", &so.faults.lidar_silent_from_s, -1.0, 1e7);
-  r.Read("sim.faults.lidar_silent_for_s", &so.faults.lidar_silent_for_s, 0.0, 1e7);
-  r.Read("sim.faults.lidar_garbage_bytes_per_s", &so.faults.lidar_garbage_bytes_per_s, 0.0, 1e5);
-  r.Read("sim.faults.link_silent_from_s", &so.faults.link_silent_from_s, -1.0, 1e7);
-  r.Read("sim.faults.link_silent_for_s", &so.faults.link_silent_for_s, 0.0, 1e7);
-  r.Read("sim.faults.link_garbage_bytes_per_s", &so.faults.link_garbage_bytes_per_s, 0.0, 1e5);
-  r.Read("sim.faults.imu_freeze_from_s", &so.mega.imu_freeze_from_s, -1.0, 1e7);
-  r.Read("sim.faults.imu_freeze_for_s", &so.mega.imu_freeze_for_s, 0.0, 1e7);
-  r.Read("sim.faults.battery_low_at_s", &so.mega.battery_low_at_s, -1.0, 1e7);
-  r.Read("sim.faults.gnss_silent_from_s", &so.gnss.faults.silent_from_s, -1.0, 1e7);
-  r.Read("sim.faults.gnss_silent_for_s", &so.gnss.faults.silent_for_s, 0.0, 1e7);
-  r.Read("sim.faults.gnss_freeze_from_s", &so.gnss.faults.freeze_from_s, -1.0, 1e7);
-  r.Read("sim.faults.gnss_freeze_for_s", &so.gnss.faults.freeze_for_s, 0.0, 1e7);
-  r.Read("sim.faults.gnss_jump_at_s", &so.gnss.faults.jump_at_s, -1.0, 1e7);
-  r.Read("sim.faults.gnss_jump_east_m", &so.gnss.faults.jump_east_m, -1e4, 1e4);
-  r.Read("sim.faults.gnss_jump_north_m", &so.gnss.faults.jump_north_m, -1e4, 1e4);
-  r.Read("sim.faults.gnss_jump_for_s", &so.gnss.faults.jump_for_s, -1.0, 1e7);
-  r.Read("sim.faults.gnss_delay_s", &so.gnss.faults.delay_s, 0.0, 60.0);
   std::vector<std::string> script;
   r.Read("sim.script", &script);
   for (const std::string& line : script) {
@@ -165,110 +604,72 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
     c.script.push_back(seg);
   }
 
-  r.Read("lidar.port", &c.lidar.port);
-  r.Read("lidar.baud", &c.lidar.baud, 50, 4'000'000);
-  r.Read("link.port", &c.link.port);
-  r.Read("link.baud", &c.link.baud, 50, 4'000'000);
-  r.ReadChoice("gnss.source", &c.gnss.kind, {"serial", "tcp", "udp"});
-  r.Read("gnss.port", &c.gnss.port);
-  r.Read("gnss.baud", &c.gnss.baud, 50, 4'000'000);
-  r.Read("gnss.host", &c.gnss.host);
-  r.Read("gnss.net_port", &c.gnss.net_port, 1, 65535);
-
   EstimationConfig& est = c.estimation;
-  r.Read("sim.faults.lidar_odometry_delay_s", &est.lidar_odometry_delay_s, 0.0, 60.0);
-  r.Read("estimation.use_magnetometer", &est.use_magnetometer);
   est.ekf.use_magnetometer = est.use_magnetometer;
-  r.Read("estimation.mag_initialises_heading", &est.ekf.mag_initialises_heading);
-  r.Read("estimation.mag_hard_iron_x_ut", &est.mag_hard_iron_ut[0], -1000.0, 1000.0);
-  r.Read("estimation.mag_hard_iron_y_ut", &est.mag_hard_iron_ut[1], -1000.0, 1000.0);
-  r.Read("estimation.mag_hard_iron_z_ut", &est.mag_hard_iron_ut[2], -1000.0, 1000.0);
-  double declination_deg = est.ekf.mag_declination_rad * 180.0 / M_PI;
-  double inclination_deg = est.ekf.mag_expected_inclination_rad * 180.0 / M_PI;
-  r.Read("estimation.mag_declination_deg", &declination_deg, -180.0, 180.0);
-  r.Read("estimation.mag_inclination_deg", &inclination_deg, -90.0, 90.0);
-  est.ekf.mag_declination_rad = declination_deg * M_PI / 180.0;
-  est.ekf.mag_expected_inclination_rad = inclination_deg * M_PI / 180.0;
-  r.Read("estimation.mag_field_norm_ut", &est.ekf.mag_expected_norm_ut, 1.0, 1000.0);
-  r.Read("estimation.gnss_antenna_x_m", &est.ekf.gnss_antenna_x_m, -5.0, 5.0);
-  r.Read("estimation.gnss_antenna_y_m", &est.ekf.gnss_antenna_y_m, -5.0, 5.0);
-  r.Read("estimation.gnss_min_satellites", &est.ekf.gnss_min_satellites, 0, 64);
-  r.Read("estimation.gnss_max_hdop", &est.ekf.gnss_max_hdop, 0.1, 99.0);
-  r.Read("estimation.map_in_use_s", &est.ekf.map_in_use_s, 0.1, 600.0);
-  r.Read("estimation.gnss_bias_stddev_m", &est.ekf.gnss_bias_stddev_m, 0.0, 100.0);
-  r.Read("estimation.gnss_bias_time_constant_s", &est.ekf.gnss_bias_time_constant_s, 1.0, 1e5);
-  r.Read("estimation.gnss_residual_stddev_m", &est.ekf.gnss_residual_stddev_m, 0.0, 100.0);
-  r.Read("estimation.gnss_velocity_stddev_mps", &est.ekf.gnss_velocity_stddev_mps, 0.01, 10.0);
-  r.Read("estimation.max_delay_s", &est.ekf.max_delay_s, 0.1, 60.0);
-  r.Read("estimation.relative_nis_window", &est.ekf.relative_nis_window, 0, 32);
-  r.Read("estimation.zero_velocity_after_s", &est.zero_velocity_after_s, 0.1, 10.0);
-  r.Read("estimation.motor_full_duty_speed_mps", &est.motor_full_duty_speed_mps, 0.01, 10.0);
-  r.Read("estimation.motor_speed_stddev_mps", &est.motor_speed_stddev_mps, 0.0, 2.0);
-  r.Read("estimation.motor_speed_stddev_fraction", &est.motor_speed_stddev_fraction, 0.0, 1.0);
-  r.Read("estimation.motor_speed_settle_s", &est.motor_speed_settle_s, 0.0, 5.0);
-  r.Read("estimation.motor_time_constant_s", &est.motor_time_constant_s, 0.0, 5.0);
-  r.Read("estimation.motor_max_accel_mps2", &est.motor_max_accel_mps2, 0.01, 20.0);
-  r.Read("estimation.map_match_interval_s", &est.map_match_interval_s, 0.0, 60.0);
-  r.Read("estimation.zero_velocity_stddev_mps", &est.zero_velocity_stddev_mps, 0.001, 1.0);
-  r.Read("estimation.heading_init_min_speed_mps", &est.ekf.heading_init_min_speed_mps, 0.05, 50.0);
-  r.Read("estimation.heading_init_baseline_m", &est.ekf.heading_init_baseline_m, 0.1, 1000.0);
-
   NavigationConfig& nav = c.navigation;
-  r.Read("navigation.mission_timeout_s", &nav.mission_timeout_s, 1.0, 1e5);
-  r.Read("navigation.max_speed_mps", &nav.max_speed_mps, 0.05, 5.0);
-  r.Read("navigation.arrival_tolerance_m", &nav.arrival_tolerance_m, 0.05, 5.0);
-  r.Read("navigation.look_ahead_m", &nav.look_ahead_m, 1.0, 50.0);
-  r.Read("navigation.costmap_window_m", &nav.costmap_window_m, 4.0, 100.0);
-  r.Read("navigation.costmap_resolution_m", &nav.costmap_resolution_m, 0.02, 0.5);
-  r.Read("navigation.lidar_x_m", &nav.lidar_x_m, -2.0, 2.0);
-  c.estimation.lidar_x_m = nav.lidar_x_m;
-  r.Read("navigation.blocked_confirm_s", &nav.blocked_confirm_s, 0.0, 60.0);
-  r.Read("navigation.ir_guard_m", &nav.ir_guard_m, 0.0, 1.0);
+  est.lidar_x_m = nav.lidar_x_m;
   if (nav.ir_guard_m > 0.0 && nav.ir_guard_m <= 0.12) {
     r.AddError("navigation.ir_guard_m",
                "must be 0 (off) or beyond the firmware's 0.12 m IR stop, or it guards nothing");
   }
-  r.Read("navigation.failsafe_timeout_s", &nav.failsafe_timeout_s, 0.1, 600.0);
-  r.Read("navigation.max_reroutes", &nav.max_reroutes, 0, 100);
-  r.Read("navigation.sim_pedestrians_yield", &nav.sim_pedestrians_yield);
-  r.Read("navigation.sim_pedestrian_patience_s", &nav.sim_pedestrian_patience_s, 0.0, 600.0);
-  r.Read("navigation.campaign_min_route_m", &nav.campaign_min_route_m, 1.0, 1e4);
-  r.Read("navigation.campaign_max_route_m", &nav.campaign_max_route_m, 1.0, 1e4);
-  r.Read("navigation.campaign_obstacles", &nav.campaign_obstacles, 0, 20);
-  r.Read("navigation.campaign_obstacle_height_m", &nav.campaign_obstacle_height_m, 0.05, 3.0);
-  r.Read("navigation.campaign_mission_timeout_s", &nav.campaign_mission_timeout_s, 1.0, 1e5);
-  r.Read("navigation.campaign_gnss_outage_s", &nav.campaign_gnss_outage_s, 0.0, 60.0);
   if (nav.campaign_max_route_m < nav.campaign_min_route_m) {
-    r.AddError("navigation.campaign_max_route_m", "must be >= navigation.campaign_min_route_m");
+    r.AddError("sim.campaign.max_route_m", "must be >= sim.campaign.min_route_m");
   }
 
-  c.safety.required = {"SCAN", "IMU", "MEGA_STATE"};
-  r.Read("safety.required", &c.safety.required);
-  r.Read("safety.stale_after_periods", &c.safety.stale_after_periods, 1.5, 100.0);
-  r.Read("safety.operator_key_file", &c.operator_key_file);
-  c.operator_key_file = resolve(c.operator_key_file);
   safety::SupervisorOptions& sv = c.supervisor;
   sv.inputs = c.safety;
-  r.Read("safety.auto_arm", &sv.auto_arm);
-  bool check_ekf = true;
-  r.Read("safety.check_ekf", &check_ekf);
-  if (!check_ekf) {
+  if (!c.check_ekf) {
     sv.ekf_unhealthy.action = safety::Action::kNone;
     sv.ekf_no_heading.action = safety::Action::kNone;
   }
-  r.Read("safety.ekf_max_position_std_m", &sv.ekf_max_position_std_m, 0.01, 100.0);
-  r.Read("safety.max_speed_mps", &sv.max_speed_mps, 0.01, 10.0);
-  r.Read("safety.creep_speed_mps", &sv.creep_speed_mps, 0.01, 10.0);
-  r.Read("safety.battery_low_v", &sv.battery_low_v, 0.1, 100.0);
-  r.Read("safety.battery_critical_v", &sv.battery_critical_v, 0.1, 100.0);
-  r.Read("safety.gnss_min_sats", &sv.gnss_min_sats, 0, 64);
-  r.Read("safety.gnss_max_hdop", &sv.gnss_max_hdop, 0.1, 100.0);
   if (const core::Status s = sv.Validate(); !s.ok()) r.AddError("safety", s.message());
-  r.Read("calibration.file", &c.calibration_path);
-  c.calibration_path = resolve(c.calibration_path);
   AUTOPILOT_RETURN_IF_ERROR(r.Finish());
   if (!c.calibration_path.empty()) AUTOPILOT_RETURN_IF_ERROR(ApplyCalibration(&c));
   return c;
+}
+
+std::vector<ConfigKeyDoc> ConfigKeyDocs() {
+  std::vector<ConfigKeyDoc> out;
+  for (const KeyDecl& d : Declarations()) out.push_back(DocOf(d));
+  return out;
+}
+
+std::string FormatConfigDoc(bool markdown) {
+  const std::vector<ConfigKeyDoc> keys = ConfigKeyDocs();
+  std::string out;
+  if (markdown) {
+    out +=
+        "# Config keys\n\n"
+        "Generated by `autopilot config --doc --markdown > docs/config.md` from the declarations\n"
+        "in `src/app/app_config.cpp`; do not edit. Every key is optional: an absent key keeps the\n"
+        "default; an unknown key, a wrong type or a value out of range stops start-up naming the\n"
+        "file and the line. Paths are relative to the config file's folder.\n\n";
+    out += "| key | unit | range | default | doc |\n|---|---|---|---|---|\n";
+    for (const ConfigKeyDoc& k : keys) {
+      out += "| `" + k.key + "` | " + k.unit + " | " + k.range + " | `" + k.default_value +
+             "` | " + k.doc + " |\n";
+    }
+    return out;
+  }
+  std::size_t w[4] = {3, 4, 5, 7};  // "key", "unit", "range", "default"
+  for (const ConfigKeyDoc& k : keys) {
+    w[0] = std::max(w[0], k.key.size());
+    w[1] = std::max(w[1], k.unit.size());
+    w[2] = std::max(w[2], k.range.size());
+    w[3] = std::max(w[3], k.default_value.size());
+  }
+  const auto row = [&](const std::string& a, const std::string& b, const std::string& c,
+                       const std::string& d, const std::string& e) {
+    std::string line;
+    for (const auto& [cell, width] :
+         {std::pair{&a, w[0]}, std::pair{&b, w[1]}, std::pair{&c, w[2]}, std::pair{&d, w[3]}}) {
+      line += *cell + std::string(width - cell->size() + 2, ' ');
+    }
+    out += line + e + "\n";
+  };
+  row("key", "unit", "range", "default", "doc");
+  for (const ConfigKeyDoc& k : keys) row(k.key, k.unit, k.range, k.default_value, k.doc);
+  return out;
 }
 
 }  // namespace autopilot::app

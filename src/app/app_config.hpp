@@ -1,5 +1,7 @@
 #pragma once
 // Everything the autopilot process reads from its config file, read strictly once at start.
+// Each key's unit, range and doc are declared once, in app_config.cpp's table, bound to the field
+// here that gives its default: `autopilot config --doc` (docs/config.md) is the reference.
 
 #include <map>
 #include <string>
@@ -57,74 +59,77 @@ struct EstimationConfig {
   // deviation of motor_speed_stddev_mps + motor_speed_stddev_fraction x |speed| at 10 Hz while
   // the duty has been steady for motor_speed_settle_s (the motor's lag). It carries the speed
   // where the lidar odometry has too few points and the GNSS is out. 0 stddev = off.
-  double motor_full_duty_speed_mps = 1.5;     // (0, 10]
-  double motor_speed_stddev_mps = 0.0;        // [0, 2]
-  double motor_speed_stddev_fraction = 0.15;  // [0, 1]
-  double motor_speed_settle_s = 0.5;          // [0, 5]
+  double motor_full_duty_speed_mps = 1.5;
+  double motor_speed_stddev_mps = 0.0;
+  double motor_speed_stddev_fraction = 0.15;
+  double motor_speed_settle_s = 0.5;
   // With motor_time_constant_s > 0 the speed is measured through changes of duty too: the motor
-  // as a first-order lag of this time constant, s, [0, 5], with this acceleration cap, m/s^2,
-  // (0, 20] (the drive-speed calibration's step response).
+  // as a first-order lag of this time constant with this acceleration cap (the drive-speed
+  // calibration's step response).
   double motor_time_constant_s = 0.0;
   double motor_max_accel_mps2 = 1.5;
-  // Zero-velocity updates: the motor without duty this long means the car stands, s, [0.1, 10];
-  // the speed measured then is 0 with this standard deviation, m/s, (0, 1].
+  // Zero-velocity updates: the motor without duty this long means the car stands; the speed
+  // measured then is 0 with this standard deviation.
   double zero_velocity_after_s = 0.5;
   double zero_velocity_stddev_mps = 0.02;
   // Sim fault (sim.faults.lidar_odometry_delay_s): each lidar odometry result reaches the EKF
-  // this late, with its own sample times: a source lagging by seconds. s, [0, 60].
+  // this late, with its own sample times: a source lagging by seconds.
   double lidar_odometry_delay_s = 0.0;
   // Map matching: a scan against the site map's building walls every map_match_interval_s
   // (0 = off), fused by the EKF as an absolute pose; the lidar's mount ahead of base_link.
-  double map_match_interval_s = 0.5;  // [0, 60]
-  double lidar_x_m = 0.12;            // navigation.lidar_x_m
+  double map_match_interval_s = 0.5;
+  double lidar_x_m = 0.12;  // navigation.lidar_x_m
 };
 
 // [navigation]: the delivery mission (routing, costmap, local planner, path follower).
 struct NavigationConfig {
-  double mission_timeout_s = 600.0;   // a mission not arrived by then fails, s, (0, 1e5]
-  double max_speed_mps = 1.0;         // the path follower's cruise, (0, 5]
-  double arrival_tolerance_m = 0.3;   // estimate this close to the route's end and stopped, (0, 5]
-  double look_ahead_m = 6.0;          // local planner horizon, (0.5, 50]
-  double costmap_window_m = 12.0;     // local costmap edge, [4, 100]
-  double costmap_resolution_m = 0.1;  // [0.02, 0.5]
-  double lidar_x_m = 0.12;            // lidar centre ahead of the rear axle (base_link), m
+  double mission_timeout_s = 600.0;   // a mission not arrived by then fails
+  double max_speed_mps = 1.0;         // the path follower's cruise
+  double arrival_tolerance_m = 0.3;   // estimate this close to the route's end and stopped
+  double look_ahead_m = 6.0;          // local planner horizon
+  double costmap_window_m = 12.0;     // local costmap edge
+  double costmap_resolution_m = 0.1;
+  double lidar_x_m = 0.12;            // lidar centre ahead of the rear axle (base_link)
   double blocked_confirm_s = 3.0;     // kBlocked this long (not a passing pedestrian): re-route
-  // No forward command while an IR ranger reads nearer than this, m, [0, 1], 0 = off: the
-  // firmware latches a stop (an operator's resume) at its ir_stop_mm (120 mm) with one.
+  // No forward command while an IR ranger reads nearer than this, 0 = off: the firmware latches
+  // a stop (an operator's resume) at its ir_stop_mm (120 mm) with one.
   double ir_guard_m = 0.2;
-  double failsafe_timeout_s = 20.0;   // driving refused by safety this long: the mission fails
-  int max_reroutes = 5;               // [0, 100]
-  bool sim_pedestrians_yield = true;  // sim with a goal: pedestrians give way to the robot
-  // ... and one kept waiting this long walks around it, s, [0, 600].
+  double failsafe_timeout_s = 20.0;  // driving refused by safety this long: the mission fails
+  int max_reroutes = 5;
+  // Simulator knobs, read from [sim]: with a goal pedestrians give way to the robot
+  // (sim.pedestrians_yield), and one kept waiting sim.pedestrian_patience_s walks around it.
+  bool sim_pedestrians_yield = true;
   double sim_pedestrian_patience_s = 4.0;
-  // `autopilot sim --campaign N`: deliveries between named places this far apart by route.
-  double campaign_min_route_m = 15.0;  // (0, 1e4]
-  double campaign_max_route_m = 90.0;  // [min, 1e4]
-  int campaign_obstacles = 2;          // boxes placed on each route, [0, 20]
-  // Their height, m, [0.05, 3]: below the lidar's plane (~0.2 m) only the depth camera sees them.
+  // `autopilot sim --campaign N`, read from [sim.campaign]: deliveries between named places this
+  // far apart by route, boxes placed on each, one GNSS outage per mission.
+  double campaign_min_route_m = 15.0;
+  double campaign_max_route_m = 90.0;
+  int campaign_obstacles = 2;
+  // Below the lidar's plane (~0.2 m) only the depth camera sees them.
   double campaign_obstacle_height_m = 1.0;
   double campaign_mission_timeout_s = 120.0;  // replaces mission_timeout_s in a campaign
-  double campaign_gnss_outage_s = 4.0;  // one GNSS outage of this length per mission, 0 = none
+  double campaign_gnss_outage_s = 4.0;        // 0 = none
 };
 
 // [camera]: the Orbbec Astra (colour through V4L2, depth through OpenNI2 on the robot; the
 // simulator renders both).
 struct CameraConfig {
   bool depth = false;              // depth obstacles into the costmap
-  double mount_x_m = 0.2;          // ahead of the rear axle (base_link), m, [-2, 2]
-  double mount_z_m = 0.3;          // above the ground, m, (0, 3]
-  double pitch_deg = 14.0;         // looking down, [-30, 80]
-  int depth_width = 160;           // the depth frame's size (the Astra's 640x480 binned), [16, 640]
-  int depth_height = 120;          // [12, 480]
-  double depth_rate_hz = 10.0;     // (0, 30]
-  double obstacle_memory_s = 3.0;  // camera obstacle points are kept this long, (0, 60]
+  double mount_x_m = 0.2;          // ahead of the rear axle (base_link)
+  double mount_z_m = 0.3;          // above the ground
+  double pitch_deg = 14.0;         // looking down
+  int depth_width = 160;           // the depth frame's size (the Astra's 640x480 binned)
+  int depth_height = 120;
+  double depth_rate_hz = 10.0;
+  double obstacle_memory_s = 3.0;  // camera obstacle points are kept this long
   // RGB-D visual odometry on the registered colour frames (sim: rendered), fused by the EKF.
   // Needs depth; 320x240 frames give it enough features.
   bool visual_odometry = false;
-  // Sim: the scene's brightness is drawn per run from [sim_brightness_min, 1.2] by the seed
-  // (overcast dusk to bright noon), and each pixel gets Gaussian noise of sim_pixel_noise DN.
-  double sim_brightness_min = 0.6;  // (0, 1.2]
-  double sim_pixel_noise = 2.0;     // [0, 50]
+  // Simulator knobs, read from [sim] (camera_brightness_min, camera_pixel_noise_dn): the scene's
+  // brightness is drawn per run from [sim_brightness_min, 1.2] by the seed (overcast dusk to
+  // bright noon), and each pixel gets Gaussian noise of sim_pixel_noise DN.
+  double sim_brightness_min = 0.6;
+  double sim_pixel_noise = 2.0;
   // Road segmentation (ENet, on the colour frames at their size, a multiple of 8): the road's
   // edges on the ground, matched to the map's drivable-surface outline, localise the robot
   // across the way it drives (ROAD_MATCH, fused by the EKF as a map match).
@@ -133,11 +138,12 @@ struct CameraConfig {
   // what is not road (within road_obstacle_max_range_m, not-road probability at least
   // road_obstacle_min_confidence) as obstacle points that live obstacle_memory_s.
   bool road_obstacles = false;
-  double road_obstacle_max_range_m = 4.0;     // [1, 8]
-  double road_obstacle_min_confidence = 0.7;  // [0.5, 1]
-  double segmentation_interval_s = 0.5;       // at most one segmentation this often, [0.05, 60]
-  std::string segmentation_model;             // ENet weights; relative paths to the config's folder
-  // libtorch's intra-op threads for ENet, [1, 16]. Its OpenMP workers spin between and after
+  double road_obstacle_max_range_m = 4.0;
+  double road_obstacle_min_confidence = 0.7;
+  double segmentation_interval_s = 0.5;  // at most one segmentation this often
+  // ENet weights; relative to the config's folder (resolved once loaded).
+  std::string segmentation_model = "../models/enet_road.pt";
+  // libtorch's intra-op threads for ENet. Its OpenMP workers spin between and after
   // parallel ops (libgomp's default wait policy), taking that core from the fixed-rate loops:
   // with 2 threads, two sims side by side on this 2-core machine took 2.5-4x the wall time of
   // 1 thread. More than 1 only where cores are spare, or with OMP_WAIT_POLICY=PASSIVE set.
@@ -169,17 +175,27 @@ struct AppConfig {
   std::string path;
   CameraConfig camera;
   // sim
-  sim::SimulationOptions sim;
+  sim::SimulationOptions sim = [] {
+    sim::SimulationOptions o;
+    o.start_place = "Hale Library";
+    return o;
+  }();
   std::vector<ScriptSegment> script;
   // run
   SerialDeviceConfig lidar{"/dev/ttyUSB0", 128000};
   SerialDeviceConfig link{"/dev/ttyACM1", 500000};
   GnssSourceConfig gnss;
   // both
-  safety::InputCheckOptions safety;
+  safety::InputCheckOptions safety = [] {
+    safety::InputCheckOptions o;
+    o.required = {"SCAN", "IMU", "MEGA_STATE"};
+    return o;
+  }();
   safety::SupervisorOptions supervisor;
+  bool check_ekf = true;          // false: the supervisor's EKF health and heading checks off
   std::string operator_key_file;  // HMAC key of operator commands; "" = none accepted
-  std::string site_path;          // the site's settings (origin of the ENU frame)
+  // The site's settings (origin of the ENU frame); relative to the config's folder until loaded.
+  std::string site_path = "../maps/campus/site.toml";
   telemetry::LcmSinkOptions sink;
   telemetry::TelemetryOptions telemetry;
   control::DriveGateOptions drive_gate;
@@ -196,5 +212,20 @@ struct AppConfig {
 // key, the file and the line.
 core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
                                         const std::vector<core::TaskSpec>& table);
+
+// One declared key as `autopilot config --doc` shows it.
+struct ConfigKeyDoc {
+  std::string key;            // dotted: "navigation.ir_guard_m"; "tasks.<task>.cpu" for each task
+  std::string unit;           // "m", "m/s", "s", "Hz", ...; "-" for none
+  std::string range;          // "[0, 1]", "{astra, folder}"; "-" for flags, text and lists
+  std::string default_value;  // a default-constructed AppConfig's, as TOML
+  std::string doc;            // one line
+};
+
+// Every key LoadAppConfig reads, grouped by table.
+std::vector<ConfigKeyDoc> ConfigKeyDocs();
+
+// ConfigKeyDocs() as an aligned text table, or as docs/config.md (a Markdown table).
+std::string FormatConfigDoc(bool markdown);
 
 }  // namespace autopilot::app

@@ -3,8 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <set>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "autopilot/calibration/calibration_file.hpp"
 #include "task_table.hpp"
@@ -165,6 +173,171 @@ TEST(AppConfigTest, CalibrationFileMagnetometerReachesTheEstimator) {
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.status().message().find("calibration.file"), std::string::npos)
       << missing.status().message();
+}
+
+// `autopilot config --doc`: every declared key once, in the text table with its unit, range
+// and default, and in the Markdown table.
+TEST(AppConfigTest, ConfigDocShowsEveryDeclaredKey) {
+  const std::vector<ConfigKeyDoc> keys = ConfigKeyDocs();
+  ASSERT_GT(keys.size(), 130u);
+  const std::string text = FormatConfigDoc(false);
+  const std::string markdown = FormatConfigDoc(true);
+  std::set<std::string> seen;
+  for (const ConfigKeyDoc& k : keys) {
+    EXPECT_TRUE(seen.insert(k.key).second) << k.key << " is declared twice";
+    EXPECT_FALSE(k.unit.empty() || k.range.empty() || k.default_value.empty() || k.doc.empty())
+        << k.key;
+    std::istringstream lines(text);
+    std::string line;
+    bool found = false;
+    while (std::getline(lines, line)) {
+      if (line.rfind(k.key + " ", 0) != 0) continue;
+      found = line.find(" " + k.unit + " ") != std::string::npos &&
+              line.find(" " + k.range + " ") != std::string::npos &&
+              line.find(" " + k.default_value + " ") != std::string::npos &&
+              line.ends_with(k.doc);
+    }
+    EXPECT_TRUE(found) << k.key << " is not a row of\n" << text;
+    EXPECT_NE(markdown.find("| `" + k.key + "` | " + k.unit + " | " + k.range + " | `" +
+                            k.default_value + "` | " + k.doc + " |\n"),
+              std::string::npos)
+        << k.key;
+  }
+  EXPECT_NE(text.find("navigation.ir_guard_m"), std::string::npos);
+  const auto ir = std::find_if(keys.begin(), keys.end(), [](const ConfigKeyDoc& k) {
+    return k.key == "navigation.ir_guard_m";
+  });
+  ASSERT_NE(ir, keys.end());
+  EXPECT_EQ(ir->unit, "m");
+  EXPECT_EQ(ir->range, "[0, 1]");
+  EXPECT_EQ(ir->default_value, "0.2");  // NavigationConfig's initialiser
+}
+
+// docs/config.md is `autopilot config --doc --markdown`: regenerate it when a declaration changes.
+TEST(AppConfigTest, DocsConfigMdIsTheGeneratedTable) {
+  std::ifstream in(std::string(AUTOPILOT_SOURCE_DIR) + "/docs/config.md", std::ios::binary);
+  std::ostringstream committed;
+  committed << in.rdbuf();
+  EXPECT_TRUE(committed.str() == FormatConfigDoc(true))
+      << "docs/config.md is stale: autopilot config --doc --markdown > docs/config.md";
+}
+
+// Every declared key is read (a file with all of them at their defaults loads: an unread one
+// would be an unknown key), and every default lies in its range.
+TEST(AppConfigTest, EveryDeclaredKeyIsReadAndItsDefaultIsInRange) {
+  const std::string path = ::testing::TempDir() + "/all_keys.toml";
+  {
+    std::ofstream out(path);
+    for (const ConfigKeyDoc& k : ConfigKeyDocs()) {
+      std::string key = k.key;
+      if (key.starts_with("tasks.<task>.")) continue;  // defaults from the task table
+      out << key << " = " << k.default_value << "\n";
+    }
+  }
+  auto c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  const AppConfig defaults;
+  EXPECT_EQ(c->navigation.ir_guard_m, defaults.navigation.ir_guard_m);
+  EXPECT_EQ(c->sim.start_place, defaults.sim.start_place);
+  EXPECT_EQ(c->safety.required, defaults.safety.required);
+}
+
+// A value outside its declared range stops start-up naming the file, the line and the key: for
+// every numeric key, its maximum plus one.
+TEST(AppConfigTest, AValueOutsideItsDeclaredRangeIsRefused) {
+  const std::string path = ::testing::TempDir() + "/out_of_range.toml";
+  int checked = 0;
+  for (const ConfigKeyDoc& k : ConfigKeyDocs()) {
+    if (k.range.empty() || k.range[0] != '[') continue;
+    const double max = std::strtod(k.range.c_str() + k.range.find(", ") + 2, nullptr);
+    std::string key = k.key;
+    if (key.starts_with("tasks.<task>.")) key = "tasks.drive_gate." + key.substr(13);
+    std::ostringstream value;
+    if (max == std::floor(max)) {
+      value << static_cast<long long>(max) + 1;
+    } else {
+      value << std::setprecision(17) << max + 1.0;
+    }
+    std::ofstream(path) << "# line 1\n" << key << " = " << value.str() << "\n";
+    auto c = LoadAppConfig(path, TaskSpecs());
+    ASSERT_FALSE(c.ok()) << key << " = " << value.str();
+    EXPECT_NE(c.status().message().find(path + ":2: key '" + key + "' = "), std::string::npos)
+        << c.status().message();
+    EXPECT_NE(c.status().message().find("is out of range ["), std::string::npos)
+        << c.status().message();
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+  std::ofstream(path) << "[camera]\nmount_z_m = 0.005\n";
+  auto z = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(z.ok());
+  EXPECT_NE(z.status().message().find(
+                path + ":2: key 'camera.mount_z_m' = 0.005 is out of range [0.01, 3]"),
+            std::string::npos)
+      << z.status().message();
+  // The cross-checks after the ranges.
+  std::ofstream(path) << "[navigation]\nir_guard_m = 0.1\n";
+  auto ir = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(ir.ok());
+  EXPECT_NE(ir.status().message().find(path + ":2: key 'navigation.ir_guard_m' must be 0 (off)"),
+            std::string::npos)
+      << ir.status().message();
+  std::ofstream(path) << "[sim.campaign]\nmin_route_m = 50.0\nmax_route_m = 40.0\n";
+  auto routes = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(routes.ok());
+  EXPECT_NE(routes.status().message().find(
+                path + ":3: key 'sim.campaign.max_route_m' must be >= sim.campaign.min_route_m"),
+            std::string::npos)
+      << routes.status().message();
+}
+
+// The simulator's knobs are read from [sim] and [sim.campaign]; the robot's config has none.
+TEST(AppConfigTest, SimulatorKnobsLiveUnderSim) {
+  auto sim = LoadAppConfig(std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml", TaskSpecs());
+  ASSERT_TRUE(sim.ok()) << sim.status().message();
+  EXPECT_EQ(sim->navigation.campaign_mission_timeout_s, 180.0);
+  EXPECT_EQ(sim->navigation.campaign_obstacles, 2);
+  EXPECT_TRUE(sim->navigation.sim_pedestrians_yield);
+  std::ifstream in(std::string(AUTOPILOT_SOURCE_DIR) + "/config/robot.toml");
+  std::string line;
+  while (std::getline(in, line)) {
+    EXPECT_EQ(line.rfind("[sim", 0), std::string::npos) << line;
+    EXPECT_EQ(line.rfind("sim", 0), std::string::npos) << line;
+  }
+  const std::string path = ::testing::TempDir() + "/sim_knobs.toml";
+  std::ofstream(path) << "[sim]\npedestrian_patience_s = 600.0\ncamera_pixel_noise_dn = 5.0\n"
+                         "[sim.campaign]\nobstacles = 4\nobstacle_height_m = 0.15\n";
+  auto c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->navigation.sim_pedestrian_patience_s, 600.0);
+  EXPECT_EQ(c->camera.sim_pixel_noise, 5.0);
+  EXPECT_EQ(c->navigation.campaign_obstacles, 4);
+  EXPECT_EQ(c->navigation.campaign_obstacle_height_m, 0.15);
+}
+
+// A key that moved to [sim] is refused under its old name, naming the file, the line and the
+// new name (and only once: not also as an unknown key).
+TEST(AppConfigTest, AMovedKeyUnderItsOldNameIsRefused) {
+  const std::string path = ::testing::TempDir() + "/moved.toml";
+  const std::vector<std::pair<std::string, std::string>> moved = {
+      {"[navigation]\ncampaign_obstacles = 2\n", "'navigation.campaign_obstacles' has moved to "
+                                                 "'sim.campaign.obstacles'"},
+      {"[navigation]\nsim_pedestrians_yield = true\n",
+       "'navigation.sim_pedestrians_yield' has moved to 'sim.pedestrians_yield'"},
+      {"[navigation]\ncampaign_mission_timeout_s = 180.0\n",
+       "'navigation.campaign_mission_timeout_s' has moved to 'sim.campaign.mission_timeout_s'"},
+      {"[camera]\nsim_pixel_noise = 2.0\n",
+       "'camera.sim_pixel_noise' has moved to 'sim.camera_pixel_noise_dn'"},
+  };
+  for (const auto& [text, what] : moved) {
+    std::ofstream(path) << text;
+    auto c = LoadAppConfig(path, TaskSpecs());
+    ASSERT_FALSE(c.ok()) << text;
+    EXPECT_NE(c.status().message().find(path + ":2: key " + what), std::string::npos)
+        << c.status().message();
+    EXPECT_EQ(c.status().message().find("unknown key"), std::string::npos)
+        << c.status().message();
+  }
 }
 
 }  // namespace

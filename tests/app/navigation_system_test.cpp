@@ -276,8 +276,7 @@ TEST(NavigationSystemTest, LowObstaclesOnlyTheDepthCameraSeesAreAvoided) {
                         {"depth_width = 320", "depth_width = 160"},
                         {"depth_height = 240", "depth_height = 120"},
                         {"depth_rate_hz = 1.0", "depth_rate_hz = 10.0"},
-                        {"campaign_obstacles = 2 ",
-                         "campaign_obstacle_height_m = 0.15\ncampaign_obstacles = 2 "}});
+                        {"obstacles = 2 ", "obstacle_height_m = 0.15\nobstacles = 2 "}});
     return RunProgram({kBin, "sim", "--config", config, "--speed", "0", "--seed", "1", "--campaign",
                        "6", "--lcm-url", ""},
                       300.0);
@@ -336,7 +335,7 @@ TEST(NavigationSystemTest, TheNotRoadBoundaryFeedsTheCostmapAndTheDeliveryArrive
 TEST(NavigationSystemTest, AWalkerWhoNeverGivesWayIsPassedWithoutALatchOrAReroute) {
   const std::string config =
       WriteSimConfig(Temp("patient_walkers"),
-                     {{"sim_pedestrian_patience_s = 4.0", "sim_pedestrian_patience_s = 600.0"}});
+                     {{"pedestrian_patience_s = 4.0", "pedestrian_patience_s = 600.0"}});
   const auto r = RunProgram({kBin, "sim", "--config", config, "--speed", "0", "--seed", "1",
                              "--campaign", "20", "--campaign-only", "6", "--lcm-url", ""},
                             300.0);

@@ -15,6 +15,7 @@ void AddRouteCommands(const CommandContext& ctx);
 void AddSegmentCommands(const CommandContext& ctx);
 void AddCalibrateCommands(const CommandContext& ctx);
 void AddOmniCommand(const CommandContext& ctx);
+void AddConfigCommand(const CommandContext& ctx);
 
 inline constexpr void (*kAddCommands[])(const CommandContext&) = {
     AddDecodeCommands,
@@ -26,6 +27,7 @@ inline constexpr void (*kAddCommands[])(const CommandContext&) = {
     AddSegmentCommands,
     AddCalibrateCommands,
     AddOmniCommand,
+    AddConfigCommand,
 };
 
 }  // namespace autopilot::app
