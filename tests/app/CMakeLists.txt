@@ -54,3 +54,10 @@ autopilot_add_test(navigation_system_test
   TIMEOUT 1500)
 add_dependencies(navigation_system_test autopilot)
 target_compile_definitions(navigation_system_test PRIVATE AUTOPILOT_BIN="$<TARGET_FILE:autopilot>")
+
+# The four navigation tasks driven through their channels on a virtual clock (no binary).
+autopilot_add_test(navigation_nodes_test
+  SOURCES navigation_nodes_test.cpp
+  LABELS unit
+  DEPS autopilot::app)
+target_include_directories(navigation_nodes_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
