@@ -61,3 +61,10 @@ autopilot_add_test(navigation_nodes_test
   LABELS unit
   DEPS autopilot::app)
 target_include_directories(navigation_nodes_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
+
+# The estimation tasks driven through their channels on a virtual clock (no binary).
+autopilot_add_test(estimation_nodes_test
+  SOURCES estimation_nodes_test.cpp
+  LABELS unit
+  DEPS autopilot::app autopilot::perception_enet)
+target_include_directories(estimation_nodes_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)

@@ -1,0 +1,190 @@
+// The estimation tasks (ekf, lidar_odometry) driven through their channels on a virtual clock:
+// IMU, MEGA_STATE and GNSS_FIX in -> POSE_ESTIMATE out; SCAN in -> LIDAR_ODOMETRY out. The site
+// is the bundled campus (config/sim.toml).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "app_config.hpp"
+#include "autopilot/core/channel_registry.hpp"
+#include "autopilot/core/time.hpp"
+#include "autopilot/gnss_fix_t.hpp"
+#include "autopilot/imu_t.hpp"
+#include "autopilot/lidar_odometry_t.hpp"
+#include "autopilot/mega_state_t.hpp"
+#include "autopilot/pose_estimate_t.hpp"
+#include "autopilot/scan_t.hpp"
+#include "autopilot/sim/site.hpp"
+#include "autopilot/telemetry/lcm_encoder.hpp"
+#include "estimation_graph.hpp"
+#include "task_table.hpp"
+
+namespace autopilot::app {
+namespace {
+
+const std::string kSimConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml";
+
+template <class T>
+core::LatestChannel<T>* Add(core::ChannelRegistry* reg, const char* name) {
+  return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
+}
+
+class EstimationNodesTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto config = LoadAppConfig(kSimConfig, TaskSpecs());
+    ASSERT_TRUE(config.ok()) << config.status().ToString();
+    config_ = std::move(config).value();
+    auto site = sim::LoadSite(config_.site_path);
+    ASSERT_TRUE(site.ok()) << site.status().ToString();
+    origin_lat_ = site->origin.lat_deg;
+    origin_lon_ = site->origin.lon_deg;
+    registry_ = std::make_unique<core::ChannelRegistry>(clock_);
+    scan_ = Add<autopilot::scan_t>(registry_.get(), kScan);
+    imu_ = Add<autopilot::imu_t>(registry_.get(), kImu);
+    gnss_ = Add<autopilot::gnss_fix_t>(registry_.get(), kGnssFix);
+    mega_ = Add<autopilot::mega_state_t>(registry_.get(), kMegaState);
+    auto graph = EstimationGraph::Create(config_, 0, registry_.get());
+    ASSERT_TRUE(graph.ok()) << graph.status().ToString();
+    graph_ = std::move(graph).value();
+    ekf_ = graph_->StepFor(kEkfTask);
+    lidar_ = graph_->StepFor(kLidarOdometryTask);
+    ASSERT_TRUE(ekf_ && lidar_);
+    EXPECT_TRUE(graph_->has_task(kMapMatchingTask));  // sim.toml matches the walls
+    pose_ = graph_->pose();
+    odometry_ = registry_->FindLatest<autopilot::lidar_odometry_t>(kLidarOdometry);
+    ASSERT_TRUE(pose_ && odometry_);
+  }
+
+  void Run(const core::TaskStep& step) {
+    core::TaskContext ctx;
+    ctx.now_us = clock_.NowUs();
+    ctx.release_us = ctx.now_us;
+    step(ctx);
+  }
+
+  // The robot at rest for `seconds`: IMU and MEGA_STATE at 100 Hz, a GNSS fix at the site's
+  // origin at 5 Hz (a good one: 9 satellites, HDOP 0.9); the EKF steps on each IMU sample.
+  void StandStill(double seconds) {
+    const int steps = static_cast<int>(seconds * 100.0);
+    for (int i = 0; i < steps; ++i) {
+      clock_.AdvanceTo(clock_.NowUs() + 10'000);
+      const core::TimeUs t = clock_.NowUs();
+      autopilot::mega_state_t m{};
+      m.motor_duty = 0.0f;
+      for (float& r : m.ir_range_m) r = -1.0f;
+      mega_->Publish(t, m);
+      if (i % 20 == 0) {
+        autopilot::gnss_fix_t g{};
+        g.has_fix = true;
+        g.lat_deg = origin_lat_;
+        g.lon_deg = origin_lon_;
+        g.quality = 1;
+        g.sats_used = 9;
+        g.hdop = 0.9f;
+        g.rmc_status = "A";
+        g.rmc_mode = "A";
+        g.has_velocity = true;
+        g.speed_mps = 0.0f;
+        g.course_deg = -1.0f;
+        gnss_->Publish(t, g);
+      }
+      autopilot::imu_t s{};
+      s.accel_mps2[2] = 9.81f;
+      imu_->Publish(t, s);
+      Run(ekf_);
+    }
+  }
+
+  // A revolution inside an 8 m x 6 m room with a 1 m pillar, the lidar at (x_m, 0).
+  void PublishRoomScan(double x_m) {
+    autopilot::scan_t s{};
+    s.complete = true;
+    s.scan_frequency_hz = 7.0f;
+    for (int i = 0; i < 720; ++i) {
+      const double a = -M_PI + i * M_PI / 360.0;
+      const double c = std::cos(a), sn = std::sin(a);
+      double r = 1e9;
+      if (c > 1e-9) r = std::min(r, (4.0 - x_m) / c);
+      if (c < -1e-9) r = std::min(r, (-4.0 - x_m) / c);
+      if (sn > 1e-9) r = std::min(r, 3.0 / sn);
+      if (sn < -1e-9) r = std::min(r, -3.0 / sn);
+      // The pillar's face x = 2 - x_m for y in [1, 2].
+      if (c > 1e-9) {
+        const double t = (2.0 - x_m) / c;
+        const double y = t * sn;
+        if (y >= 1.0 && y <= 2.0) r = std::min(r, t);
+      }
+      s.angle_rad.push_back(static_cast<float>(a));
+      s.range_m.push_back(static_cast<float>(r));
+      s.time_offset_us.push_back(i * 200);
+    }
+    s.num_samples = static_cast<std::int32_t>(s.angle_rad.size());
+    // Published as the driver does, once the revolution (144 ms) has ended.
+    scan_->Publish(clock_.NowUs() - 144'000, s);
+  }
+
+  core::VirtualClock clock_{1'000'000};
+  AppConfig config_;
+  double origin_lat_ = 0.0, origin_lon_ = 0.0;
+  std::unique_ptr<core::ChannelRegistry> registry_;
+  core::LatestChannel<autopilot::scan_t>* scan_ = nullptr;
+  core::LatestChannel<autopilot::imu_t>* imu_ = nullptr;
+  core::LatestChannel<autopilot::gnss_fix_t>* gnss_ = nullptr;
+  core::LatestChannel<autopilot::mega_state_t>* mega_ = nullptr;
+  std::unique_ptr<EstimationGraph> graph_;
+  core::TaskStep ekf_, lidar_;
+  const core::LatestChannel<autopilot::pose_estimate_t>* pose_ = nullptr;
+  const core::LatestChannel<autopilot::lidar_odometry_t>* odometry_ = nullptr;
+};
+
+TEST_F(EstimationNodesTest, EkfNodeTakesItsPositionFromGnssAndPublishesEachStep) {
+  StandStill(3.0);
+  const auto e = pose_->Latest();
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->header.seq, 299);  // one POSE_ESTIMATE per IMU sample
+  EXPECT_TRUE(e->payload.position_initialised) << e->payload.status;
+  EXPECT_LT(std::hypot(e->payload.x_m, e->payload.y_m), 1.0);  // the fixes are at the origin
+  EXPECT_LT(std::abs(e->payload.speed_mps), 0.05f);            // at rest: zero-velocity updates
+  // The heading needs motion (or a calibrated magnetometer): not converged, and it says why.
+  EXPECT_FALSE(e->payload.converged);
+  EXPECT_FALSE(e->payload.heading_initialised);
+  EXPECT_NE(e->payload.status.find("no heading"), std::string::npos) << e->payload.status;
+}
+
+TEST_F(EstimationNodesTest, LidarOdometryNodeMeasuresTheMotionBetweenScans) {
+  StandStill(0.5);
+  PublishRoomScan(0.0);
+  Run(lidar_);
+  // The first revolution is the keyscan: an invalid result that says so.
+  ASSERT_TRUE(odometry_->Latest());
+  EXPECT_FALSE(odometry_->Latest()->header.valid);
+  EXPECT_NE(odometry_->Latest()->payload.quality.find("keyscan"), std::string::npos);
+  core::TimeUs previous_end_us = -1;
+  for (int k = 1; k <= 3; ++k) {
+    StandStill(0.15);
+    PublishRoomScan(0.08 * k);  // 8 cm forward a revolution
+    Run(lidar_);
+    const auto o = odometry_->Latest();
+    ASSERT_TRUE(o) << k;
+    ASSERT_TRUE(o->header.valid) << k << ": " << o->payload.quality;
+    // Each increment spans the revolution before it: 8 cm straight ahead.
+    EXPECT_NEAR(o->payload.dx_m, 0.08, 0.01) << k;
+    EXPECT_NEAR(o->payload.dy_m, 0.0, 0.01) << k;
+    EXPECT_NEAR(o->payload.dyaw_rad, 0.0, 0.005) << k;
+    EXPECT_GT(o->payload.num_points, 600) << k;
+    if (previous_end_us >= 0) {
+      EXPECT_EQ(o->payload.from_time_us, previous_end_us) << k;
+    }
+    previous_end_us = o->header.sample_time_us;
+  }
+  EXPECT_EQ(odometry_->Latest()->header.seq, 3);  // one result per revolution
+}
+
+}  // namespace
+}  // namespace autopilot::app
