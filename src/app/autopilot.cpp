@@ -452,11 +452,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     p->rows.push_back(std::move(r));
   }
   if (p->replay) p->rows.push_back(ReplayRow());
-  std::vector<std::string> external = ExternalChannels();
-  // Replay re-runs estimation only: the gate holds zero without a controller or a supervisor.
-  if (launch.mode == Mode::kReplay)
-    external.insert(external.end(), {kControlCommand, kSafetyStatus});
-  AUTOPILOT_RETURN_IF_ERROR(CheckWiring(p->rows, external));
+  AUTOPILOT_RETURN_IF_ERROR(CheckWiring(p->rows, ExternalChannels()));
   for (const TaskRow& row : p->rows) {
     for (const std::string& out : row.outputs) {
       if (out.back() != '?' && reg.Find(out) == nullptr) {

@@ -32,9 +32,10 @@ const std::vector<TaskRow>& TaskTable() {
        .what = "the Mega's link: telemetry in, drive commands and latch clears out"},
       {.spec = {kDriveGateTask, PeriodFromRateUs(50.0), "", 1'000, 80, -1},
        .when = {},
-       .inputs = {kControlCommand, kSafetyStatus},
+       // Either may be absent (no mission on the robot, replay): the gate then drives zero.
+       .inputs = {"CONTROL_COMMAND?", "SAFETY_STATUS?"},
        .outputs = {kDriveCommand},
-       .what = "the controller's request clamped to the supervisor's verdict"},
+       .what = "the controller's request clamped to the supervisor's verdict; zero without"},
       {.spec = {kLidarTask, PeriodFromRateUs(100.0), "", 2'000, 70, -1},
        .when = {.live_only = true},
        .inputs = {"LIDAR_RX?"},

@@ -119,6 +119,12 @@ TEST(TaskTableTest, CheckWiringRefusesAnUnpublishedInputAndASecondWriter) {
   EXPECT_NE(unread.message().find("local_planner reads ROUTE, which no task of this run publishes"),
             std::string::npos)
       << unread.message();
+  // The robot waiting without a mission: no controller, and the gate drives zero.
+  EXPECT_TRUE(CheckWiring(Rows({"safety_supervisor", "mega_link", "drive_gate", "lidar_driver",
+                                "gnss_driver", "ekf", "lidar_odometry", "map_matching",
+                                "telemetry"}),
+                          ExternalChannels())
+                  .ok());
   // Without the operator's channels as external, the supervisor's inputs have no publisher.
   EXPECT_FALSE(CheckWiring(Rows(sim), {}).ok());
   // Optional inputs ("NAME?") need no publisher: the costmap without a camera.
