@@ -9,8 +9,10 @@ void NavigationGraph::Impl::AlignStep(double dt_s, autopilot::drive_command_t* c
   const auto sv = safety->Latest();
   const auto sc = scan->Latest();
   control::AlignInput in;
-  in.waiting_for_heading =
-      raw && !raw->header.valid && raw->payload.status.find("no heading") != std::string::npos;
+  // The estimator's own flags (its status text says the same for people): a position, no
+  // heading yet. With the IMU silent the supervisor refuses to drive, and alignment waits too.
+  in.waiting_for_heading = raw && !raw->header.valid && raw->payload.position_initialised &&
+                           !raw->payload.heading_initialised;
   in.drive_allowed = sv && sv->payload.drive_allowed;
   in.speed_mps = raw ? raw->payload.speed_mps : 0.0;
   in.dt_s = dt_s;
