@@ -35,7 +35,8 @@ namespace {
 template <typename T>
 using Field = T& (*)(AppConfig&);
 // CONFIG_FIELD(navigation.lidar_x_m): [](AppConfig& c) -> auto& { return c.navigation.lidar_x_m; }
-#define CONFIG_FIELD(member) [](AppConfig& c) -> auto& { return c.member; }
+#define CONFIG_FIELD(member) \
+  [](AppConfig & c) -> auto& { return c.member; }
 
 struct Degrees {  // read in degrees, kept in radians
   Field<double> radians;
@@ -89,8 +90,8 @@ const std::vector<KeyDecl>& Declarations() {
   static const std::vector<KeyDecl> keys = {
       Text("telemetry.lcm_url", CONFIG_FIELD(sink.lcm_url),
            "LCM provider of the live telemetry (ttl=0: this host only); \"\" = no network output"),
-      Number("telemetry.log_flush_period_s", "s", 0.01, 60.0,
-             CONFIG_FIELD(sink.log_flush_period_s), "--log is flushed at least this often"),
+      Number("telemetry.log_flush_period_s", "s", 0.01, 60.0, CONFIG_FIELD(sink.log_flush_period_s),
+             "--log is flushed at least this often"),
       Number("telemetry.stats_period_s", "s", 0.1, 60.0, CONFIG_FIELD(telemetry.stats_period_s),
              "period of RUNTIME_STATS"),
 
@@ -105,11 +106,21 @@ const std::vector<KeyDecl>& Declarations() {
       Number("drive_gate.max_steering_rad", "rad", 0.01, 1.0,
              CONFIG_FIELD(drive_gate.max_steering_rad), "commands are clamped to +- this"),
 
-      {"tasks.<task>.priority", "-", 0, 99, {}, PerTask{&TaskOverride::priority},
+      {"tasks.<task>.priority",
+       "-",
+       0,
+       99,
+       {},
+       PerTask{&TaskOverride::priority},
        "SCHED_FIFO priority on the robot; on the virtual clock only the order of ties"},
       // A CPU this machine lacks is a scheduling warning at start, not a config error: the same
       // robot config is checked on developer machines with fewer cores.
-      {"tasks.<task>.cpu", "-", -1, 63, {}, PerTask{&TaskOverride::cpu},
+      {"tasks.<task>.cpu",
+       "-",
+       -1,
+       63,
+       {},
+       PerTask{&TaskOverride::cpu},
        "the CPU the task is pinned to, -1 = any"},
 
       Text("site.settings", CONFIG_FIELD(site_path),
@@ -204,8 +215,7 @@ const std::vector<KeyDecl>& Declarations() {
       Number("estimation.gnss_min_satellites", "-", 0, 64,
              CONFIG_FIELD(estimation.ekf.gnss_min_satellites),
              "a fix with fewer fails the EKF's quality gate"),
-      Number("estimation.gnss_max_hdop", "-", 0.1, 99.0,
-             CONFIG_FIELD(estimation.ekf.gnss_max_hdop),
+      Number("estimation.gnss_max_hdop", "-", 0.1, 99.0, CONFIG_FIELD(estimation.ekf.gnss_max_hdop),
              "a fix with a larger HDOP fails the quality gate"),
       Number("estimation.map_in_use_s", "s", 0.1, 600.0, CONFIG_FIELD(estimation.ekf.map_in_use_s),
              "GNSS jumps are not re-accepted this long after an accepted map match"),
@@ -219,8 +229,7 @@ const std::vector<KeyDecl>& Declarations() {
              CONFIG_FIELD(estimation.ekf.gnss_residual_stddev_m),
              "least noise of a fix over the bias (multipath is not white); 0 = no floor"),
       Number("estimation.gnss_velocity_stddev_mps", "m/s", 0.01, 10.0,
-             CONFIG_FIELD(estimation.ekf.gnss_velocity_stddev_mps),
-             "GNSS velocity noise per axis"),
+             CONFIG_FIELD(estimation.ekf.gnss_velocity_stddev_mps), "GNSS velocity noise per axis"),
       Number("estimation.max_delay_s", "s", 0.1, 60.0, CONFIG_FIELD(estimation.ekf.max_delay_s),
              "history for late measurements; older ones are dropped"),
       Number("estimation.relative_nis_window", "-", 0, 32,
@@ -324,8 +333,7 @@ const std::vector<KeyDecl>& Declarations() {
              "the receiver's fix rate"),
       Number("sim.gnss_baud", "baud", 4800, 921600, CONFIG_FIELD(sim.gnss_baud),
              "the receiver's UART"),
-      Number("sim.gnss_horizontal_cep_m", "m", 0.01, 100.0,
-             CONFIG_FIELD(sim.gnss.horizontal_cep_m),
+      Number("sim.gnss_horizontal_cep_m", "m", 0.01, 100.0, CONFIG_FIELD(sim.gnss.horizontal_cep_m),
              "the receiver's CEP: a wandering bias (Gauss-Markov) plus white noise"),
       Number("sim.gnss_bias_time_constant_s", "s", 1.0, 7200.0,
              CONFIG_FIELD(sim.gnss.bias_time_constant_s), "the bias's time constant"),
@@ -334,7 +342,12 @@ const std::vector<KeyDecl>& Declarations() {
              "no fix before this (hot start ~1, warm ~3, cold ~26)"),
       Number("sim.lidar_scan_frequency_hz", "Hz", 5.0, 12.0,
              CONFIG_FIELD(sim.lidar.scan_frequency_hz), "the X4's head turns this often"),
-      {"sim.script", "-", 0.0, 0.0, {}, Parsed{"[]"},
+      {"sim.script",
+       "-",
+       0.0,
+       0.0,
+       {},
+       Parsed{"[]"},
        "the test command without a goal: \"duration_s speed_mps steering_rad\" held in turn"},
       Flag("sim.pedestrians_yield", CONFIG_FIELD(navigation.sim_pedestrians_yield),
            "with a goal, pedestrians give way to the robot"),
@@ -367,8 +380,7 @@ const std::vector<KeyDecl>& Declarations() {
              "the IMU repeats its last counts from then (< 0 = never) ..."),
       Number("sim.faults.imu_freeze_for_s", "s", 0.0, 1e7, CONFIG_FIELD(sim.mega.imu_freeze_for_s),
              "... for this long"),
-      Number("sim.faults.battery_low_at_s", "s", -1.0, 1e7,
-             CONFIG_FIELD(sim.mega.battery_low_at_s),
+      Number("sim.faults.battery_low_at_s", "s", -1.0, 1e7, CONFIG_FIELD(sim.mega.battery_low_at_s),
              "the main pack reads 21.3 V from then on (< 0 = never)"),
       Number("sim.faults.gnss_silent_from_s", "s", -1.0, 1e7,
              CONFIG_FIELD(sim.gnss.faults.silent_from_s),
@@ -386,8 +398,7 @@ const std::vector<KeyDecl>& Declarations() {
              CONFIG_FIELD(sim.gnss.faults.jump_east_m), "... by this east ..."),
       Number("sim.faults.gnss_jump_north_m", "m", -1e4, 1e4,
              CONFIG_FIELD(sim.gnss.faults.jump_north_m), "... and this north ..."),
-      Number("sim.faults.gnss_jump_for_s", "s", -1.0, 1e7,
-             CONFIG_FIELD(sim.gnss.faults.jump_for_s),
+      Number("sim.faults.gnss_jump_for_s", "s", -1.0, 1e7, CONFIG_FIELD(sim.gnss.faults.jump_for_s),
              "... for this long (<= 0: the rest of the run)"),
       Number("sim.faults.gnss_delay_s", "s", 0.0, 60.0, CONFIG_FIELD(sim.gnss.faults.delay_s),
              "every epoch comes out this late, stamped with its measurement time"),
@@ -395,21 +406,19 @@ const std::vector<KeyDecl>& Declarations() {
              CONFIG_FIELD(estimation.lidar_odometry_delay_s),
              "each lidar odometry result reaches the EKF this late (a lagging source)"),
 
-      Number("sim.campaign.min_route_m", "m", 1.0, 1e4,
-             CONFIG_FIELD(navigation.campaign_min_route_m),
+      Number("sim.campaign.min_route_m", "m", 1.0, 1e4, CONFIG_FIELD(campaign.min_route_m),
              "`sim --campaign`: deliveries between named places at least this far apart by route"),
-      Number("sim.campaign.max_route_m", "m", 1.0, 1e4,
-             CONFIG_FIELD(navigation.campaign_max_route_m), "... and at most this (>= min)"),
-      Number("sim.campaign.obstacles", "-", 0, 20, CONFIG_FIELD(navigation.campaign_obstacles),
+      Number("sim.campaign.max_route_m", "m", 1.0, 1e4, CONFIG_FIELD(campaign.max_route_m),
+             "... and at most this (>= min)"),
+      Number("sim.campaign.obstacles", "-", 0, 20, CONFIG_FIELD(campaign.obstacles),
              "boxes placed on each route"),
       Number("sim.campaign.obstacle_height_m", "m", 0.05, 3.0,
-             CONFIG_FIELD(navigation.campaign_obstacle_height_m),
+             CONFIG_FIELD(campaign.obstacle_height_m),
              "their height: below the lidar's plane (~0.2 m) only the depth camera sees them"),
       Number("sim.campaign.mission_timeout_s", "s", 1.0, 1e5,
-             CONFIG_FIELD(navigation.campaign_mission_timeout_s),
+             CONFIG_FIELD(campaign.mission_timeout_s),
              "replaces navigation.mission_timeout_s in a campaign"),
-      Number("sim.campaign.gnss_outage_s", "s", 0.0, 60.0,
-             CONFIG_FIELD(navigation.campaign_gnss_outage_s),
+      Number("sim.campaign.gnss_outage_s", "s", 0.0, 60.0, CONFIG_FIELD(campaign.gnss_outage_s),
              "one GNSS outage of this length per mission; 0 = none"),
   };
   return keys;
@@ -439,37 +448,36 @@ struct Overloaded : F... {
 // Reads `d`'s key (or `key`, when given) into its field of `c` with its declared range.
 void ReadKey(core::ConfigReader& r, const KeyDecl& d, std::string_view key,
              const std::vector<core::TaskSpec>& table, AppConfig& c) {
-  std::visit(
-      Overloaded{
-          [&](Field<bool> f) { r.Read(key, &f(c)); },
-          [&](Field<int> f) {
-            r.Read(key, &f(c), static_cast<int>(d.min), static_cast<int>(d.max));
-          },
-          [&](Field<double> f) { r.Read(key, &f(c), d.min, d.max); },
-          [&](Field<std::string> f) {
-            if (d.choices.empty()) {
-              r.Read(key, &f(c));
-            } else {
-              r.ReadChoice(key, &f(c), d.choices);
-            }
-          },
-          [&](Field<std::vector<std::string>> f) { r.Read(key, &f(c)); },
-          [&](Degrees f) {
-            double deg = f.radians(c) * 180.0 / M_PI;
-            r.Read(key, &deg, d.min, d.max);
-            f.radians(c) = deg * M_PI / 180.0;
-          },
-          [&](PerTask f) {
-            const std::string_view leaf = key.substr(key.rfind('.') + 1);
-            for (const core::TaskSpec& spec : table) {
-              int* value = &(c.tasks[spec.name].*f.member);
-              r.Read("tasks." + spec.name + "." + std::string(leaf), value,
-                     static_cast<int>(d.min), static_cast<int>(d.max));
-            }
-          },
-          [](Parsed) {},
-      },
-      d.field);
+  std::visit(Overloaded{
+                 [&](Field<bool> f) { r.Read(key, &f(c)); },
+                 [&](Field<int> f) {
+                   r.Read(key, &f(c), static_cast<int>(d.min), static_cast<int>(d.max));
+                 },
+                 [&](Field<double> f) { r.Read(key, &f(c), d.min, d.max); },
+                 [&](Field<std::string> f) {
+                   if (d.choices.empty()) {
+                     r.Read(key, &f(c));
+                   } else {
+                     r.ReadChoice(key, &f(c), d.choices);
+                   }
+                 },
+                 [&](Field<std::vector<std::string>> f) { r.Read(key, &f(c)); },
+                 [&](Degrees f) {
+                   double deg = f.radians(c) * 180.0 / M_PI;
+                   r.Read(key, &deg, d.min, d.max);
+                   f.radians(c) = deg * M_PI / 180.0;
+                 },
+                 [&](PerTask f) {
+                   const std::string_view leaf = key.substr(key.rfind('.') + 1);
+                   for (const core::TaskSpec& spec : table) {
+                     int* value = &(c.tasks[spec.name].*f.member);
+                     r.Read("tasks." + spec.name + "." + std::string(leaf), value,
+                            static_cast<int>(d.min), static_cast<int>(d.max));
+                   }
+                 },
+                 [](Parsed) {},
+             },
+             d.field);
 }
 
 // The calibration tools' file: read strictly by its own reader; what the autopilot uses of it
@@ -612,7 +620,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
     r.AddError("navigation.ir_guard_m",
                "must be 0 (off) or beyond the firmware's 0.12 m IR stop, or it guards nothing");
   }
-  if (nav.campaign_max_route_m < nav.campaign_min_route_m) {
+  if (c.campaign.max_route_m < c.campaign.min_route_m) {
     r.AddError("sim.campaign.max_route_m", "must be >= sim.campaign.min_route_m");
   }
 
@@ -646,8 +654,8 @@ std::string FormatConfigDoc(bool markdown) {
         "file and the line. Paths are relative to the config file's folder.\n\n";
     out += "| key | unit | range | default | doc |\n|---|---|---|---|---|\n";
     for (const ConfigKeyDoc& k : keys) {
-      out += "| `" + k.key + "` | " + k.unit + " | " + k.range + " | `" + k.default_value +
-             "` | " + k.doc + " |\n";
+      out += "| `" + k.key + "` | " + k.unit + " | " + k.range + " | `" + k.default_value + "` | " +
+             k.doc + " |\n";
     }
     return out;
   }

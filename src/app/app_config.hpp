@@ -14,6 +14,7 @@
 #include "autopilot/perception/camera_model.hpp"
 #include "autopilot/safety/input_check.hpp"
 #include "autopilot/safety/supervisor.hpp"
+#include "autopilot/sim/campaign.hpp"
 #include "autopilot/sim/simulation.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
@@ -83,14 +84,14 @@ struct EstimationConfig {
 
 // [navigation]: the delivery mission (routing, costmap, local planner, path follower).
 struct NavigationConfig {
-  double mission_timeout_s = 600.0;   // a mission not arrived by then fails
-  double max_speed_mps = 1.0;         // the path follower's cruise
-  double arrival_tolerance_m = 0.3;   // estimate this close to the route's end and stopped
-  double look_ahead_m = 6.0;          // local planner horizon
-  double costmap_window_m = 12.0;     // local costmap edge
+  double mission_timeout_s = 600.0;  // a mission not arrived by then fails
+  double max_speed_mps = 1.0;        // the path follower's cruise
+  double arrival_tolerance_m = 0.3;  // estimate this close to the route's end and stopped
+  double look_ahead_m = 6.0;         // local planner horizon
+  double costmap_window_m = 12.0;    // local costmap edge
   double costmap_resolution_m = 0.1;
-  double lidar_x_m = 0.12;            // lidar centre ahead of the rear axle (base_link)
-  double blocked_confirm_s = 3.0;     // kBlocked this long (not a passing pedestrian): re-route
+  double lidar_x_m = 0.12;         // lidar centre ahead of the rear axle (base_link)
+  double blocked_confirm_s = 3.0;  // kBlocked this long (not a passing pedestrian): re-route
   // No forward command while an IR ranger reads nearer than this, 0 = off: the firmware latches
   // a stop (an operator's resume) at its ir_stop_mm (120 mm) with one.
   double ir_guard_m = 0.2;
@@ -100,25 +101,16 @@ struct NavigationConfig {
   // (sim.pedestrians_yield), and one kept waiting sim.pedestrian_patience_s walks around it.
   bool sim_pedestrians_yield = true;
   double sim_pedestrian_patience_s = 4.0;
-  // `autopilot sim --campaign N`, read from [sim.campaign]: deliveries between named places this
-  // far apart by route, boxes placed on each, one GNSS outage per mission.
-  double campaign_min_route_m = 15.0;
-  double campaign_max_route_m = 90.0;
-  int campaign_obstacles = 2;
-  // Below the lidar's plane (~0.2 m) only the depth camera sees them.
-  double campaign_obstacle_height_m = 1.0;
-  double campaign_mission_timeout_s = 120.0;  // replaces mission_timeout_s in a campaign
-  double campaign_gnss_outage_s = 4.0;        // 0 = none
 };
 
 // [camera]: the Orbbec Astra (colour through V4L2, depth through OpenNI2 on the robot; the
 // simulator renders both).
 struct CameraConfig {
-  bool depth = false;              // depth obstacles into the costmap
-  double mount_x_m = 0.2;          // ahead of the rear axle (base_link)
-  double mount_z_m = 0.3;          // above the ground
-  double pitch_deg = 14.0;         // looking down
-  int depth_width = 160;           // the depth frame's size (the Astra's 640x480 binned)
+  bool depth = false;       // depth obstacles into the costmap
+  double mount_x_m = 0.2;   // ahead of the rear axle (base_link)
+  double mount_z_m = 0.3;   // above the ground
+  double pitch_deg = 14.0;  // looking down
+  int depth_width = 160;    // the depth frame's size (the Astra's 640x480 binned)
   int depth_height = 120;
   double depth_rate_hz = 10.0;
   double obstacle_memory_s = 3.0;  // camera obstacle points are kept this long
@@ -175,6 +167,8 @@ struct AppConfig {
   std::string path;
   CameraConfig camera;
   // sim
+  // `autopilot sim --campaign N`, read from [sim.campaign]: what sim::PlanCampaign draws.
+  sim::CampaignOptions campaign;
   sim::SimulationOptions sim = [] {
     sim::SimulationOptions o;
     o.start_place = "Hale Library";

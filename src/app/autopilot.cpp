@@ -463,9 +463,13 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   }
   for (const TaskRow& row : p->rows) {
     const core::TaskSpec& spec = row.spec;
-    if (spec.name == kReplayTask) continue;
     core::TaskStep step;
-    if (spec.name == kDriveGateTask) {
+    if (spec.name == kReplayTask) {
+      step = [parts](core::TaskContext& ctx) {
+        parts->replay->Step(ctx);
+        if (parts->replay->finished()) parts->runner->RequestStop();
+      };
+    } else if (spec.name == kDriveGateTask) {
       step = [parts](core::TaskContext& ctx) { parts->DriveGateStep(ctx); };
     } else if (spec.name == kTelemetryTask) {
       step = [parts](core::TaskContext& ctx) { parts->telemetry->Step(ctx); };
@@ -478,14 +482,6 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     }
     if (!step) return core::InternalError("task " + spec.name + " has no step in the wiring");
     AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, std::move(step)}));
-  }
-  if (p->replay) {
-    const core::TaskSpec& spec = ReplayTask();
-    AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, [parts](core::TaskContext& ctx) {
-                                                    parts->replay->Step(ctx);
-                                                    if (parts->replay->finished())
-                                                      parts->runner->RequestStop();
-                                                  }}));
   }
 
   autopilot::run_info_t info{};

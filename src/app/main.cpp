@@ -102,14 +102,7 @@ int RunCampaign(const LaunchOptions& base, int count, int only) {
     std::fprintf(stderr, "autopilot: %s\n", config.status().ToString().c_str());
     return 2;
   }
-  const autopilot::app::NavigationConfig& nav = config->navigation;
-  autopilot::sim::CampaignOptions co;
-  co.min_route_m = nav.campaign_min_route_m;
-  co.max_route_m = nav.campaign_max_route_m;
-  co.obstacles = nav.campaign_obstacles;
-  co.obstacle_height_m = nav.campaign_obstacle_height_m;
-  co.gnss_outage_s = nav.campaign_gnss_outage_s;
-  auto missions = autopilot::sim::PlanCampaign(config->site_path, co, count,
+  auto missions = autopilot::sim::PlanCampaign(config->site_path, config->campaign, count,
                                                static_cast<std::uint64_t>(base.seed));
   if (!missions.ok()) {
     std::fprintf(stderr, "autopilot: campaign: %s\n", missions.status().ToString().c_str());
@@ -129,7 +122,7 @@ int RunCampaign(const LaunchOptions& base, int count, int only) {
     launch.placed_boxes = m.boxes;
     launch.gnss_outage_from_s = m.gnss_outage_from_s;
     launch.gnss_outage_for_s = m.gnss_outage_for_s;
-    launch.mission_timeout_s = config->navigation.campaign_mission_timeout_s;
+    launch.mission_timeout_s = config->campaign.mission_timeout_s;
     if (!base.log_path.empty()) launch.log_path = base.log_path + "." + std::to_string(i);
     if (!base.report_png.empty())
       launch.report_png = base.report_png + "." + std::to_string(i) + ".png";

@@ -136,8 +136,6 @@ const TaskRow& ReplayRow() {
   return row;
 }
 
-const core::TaskSpec& ReplayTask() { return ReplayRow().spec; }
-
 const std::vector<std::string>& ExternalChannels() {
   static const std::vector<std::string> external = {kRunInfo, kEstopReceived,
                                                     kOperatorCommandReceived};

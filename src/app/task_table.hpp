@@ -93,7 +93,6 @@ const std::vector<TaskRow>& TaskTable();
 std::vector<core::TaskSpec> TaskSpecs();  // all rows, for the config's [tasks.*]
 // The extra row of `autopilot replay`: plays the log in 1 ms steps of the virtual clock.
 const TaskRow& ReplayRow();
-const core::TaskSpec& ReplayTask();
 // Channels published outside any task: RUN_INFO at start-up, the operator's e-stop and commands
 // (the LCM listener's thread).
 const std::vector<std::string>& ExternalChannels();

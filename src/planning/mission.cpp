@@ -135,9 +135,11 @@ MissionOutput Mission::Handle(const MissionEvent& e) {
       state_ = MissionState::kArrived;
       return Output(MissionAction::kReportArrived);
     case Type::kFailsafe:
+      // The shell repeats the event while the supervisor refuses: the same failsafe, whose
+      // newest reason a timeout reports (not an event that does not apply).
       if (state_ == MissionState::kFailsafe) {
-        if (!e.reason.empty()) failsafe_reason_ = e.reason;  // the newest, for a timeout
-        return Ignore("failsafe");
+        if (!e.reason.empty()) failsafe_reason_ = e.reason;
+        return Output(MissionAction::kNone);
       }
       state_ = MissionState::kFailsafe;
       failsafe_since_us_ = e.time_us;

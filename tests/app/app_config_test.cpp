@@ -301,8 +301,8 @@ TEST(AppConfigTest, AValueOutsideItsDeclaredRangeIsRefused) {
 TEST(AppConfigTest, SimulatorKnobsLiveUnderSim) {
   auto sim = LoadAppConfig(std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml", TaskSpecs());
   ASSERT_TRUE(sim.ok()) << sim.status().message();
-  EXPECT_EQ(sim->navigation.campaign_mission_timeout_s, 180.0);
-  EXPECT_EQ(sim->navigation.campaign_obstacles, 2);
+  EXPECT_EQ(sim->campaign.mission_timeout_s, 180.0);
+  EXPECT_EQ(sim->campaign.obstacles, 2);
   EXPECT_TRUE(sim->navigation.sim_pedestrians_yield);
   std::ifstream in(std::string(AUTOPILOT_SOURCE_DIR) + "/config/robot.toml");
   std::string line;
@@ -317,8 +317,8 @@ TEST(AppConfigTest, SimulatorKnobsLiveUnderSim) {
   ASSERT_TRUE(c.ok()) << c.status().message();
   EXPECT_EQ(c->navigation.sim_pedestrian_patience_s, 600.0);
   EXPECT_EQ(c->camera.sim_pixel_noise, 5.0);
-  EXPECT_EQ(c->navigation.campaign_obstacles, 4);
-  EXPECT_EQ(c->navigation.campaign_obstacle_height_m, 0.15);
+  EXPECT_EQ(c->campaign.obstacles, 4);
+  EXPECT_EQ(c->campaign.obstacle_height_m, 0.15);
 }
 
 // A key that moved to [sim] is refused under its old name, naming the file, the line and the

@@ -137,6 +137,7 @@ TEST(MissionTest, AFailsafeThatLastsFailsTheMissionWithItsNewestReason) {
   failsafe.time_us = 5'000'000;
   failsafe.reason = "lidar silent since 0.8 s";
   EXPECT_EQ(m.Handle(failsafe).action, MissionAction::kNone);  // the same failsafe, reason kept
+  EXPECT_EQ(m.ignored_events(), 0U);  // a repeat of the failsafe is not an event out of place
   EXPECT_EQ(m.Tick(21'000'000).action, MissionAction::kNone);
   out = m.Tick(21'000'001);
   EXPECT_EQ(out.state, MissionState::kFailed);

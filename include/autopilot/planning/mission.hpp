@@ -12,7 +12,8 @@
 // stale answer to an old goal) changes nothing and is counted in ignored_events() with the
 // reason in the output. A new goal replaces the current one from any state; during failsafe it
 // waits until the failsafe clears. Re-routes beyond max_reroutes fail the mission. A failsafe
-// that lasts failsafe_timeout_s fails it (Tick), with the newest failsafe reason. Return to
+// that lasts failsafe_timeout_s fails it (Tick), with the newest failsafe reason; a failsafe
+// event during one updates that reason and is not counted as ignored. Return to
 // start is taken once per mission; asked for while in failsafe it waits for the clear.
 
 #include <cstdint>

@@ -20,6 +20,9 @@ struct CampaignOptions {
   int obstacles = 2;               // boxes placed on each route, [0, 20]
   double obstacle_height_m = 1.0;  // [0.05, 3]
   double gnss_outage_s = 4.0;      // one outage of this length per mission, 0 = none, [0, 60]
+  // Each mission's timeout, in place of the delivery's own (the runner's, not PlanCampaign's),
+  // s, [1, 1e5].
+  double mission_timeout_s = 120.0;
   core::Status Validate() const;
 };
 

@@ -31,6 +31,7 @@ core::Status CampaignOptions::Validate() const {
   if (obstacles < 0 || obstacles > 20) return bad("obstacles must be in [0, 20]");
   if (!In(obstacle_height_m, 0.05, 3.0)) return bad("obstacle_height_m must be in [0.05, 3]");
   if (!In(gnss_outage_s, 0.0, 60.0)) return bad("gnss_outage_s must be in [0, 60]");
+  if (!In(mission_timeout_s, 1.0, 1e5)) return bad("mission_timeout_s must be in [1, 1e5]");
   return core::Status::Ok();
 }
 
