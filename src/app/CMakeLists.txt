@@ -50,6 +50,7 @@ autopilot_add_command(commands/segment_command.cpp autopilot::perception_enet)
 autopilot_add_command(commands/calibrate_command.cpp autopilot::calibration_tools)
 autopilot_add_command(commands/omni_command.cpp autopilot::omni_tool)
 autopilot_add_command(commands/config_command.cpp)
+autopilot_add_command(commands/compare_command.cpp autopilot::telemetry)
 
 # Navigation: the mission's shells; the simulator's scoring, campaign and report (sim_mission).
 target_sources(autopilot_app PRIVATE navigation_graph.cpp navigation_costmap.cpp navigation_planner.cpp

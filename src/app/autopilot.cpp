@@ -16,12 +16,15 @@
 #include "autopilot/drive_command_t.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
+#include "autopilot/lidar_odometry_t.hpp"
+#include "autopilot/map_match_t.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/run_info_t.hpp"
 #include "autopilot/safety/operator_commands.hpp"
 #include "autopilot/safety/supervisor.hpp"
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
+#include "autopilot/sim_truth_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
@@ -98,11 +101,13 @@ control::DriveInput FromSafety(const core::MessagePtr<autopilot::safety_status_t
   return in;
 }
 
-// A logged input channel of `autopilot replay`: registered here, fed by the replay source.
+// A channel replay feeds from the log (an output of a row it does not run): the logged messages
+// published into it with their sample times and validity.
 template <class T>
-void AddReplayInput(ReplaySource* replay, core::ChannelRegistry* reg, const char* name) {
-  auto* channel = &reg->AddLatest<T>(Spec(name), telemetry::LcmEncoder<T>());
-  replay->AddDecoder(name, [channel](const void* data, int size) {
+void ReplayInto(ReplaySource* replay, core::ChannelRegistry* reg, const char* name) {
+  core::LatestChannel<T>* channel = reg->FindLatest<T>(name);
+  if (channel == nullptr) channel = &reg->AddLatest<T>(Spec(name), telemetry::LcmEncoder<T>());
+  replay->AddInput(name, [channel](const void* data, int size) {
     T m;
     if (m.decode(data, 0, size) < 0) return false;
     const core::TimeUs sample_us = m.header.sample_time_us;
@@ -110,6 +115,36 @@ void AddReplayInput(ReplaySource* replay, core::ChannelRegistry* reg, const char
     channel->Publish(sample_us, std::move(m), valid);
     return true;
   });
+}
+
+template <class T>
+void ReplayIntoFifo(ReplaySource* replay, core::FifoChannel<T>* fifo, const char* name) {
+  replay->AddInput(name, [fifo](const void* data, int size) {
+    T m;
+    if (m.decode(data, 0, size) < 0) return false;
+    const core::TimeUs sample_us = m.header.sample_time_us;
+    fifo->Publish(sample_us, std::move(m));
+    return true;
+  });
+}
+
+// The typed outputs of a replayed row (the drivers', the simulator's truth and script, the camera
+// nodes'); the rest of what they wrote is statistics (forwarded as logged) or bytes and frames
+// (never logged).
+void ReplayOutput(const std::string& name, ReplaySource* replay, core::ChannelRegistry* reg) {
+  if (name == kScan) ReplayInto<autopilot::scan_t>(replay, reg, kScan);
+  if (name == kImu) ReplayInto<autopilot::imu_t>(replay, reg, kImu);
+  if (name == kGnssFix) ReplayInto<autopilot::gnss_fix_t>(replay, reg, kGnssFix);
+  if (name == kMegaState) ReplayInto<autopilot::mega_state_t>(replay, reg, kMegaState);
+  if (name == kSimTruth) ReplayInto<autopilot::sim_truth_t>(replay, reg, kSimTruth);
+  if (name == kControlCommand) ReplayInto<autopilot::drive_command_t>(replay, reg, kControlCommand);
+  if (name == kRoadMatch) ReplayInto<autopilot::map_match_t>(replay, reg, kRoadMatch);
+  if (name == kVisualOdometry)
+    ReplayInto<autopilot::lidar_odometry_t>(replay, reg, kVisualOdometry);
+}
+
+std::string Bare(const std::string& name) {
+  return !name.empty() && name.back() == '?' ? name.substr(0, name.size() - 1) : name;
 }
 
 }  // namespace
@@ -129,6 +164,9 @@ struct Autopilot::Parts {
   std::unique_ptr<NavigationGraph> navigation;  // with a goal, or goals from the operator
   std::vector<TaskRow> rows;                    // the table's rows this run runs
   bool launch_goals_from_lcm = false;
+  // Simulated: `autopilot sim`, or a replay of its log (the simulator's rows are replayed).
+  bool simulated = false;
+  bool mission = false;  // a goal, or goals from the operator: the navigation rows run
   const core::LatestChannel<autopilot::pose_estimate_t>* pose = nullptr;
   std::vector<const core::ChannelBase*> safety_inputs;
   core::LatestChannel<autopilot::mega_state_t>* mega_state = nullptr;
@@ -154,10 +192,13 @@ struct Autopilot::Parts {
         last_command_result = "rejected: no operator key configured (safety.operator_key_file)";
         continue;
       }
-      // The signature's time window is on the wall clock, read here in the shell.
-      const auto wall_us = std::chrono::duration_cast<std::chrono::microseconds>(
-                               std::chrono::system_clock::now().time_since_epoch())
-                               .count();
+      // The signature's time window is on the wall clock, read here in the shell; a replay
+      // takes the command as received in time (its HMAC and counter are checked again).
+      const auto wall_us = launch.mode == Mode::kReplay
+                               ? m.time_us
+                               : std::chrono::duration_cast<std::chrono::microseconds>(
+                                     std::chrono::system_clock::now().time_since_epoch())
+                                     .count();
       const safety::CommandDecision d =
           authenticator->Check({m.command, m.argument, m.counter, m.time_us, m.hmac}, wall_us);
       if (!d.accepted) {
@@ -277,6 +318,23 @@ struct Autopilot::Parts {
     safety_status->Publish(ctx.now_us, std::move(out));
   }
 
+  // Whether a row of the table runs in this launch (replay: the logged run's rows, the
+  // live_only ones as stand-ins).
+  bool RowRuns(const TaskRow& row) const {
+    const bool replaying = launch.mode == Mode::kReplay;
+    if (row.when.sim_only && !simulated) return false;
+    if (row.when.mission && !mission) return false;
+    // Navigation rows run with a mission; then the controller, not the script, drives.
+    if (row.spec.name == kSimScriptTask && mission) return false;
+    if (row.spec.name == kCameraTask)
+      return replaying ? !simulated && config.camera.frames()
+                       : sensors && sensors->has_camera_driver();
+    if (!row.when.configured) return true;
+    if (replaying && row.spec.name == kVisualOdometryTask) return config.camera.visual_odometry;
+    if (replaying && row.spec.name == kSegmentationTask) return config.camera.segmentation();
+    return estimation && estimation->has_task(row.spec.name);
+  }
+
   // After the tasks have stopped (the end of --duration): the last command is zero.
   void PublishFinalZero() {
     control::DriveDecision zero;
@@ -288,17 +346,49 @@ struct Autopilot::Parts {
 Autopilot::Autopilot(std::unique_ptr<Parts> parts) : parts_(std::move(parts)) {}
 Autopilot::~Autopilot() = default;
 
-core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions& launch) {
+// Replay re-runs the logged run: its goal, seed, mission timeout and duration come from its
+// RUN_INFO where the command line does not give them.
+LaunchOptions WithLoggedRun(LaunchOptions launch, std::string* logged_mode) {
+  const auto info = ReadRunInfo(launch.replay_log);
+  if (!info) {
+    std::fprintf(stderr, "autopilot: replay: %s has no RUN_INFO; the command line's options\n",
+                 launch.replay_log.c_str());
+    return launch;
+  }
+  *logged_mode = info->mode;
+  if (launch.goal.empty() && !launch.goals_from_lcm) {
+    launch.goal = info->goal;
+    launch.goals_from_lcm = info->goals_from_lcm;
+  }
+  launch.seed = info->seed;
+  if (launch.mission_timeout_s <= 0) launch.mission_timeout_s = info->mission_timeout_s;
+  if (launch.duration_s <= 0) launch.duration_s = info->duration_s;
+  const std::string name = std::filesystem::path(launch.config_path).filename().string();
+  if (info->config_hash != FileHash(launch.config_path)) {
+    std::fprintf(stderr,
+                 "autopilot: replay: warning: %s is not the config of the logged run (%s, %s):"
+                 " its outputs will differ\n",
+                 name.c_str(), info->config_name.c_str(), info->config_hash.c_str());
+  }
+  return launch;
+}
+
+core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions& launch_in) {
   auto p = std::make_unique<Parts>();
+  std::string logged_mode;
+  const LaunchOptions launch =
+      launch_in.mode == Mode::kReplay ? WithLoggedRun(launch_in, &logged_mode) : launch_in;
   p->launch = launch;
+  const bool replay = launch.mode == Mode::kReplay;
+  p->simulated = launch.mode == Mode::kSim || logged_mode == "sim";
+  p->mission = !launch.goal.empty() || launch.goals_from_lcm;
 
   auto config = LoadAppConfig(launch.config_path, TaskSpecs());
   if (!config.ok()) return config.status();
   p->config = std::move(config).value();
   if (launch.lcm_url) p->config.sink.lcm_url = *launch.lcm_url;
   p->config.sink.log_path = launch.log_path;
-  if (launch.mode == Mode::kReplay && !launch.log_path.empty() &&
-      SameFile(launch.log_path, launch.replay_log)) {
+  if (replay && !launch.log_path.empty() && SameFile(launch.log_path, launch.replay_log)) {
     return core::InvalidArgumentError("--log " + launch.log_path + " is the log being replayed");
   }
   // A campaign's mission: its start, its obstacles and its GNSS outage.
@@ -306,8 +396,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   p->config.sim.placed_boxes = launch.placed_boxes;
   if (launch.mission_timeout_s > 0)
     p->config.navigation.mission_timeout_s = launch.mission_timeout_s;
-  if (!launch.goal.empty() || launch.goals_from_lcm)
-    p->config.sim.pedestrians_yield = p->config.navigation.sim_pedestrians_yield;
+  if (p->mission) p->config.sim.pedestrians_yield = p->config.navigation.sim_pedestrians_yield;
   p->config.sim.pedestrian_patience_s = p->config.navigation.sim_pedestrian_patience_s;
   p->launch_goals_from_lcm = launch.goals_from_lcm;
   if (launch.gnss_outage_from_s >= 0) {
@@ -333,17 +422,6 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   }
 
   core::ChannelRegistry& reg = *p->registry;
-  if (launch.mode == Mode::kReplay) {
-    auto replay = ReplaySource::Open(launch.replay_log, &reg);
-    if (!replay.ok()) return replay.status();
-    p->replay = std::move(replay).value();
-    // The drivers' outputs are the replay's inputs: decoded into their channels, with the
-    // logged sample times, for the estimation tasks.
-    AddReplayInput<autopilot::scan_t>(p->replay.get(), &reg, kScan);
-    AddReplayInput<autopilot::imu_t>(p->replay.get(), &reg, kImu);
-    AddReplayInput<autopilot::gnss_fix_t>(p->replay.get(), &reg, kGnssFix);
-    AddReplayInput<autopilot::mega_state_t>(p->replay.get(), &reg, kMegaState);
-  }
   auto sink = telemetry::LcmSink::Create(p->config.sink);
   if (!sink.ok()) {
     return core::Status(sink.status().code(), sink.status().message() + " (telemetry.lcm_url in " +
@@ -361,48 +439,65 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
       Spec(kDriveCommand), telemetry::LcmEncoder<autopilot::drive_command_t>());
   p->telemetry = std::make_unique<telemetry::TelemetryTask>(p->config.telemetry, &reg,
                                                             p->runner.get(), p->sink.get());
-  const bool simulate = launch.mode == Mode::kSim;
-  if (launch.mode != Mode::kReplay) {
-    auto sensors = SensorGraph::Create(simulate, p->config, static_cast<std::uint64_t>(launch.seed),
-                                       launch.firmware_elf, *p->clock, &reg, p->drive_command,
-                                       p->control_command, p->safety_status);
-    if (!sensors.ok()) return sensors.status();
-    p->sensors = std::move(sensors).value();
-    for (const auto& note : p->sensors->notes())
-      std::fprintf(stderr, "autopilot: %s\n", note.c_str());
-    for (const std::string& name : p->config.safety.required) {
-      const core::ChannelBase* c = reg.Find(name);
-      if (c == nullptr) {
-        return core::InvalidArgumentError(p->config.path + ": safety.required names channel '" +
-                                          name + "', which does not exist");
-      }
-      p->safety_inputs.push_back(c);
-    }
-    p->mega_state = reg.FindLatest<autopilot::mega_state_t>(kMegaState);
-    p->gnss_fix = reg.FindLatest<autopilot::gnss_fix_t>(kGnssFix);
-    auto supervisor = safety::Supervisor::Create(p->config.supervisor);
-    if (!supervisor.ok())
-      return core::InvalidArgumentError(p->config.path + ": " + supervisor.status().message());
-    p->supervisor.emplace(std::move(supervisor).value());
+  // The operator's e-stops and commands as received (after the devices' channels).
+  const auto add_operator_channels = [&] {
     p->estops = &reg.AddFifo<autopilot::estop_t>(Spec(kEstopReceived), 64,
                                                  telemetry::LcmEncoder<autopilot::estop_t>());
     p->commands = &reg.AddFifo<autopilot::operator_command_t>(
         Spec(kOperatorCommandReceived), 64, telemetry::LcmEncoder<autopilot::operator_command_t>());
-    if (!p->config.operator_key_file.empty()) {
-      auto key = safety::HmacKey::LoadFile(p->config.operator_key_file);
-      if (!key.ok()) {
-        return core::InvalidArgumentError(p->config.path +
-                                          ": safety.operator_key_file: " + key.status().message());
-      }
-      auto auth = safety::CommandAuthenticator::Create({}, std::move(key).value());
-      if (!auth.ok()) return auth.status();
-      p->authenticator.emplace(std::move(auth).value());
+  };
+  if (replay) {
+    auto source = ReplaySource::Open(launch.replay_log, &reg);
+    if (!source.ok()) return source.status();
+    p->replay = std::move(source).value();
+    // The rows replay does not run are played from the log into their typed channels, for the
+    // rows downstream of them; the operator's input reaches the supervisor as it did.
+    for (const TaskRow& row : TaskTable()) {
+      if (!row.when.live_only || !p->RowRuns(row)) continue;
+      for (const std::string& out : row.outputs) ReplayOutput(Bare(out), p->replay.get(), &reg);
     }
+    add_operator_channels();
+    ReplayIntoFifo(p->replay.get(), p->estops, kEstopReceived);
+    ReplayIntoFifo(p->replay.get(), p->commands, kOperatorCommandReceived);
+  } else {
+    auto sensors =
+        SensorGraph::Create(launch.mode == Mode::kSim, p->config,
+                            static_cast<std::uint64_t>(launch.seed), launch.firmware_elf, *p->clock,
+                            &reg, p->drive_command, p->control_command, p->safety_status);
+    if (!sensors.ok()) return sensors.status();
+    p->sensors = std::move(sensors).value();
+    for (const auto& note : p->sensors->notes())
+      std::fprintf(stderr, "autopilot: %s\n", note.c_str());
+    add_operator_channels();
     if (!p->config.sink.lcm_url.empty()) {
       auto input = OperatorInput::Start(p->config.sink.lcm_url, *p->clock, p->estops, p->commands);
       if (!input.ok()) return input.status();
       p->operator_input = std::move(input).value();
     }
+  }
+  for (const std::string& name : p->config.safety.required) {
+    const core::ChannelBase* c = reg.Find(name);
+    if (c == nullptr) {
+      return core::InvalidArgumentError(p->config.path + ": safety.required names channel '" +
+                                        name + "', which does not exist");
+    }
+    p->safety_inputs.push_back(c);
+  }
+  p->mega_state = reg.FindLatest<autopilot::mega_state_t>(kMegaState);
+  p->gnss_fix = reg.FindLatest<autopilot::gnss_fix_t>(kGnssFix);
+  auto supervisor = safety::Supervisor::Create(p->config.supervisor);
+  if (!supervisor.ok())
+    return core::InvalidArgumentError(p->config.path + ": " + supervisor.status().message());
+  p->supervisor.emplace(std::move(supervisor).value());
+  if (!p->config.operator_key_file.empty()) {
+    auto key = safety::HmacKey::LoadFile(p->config.operator_key_file);
+    if (!key.ok()) {
+      return core::InvalidArgumentError(p->config.path +
+                                        ": safety.operator_key_file: " + key.status().message());
+    }
+    auto auth = safety::CommandAuthenticator::Create({}, std::move(key).value());
+    if (!auth.ok()) return auth.status();
+    p->authenticator.emplace(std::move(auth).value());
   }
 
   // UTC at the process clock's zero: the simulator's own; on the robot, the (NTP-synced) system
@@ -420,12 +515,12 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   p->pose = p->estimation->pose();
 
   Parts* parts = p.get();
-  if (!launch.goal.empty() || launch.goals_from_lcm) {
+  if (p->mission) {
     NavigationLaunch nl;
     nl.goal = launch.goal;
     nl.goals_from_lcm = launch.goals_from_lcm;
     nl.report_png = launch.report_png;
-    nl.simulate = simulate;
+    nl.simulate = launch.mode == Mode::kSim;
     nl.seed = static_cast<std::uint64_t>(launch.seed);
     nl.placed_boxes = launch.placed_boxes;
     auto navigation = NavigationGraph::Create(p->config, nl, &reg, p->pose, p->control_command,
@@ -435,25 +530,17 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   }
   // The rows of this run, checked as wiring before any starts.
   for (const TaskRow& row : TaskTable()) {
-    if (row.when.sim_only && !simulate) continue;
-    // Navigation rows run with a mission; then the controller, not the script, drives.
-    if (row.when.mission && !parts->navigation) continue;
-    if (row.spec.name == kCameraTask) {
-      if (!parts->sensors || !parts->sensors->has_camera_driver()) continue;
-    } else if (row.when.configured && !parts->estimation->has_task(row.spec.name)) {
-      continue;
-    }
-    if (row.spec.name == kSimScriptTask && parts->navigation) continue;
-    if (row.when.live_only && launch.mode == Mode::kReplay) continue;
-    TaskRow r = row;
+    if (!parts->RowRuns(row)) continue;
+    TaskRow r = replay && row.when.live_only ? StandInRow(row) : row;
     const TaskOverride& o = parts->config.tasks.at(r.spec.name);
     r.spec.priority = o.priority;
     r.spec.cpu = o.cpu;
     p->rows.push_back(std::move(r));
   }
-  if (p->replay) p->rows.push_back(ReplayRow());
+  if (replay) p->rows.push_back(ReplayRow());
   AUTOPILOT_RETURN_IF_ERROR(CheckWiring(p->rows, ExternalChannels()));
   for (const TaskRow& row : p->rows) {
+    if (replay && row.when.live_only) continue;  // a stand-in forwards what is not typed here
     for (const std::string& out : row.outputs) {
       if (out.back() != '?' && reg.Find(out) == nullptr) {
         return core::InternalError("task table: " + row.spec.name + " writes " + out +
@@ -466,8 +553,16 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     core::TaskStep step;
     if (spec.name == kReplayTask) {
       step = [parts](core::TaskContext& ctx) {
-        parts->replay->Step(ctx);
-        if (parts->replay->finished()) parts->runner->RequestStop();
+        parts->replay->Advance(ctx.now_us);
+        parts->replay->Deliver({kEstopReceived, kOperatorCommandReceived}, ctx.now_us);
+        if (parts->replay->finished(ctx.now_us)) parts->runner->RequestStop();
+      };
+    } else if (replay && row.when.live_only) {
+      std::vector<std::string> outputs;
+      for (const std::string& out : row.outputs) outputs.push_back(Bare(out));
+      step = [parts, outputs](core::TaskContext& ctx) {
+        parts->replay->Advance(ctx.now_us);
+        parts->replay->Deliver(outputs, ctx.now_us);
       };
     } else if (spec.name == kDriveGateTask) {
       step = [parts](core::TaskContext& ctx) { parts->DriveGateStep(ctx); };
@@ -491,13 +586,20 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   info.config_name = std::filesystem::path(launch.config_path).filename().string();
   info.config_hash = FileHash(launch.config_path);
   info.clock = launch.mode == Mode::kRun ? "steady" : "virtual";
+  info.goal = launch.goal;
+  info.goals_from_lcm = launch.goals_from_lcm;
+  info.mission_timeout_s = p->config.navigation.mission_timeout_s;
+  info.duration_s = launch.duration_s;
   run_info.Publish(p->clock->NowUs(), info);
   return std::unique_ptr<Autopilot>(new Autopilot(std::move(p)));
 }
 
 RunSummary Autopilot::Run() {
   Parts& p = *parts_;
+  const auto wall_start = std::chrono::steady_clock::now();
   p.runner->Run(core::FromSeconds(p.launch.duration_s));
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   // Tasks have stopped (a signal stopped the drive gate first). The last command is zero, then
   // the log gets the final statistics and is closed.
   p.PublishFinalZero();
@@ -505,8 +607,9 @@ RunSummary Autopilot::Run() {
   p.telemetry->Flush(now);
   p.sink->Close();
   if (p.replay) {
-    std::printf("replay: %s, %.3f s of log\n", p.launch.replay_log.c_str(),
-                core::ToSeconds(p.replay->log_span_us()));
+    const double span_s = core::ToSeconds(p.replay->log_span_us());
+    std::printf("replay: %s, %.3f s of log in %.2f s wall (%.1fx real time)\n",
+                p.launch.replay_log.c_str(), span_s, wall_s, wall_s > 0 ? span_s / wall_s : 0.0);
     for (const auto& [name, s] : p.replay->summary()) {
       std::printf("  %-20s %8lld events %10lld bytes  %s", name.c_str(),
                   static_cast<long long>(s.events), static_cast<long long>(s.bytes),

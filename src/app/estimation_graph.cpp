@@ -646,6 +646,11 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
     g->road_matcher.emplace(std::move(matcher).value());
     g->road_match = Logged<autopilot::map_match_t>(registry, kRoadMatch);
   }
+  // Replay has no camera frames: it plays the camera nodes' logged results into these channels.
+  if (g->vo_out == nullptr)
+    g->vo_out = registry->FindLatest<autopilot::lidar_odometry_t>(kVisualOdometry);
+  if (g->road_match == nullptr)
+    g->road_match = registry->FindLatest<autopilot::map_match_t>(kRoadMatch);
   g->pose = Logged<autopilot::pose_estimate_t>(registry, kPoseEstimate);
   return std::unique_ptr<EstimationGraph>(new EstimationGraph(std::move(g)));
 }

@@ -91,8 +91,9 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   if (!g->pose || !g->scan || !g->mega || !g->safety || !g->control)
     return core::InternalError(
         "navigation needs POSE_ESTIMATE, SCAN, MEGA_STATE, SAFETY_STATUS, CONTROL_COMMAND");
+  // The simulator's truth scores the mission (in a replay of a sim log too: played from it).
+  g->truth = registry->FindLatest<autopilot::sim_truth_t>(kSimTruth);
   if (launch.simulate) {
-    g->truth = registry->FindLatest<autopilot::sim_truth_t>(kSimTruth);
     sim::World::Options wo = sim::WorldOptionsFromSite(*site, launch.seed);
     wo.placed_boxes = launch.placed_boxes;
     wo.pedestrian_patience_s = config.sim.pedestrian_patience_s;

@@ -20,7 +20,7 @@ const std::vector<TaskRow>& TaskTable() {
        .outputs = {kLidarRx, kGnssRx, kLinkRx, kSimTruth, "DEPTH_IMAGE?"},
        .what = "world, vehicle, X4, NEO-M8N, Mega (and the Astra's frames) on the wire"},
       {.spec = {kSafetyTask, PeriodFromRateUs(100.0), "", 500, 88, -1},
-       .when = {.live_only = true},
+       .when = {},
        .inputs = {kMegaState, kDriveCommand, "GNSS_FIX?", "POSE_ESTIMATE?", kEstopReceived,
                   kOperatorCommandReceived},
        .outputs = {kSafetyStatus},
@@ -73,14 +73,14 @@ const std::vector<TaskRow>& TaskTable() {
        .what = "correlative match to the OSM walls (distance field), covariance from the score"},
       // RGB-D visual odometry on each camera frame (camera.visual_odometry only).
       {.spec = {kVisualOdometryTask, 0, kDepthImage, 60'000, 38, -1},
-       .when = {.configured = true},
+       .when = {.live_only = true, .configured = true},
        .inputs = {kDepthImage},
        .outputs = {kVisualOdometry},
        .what = "ORB + depth, SQPnP RANSAC -> relative poses"},
       // ENet on the colour frames (camera.road_edges, road_obstacles): the road's edges matched
       // to the map, the not-road boundary for the costmap.
       {.spec = {kSegmentationTask, 0, kDepthImage, 80'000, 37, -1},
-       .when = {.configured = true},
+       .when = {.live_only = true, .configured = true},
        .inputs = {kDepthImage, kPoseEstimate},
        .outputs = {"ROAD_MATCH?", "ROAD_BOUNDARY?"},
        .what = "ENet road mask -> road edges matched to the map; the not-road boundary"},
@@ -107,7 +107,7 @@ const std::vector<TaskRow>& TaskTable() {
        .outputs = {kRoute, kMissionState},
        .what = "goal, A* router over OSM, mission state machine, failsafe, return to start"},
       {.spec = {kSimScriptTask, PeriodFromRateUs(50.0), "", 200, 50, -1},
-       .when = {.sim_only = true},
+       .when = {.sim_only = true, .live_only = true},
        .inputs = {},
        .outputs = {kControlCommand},
        .what = "sim without a mission: sim.script's segments as drive requests"},
@@ -127,13 +127,26 @@ std::vector<core::TaskSpec> TaskSpecs() {
 }
 
 const TaskRow& ReplayRow() {
+  // First in each instant: the log's operator input is there before the supervisor reads it.
   static const TaskRow row = {
-      .spec = {kReplayTask, PeriodFromRateUs(1000.0), "", 1'000, 0, -1},
+      .spec = {kReplayTask, PeriodFromRateUs(1000.0), "", 1'000, 95, -1},
       .when = {},
       .inputs = {},
-      .outputs = {kScan, kImu, kGnssFix, kMegaState},
-      .what = "the log's driver outputs into their channels at their sample times"};
+      .outputs = {},
+      .what = "reads the log ahead; forwards what nothing recomputes; operator input; the end"};
   return row;
+}
+
+TaskRow StandInRow(const TaskRow& row) {
+  TaskRow s = row;
+  if (!s.spec.periodic()) {
+    s.spec.period_us = PeriodFromRateUs(1000.0);
+    s.spec.trigger_channel.clear();
+  }
+  s.inputs.clear();
+  s.what = "replayed: the log's " + (s.outputs.empty() ? std::string("-") : s.outputs.front());
+  for (std::size_t i = 1; i < s.outputs.size(); ++i) s.what += ", " + s.outputs[i];
+  return s;
 }
 
 const std::vector<std::string>& ExternalChannels() {

@@ -71,9 +71,10 @@ inline constexpr const char* kMissionTask = "mission";
 
 // Where a row runs, as named flags; all false: in every mode, always.
 struct RunsWhen {
-  bool sim_only = false;   // only in `autopilot sim`
-  bool live_only = false;  // not in replay: it needs the devices (or their simulation) or feeds
-                           // them; replay plays the logged outputs of these rows instead
+  bool sim_only = false;   // only in `autopilot sim` (and, as stand-ins, a replay of its log)
+  bool live_only = false;  // not run in replay: it needs the devices (or their simulation, or
+                           // camera frames, which are not logged); replay plays its logged
+                           // outputs instead, through a stand-in with its rate and priority
   bool mission = false;    // only with a mission (--goal, --campaign, --goals-from-lcm)
   bool configured = false;  // only when its option is on (map matching; the camera rows:
                             // depth, visual_odometry, road_edges)
@@ -91,8 +92,11 @@ struct TaskRow {
 };
 const std::vector<TaskRow>& TaskTable();
 std::vector<core::TaskSpec> TaskSpecs();  // all rows, for the config's [tasks.*]
-// The extra row of `autopilot replay`: plays the log in 1 ms steps of the virtual clock.
+// The extra row of `autopilot replay`: reads the log in 1 ms steps of the virtual clock.
 const TaskRow& ReplayRow();
+// A live_only row's stand-in in replay: its name, priority and rate (a trigger: every 1 ms),
+// no inputs, the same outputs, delivered from the log.
+TaskRow StandInRow(const TaskRow& row);
 // Channels published outside any task: RUN_INFO at start-up, the operator's e-stop and commands
 // (the LCM listener's thread).
 const std::vector<std::string>& ExternalChannels();

@@ -69,6 +69,31 @@ std::string ReadBytes(const std::string& path) {
   return s.str();
 }
 
+// config/sim.toml with these replacements (and the site and model by absolute path), written to
+// a temporary file; its path.
+std::string SimConfigWith(const std::string& name,
+                          std::vector<std::pair<std::string, std::string>> replace) {
+  std::string config = ReadBytes(kSimConfig);
+  replace.emplace_back(
+      "settings = \"../maps/campus/site.toml\"",
+      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  replace.emplace_back(
+      "segmentation_model = \"../models/enet_road.pt\"",
+      "segmentation_model = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/models/enet_road.pt\"");
+  for (const auto& [from, to] : replace) {
+    const auto at = config.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) config.replace(at, from.size(), to);
+  }
+  const std::string path = Temp(name);
+  std::ofstream(path) << config;
+  return path;
+}
+
+const std::vector<std::pair<std::string, std::string>> kSilentLidar = {
+    {"lidar_silent_from_s = -1.0", "lidar_silent_from_s = 4.0"},
+    {"lidar_silent_for_s = 0.0", "lidar_silent_for_s = 2.0"}};
+
 // sim.toml without the camera's road segmentation, its paths made absolute. ENet's floating
 // point may round differently on another CPU (oneDNN picks kernels by instruction set); a
 // committed byte-exact log must not depend on it.
@@ -515,6 +540,55 @@ TEST(AutopilotReplayTest, ReplaysASimLogAndRecomputesItsOwnChannels) {
   EXPECT_NE((missing.out + missing.err).find("nope.lcm"), std::string::npos);
 }
 
+// Replay re-runs the logged run: a sim log with a fault in it (the lidar silent for 2 s) comes
+// back byte for byte on every channel the process computes, the supervisor's refusal included;
+// a changed estimator setting shows as a difference, named by `autopilot compare`.
+TEST(AutopilotReplayTest, ReplayReproducesTheLoggedOutputsByteForByte) {
+  const std::string config_path = SimConfigWith("replay_fault.toml", kSilentLidar);
+  const std::string in = Temp("replay_fault_in.lcm");
+  const std::string out = Temp("replay_fault_out.lcm");
+  ASSERT_TRUE(SimToLog("9", in, "2", "0", config_path));
+  const auto r =
+      RunProgram({kBin, "replay", in, "--config", config_path, "--log", out, "--lcm-url", ""});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("x real time"), std::string::npos) << r.out;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  const auto same = RunProgram({kBin, "compare", in, out});
+  EXPECT_EQ(same.exit_code, 0) << same.out << same.err;
+  for (const char* ch : {"POSE_ESTIMATE", "LIDAR_ODOMETRY", "MAP_MATCH", "CONTROL_COMMAND",
+                         "DRIVE_COMMAND", "SAFETY_STATUS"}) {
+    const auto at = same.out.find(std::string(ch) + " ");
+    ASSERT_NE(at, std::string::npos) << ch << "\n" << same.out;
+    const std::string line = same.out.substr(at, same.out.find('\n', at) - at);
+    EXPECT_NE(line.find("equal"), std::string::npos) << line;
+    EXPECT_EQ(line.find(" 0 "), std::string::npos) << "no events: " << line;
+  }
+  // The refusal while the lidar was silent is among what came back.
+  bool refused = false;
+  lcm::LogFile f(out, "r");
+  while (const lcm::LogEvent* e = f.readNextEvent()) {
+    if (e->channel != "SAFETY_STATUS") continue;
+    safety_status_t st{};
+    st.decode(e->data, 0, e->datalen);
+    refused |= st.reason.rfind("lidar lost: SCAN silent for", 0) == 0;
+  }
+  EXPECT_TRUE(refused);
+
+  // Another estimator setting: replay warns, and the estimate differs from the logged one.
+  auto other_settings = kSilentLidar;
+  other_settings.emplace_back("motor_speed_stddev_mps = 0.1", "motor_speed_stddev_mps = 0.3");
+  const std::string other_path = SimConfigWith("replay_other.toml", other_settings);
+  const std::string other = Temp("replay_other_out.lcm");
+  const auto o =
+      RunProgram({kBin, "replay", in, "--config", other_path, "--log", other, "--lcm-url", ""});
+  ASSERT_EQ(o.exit_code, 0) << o.err;
+  EXPECT_NE(o.err.find("is not the config of the logged run"), std::string::npos) << o.err;
+  const auto differs = RunProgram({kBin, "compare", in, other, "--channels", "POSE_ESTIMATE"});
+  EXPECT_EQ(differs.exit_code, 1) << differs.out;
+  EXPECT_NE(differs.out.find("POSE_ESTIMATE"), std::string::npos) << differs.out;
+  EXPECT_NE(differs.out.find("differs: event"), std::string::npos) << differs.out;
+}
+
 TEST(AutopilotReplayTest, TruncatedLogIsReplayedUpToTheDamage) {
   const std::string in = Temp("whole.lcm");
   ASSERT_TRUE(SimToLog("2", in));
@@ -690,20 +764,7 @@ namespace {
 // Fault injection from the sim config: the lidar goes silent for 2 s. The safety supervisor
 // names it, the drive gate commands zero, and driving resumes when the scans come back.
 TEST(AutopilotFaultTest, SilentLidarStopsTheRobotWithAReadableReason) {
-  std::string config = ReadBytes(kSimConfig);
-  const auto set = [&](const std::string& from, const std::string& to) {
-    const auto at = config.find(from);
-    ASSERT_NE(at, std::string::npos) << from;
-    config.replace(at, from.size(), to);
-  };
-  set("lidar_silent_from_s = -1.0", "lidar_silent_from_s = 4.0");
-  set("lidar_silent_for_s = 0.0", "lidar_silent_for_s = 2.0");
-  set("settings = \"../maps/campus/site.toml\"",
-      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
-  set("segmentation_model = \"../models/enet_road.pt\"",
-      "segmentation_model = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/models/enet_road.pt\"");
-  const std::string config_path = Temp("silent_lidar.toml");
-  std::ofstream(config_path) << config;
+  const std::string config_path = SimConfigWith("silent_lidar.toml", kSilentLidar);
   const std::string log_path = Temp("silent_lidar.lcm");
   const auto r = RunProgram({kBin, "sim", "--config", config_path, "--duration", "9", "--speed",
                              "0", "--log", log_path, "--lcm-url", ""});

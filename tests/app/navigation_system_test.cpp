@@ -167,6 +167,39 @@ TEST(NavigationSystemTest, SameSeedGivesTheSameMissionLog) {
   EXPECT_TRUE(ReadBytes(Temp("det_a.lcm")) == ReadBytes(Temp("det_b.lcm")));
 }
 
+// A whole delivery replayed: the goal and seed come from the log's RUN_INFO, the drivers and
+// the simulator are played from the log, and every row downstream of them runs again. Each
+// output channel comes back byte for byte, and the re-run mission arrives at the same time.
+TEST(NavigationSystemTest, ReplayedDeliveryReproducesEveryOutputByteForByte) {
+  const std::string in = Temp("replay_mission_in.lcm");
+  const std::string out = Temp("replay_mission_out.lcm");
+  const auto a = Mission("Main Building", in);
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const auto r = RunProgram(
+      {kBin, "replay", in, "--config", kSimConfig, "--log", out, "--lcm-url", ""}, 300.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // The replay's speed against real time, reported.
+  const auto speed_at = r.out.find("x real time");
+  ASSERT_NE(speed_at, std::string::npos) << r.out;
+  std::printf("%s\n", Lines(r.out).front().c_str());
+  const auto sim_line = Figures(Lines(a.out).back());
+  const auto replay_line = Figures(Lines(r.out).back());
+  ASSERT_EQ(Lines(r.out).back().rfind("mission=arrived", 0), 0u) << r.out;
+  for (const char* k : {"distance_m", "time_s", "goal_error_m"})
+    EXPECT_DOUBLE_EQ(replay_line.at(k), sim_line.at(k)) << k;
+  const auto c = RunProgram({kBin, "compare", in, out});
+  EXPECT_EQ(c.exit_code, 0) << c.out << c.err;
+  for (const char* ch : {"POSE_ESTIMATE", "LIDAR_ODOMETRY", "MAP_MATCH", "COSTMAP", "ROUTE",
+                         "LOCAL_PATH", "MISSION_STATE", "CONTROL_COMMAND", "DRIVE_COMMAND",
+                         "SAFETY_STATUS"}) {
+    const auto at = c.out.find(std::string(ch) + " ");
+    ASSERT_NE(at, std::string::npos) << ch << "\n" << c.out;
+    const std::string line = c.out.substr(at, c.out.find('\n', at) - at);
+    EXPECT_NE(line.find("equal"), std::string::npos) << line;
+    EXPECT_EQ(line.find(" 0 "), std::string::npos) << "no events: " << line;
+  }
+}
+
 TEST(NavigationSystemTest, UnknownGoalFailsWithAReason) {
   const auto r = Mission("Nowhere Hall", "");
   EXPECT_NE(r.exit_code, 0);

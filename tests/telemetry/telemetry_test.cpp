@@ -3,12 +3,15 @@
 #include <lcm/lcm-cpp.hpp>
 #include <map>
 #include <string>
+#include <tuple>
+#include <vector>
 
 #include "autopilot/core/runner.hpp"
 #include "autopilot/drive_command_t.hpp"
 #include "autopilot/runtime_stats_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
+#include "autopilot/telemetry/log_compare.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
 
 namespace autopilot::telemetry {
@@ -156,6 +159,87 @@ TEST(TelemetryTaskTest, LogsEveryLoggedMessageAndStatsOncePerPeriod) {
   EXPECT_TRUE(by_name.at("DRIVE_COMMAND").logged);
   EXPECT_EQ(by_name.at("DRIVE_COMMAND").kind, "latest");
   EXPECT_EQ(s.log_tap_dropped, 0);
+}
+
+// Writes `events` (channel, time, bytes) as an LCM log.
+void WriteLog(const std::string& path,
+              const std::vector<std::tuple<std::string, std::int64_t, std::string>>& events) {
+  lcm::LogFile log(path, "w");
+  ASSERT_TRUE(log.good()) << path;
+  std::int64_t n = 0;
+  for (const auto& [channel, t, bytes] : events) {
+    std::string data = bytes;
+    lcm::LogEvent e;
+    e.eventnum = n++;
+    e.timestamp = t;
+    e.channel = channel;
+    e.datalen = static_cast<int32_t>(data.size());
+    e.data = data.data();
+    ASSERT_EQ(log.writeEvent(&e), 0);
+  }
+}
+
+const ChannelComparison& Row(const std::vector<ChannelComparison>& rows, const std::string& name) {
+  for (const auto& r : rows) {
+    if (r.channel == name) return r;
+  }
+  static const ChannelComparison none;
+  ADD_FAILURE() << name << " not compared";
+  return none;
+}
+
+// Times count from each log's first event; per channel, the first event that differs in time or
+// bytes is named, and a channel one log has more of says from where.
+TEST(LogCompareTest, NamesTheFirstDifferenceOfEachChannel) {
+  const std::string a = ::testing::TempDir() + "/compare_a.lcm";
+  const std::string b = ::testing::TempDir() + "/compare_b.lcm";
+  WriteLog(a, {{"RUN_INFO", 1000, "x"},
+               {"POSE", 2000, "p0"},
+               {"SCAN", 2000, "s0"},
+               {"POSE", 3000, "p1"},
+               {"DRIVE", 3000, "d0"},
+               {"SCAN", 4000, "s1"},
+               {"DRIVE", 5000, "d1"}});
+  // Shifted by 500 us as a whole; SCAN's second event one byte off, DRIVE's late, POSE longer.
+  WriteLog(b, {{"RUN_INFO", 1500, "x"},
+               {"POSE", 2500, "p0"},
+               {"SCAN", 2500, "s0"},
+               {"POSE", 3500, "p1"},
+               {"DRIVE", 3500, "d0"},
+               {"SCAN", 4500, "sX"},
+               {"DRIVE", 5600, "d1"},
+               {"POSE", 6500, "p2"}});
+  const auto rows = CompareLogs(a, b);
+  ASSERT_TRUE(rows.ok()) << rows.status().ToString();
+  ASSERT_EQ(rows->size(), 4u);
+  EXPECT_EQ(rows->front().channel, "DRIVE");  // sorted by name
+  EXPECT_TRUE(Row(*rows, "RUN_INFO").same());
+  const auto& scan = Row(*rows, "SCAN");
+  EXPECT_FALSE(scan.same());
+  EXPECT_EQ(scan.equal, 1);
+  EXPECT_NE(scan.first_difference.find("byte 1 of 2"), std::string::npos) << scan.first_difference;
+  const auto& drive = Row(*rows, "DRIVE");
+  EXPECT_EQ(drive.equal, 1);
+  EXPECT_NE(drive.first_difference.find("0.004000 s against 0.004100 s"), std::string::npos)
+      << drive.first_difference;
+  const auto& pose = Row(*rows, "POSE");
+  EXPECT_EQ(pose.a_events, 2);
+  EXPECT_EQ(pose.b_events, 3);
+  EXPECT_NE(pose.first_difference.find("only the second log has events from 2"), std::string::npos)
+      << pose.first_difference;
+  const std::string text = FormatComparison(*rows);
+  EXPECT_NE(text.find("RUN_INFO"), std::string::npos);
+  EXPECT_NE(text.find("equal"), std::string::npos);
+
+  // A log compared with itself is equal everywhere; a channel in neither is equal with none.
+  const auto self = CompareLogs(a, a, {"POSE", "SCAN", "ROUTE"});
+  ASSERT_TRUE(self.ok());
+  for (const auto& r : *self) EXPECT_TRUE(r.same()) << r.channel << ": " << r.first_difference;
+  EXPECT_EQ(Row(*self, "ROUTE").a_events, 0);
+  // A log that cannot be opened is a clear error.
+  const auto missing = CompareLogs(a, ::testing::TempDir() + "/no_such.lcm");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("no_such.lcm"), std::string::npos);
 }
 
 }  // namespace

@@ -16,6 +16,7 @@ void AddSegmentCommands(const CommandContext& ctx);
 void AddCalibrateCommands(const CommandContext& ctx);
 void AddOmniCommand(const CommandContext& ctx);
 void AddConfigCommand(const CommandContext& ctx);
+void AddCompareCommand(const CommandContext& ctx);
 
 inline constexpr void (*kAddCommands[])(const CommandContext&) = {
     AddDecodeCommands,
@@ -28,6 +29,7 @@ inline constexpr void (*kAddCommands[])(const CommandContext&) = {
     AddCalibrateCommands,
     AddOmniCommand,
     AddConfigCommand,
+    AddCompareCommand,
 };
 
 }  // namespace autopilot::app
