@@ -11,7 +11,8 @@ autopilot_add_module(app
     service.cpp
     task_table.cpp
     trajectory_metrics.cpp
-  PUBLIC_DEPS autopilot::core autopilot::control autopilot::safety autopilot::telemetry autopilot::sim
+  PUBLIC_DEPS autopilot::core autopilot::control autopilot::control_node autopilot::safety
+              autopilot::safety_node autopilot::telemetry autopilot::sim
               autopilot::drivers_link autopilot::drivers_nmea autopilot::drivers_ydlidar
               autopilot::drivers_serial autopilot::drivers_camera autopilot::sim_hil
               autopilot::estimation_robot

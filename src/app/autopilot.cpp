@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "app_config.hpp"
-#include "autopilot/control/drive_gate.hpp"
+#include "autopilot/control/drive_gate_node.hpp"
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/runner.hpp"
 #include "autopilot/drive_command_t.hpp"
@@ -21,7 +21,7 @@
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/run_info_t.hpp"
 #include "autopilot/safety/operator_commands.hpp"
-#include "autopilot/safety/supervisor.hpp"
+#include "autopilot/safety/supervisor_node.hpp"
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim_truth_t.hpp"
@@ -74,31 +74,6 @@ bool SameFile(const std::string& a, const std::string& b) {
   std::error_code ec;
   return std::filesystem::exists(a, ec) && std::filesystem::exists(b, ec) &&
          std::filesystem::equivalent(a, b, ec);
-}
-
-template <class T>
-control::DriveInput FromDriveCommand(const core::MessagePtr<T>& m) {
-  control::DriveInput in;
-  if (!m) return in;
-  in.present = true;
-  in.valid = m->header.valid;
-  in.publish_time_us = m->header.publish_time_us;
-  in.allowed = m->payload.enabled;
-  in.speed_mps = m->payload.speed_mps;
-  in.steering_rad = m->payload.steering_rad;
-  return in;
-}
-
-control::DriveInput FromSafety(const core::MessagePtr<autopilot::safety_status_t>& m) {
-  control::DriveInput in;
-  if (!m) return in;
-  in.present = true;
-  in.valid = m->header.valid;
-  in.publish_time_us = m->header.publish_time_us;
-  in.allowed = m->payload.drive_allowed;
-  in.speed_limit_mps = m->payload.speed_limit_mps;
-  in.reason = m->payload.reason;
-  return in;
 }
 
 // A channel replay feeds from the log (an output of a row it does not run): the logged messages
@@ -168,155 +143,14 @@ struct Autopilot::Parts {
   bool simulated = false;
   bool mission = false;  // a goal, or goals from the operator: the navigation rows run
   const core::LatestChannel<autopilot::pose_estimate_t>* pose = nullptr;
-  std::vector<const core::ChannelBase*> safety_inputs;
-  core::LatestChannel<autopilot::mega_state_t>* mega_state = nullptr;
-  core::LatestChannel<autopilot::gnss_fix_t>* gnss_fix = nullptr;
-  std::optional<safety::Supervisor> supervisor;
   core::FifoChannel<autopilot::estop_t>* estops = nullptr;
   core::FifoChannel<autopilot::operator_command_t>* commands = nullptr;
   std::unique_ptr<OperatorInput> operator_input;
-  std::optional<safety::CommandAuthenticator> authenticator;
-  safety::EstopLatch estop;
-  std::int64_t commands_accepted = 0;
-  std::int64_t commands_rejected = 0;
-  std::string last_command_result;
-
-  // The operator's e-stop (always honoured) and commands (honoured when authenticated).
-  safety::OperatorRequests TakeOperatorInput() {
-    safety::OperatorRequests requests;
-    while (const auto e = estops->Pop()) estop.Apply(e->payload.engage, e->payload.source);
-    while (const auto c = commands->Pop()) {
-      const auto& m = c->payload;
-      if (!authenticator) {
-        ++commands_rejected;
-        last_command_result = "rejected: no operator key configured (safety.operator_key_file)";
-        continue;
-      }
-      // The signature's time window is on the wall clock, read here in the shell; a replay
-      // takes the command as received in time (its HMAC and counter are checked again).
-      const auto wall_us = launch.mode == Mode::kReplay
-                               ? m.time_us
-                               : std::chrono::duration_cast<std::chrono::microseconds>(
-                                     std::chrono::system_clock::now().time_since_epoch())
-                                     .count();
-      const safety::CommandDecision d =
-          authenticator->Check({m.command, m.argument, m.counter, m.time_us, m.hmac}, wall_us);
-      if (!d.accepted) {
-        ++commands_rejected;
-        last_command_result = "rejected: " + d.reason;
-        continue;
-      }
-      ++commands_accepted;
-      last_command_result = std::string(safety::CommandKindName(d.kind)) + " accepted";
-      requests.arm |= d.kind == safety::CommandKind::kArm;
-      requests.disarm |= d.kind == safety::CommandKind::kDisarm;
-      requests.resume |= d.kind == safety::CommandKind::kResume;
-      if (d.kind == safety::CommandKind::kGoal) {
-        if (navigation) {
-          navigation->RequestGoal(m.argument);
-          last_command_result = "goal accepted: " + m.argument;
-        } else {
-          last_command_result = "goal accepted, but this run has no navigation (--goals-from-lcm)";
-        }
-      }
-      // calibrate reaches the calibration tools, which run with the service stopped (issue 8).
-    }
-    return requests;
-  }
   core::LatestChannel<autopilot::drive_command_t>* control_command = nullptr;
   core::LatestChannel<autopilot::safety_status_t>* safety_status = nullptr;
   core::LatestChannel<autopilot::drive_command_t>* drive_command = nullptr;
-  std::atomic<bool> drive_stopped{false};
-
-  void PublishDrive(const control::DriveDecision& d, core::TimeUs now_us) {
-    autopilot::drive_command_t out{};
-    out.enabled = d.enabled;
-    out.speed_mps = d.speed_mps;
-    out.steering_rad = d.steering_rad;
-    out.reason = d.reason;
-    drive_command->Publish(now_us, out);
-  }
-
-  void DriveGateStep(core::TaskContext& ctx) {
-    const control::DriveDecision d =
-        control::Decide(config.drive_gate, FromDriveCommand(control_command->Latest()),
-                        FromSafety(safety_status->Latest()), ctx.now_us, drive_stopped.load());
-    PublishDrive(d, ctx.now_us);
-  }
-
-  // The supervisor's inputs, gathered at this one boundary: every required channel's age against
-  // its nominal rate, the firmware (MEGA_STATE), GNSS (GNSS_FIX), the controller's request
-  // (CONTROL_COMMAND) and the runner's liveness.
-  void SafetyStep(core::TaskContext& ctx) {
-    safety::SupervisorInputs in;
-    in.now_us = ctx.now_us;
-    in.requests = TakeOperatorInput();
-    in.estop_engaged = estop.engaged();
-    in.estop_source = estop.source();
-    in.inputs.reserve(safety_inputs.size());
-    for (const core::ChannelBase* c : safety_inputs) {
-      const core::ChannelCounters k = c->counters();
-      in.inputs.push_back(
-          {c->name(), c->spec().nominal_rate_hz, k.last_publish_time_us, k.last_valid});
-    }
-    if (const auto m = mega_state ? mega_state->Latest() : nullptr) {
-      in.firmware.state = m->payload.firmware_state;
-      in.firmware.faults = static_cast<std::uint8_t>(m->payload.faults);
-      in.firmware.hello_received = m->payload.hello_received;
-      in.firmware.protocol_version = m->payload.protocol_version;
-      std::sscanf(m->payload.firmware_version.c_str(), "%d.%d.%d", &in.firmware.version_major,
-                  &in.firmware.version_minor, &in.firmware.version_patch);
-      in.battery_main_v = m->payload.battery_main_v;
-    }
-    if (const auto g = gnss_fix ? gnss_fix->Latest() : nullptr) {
-      in.gnss.fix_quality = g->payload.has_fix ? g->payload.quality : 0;
-      in.gnss.sats_used = g->payload.sats_used;
-      in.gnss.hdop = g->payload.hdop;
-    }
-    // The EKF's health; a stale estimate is not a converged one.
-    if (const auto e = pose ? pose->Latest() : nullptr) {
-      const bool fresh = ctx.now_us - e->header.publish_time_us <= core::FromSeconds(0.2);
-      in.ekf.converged = fresh && e->payload.converged;
-      in.ekf.heading_only =
-          fresh && e->payload.position_initialised && !e->payload.heading_initialised;
-      in.ekf.position_std_m = e->payload.position_std_m;
-      in.ekf.reason = fresh ? e->payload.status : "EKF output stale";
-      if (fresh) in.measured_speed_mps = e->payload.speed_mps;
-    }
-    // What reaches the motor (the drive gate's output): a request the gate holds back is no
-    // evidence of a stuck robot.
-    if (const auto c = drive_command->Latest(); c && c->payload.enabled) {
-      in.commanded_speed_mps = c->payload.speed_mps;
-    }
-    // The tasks the runner finds stopped (hung in an activation, or a periodic one silent).
-    in.stopped_tasks = runner->StoppedTasks();
-    const safety::SupervisorVerdict v = supervisor->Step(in);
-    autopilot::safety_status_t out{};
-    out.drive_allowed = v.drive_allowed;
-    out.action = safety::ActionName(v.action);
-    out.speed_limit_mps = static_cast<float>(v.speed_limit_mps);
-    out.armed = v.armed;
-    out.ready = v.ready;
-    out.clear_firmware_latch = v.clear_firmware_latch;
-    out.commands_accepted = commands_accepted;
-    out.commands_rejected = commands_rejected;
-    out.last_command_result = last_command_result;
-    out.readiness = v.readiness;
-    out.num_readiness = static_cast<std::int32_t>(out.readiness.size());
-    out.reason = v.reason;
-    out.failing = v.reasons;
-    out.num_checks = static_cast<std::int32_t>(out.failing.size());
-    out.return_to_start = v.return_to_start;
-    for (const safety::Fault f : v.active) {
-      out.faults.push_back(safety::FaultName(f));
-      if (out.return_fault.empty() &&
-          config.supervisor.PolicyFor(f).action == safety::Action::kReturnToStart) {
-        out.return_fault = safety::FaultName(f);
-      }
-    }
-    out.num_faults = static_cast<std::int32_t>(out.faults.size());
-    safety_status->Publish(ctx.now_us, std::move(out));
-  }
+  std::unique_ptr<safety::SupervisorNode> supervisor;
+  std::unique_ptr<control::DriveGateNode> drive_gate;
 
   // Whether a row of the table runs in this launch (replay: the logged run's rows, the
   // live_only ones as stand-ins).
@@ -333,13 +167,6 @@ struct Autopilot::Parts {
     if (replaying && row.spec.name == kVisualOdometryTask) return config.camera.visual_odometry;
     if (replaying && row.spec.name == kSegmentationTask) return config.camera.segmentation();
     return estimation && estimation->has_task(row.spec.name);
-  }
-
-  // After the tasks have stopped (the end of --duration): the last command is zero.
-  void PublishFinalZero() {
-    control::DriveDecision zero;
-    zero.reason = "stopped";
-    PublishDrive(zero, clock->NowUs());
   }
 };
 
@@ -403,7 +230,6 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     p->config.sim.gnss.faults.silent_from_s = launch.gnss_outage_from_s;
     p->config.sim.gnss.faults.silent_for_s = launch.gnss_outage_for_s;
   }
-  AUTOPILOT_RETURN_IF_ERROR(p->config.drive_gate.Validate());
   AUTOPILOT_RETURN_IF_ERROR(p->config.telemetry.Validate());
 
   if (launch.mode == Mode::kRun) {
@@ -475,20 +301,22 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
       p->operator_input = std::move(input).value();
     }
   }
+  safety::SupervisorNodeChannels sc;
   for (const std::string& name : p->config.safety.required) {
     const core::ChannelBase* c = reg.Find(name);
     if (c == nullptr) {
       return core::InvalidArgumentError(p->config.path + ": safety.required names channel '" +
                                         name + "', which does not exist");
     }
-    p->safety_inputs.push_back(c);
+    sc.required.push_back(c);
   }
-  p->mega_state = reg.FindLatest<autopilot::mega_state_t>(kMegaState);
-  p->gnss_fix = reg.FindLatest<autopilot::gnss_fix_t>(kGnssFix);
-  auto supervisor = safety::Supervisor::Create(p->config.supervisor);
-  if (!supervisor.ok())
-    return core::InvalidArgumentError(p->config.path + ": " + supervisor.status().message());
-  p->supervisor.emplace(std::move(supervisor).value());
+  sc.mega_state = reg.FindLatest<autopilot::mega_state_t>(kMegaState);
+  sc.gnss_fix = reg.FindLatest<autopilot::gnss_fix_t>(kGnssFix);
+  sc.drive_command = p->drive_command;
+  sc.estops = p->estops;
+  sc.commands = p->commands;
+  sc.status = p->safety_status;
+  std::optional<safety::CommandAuthenticator> authenticator;
   if (!p->config.operator_key_file.empty()) {
     auto key = safety::HmacKey::LoadFile(p->config.operator_key_file);
     if (!key.ok()) {
@@ -497,8 +325,12 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     }
     auto auth = safety::CommandAuthenticator::Create({}, std::move(key).value());
     if (!auth.ok()) return auth.status();
-    p->authenticator.emplace(std::move(auth).value());
+    authenticator.emplace(std::move(auth).value());
   }
+  auto gate = control::DriveGateNode::Create(
+      p->config.drive_gate, {p->control_command, p->safety_status, p->drive_command});
+  if (!gate.ok()) return gate.status();
+  p->drive_gate = std::move(gate).value();
 
   // UTC at the process clock's zero: the simulator's own; on the robot, the (NTP-synced) system
   // clock's offset from the steady clock now.
@@ -528,6 +360,23 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     if (!navigation.ok()) return navigation.status();
     p->navigation = std::move(navigation).value();
   }
+  sc.pose = p->pose;
+  safety::SupervisorNodeHooks hooks;
+  hooks.stopped_tasks = [parts] { return parts->runner->StoppedTasks(); };
+  if (p->navigation) {
+    hooks.on_goal = [parts](const std::string& goal) {
+      parts->navigation->RequestGoal(goal);
+      return "goal accepted: " + goal;
+    };
+  }
+  // A replay takes each command as received at its own time (its HMAC and counter are checked
+  // again); live, the signature's window is on the wall clock.
+  if (replay) hooks.wall_clock_us = [](std::int64_t command_time_us) { return command_time_us; };
+  auto supervisor =
+      safety::SupervisorNode::Create(p->config.supervisor, std::move(authenticator), sc, hooks);
+  if (!supervisor.ok())
+    return core::InvalidArgumentError(p->config.path + ": " + supervisor.status().message());
+  p->supervisor = std::move(supervisor).value();
   // The rows of this run, checked as wiring before any starts.
   for (const TaskRow& row : TaskTable()) {
     if (!parts->RowRuns(row)) continue;
@@ -565,11 +414,11 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
         parts->replay->Deliver(outputs, ctx.now_us);
       };
     } else if (spec.name == kDriveGateTask) {
-      step = [parts](core::TaskContext& ctx) { parts->DriveGateStep(ctx); };
+      step = [parts](core::TaskContext& ctx) { parts->drive_gate->Step(ctx); };
     } else if (spec.name == kTelemetryTask) {
       step = [parts](core::TaskContext& ctx) { parts->telemetry->Step(ctx); };
     } else if (spec.name == kSafetyTask) {
-      step = [parts](core::TaskContext& ctx) { parts->SafetyStep(ctx); };
+      step = [parts](core::TaskContext& ctx) { parts->supervisor->Step(ctx); };
     } else {
       if (parts->estimation) step = parts->estimation->StepFor(spec.name);
       if (!step && parts->navigation) step = parts->navigation->StepFor(spec.name);
@@ -602,7 +451,7 @@ RunSummary Autopilot::Run() {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   // Tasks have stopped (a signal stopped the drive gate first). The last command is zero, then
   // the log gets the final statistics and is closed.
-  p.PublishFinalZero();
+  p.drive_gate->PublishZero(p.clock->NowUs(), "stopped");
   const core::TimeUs now = p.clock->NowUs();
   p.telemetry->Flush(now);
   p.sink->Close();
@@ -638,7 +487,7 @@ void Autopilot::RequestStop() {
   //    for that zero, so the vehicle's link task sends it before anything stops.
   const auto before = p.drive_command->Latest();
   const std::int64_t seq_before = before ? before->header.seq : -1;
-  p.drive_stopped.store(true);
+  p.drive_gate->Stop();
   if (started()) {
     const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
     while (std::chrono::steady_clock::now() < give_up) {

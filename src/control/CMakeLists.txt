@@ -4,3 +4,4 @@ autopilot_add_module(control
     drive_gate.cpp
     path_follower.cpp
   PUBLIC_DEPS autopilot::core Eigen3::Eigen)
+add_subdirectory(node)

@@ -6,3 +6,4 @@ autopilot_add_module(safety
   PRIVATE_DEPS OpenSSL::Crypto)
 # The firmware's link protocol header (FirmwareState, FaultBit) lives with the firmware.
 target_include_directories(autopilot_safety PRIVATE ${PROJECT_SOURCE_DIR})
+add_subdirectory(node)

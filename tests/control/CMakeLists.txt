@@ -12,3 +12,9 @@ autopilot_add_test(control_drive_behaviour_test
   SOURCES drive_behaviour_test.cpp
   LABELS unit
   DEPS autopilot::control)
+
+# The drive_gate node through its channels.
+autopilot_add_test(control_drive_gate_node_test
+  SOURCES drive_gate_node_test.cpp
+  LABELS unit
+  DEPS autopilot::control_node)
