@@ -124,7 +124,8 @@ const std::vector<KeyDecl>& Declarations() {
        "the CPU the task is pinned to, -1 = any"},
 
       Text("site.settings", CONFIG_FIELD(site_path),
-           "the site's settings (map, ENU origin, way widths), relative to this file"),
+           "the site's settings (map, ENU origin, way widths, route profile), relative to this "
+           "file"),
 
       Text("lidar.port", CONFIG_FIELD(lidar.port), "the YDLIDAR X4's serial device"),
       Number("lidar.baud", "baud", 50, 4'000'000, CONFIG_FIELD(lidar.baud), "its baud rate"),

@@ -23,7 +23,8 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   auto site = sim::LoadSite(config.site_path);
   if (!site.ok()) return bad("map", site.status());
   auto routing = mapping::LoadRoutingMap(
-      site->map_path, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m});
+      site->map_path, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m},
+      site->route);
   if (!routing.ok()) return bad("map", routing.status());
   g->routing = std::move(routing).value();
   g->current_goal = launch.goal;

@@ -92,6 +92,19 @@ std::string ConfigReader::Where(const void* node) const {
 
 bool ConfigReader::Has(std::string_view key) const { return Lookup(key) != nullptr; }
 
+std::vector<std::string> ConfigReader::Children(std::string_view key) {
+  std::vector<std::string> out;
+  const void* n = Lookup(key);
+  if (n == nullptr) return out;
+  const toml::table* table = AsNode(n)->as_table();
+  if (table == nullptr) {
+    TypeError(key, n, "a table");
+    return out;
+  }
+  for (const auto& [k, node] : *table) out.emplace_back(k.str());
+  return out;
+}
+
 void ConfigReader::TypeError(std::string_view key, const void* node, const char* expected) {
   std::ostringstream m;
   m << Where(node) << ": key " << Quote(key) << " must be " << expected << ", got "

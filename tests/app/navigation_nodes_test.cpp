@@ -44,7 +44,8 @@ Pose RoutePose(const AppConfig& config, double along_m) {
   auto site = sim::LoadSite(config.site_path);
   EXPECT_TRUE(site.ok()) << site.status().ToString();
   auto routing = mapping::LoadRoutingMap(
-      site->map_path, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m});
+      site->map_path, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m},
+      site->route);
   EXPECT_TRUE(routing.ok()) << routing.status().ToString();
   mapping::RoutingMap& r = **routing;
   const auto from = mapping::ResolveGoal(*r.places, "Hale Library");

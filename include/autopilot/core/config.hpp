@@ -53,6 +53,10 @@ class ConfigReader {
   void AddError(std::string_view key, const std::string& what);
 
   bool Has(std::string_view key) const;
+  // The names directly under the table `key` (e.g. the highway types of "way_width_m"), sorted;
+  // none when it is absent. A `key` that is not a table is an error. The caller reads
+  // each child's keys, so a name there is never itself "unknown".
+  std::vector<std::string> Children(std::string_view key);
   // Every error so far plus one per key of the file that nobody read; OK when none.
   Status Finish() const;
 

@@ -27,9 +27,11 @@ struct RoutingMap {
   std::optional<PlaceIndex> places;
 };
 
-// The map at `map_path` with the default route profile and router, in the ENU frame at `origin`.
+// The map at `map_path` with the route profile (the site's [route]) and the default router, in
+// the ENU frame at `origin`.
 core::StatusOr<std::unique_ptr<RoutingMap>> LoadRoutingMap(const std::string& map_path,
-                                                           const GeoOrigin& origin);
+                                                           const GeoOrigin& origin,
+                                                           const RouteProfile& profile = {});
 
 // "lat,lon" (range-checked) or a place's anchor.
 core::StatusOr<std::pair<double, double>> ResolveGoal(const PlaceIndex& places,

@@ -29,25 +29,30 @@ void AddMapOptions(CLI::App* cmd, MapArgs* args, bool routing) {
         ->delimiter(',');
   }
   cmd->add_option("--site", args->site,
-                  "site.toml whose [origin] anchors the ENU frame (default: the one beside the "
-                  "map, else the map's centre)");
+                  "site.toml whose [origin] anchors the ENU frame and whose [route] is the "
+                  "profile (default: the one beside the map, else the map's centre and the "
+                  "default profile)");
 }
 
-// Options for the tool; exit code 1 and a message when the site file is unusable.
+// Options for the tool: the site's origin and route profile (when the site is this map's), then
+// the extra highway types; exit code 1 and a message when the site file or profile is unusable.
 int ToolOptions(const MapArgs& args, mapping::RouteToolOptions* out) {
   out->map_path = args.map;
-  for (const std::string& type : args.add_highways) {
-    out->profile.highways.push_back({type, 1.5, 2.0, false});
-  }
-  if (const core::Status valid = out->profile.Validate(); !valid.ok()) {
-    std::cerr << "route: " << valid.message() << "\n";
-    return mapping::kToolExitError;
-  }
+  const auto with_extra_highways = [&] {
+    for (const std::string& type : args.add_highways) {
+      out->profile.highways.push_back({type, 1.5, 2.0, false});
+    }
+    if (const core::Status valid = out->profile.Validate(); !valid.ok()) {
+      std::cerr << "route: " << valid.message() << "\n";
+      return mapping::kToolExitError;
+    }
+    return 0;
+  };
   std::string site = args.site;
   if (site.empty()) {
     const auto beside = std::filesystem::path(args.map).parent_path() / "site.toml";
     std::error_code ec;
-    if (!std::filesystem::exists(beside, ec)) return 0;
+    if (!std::filesystem::exists(beside, ec)) return with_extra_highways();
     site = beside.string();
   }
   auto loaded = sim::LoadSite(site);
@@ -57,10 +62,11 @@ int ToolOptions(const MapArgs& args, mapping::RouteToolOptions* out) {
   }
   std::error_code ec;
   const bool same_map = std::filesystem::equivalent(loaded->map_path, args.map, ec);
-  if (!same_map && args.site.empty()) return 0;  // a site file of another map
+  if (!same_map && args.site.empty()) return with_extra_highways();  // another map's site file
   out->origin =
       mapping::GeoOrigin{loaded->origin.lat_deg, loaded->origin.lon_deg, loaded->origin.alt_m};
-  return 0;
+  out->profile = loaded->route;
+  return with_extra_highways();
 }
 
 }  // namespace

@@ -7,12 +7,13 @@
 namespace autopilot::mapping {
 
 core::StatusOr<std::unique_ptr<RoutingMap>> LoadRoutingMap(const std::string& map_path,
-                                                           const GeoOrigin& origin) {
+                                                           const GeoOrigin& origin,
+                                                           const RouteProfile& profile) {
   auto r = std::make_unique<RoutingMap>();
   auto map = LoadOsmFile(map_path);
   if (!map.ok()) return map.status();
   r->map = std::move(map).value();
-  auto graph = RouteGraph::Build(r->map, RouteProfile{}, origin);
+  auto graph = RouteGraph::Build(r->map, profile, origin);
   if (!graph.ok()) return graph.status();
   r->graph = std::make_unique<RouteGraph>(std::move(graph).value());
   auto router = Router::Create(*r->graph, Router::Options{});

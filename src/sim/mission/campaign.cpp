@@ -42,7 +42,8 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& sit
   auto site = LoadSite(site_path);
   if (!site.ok()) return site.status();
   auto routing = mapping::LoadRoutingMap(
-      site->map_path, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m});
+      site->map_path, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m},
+      site->route);
   if (!routing.ok()) return routing.status();
   auto world = World::FromOsmFile(site->map_path, WorldOptionsFromSite(*site, seed));
   if (!world.ok()) return world.status();

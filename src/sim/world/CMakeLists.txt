@@ -7,7 +7,7 @@ autopilot_add_module(sim_world
     world_build.cpp
     world_obstacles.cpp
     world_pedestrians.cpp
-  PUBLIC_DEPS autopilot::core
+  PUBLIC_DEPS autopilot::core autopilot::mapping_route
   PRIVATE_DEPS autopilot::dep_osmium ${GeographicLib_LIBRARIES})
 target_include_directories(autopilot_sim_world SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 

@@ -6,7 +6,11 @@
 #include <gtest/gtest.h>
 #include <json/json.h>
 
+#include <filesystem>
+#include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "subprocess.hpp"
 
@@ -60,6 +64,49 @@ TEST(RouteCliTest, PlacesJson) {
   std::vector<std::string> names;
   for (const Json::Value& p : v["places"]) names.push_back(p["name"].asString());
   EXPECT_EQ(names, (std::vector<std::string>{"Annex", "Corner Cafe", "South Walk", ""}));
+}
+
+// A map whose only road is tagged primary (as real campuses tag theirs): the default profile
+// has no routable way; the site's [route] makes the type routable, and its way width is
+// accepted.
+TEST(RouteCliTest, TheSitesRouteProfileDecidesWhatIsRoutable) {
+  const std::string dir = ::testing::TempDir();
+  std::filesystem::create_directories(dir + "/primary_map");  // no site.toml beside the map
+  const std::string map = dir + "/primary_map/primary_only.osm";
+  std::ofstream(map) << R"(<?xml version='1.0' encoding='UTF-8'?>
+<osm version='0.6' generator='test'>
+  <node id='1' lat='47.2500' lon='8.0000'><tag k='name' v='Gate'/></node>
+  <node id='2' lat='47.2505' lon='8.0000'/>
+  <node id='3' lat='47.2510' lon='8.0005'><tag k='name' v='Library'/></node>
+  <way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/><tag k='highway' v='primary'/></way>
+</osm>
+)";
+  const std::string site = dir + "/primary_site.toml";
+  std::ofstream(site) << "[site]\nmap_file = \"primary_map/primary_only.osm\"\n"
+                      << "[origin]\nlat_deg = 47.25\nlon_deg = 8.0\n"
+                      << "[way_width_m]\nprimary = 7.0\n"
+                      << "[route.highway.primary]\ncost_factor = 3.0\noneway = true\n";
+  const auto plain =
+      testing::RunProgram({kBin, "route", "--map", map, "--from", "Gate", "--to", "Library"}, 30.0);
+  EXPECT_NE(plain.exit_code, 0);
+  EXPECT_NE(plain.err.find("no routable ways"), std::string::npos) << plain.err;
+  const auto r = testing::RunProgram(
+      {kBin, "route", "--map", map, "--site", site, "--from", "Gate", "--to", "Library", "--json"},
+      30.0);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const Json::Value v = Parse(r.out);
+  EXPECT_NEAR(v["length_m"].asDouble(), 122.8, 2.0) << r.out;
+  // A misspelt key of [route] stops it with the file and line.
+  const std::string typo = dir + "/primary_typo.toml";
+  std::ofstream(typo) << "[site]\nmap_file = \"primary_map/primary_only.osm\"\n"
+                      << "[origin]\nlat_deg = 47.25\nlon_deg = 8.0\n"
+                      << "[route.highway.primary]\ncost_facter = 3.0\n";
+  const auto bad = testing::RunProgram(
+      {kBin, "route", "--map", map, "--site", typo, "--from", "Gate", "--to", "Library"}, 30.0);
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("primary_typo.toml:7: unknown key 'route.highway.primary.cost_facter'"),
+            std::string::npos)
+      << bad.err;
 }
 
 }  // namespace
