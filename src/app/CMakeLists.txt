@@ -52,6 +52,7 @@ autopilot_add_command(commands/calibrate_command.cpp autopilot::calibration_tool
 autopilot_add_command(commands/omni_command.cpp autopilot::omni_tool)
 autopilot_add_command(commands/config_command.cpp)
 autopilot_add_command(commands/compare_command.cpp autopilot::telemetry)
+autopilot_add_command(commands/site_command.cpp autopilot::sim_world autopilot::mapping_route_tool)
 
 # Navigation: the mission's shells; the simulator's scoring, campaign and report (sim_mission).
 target_sources(autopilot_app PRIVATE navigation_graph.cpp navigation_costmap.cpp navigation_planner.cpp

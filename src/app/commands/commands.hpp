@@ -17,19 +17,12 @@ void AddCalibrateCommands(const CommandContext& ctx);
 void AddOmniCommand(const CommandContext& ctx);
 void AddConfigCommand(const CommandContext& ctx);
 void AddCompareCommand(const CommandContext& ctx);
+void AddSiteCommands(const CommandContext& ctx);
 
 inline constexpr void (*kAddCommands[])(const CommandContext&) = {
-    AddDecodeCommands,
-    AddEvalEstimationCommands,
-    AddEstopCommand,
-    AddOperatorCommand,
-    AddEvalTrajectoryCommand,
-    AddRouteCommands,
-    AddSegmentCommands,
-    AddCalibrateCommands,
-    AddOmniCommand,
-    AddConfigCommand,
-    AddCompareCommand,
+    AddDecodeCommands,        AddEvalEstimationCommands, AddEstopCommand,    AddOperatorCommand,
+    AddEvalTrajectoryCommand, AddRouteCommands,          AddSegmentCommands, AddCalibrateCommands,
+    AddOmniCommand,           AddConfigCommand,          AddCompareCommand,  AddSiteCommands,
 };
 
 }  // namespace autopilot::app

@@ -16,12 +16,17 @@ namespace {
 
 struct MapArgs {
   std::string map = std::string(AUTOPILOT_MAPS_DIR) + "/campus/campus.osm";
+  bool map_given = false;                 // --map on the command line (else a --site's own map)
   std::string site;                       // empty: site.toml beside the map, when it names this map
   std::vector<std::string> add_highways;  // extra highway types (their pavements)
 };
 
 void AddMapOptions(CLI::App* cmd, MapArgs* args, bool routing) {
-  cmd->add_option("--map", args->map, "OSM file (XML, .osm.gz/.bz2, PBF)")->capture_default_str();
+  cmd->add_option("--map", args->map,
+                  "OSM file (XML, .osm.gz/.bz2, PBF); default: --site's map, "
+                  "else the bundled campus")
+      ->capture_default_str()
+      ->each([args](const std::string&) { args->map_given = true; });
   if (routing) {
     cmd->add_option("--add-highway", args->add_highways,
                     "Also use these highway types (e.g. tertiary,secondary: their pavements), at "
@@ -29,9 +34,9 @@ void AddMapOptions(CLI::App* cmd, MapArgs* args, bool routing) {
         ->delimiter(',');
   }
   cmd->add_option("--site", args->site,
-                  "site.toml whose [origin] anchors the ENU frame and whose [route] is the "
-                  "profile (default: the one beside the map, else the map's centre and the "
-                  "default profile)");
+                  "A site folder or its site.toml: its map, its [origin] for the ENU frame and "
+                  "its [route] profile (default: the site.toml beside the map, else the map's "
+                  "centre and the default profile)");
 }
 
 // Options for the tool: the site's origin and route profile (when the site is this map's), then
@@ -49,6 +54,9 @@ int ToolOptions(const MapArgs& args, mapping::RouteToolOptions* out) {
     return 0;
   };
   std::string site = args.site;
+  std::error_code dir_ec;
+  if (!site.empty() && std::filesystem::is_directory(site, dir_ec))
+    site = (std::filesystem::path(site) / "site.toml").string();
   if (site.empty()) {
     const auto beside = std::filesystem::path(args.map).parent_path() / "site.toml";
     std::error_code ec;
@@ -60,8 +68,9 @@ int ToolOptions(const MapArgs& args, mapping::RouteToolOptions* out) {
     std::cerr << "route: " << loaded.status().ToString() << "\n";
     return mapping::kToolExitError;
   }
+  if (!args.site.empty() && !args.map_given) out->map_path = loaded->map_path;
   std::error_code ec;
-  const bool same_map = std::filesystem::equivalent(loaded->map_path, args.map, ec);
+  const bool same_map = std::filesystem::equivalent(loaded->map_path, out->map_path, ec);
   if (!same_map && args.site.empty()) return with_extra_highways();  // another map's site file
   out->origin =
       mapping::GeoOrigin{loaded->origin.lat_deg, loaded->origin.lon_deg, loaded->origin.alt_m};

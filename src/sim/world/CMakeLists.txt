@@ -3,6 +3,7 @@ autopilot_add_module(sim_world
     depth_render.cpp
     geometry.cpp
     site.cpp
+    site_init.cpp
     world.cpp
     world_build.cpp
     world_obstacles.cpp

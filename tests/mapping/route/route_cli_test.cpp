@@ -96,6 +96,21 @@ TEST(RouteCliTest, TheSitesRouteProfileDecidesWhatIsRoutable) {
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   const Json::Value v = Parse(r.out);
   EXPECT_NEAR(v["length_m"].asDouble(), 122.8, 2.0) << r.out;
+  // `site init` writes a site for that map whose profile routes it; `--site DIR` is its map.
+  const std::string site_dir = dir + "/primary_site_dir";
+  std::filesystem::remove_all(site_dir);
+  const auto init =
+      testing::RunProgram({kBin, "site", "init", "--map", map, "--out", site_dir}, 30.0);
+  ASSERT_EQ(init.exit_code, 0) << init.out << init.err;
+  EXPECT_NE(init.out.find("primary                 1  routable"), std::string::npos) << init.out;
+  const auto via_dir = testing::RunProgram(
+      {kBin, "route", "--site", site_dir, "--from", "Gate", "--to", "Library", "--json"}, 30.0);
+  ASSERT_EQ(via_dir.exit_code, 0) << via_dir.out << via_dir.err;
+  EXPECT_NEAR(Parse(via_dir.out)["length_m"].asDouble(), 122.8, 2.0);
+  const auto twice =
+      testing::RunProgram({kBin, "site", "init", "--map", map, "--out", site_dir}, 30.0);
+  EXPECT_NE(twice.exit_code, 0);
+  EXPECT_NE(twice.err.find("exists"), std::string::npos) << twice.err;
   // A misspelt key of [route] stops it with the file and line.
   const std::string typo = dir + "/primary_typo.toml";
   std::ofstream(typo) << "[site]\nmap_file = \"primary_map/primary_only.osm\"\n"

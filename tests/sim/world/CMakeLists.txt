@@ -1,5 +1,5 @@
 autopilot_add_test(sim_world_test
-  SOURCES world_test.cpp site_test.cpp campus_world_test.cpp
+  SOURCES world_test.cpp site_test.cpp site_init_test.cpp campus_world_test.cpp
   LABELS unit
   DEPS autopilot::sim_world ${GeographicLib_LIBRARIES})
 
