@@ -12,6 +12,13 @@
 // Units: WGS84 degrees. Thread safety: a built PlaceIndex is immutable; const calls may run
 // concurrently.
 //
+// Naming (the first rule that applies; `named_by` says which): name, name:en, ref,
+// addr:housename, else a label: the value of building, amenity, shop, office, leisure, tourism,
+// healthcare or craft when it is a proper label rather than an OSM value (it has an upper-case
+// letter or a space: `building=Main Gate`, `building=HB4`, not `building=university`). Elements
+// named by the same label within label_merge_radius_m of each other (a label drawn two or three
+// times) are one place: the first of them (areas and ways before nodes, then by id).
+//
 // Search: a query matches a place whose name, alt_name, official_name, short_name, old_name,
 // loc_name, name:<lang> or ref equals it after trimming, collapsing white space and ASCII case
 // folding (bytes outside ASCII compare as they are), or that is named by "node/ID", "way/ID" or
@@ -32,6 +39,9 @@ namespace autopilot::mapping {
 struct Place {
   std::string name;   // name=*, else ref=*, else empty (a labelled but unnamed object)
   std::string label;  // what it is: "amenity=library", "building=university", "highway=service"
+  // The tag that gave the name: "name", "name:en", "ref", "addr:housename", or the label's key
+  // ("building" for building=Library); "" when unnamed.
+  std::string named_by;
   OsmType osm_type = OsmType::kNode;
   std::int64_t osm_id = 0;
   double lat_deg = 0.0;  // the anchor (see above)
@@ -47,7 +57,8 @@ class PlaceIndex {
     // Suggest names within this many edits, at least 1, scaled with the query:
     // max(min_edits, query length x max_edit_ratio). [0, 1]
     double max_edit_ratio = 0.34;
-    int min_edits = 2;  // [0, 10]
+    int min_edits = 2;                   // [0, 10]
+    double label_merge_radius_m = 30.0;  // [0, 1000]; 0 = never merge
     core::Status Validate() const;
   };
 

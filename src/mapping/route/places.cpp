@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <string>
 #include <unordered_map>
 
 namespace autopilot::mapping {
@@ -34,15 +35,38 @@ std::string LabelOf(const OsmTags& tags) {
   return "";
 }
 
+// Keys whose value names a place when it is a label people wrote, not an OSM value.
+constexpr const char* kLabelValueKeys[] = {"building", "amenity", "shop",       "office",
+                                           "leisure",  "tourism", "healthcare", "craft"};
+
+bool IsProperLabel(std::string_view v) {
+  return std::any_of(v.begin(), v.end(), [](char c) { return c == ' ' || (c >= 'A' && c <= 'Z'); });
+}
+
+bool NamedByLabel(const Place& p) {
+  return std::any_of(std::begin(kLabelValueKeys), std::end(kLabelValueKeys),
+                     [&](const char* k) { return p.named_by == k; });
+}
+
 void FillNames(const OsmTags& tags, Place* p) {
-  const std::string* name = FindTag(tags, "name");
   const std::string* ref = FindTag(tags, "ref");
-  if (name != nullptr) {
-    p->name = *name;
-    if (ref != nullptr) p->aliases.push_back(*ref);
-  } else if (ref != nullptr) {
-    p->name = *ref;
+  for (const char* k : {"name", "name:en", "ref", "addr:housename"}) {
+    if (const std::string* v = FindTag(tags, k); v != nullptr && !v->empty()) {
+      p->name = *v;
+      p->named_by = k;
+      break;
+    }
   }
+  if (p->name.empty()) {
+    for (const char* k : kLabelValueKeys) {
+      if (const std::string* v = FindTag(tags, k); v != nullptr && IsProperLabel(*v)) {
+        p->name = *v;
+        p->named_by = k;
+        break;
+      }
+    }
+  }
+  if (ref != nullptr && p->named_by != "ref") p->aliases.push_back(*ref);
   for (const char* k : kAliasKeys) {
     if (const std::string* v = FindTag(tags, k)) p->aliases.push_back(*v);
   }
@@ -50,6 +74,15 @@ void FillNames(const OsmTags& tags, Place* p) {
     if (k.rfind("name:", 0) == 0 && v != p->name) p->aliases.push_back(v);
   }
   p->label = LabelOf(tags);
+}
+
+// Approximate ground distance between two WGS84 points, m (equirectangular; places are close).
+double DistanceM(const Place& a, const Place& b) {
+  constexpr double kMPerDeg = 111'195.0;
+  const double dy = (a.lat_deg - b.lat_deg) * kMPerDeg;
+  const double dx = (a.lon_deg - b.lon_deg) * kMPerDeg *
+                    std::cos(0.5 * (a.lat_deg + b.lat_deg) * 3.14159265358979323846 / 180.0);
+  return std::hypot(dx, dy);
 }
 
 int EntranceRank(const OsmTags& tags) {
@@ -179,6 +212,9 @@ core::Status PlaceIndex::Options::Validate() const {
   if (min_edits < 0 || min_edits > 10) {
     return core::InvalidArgumentError("places: min_edits must be in [0, 10]");
   }
+  if (!(label_merge_radius_m >= 0.0 && label_merge_radius_m <= 1000.0)) {
+    return core::InvalidArgumentError("places: label_merge_radius_m must be in [0, 1000]");
+  }
   return core::Status::Ok();
 }
 
@@ -251,6 +287,25 @@ core::StatusOr<PlaceIndex> PlaceIndex::Build(const OsmMap& map, const Options& o
     }
     return a.osm_id < b.osm_id;
   });
+  // A label drawn several times a few metres apart is one place (the first, best-ranked).
+  if (options.label_merge_radius_m > 0.0) {
+    std::vector<Place> kept;
+    kept.reserve(index.places_.size());
+    std::unordered_map<std::string, std::vector<std::size_t>> by_label;  // folded -> kept
+    for (Place& p : index.places_) {
+      if (NamedByLabel(p)) {
+        std::vector<std::size_t>& same = by_label[FoldName(p.name)];
+        if (std::any_of(same.begin(), same.end(), [&](std::size_t k) {
+              return DistanceM(kept[k], p) <= options.label_merge_radius_m;
+            })) {
+          continue;
+        }
+        same.push_back(kept.size());
+      }
+      kept.push_back(std::move(p));
+    }
+    index.places_ = std::move(kept);
+  }
   for (std::size_t i = 0; i < index.places_.size(); ++i) {
     const Place& p = index.places_[i];
     const auto id = static_cast<std::int32_t>(i);

@@ -152,7 +152,7 @@ int RunPlacesTool(const RouteToolOptions& options, bool json, std::ostream& out,
     for (std::size_t i = 0; i < places.size(); ++i) {
       const Place& p = places[i];
       out << (i > 0 ? "," : "") << "{\"name\":" << JsonString(p.name)
-          << ",\"label\":" << JsonString(p.label)
+          << ",\"label\":" << JsonString(p.label) << ",\"named_by\":" << JsonString(p.named_by)
           << ",\"osm\":" << JsonString(OsmRef(p.osm_type, p.osm_id))
           << ",\"lat\":" << Num(p.lat_deg, 7) << ",\"lon\":" << Num(p.lon_deg, 7)
           << ",\"entrance\":" << (p.at_entrance ? "true" : "false") << "}";

@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <set>
+#include <string>
 
 #include "osm_snippet.hpp"
 
@@ -187,6 +189,42 @@ TEST(PlacesTest, AliasesRefsRelationsAndDuplicates) {
   testing::SnippetLatLon(20.0, 120.0, &lat, &lon);  // mean of the ring's 4 corners
   EXPECT_NEAR(quad.front()->lat_deg, lat, 1e-6);
   EXPECT_NEAR(quad.front()->lon_deg, lon, 1e-6);
+}
+
+// A JOSM drawing's labels: building=<Label> names a place (an OSM value such as
+// building=university does not); the same label drawn a few metres apart is one place; deleted
+// objects never appear; named_by says which rule named each.
+TEST(PlacesTest, LabelsNameOncePlacesAndDeletedOnesAreGone) {
+  auto map =
+      LoadOsmFile(std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/osm_josm/josm_labels.osm");
+  ASSERT_TRUE(map.ok()) << map.status().ToString();
+  auto index = PlaceIndex::Build(*map, {});
+  ASSERT_TRUE(index.ok());
+  std::map<std::string, std::string> named;  // name -> named_by
+  int unnamed = 0;
+  for (const Place& p : index->places()) {
+    if (p.name.empty()) {
+      ++unnamed;
+      continue;
+    }
+    EXPECT_EQ(named.count(p.name), 0u) << p.name << " twice";
+    named[p.name] = p.named_by;
+  }
+  EXPECT_EQ(named, (std::map<std::string, std::string>{{"Cafe", "name"},
+                                                       {"HB4", "building"},
+                                                       {"Library", "building"},
+                                                       {"Main Gate", "building"},
+                                                       {"Ring Road", "name"}}));
+  EXPECT_EQ(unnamed, 1);  // building=university
+  EXPECT_FALSE(index->Resolve("Ghost Hall").ok());
+  // The kept Library is the lowest id of the three (the first drawn); found by its label.
+  auto library = index->Resolve("library");
+  ASSERT_TRUE(library.ok());
+  EXPECT_EQ((*library)->osm_id, -14);
+  // Merging off: each drawing is a place of its own.
+  PlaceIndex::Options all;
+  all.label_merge_radius_m = 0.0;
+  EXPECT_EQ(PlaceIndex::Build(*map, all)->Find("Library").size(), 3u);
 }
 
 TEST(PlacesTest, EditDistanceAndFolding) {

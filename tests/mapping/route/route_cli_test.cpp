@@ -124,5 +124,35 @@ TEST(RouteCliTest, TheSitesRouteProfileDecidesWhatIsRoutable) {
       << bad.err;
 }
 
+// A lab's JOSM drawing of its campus (tests/data/osm_josm/josm_labels.osm): `site init` makes
+// its primary roads routable, `places` names each label once, deleted objects never appear, and
+// a delivery between two labels routes.
+TEST(RouteCliTest, AJosmCampusBecomesASiteThatRoutesBetweenItsLabels) {
+  const std::string map =
+      std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/osm_josm/josm_labels.osm";
+  const std::string site = ::testing::TempDir() + "/josm_labels_site";
+  std::filesystem::remove_all(site);
+  const auto init = testing::RunProgram({kBin, "site", "init", "--map", map, "--out", site}, 30.0);
+  ASSERT_EQ(init.exit_code, 0) << init.out << init.err;
+  EXPECT_NE(init.out.find("components: 1 "), std::string::npos) << init.out;
+  const auto places = testing::RunProgram({kBin, "places", "--site", site, "--json"}, 30.0);
+  ASSERT_EQ(places.exit_code, 0) << places.err;
+  std::vector<std::string> named;
+  const Json::Value listed = Parse(places.out);
+  for (const auto& p : listed["places"]) {
+    if (!p["name"].asString().empty()) named.push_back(p["name"].asString());
+    if (p["name"].asString() == "Library") {
+      EXPECT_EQ(p["named_by"].asString(), "building");
+    }
+  }
+  EXPECT_EQ(named, (std::vector<std::string>{"Cafe", "HB4", "Library", "Main Gate", "Ring Road"}));
+  EXPECT_EQ(places.out.find("Ghost"), std::string::npos);
+  EXPECT_EQ(places.out.find("Deleted"), std::string::npos);
+  const auto r = testing::RunProgram(
+      {kBin, "route", "--site", site, "--from", "Main Gate", "--to", "Library", "--json"}, 30.0);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_GT(Parse(r.out)["length_m"].asDouble(), 100.0);
+}
+
 }  // namespace
 }  // namespace autopilot
