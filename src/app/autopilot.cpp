@@ -188,6 +188,8 @@ LaunchOptions WithLoggedRun(LaunchOptions launch, std::string* logged_mode) {
     launch.goals_from_lcm = info->goals_from_lcm;
   }
   launch.seed = info->seed;
+  if (launch.site_path.empty()) launch.site_path = info->site;
+  if (launch.start_place.empty()) launch.start_place = info->start_place;
   if (launch.mission_timeout_s <= 0) launch.mission_timeout_s = info->mission_timeout_s;
   if (launch.duration_s <= 0) launch.duration_s = info->duration_s;
   const std::string name = std::filesystem::path(launch.config_path).filename().string();
@@ -218,6 +220,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   if (replay && !launch.log_path.empty() && SameFile(launch.log_path, launch.replay_log)) {
     return core::InvalidArgumentError("--log " + launch.log_path + " is the log being replayed");
   }
+  if (!launch.site_path.empty()) p->config.site_path = p->config.sim.site_path = launch.site_path;
   // A campaign's mission: its start, its obstacles and its GNSS outage.
   if (!launch.start_place.empty()) p->config.sim.start_place = launch.start_place;
   p->config.sim.placed_boxes = launch.placed_boxes;
@@ -437,6 +440,8 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   info.clock = launch.mode == Mode::kRun ? "steady" : "virtual";
   info.goal = launch.goal;
   info.goals_from_lcm = launch.goals_from_lcm;
+  info.site = launch.site_path;
+  info.start_place = launch.start_place;
   info.mission_timeout_s = p->config.navigation.mission_timeout_s;
   info.duration_s = launch.duration_s;
   run_info.Publish(p->clock->NowUs(), info);

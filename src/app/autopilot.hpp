@@ -30,6 +30,7 @@ struct LaunchOptions {
   std::optional<std::string> lcm_url;  // overrides the config's telemetry.lcm_url
   std::string replay_log;              // replay only
   std::string firmware_elf;            // sim only: run this Mega firmware in simavr
+  std::string site_path;               // the site's site.toml, replacing the config's [site]
   // The delivery mission (navigation tasks run only with a goal): "lat,lon" or a place name.
   std::string goal;
   std::string report_png;  // mission report picture

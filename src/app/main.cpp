@@ -37,6 +37,8 @@ struct Flags {
   std::string firmware_elf;
   std::string goal;
   std::string report;
+  std::string site;   // a site folder or its site.toml: replaces the config's [site]
+  std::string start;  // sim: the start place (replaces sim.start_place)
   int campaign = 0;
   int campaign_only = -1;
   bool goals_from_lcm = false;
@@ -71,6 +73,9 @@ void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool 
       ->excludes(log);
   cmd->add_option("--lcm-url", f->lcm_url,
                   "LCM provider URL, overrides telemetry.lcm_url; \"\" disables network telemetry");
+  cmd->add_option("--site", f->site,
+                  "A site folder (`autopilot site init`) or its site.toml; replaces the config's "
+                  "[site] settings");
   if (virtual_clock) {
     cmd->add_option("--speed", f->speed,
                     "Virtual clock speed: 1 = real time, 0 = as fast as possible")
@@ -102,7 +107,8 @@ int RunCampaign(const LaunchOptions& base, int count, int only) {
     std::fprintf(stderr, "autopilot: %s\n", config.status().ToString().c_str());
     return 2;
   }
-  auto missions = autopilot::sim::PlanCampaign(config->site_path, config->campaign, count,
+  const std::string site_path = base.site_path.empty() ? config->site_path : base.site_path;
+  auto missions = autopilot::sim::PlanCampaign(site_path, config->campaign, count,
                                                static_cast<std::uint64_t>(base.seed));
   if (!missions.ok()) {
     std::fprintf(stderr, "autopilot: campaign: %s\n", missions.status().ToString().c_str());
@@ -168,6 +174,9 @@ int main(int argc, char** argv) {
   sim->add_option("--seed", sim_flags.seed, "Seed of every random draw of the simulation")
       ->default_val(1);
   AddMission(sim, &sim_flags);
+  sim->add_option("--start", sim_flags.start,
+                  "Start at this place of the site (replaces sim.start_place; with --site, the "
+                  "config's start may not be on that site)");
   sim->add_option("--campaign", sim_flags.campaign,
                   "Run this many deliveries between random named places (seeded by --seed), with "
                   "obstacles on the routes and a GNSS outage each; prints one line per mission")
@@ -264,6 +273,13 @@ int main(int argc, char** argv) {
   launch.goal = f.goal;
   launch.report_png = f.report;
   launch.goals_from_lcm = f.goals_from_lcm;
+  launch.start_place = f.start;
+  if (!f.site.empty()) {
+    std::error_code ec;
+    launch.site_path = std::filesystem::is_directory(f.site, ec)
+                           ? (std::filesystem::path(f.site) / "site.toml").string()
+                           : f.site;
+  }
 
   if (f.campaign > 0) {
     if (f.campaign_only >= f.campaign) {

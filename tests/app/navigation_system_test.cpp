@@ -189,15 +189,43 @@ TEST(NavigationSystemTest, ReplayedDeliveryReproducesEveryOutputByteForByte) {
     EXPECT_DOUBLE_EQ(replay_line.at(k), sim_line.at(k)) << k;
   const auto c = RunProgram({kBin, "compare", in, out});
   EXPECT_EQ(c.exit_code, 0) << c.out << c.err;
-  for (const char* ch : {"POSE_ESTIMATE", "LIDAR_ODOMETRY", "MAP_MATCH", "COSTMAP", "ROUTE",
-                         "LOCAL_PATH", "MISSION_STATE", "CONTROL_COMMAND", "DRIVE_COMMAND",
-                         "SAFETY_STATUS"}) {
+  for (const char* ch :
+       {"POSE_ESTIMATE", "LIDAR_ODOMETRY", "MAP_MATCH", "COSTMAP", "ROUTE", "LOCAL_PATH",
+        "MISSION_STATE", "CONTROL_COMMAND", "DRIVE_COMMAND", "SAFETY_STATUS"}) {
     const auto at = c.out.find(std::string(ch) + " ");
     ASSERT_NE(at, std::string::npos) << ch << "\n" << c.out;
     const std::string line = c.out.substr(at, c.out.find('\n', at) - at);
     EXPECT_NE(line.find("equal"), std::string::npos) << line;
     EXPECT_EQ(line.find(" 0 "), std::string::npos) << "no events: " << line;
   }
+}
+
+// A real campus nobody here drew (an unmodified OSM export, tests/data/osm_real) brought up
+// with `autopilot site init`, then a short seeded campaign on it: every delivery arrives within
+// 1 m of its goal (the truth), without a collision.
+TEST(NavigationSystemTest, ACampaignOnARealCampusArrives) {
+  const std::string site = Temp("real_campus_site");
+  std::filesystem::remove_all(site);
+  const auto init = RunProgram(
+      {kBin, "site", "init", "--map",
+       std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/osm_real/montgomery-college-rockville.osm",
+       "--out", site},
+      60.0);
+  ASSERT_EQ(init.exit_code, 0) << init.out << init.err;
+  const auto r = RunProgram({kBin, "sim", "--site", site, "--campaign", "3", "--seed", "1",
+                             "--speed", "0", "--lcm-url", ""},
+                            600.0);
+  const auto lines = Lines(r.out);
+  ASSERT_FALSE(lines.empty()) << r.err;
+  EXPECT_EQ(lines.back(), "arrived=3/3 collisions=0") << r.out;
+  int missions = 0;
+  for (const std::string& line : lines) {
+    if (line.find(" mission=") == std::string::npos) continue;
+    ++missions;
+    EXPECT_LT(Figures(line).at("goal_error_m"), 1.0) << line;
+  }
+  EXPECT_EQ(missions, 3) << r.out;
+  EXPECT_EQ(r.exit_code, 0);
 }
 
 TEST(NavigationSystemTest, UnknownGoalFailsWithAReason) {
@@ -366,9 +394,8 @@ TEST(NavigationSystemTest, TheNotRoadBoundaryFeedsTheCostmapAndTheDeliveryArrive
 // it away instead of re-routing, and the delivery arrives. Which of the two acts depends on the
 // exact path; both counters are printed.
 TEST(NavigationSystemTest, AWalkerWhoNeverGivesWayIsPassedWithoutALatchOrAReroute) {
-  const std::string config =
-      WriteSimConfig(Temp("patient_walkers"),
-                     {{"pedestrian_patience_s = 4.0", "pedestrian_patience_s = 600.0"}});
+  const std::string config = WriteSimConfig(
+      Temp("patient_walkers"), {{"pedestrian_patience_s = 4.0", "pedestrian_patience_s = 600.0"}});
   const auto r = RunProgram({kBin, "sim", "--config", config, "--speed", "0", "--seed", "1",
                              "--campaign", "20", "--campaign-only", "6", "--lcm-url", ""},
                             300.0);

@@ -47,6 +47,8 @@ struct SiteConfig {
   int bins = 30;                                                    // [0, 10000]
   int kerbs = 20;                                                   // [0, 10000]
   int pedestrians = 10;                                             // [0, 10000]
+  // The simulated world: the square of +-this around the origin, m; 0 = the whole map.
+  double sim_extent_m = 2000.0;  // [0, 20000]
 };
 
 // Reads maps/<site>/site.toml. NotFound when the file is missing; InvalidArgument with every

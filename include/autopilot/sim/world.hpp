@@ -132,6 +132,7 @@ struct WorldStats {
   int deleted_objects = 0;    // action=delete, skipped
   int missing_node_refs = 0;  // way refs to nodes not in the file, skipped
   int skipped_ways = 0;       // fewer than 2 usable nodes, unclosed building
+  int cut_ways = 0;           // ways reaching beyond Options::extent_m (cut there, areas dropped)
   int parked_cars = 0;        // placed; fewer than asked when the map has no room
   int kerbs = 0;
   int bins = 0;
@@ -176,8 +177,12 @@ class World {
     // nobody stands in front of a stopped robot on a footway for a minute.
     double pedestrian_patience_s = 4.0;
 
-    double lidar_height_m = 0.2;              // scan plane of RayCast without a height, [0, 10]
-    double grid_cell_m = 2.0;                 // spatial index cell edge, [0.25, 50]
+    double lidar_height_m = 0.2;  // scan plane of RayCast without a height, [0, 10]
+    double grid_cell_m = 2.0;     // spatial index cell edge, [0.25, 50]
+    // The world is the square of +-this around the origin: what lies outside (the far ends of
+    // an export's long roads and boundaries) is left out; a way is cut at its edge, an area
+    // that crosses it is dropped. 0 = the whole map. [0, 20000]
+    double extent_m = 0.0;
     int sky_directions = 36;                  // azimuths sampled by SkyVisibility, [4, 720]
     double sky_range_m = 150.0;               // buildings farther than this do not block, (0, 2000]
     double antenna_height_m = 0.3;            // GNSS antenna above ground, [0, 10]

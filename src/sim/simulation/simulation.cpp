@@ -77,7 +77,11 @@ core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationO
   AUTOPILOT_RETURN_IF_ERROR(o.gnss.Validate());
   if (!o.has_start_pose && !o.start_place.empty()) {
     const auto place = world->FindPlace(o.start_place);
-    if (!place) return core::NotFoundError("start place '" + o.start_place + "' is not on the map");
+    if (!place) {
+      return core::NotFoundError("start place '" + o.start_place +
+                                 "' (sim.start_place, or --start) is not on the map " +
+                                 site->map_path);
+    }
     const Point2 p = place->entrance.value_or(place->position);
     // The nearest point of the road network where the footprint is clear, facing the way with
     // more room ahead (the entrance itself is on the building's outline).

@@ -111,6 +111,7 @@ core::StatusOr<SiteConfig> LoadSite(const std::string& path) {
   reader.Read("sim.bins", &site.bins, 0, 10000);
   reader.Read("sim.kerbs", &site.kerbs, 0, 10000);
   reader.Read("sim.pedestrians", &site.pedestrians, 0, 10000);
+  reader.Read("sim.extent_m", &site.sim_extent_m, 0.0, 20000.0);
   if (map_file.empty()) reader.AddError("site.map_file", "is empty");
   AUTOPILOT_RETURN_IF_ERROR(reader.Finish());
   const std::filesystem::path map(map_file);

@@ -226,6 +226,7 @@ core::Status World::Options::Validate() const {
         "pedestrian_patience_s not in [0, 600]");
   check(lidar_height_m >= 0 && lidar_height_m <= 10, "lidar_height_m not in [0, 10]");
   check(grid_cell_m >= 0.25 && grid_cell_m <= 50, "grid_cell_m not in [0.25, 50]");
+  check(extent_m >= 0 && extent_m <= 20000, "extent_m not in [0, 20000]");
   check(sky_directions >= 4 && sky_directions <= 720, "sky_directions not in [4, 720]");
   check(sky_range_m > 0 && sky_range_m <= 2000, "sky_range_m not in (0, 2000]");
   check(antenna_height_m >= 0 && antenna_height_m <= 10, "antenna_height_m not in [0, 10]");
@@ -471,6 +472,7 @@ World::Options WorldOptionsFromSite(const SiteConfig& site, std::uint64_t seed) 
   o.bins = site.bins;
   o.kerbs = site.kerbs;
   o.pedestrians = site.pedestrians;
+  o.extent_m = site.sim_extent_m;
   return o;
 }
 

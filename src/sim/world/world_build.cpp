@@ -230,23 +230,58 @@ core::StatusOr<std::shared_ptr<World::Static>> BuildStatic(std::string_view xml,
     hi = {std::max(hi.x_m, p.x_m), std::max(hi.y_m, p.y_m)};
   };
 
-  std::unordered_map<std::int64_t, int> vertex_of_node;
-  for (const RawWay& way : collector.ways) {
-    // Resolve refs; a missing node splits nothing, it is dropped and counted.
+  const auto inside = [&](const Point2& p) {
+    return options.extent_m <= 0.0 ||
+           (std::abs(p.x_m) <= options.extent_m && std::abs(p.y_m) <= options.extent_m);
+  };
+  // Each way, resolved (a missing node splits nothing, it is dropped and counted) and cut to the
+  // extent: an open way into its runs inside, an area that crosses the edge left out.
+  struct Piece {
+    const RawWay* way;
     std::vector<Point2> pts;
     std::vector<std::int64_t> ids;
+    bool closed;
+  };
+  std::vector<Piece> pieces;
+  for (const RawWay& way : collector.ways) {
+    Piece all{&way, {}, {}, false};
     for (std::int64_t ref : way.refs) {
       auto it = collector.nodes.find(ref);
       if (it == collector.nodes.end()) {
         ++s->stats.missing_node_refs;
         continue;
       }
-      if (!ids.empty() && ids.back() == ref) continue;
-      pts.push_back(it->second.p);
-      ids.push_back(ref);
+      if (!all.ids.empty() && all.ids.back() == ref) continue;
+      all.pts.push_back(it->second.p);
+      all.ids.push_back(ref);
     }
-    const bool closed = way.refs.size() >= 4 && way.refs.front() == way.refs.back() &&
-                        ids.size() >= 4 && ids.front() == ids.back();
+    all.closed = way.refs.size() >= 4 && way.refs.front() == way.refs.back() &&
+                 all.ids.size() >= 4 && all.ids.front() == all.ids.back();
+    if (std::all_of(all.pts.begin(), all.pts.end(), inside)) {
+      pieces.push_back(std::move(all));
+      continue;
+    }
+    ++s->stats.cut_ways;
+    if (all.closed) continue;
+    Piece run{&way, {}, {}, false};
+    for (std::size_t i = 0; i <= all.pts.size(); ++i) {
+      if (i < all.pts.size() && inside(all.pts[i])) {
+        run.pts.push_back(all.pts[i]);
+        run.ids.push_back(all.ids[i]);
+        continue;
+      }
+      if (run.pts.size() >= 2) pieces.push_back(run);
+      run.pts.clear();
+      run.ids.clear();
+    }
+  }
+
+  std::unordered_map<std::int64_t, int> vertex_of_node;
+  for (Piece& piece : pieces) {
+    const RawWay& way = *piece.way;
+    const std::vector<Point2>& pts = piece.pts;
+    const std::vector<std::int64_t>& ids = piece.ids;
+    const bool closed = piece.closed;
     const std::string* highway = FindTag(way.tags, "highway");
     const std::string* building = FindTag(way.tags, "building");
     const std::string* amenity = FindTag(way.tags, "amenity");
@@ -337,7 +372,7 @@ core::StatusOr<std::shared_ptr<World::Static>> BuildStatic(std::string_view xml,
   for (std::int64_t id : collector.tagged_order) {
     const RawNode& n = collector.nodes.at(id);
     const std::string* name = FindTag(n.tags, "name");
-    if (name == nullptr || name->empty()) continue;
+    if (name == nullptr || name->empty() || !inside(n.p)) continue;
     extend(n.p);
     Place place;
     place.name = *name;

@@ -1,6 +1,7 @@
 // `autopilot site init`'s core: a site folder from an OSM file, its profile from the highway
-// types the map has, and the report. On the two shared real campuses (when ../shared/data is
-// there): every route over the written profile's graph costs what a brute-force Dijkstra says.
+// types the map has, and the report. On real campuses (the committed Montgomery College export;
+// Northwestern too when ../shared/data is there): every route over the written profile's graph
+// costs what a brute-force Dijkstra says.
 
 #include "autopilot/sim/site_init.hpp"
 
@@ -163,11 +164,13 @@ double BruteForceCost(const mapping::RouteGraph& g, std::int32_t from, std::int3
   return std::numeric_limits<double>::infinity();
 }
 
-TEST(SiteInitTest, OnTheSharedCampusesRoutesCostWhatDijkstraSays) {
-  const std::string shared = std::string(AUTOPILOT_SOURCE_DIR) + "/../shared/data/osm";
+TEST(SiteInitTest, OnRealCampusesRoutesCostWhatDijkstraSays) {
+  const std::string shared = std::string(AUTOPILOT_SOURCE_DIR) + "/../shared/data/osm/";
+  const std::string ours = std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/osm_real/";
   int checked_maps = 0;
-  for (const char* name : {"northwestern-evanston.osm", "montgomery-college-rockville.osm"}) {
-    const std::string map = shared + "/" + name;
+  for (const std::string& map :
+       {ours + "montgomery-college-rockville.osm", shared + "northwestern-evanston.osm"}) {
+    const std::string name = fs::path(map).filename().string();
     if (!fs::exists(map)) continue;
     SiteInitOptions o;
     o.map_path = map;
@@ -208,7 +211,7 @@ TEST(SiteInitTest, OnTheSharedCampusesRoutesCostWhatDijkstraSays) {
     EXPECT_GT(routed, 40) << name;
     ++checked_maps;
   }
-  if (checked_maps == 0) GTEST_SKIP() << "../shared/data/osm is not here";
+  EXPECT_GE(checked_maps, 1);  // the committed copy at least
 }
 
 }  // namespace

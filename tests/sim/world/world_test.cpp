@@ -127,6 +127,34 @@ TEST(WorldTest, DrivableSurfaceIsTheWaysBufferedByTheirWidth) {
   EXPECT_EQ(world.stats().skipped_ways, 1);  // the footway left with one node is not a highway
 }
 
+// An export's roads run on for kilometres beyond the campus: the world is the extent around
+// the origin, a way cut at its edge, an area that crosses it left out.
+TEST(WorldTest, TheExtentCutsWhatLiesBeyondIt) {
+  OsmWriter w;
+  const int a = w.Node(-40, 0), b = w.Node(0, 0), c = w.Node(40, 0), far = w.Node(60'000, 60'000);
+  w.Way({a, b, c, far}, Tag("highway", "residential"));  // runs on for 85 km
+  w.Box(10, 10, 20, 20, Tag("building", "yes"));
+  w.Box(90, 10, 200, 20, Tag("building", "yes"));  // crosses the edge at x = 100
+  w.Node(30'000, 5, Tag("amenity", "cafe") + Tag("name", "Far Cafe"));
+  World::Options whole = EmptyOptions();
+  const auto refused = World::FromOsmXml(w.Xml(), whole);
+  ASSERT_FALSE(refused.ok());  // 60 km: too large an index
+  EXPECT_NE(refused.status().message().find("map spans"), std::string::npos);
+  World::Options o = EmptyOptions();
+  o.extent_m = 100.0;
+  const auto world = World::FromOsmXml(w.Xml(), o);
+  ASSERT_TRUE(world.ok()) << world.status().ToString();
+  EXPECT_TRUE(world->IsDrivable(39.0, 0.0));
+  EXPECT_FALSE(world->IsDrivable(70.0, 0.0));  // the cut road ends at its last node inside
+  EXPECT_TRUE(world->IsInsideSolid(15.0, 15.0));
+  EXPECT_FALSE(world->IsInsideSolid(95.0, 15.0));
+  EXPECT_EQ(world->stats().buildings, 1);
+  EXPECT_EQ(world->stats().cut_ways, 2);
+  for (const Place& p : world->places()) EXPECT_NE(p.name, "Far Cafe");
+  o.extent_m = -1.0;
+  EXPECT_FALSE(World::FromOsmXml(w.Xml(), o).ok());
+}
+
 TEST(WorldTest, RayHitsTheBuildingWallAtItsDistance) {
   const World world = Synthetic();
   const RayHit hit = world.RayCast(15, 0, kPi / 2, 10.5);
