@@ -1,6 +1,13 @@
 // Route benchmark: map load, graph build (+ R-tree), snapping, and A* query time p50/p99/max on
-// the campus map and on the shared OSM extract (Monaco), against Dijkstra in the same process.
+// the campus map, the shared OSM extract (Monaco) and a real campus (Northwestern), against
+// Dijkstra in the same process; the load + graph time and peak memory of each map in a child
+// process of its own, against osmnx's graph_from_xml on the same file in the same run when
+// ROUTE_BENCH_PYTHON names a Python with osmnx (bench/osmnx_baseline.py).
 // Usage: route_bench [queries per map, default 2000]
+
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -49,6 +56,95 @@ void Print(const char* what, const Stats& s, const char* unit) {
               s.mean, unit);
 }
 
+// Map load + graph build in a fresh child process: its wall time and peak resident memory.
+void LoadInChild(const std::string& path, const autopilot::mapping::RouteProfile& profile,
+                 double* ms, double* peak_mb) {
+  *ms = -1;
+  *peak_mb = -1;
+  int fds[2];
+  if (pipe(fds) != 0) return;
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(fds[0]);
+    const auto t0 = Clock::now();
+    auto map = LoadOsmFile(path);
+    bool ok = map.ok();
+    if (ok) {
+      auto graph = RouteGraph::Build(*map, profile, CentreOf(*map));
+      ok = graph.ok() && Router::Create(*graph, {}).ok();
+    }
+    const double t = Us(t0, Clock::now()) * 1e-3;
+    if (ok && write(fds[1], &t, sizeof(t)) != static_cast<ssize_t>(sizeof(t))) ok = false;
+    _exit(ok ? 0 : 1);
+  }
+  close(fds[1]);
+  if (pid < 0) {
+    close(fds[0]);
+    return;
+  }
+  double t = -1;
+  const bool got = read(fds[0], &t, sizeof(t)) == static_cast<ssize_t>(sizeof(t));
+  close(fds[0]);
+  int status = 0;
+  struct rusage usage {};
+  if (wait4(pid, &status, 0, &usage) == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0 &&
+      got) {
+    *ms = t;
+    *peak_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;
+  }
+}
+
+// osmnx's graph_from_xml on the same file (bench/osmnx_baseline.py prints "<seconds> <peak MB>").
+bool Osmnx(const std::string& path, double* ms, double* peak_mb) {
+  const char* python = std::getenv("ROUTE_BENCH_PYTHON");
+  if (python == nullptr || *python == '\0') return false;
+  const std::string cmd = std::string(python) + " " + AUTOPILOT_SOURCE_DIR +
+                          "/bench/osmnx_baseline.py '" + path + "' 2>/dev/null";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return false;
+  double seconds = -1, mb = -1;
+  const int n = std::fscanf(p, "%lf %lf", &seconds, &mb);
+  const int rc = pclose(p);
+  if (n != 2 || rc != 0) return false;
+  *ms = seconds * 1e3;
+  *peak_mb = mb;
+  return true;
+}
+
+void LoadFigures(const std::string& name, const std::string& path,
+                 const autopilot::mapping::RouteProfile& profile) {
+  std::vector<double> ms, mb;
+  for (int i = 0; i < 3; ++i) {
+    double t = 0, m = 0;
+    LoadInChild(path, profile, &t, &m);
+    if (t < 0) {
+      std::printf("  %s: the child process failed\n", name.c_str());
+      return;
+    }
+    ms.push_back(t);
+    mb.push_back(m);
+  }
+  std::sort(ms.begin(), ms.end());
+  std::sort(mb.begin(), mb.end());
+  std::printf("  %-26s median of 3: %.0f ms, peak RSS %.0f MB (a fresh process each)\n",
+              "load + graph, own process", ms[1], mb[1]);
+  std::vector<double> ox_ms, ox_mb;
+  for (int i = 0; i < 3; ++i) {
+    double t = 0, m = 0;
+    if (!Osmnx(path, &t, &m)) break;
+    ox_ms.push_back(t);
+    ox_mb.push_back(m);
+  }
+  if (ox_ms.size() < 3) {
+    std::printf("  osmnx baseline: not run (ROUTE_BENCH_PYTHON: a Python with osmnx)\n");
+    return;
+  }
+  std::sort(ox_ms.begin(), ox_ms.end());
+  std::sort(ox_mb.begin(), ox_mb.end());
+  std::printf("  %-26s median of 3: %.0f ms, peak RSS %.0f MB; this project %.1fx faster\n",
+              "osmnx graph_from_xml", ox_ms[1], ox_mb[1], ox_ms[1] / ms[1]);
+}
+
 int Bench(const std::string& name, const std::string& path, const GeoOrigin* origin,
           const autopilot::mapping::RouteProfile& profile, int queries) {
   if (!std::filesystem::exists(path)) {
@@ -93,6 +189,7 @@ int Bench(const std::string& name, const std::string& path, const GeoOrigin* ori
       graph->component_sizes().front(), max_x - min_x, max_y - min_y);
   Print("map load (libosmium)", Summarise(load_ms), "ms");
   Print("graph + R-tree build", Summarise(build_ms), "ms");
+  LoadFigures(name, path, profile);
 
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> ux(min_x, max_x), uy(min_y, max_y);
@@ -165,5 +262,7 @@ int main(int argc, char** argv) {
   const std::string monaco = src + "/../shared/data/osm/monaco.osm";
   rc |= Bench("monaco (default profile)", monaco, nullptr, robot, queries);
   rc |= Bench("monaco (city profile)", monaco, nullptr, city, queries);
+  rc |= Bench("northwestern (city profile)", src + "/../shared/data/osm/northwestern-evanston.osm",
+              nullptr, city, queries);
   return rc;
 }
