@@ -1,6 +1,6 @@
-// The estimation tasks (ekf, lidar_odometry) driven through their channels on a virtual clock:
-// IMU, MEGA_STATE and GNSS_FIX in -> POSE_ESTIMATE out; SCAN in -> LIDAR_ODOMETRY out. The site
-// is the bundled campus (config/sim.toml).
+// The estimation tasks (ekf, lidar_odometry, map_matching) driven through their channels on a
+// virtual clock: IMU, MEGA_STATE and GNSS_FIX in -> POSE_ESTIMATE out; SCAN in -> LIDAR_ODOMETRY
+// and MAP_MATCH out. The site is the bundled campus (config/sim.toml).
 
 #include <gtest/gtest.h>
 
@@ -16,6 +16,7 @@
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
+#include "autopilot/map_match_t.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/pose_estimate_t.hpp"
 #include "autopilot/scan_t.hpp"
@@ -54,11 +55,13 @@ class EstimationNodesTest : public ::testing::Test {
     graph_ = std::move(graph).value();
     ekf_ = graph_->StepFor(kEkfTask);
     lidar_ = graph_->StepFor(kLidarOdometryTask);
-    ASSERT_TRUE(ekf_ && lidar_);
+    matching_ = graph_->StepFor(kMapMatchingTask);
+    ASSERT_TRUE(ekf_ && lidar_ && matching_);
     EXPECT_TRUE(graph_->has_task(kMapMatchingTask));  // sim.toml matches the walls
     pose_ = graph_->pose();
     odometry_ = registry_->FindLatest<autopilot::lidar_odometry_t>(kLidarOdometry);
-    ASSERT_TRUE(pose_ && odometry_);
+    match_ = registry_->FindLatest<autopilot::map_match_t>(kMapMatch);
+    ASSERT_TRUE(pose_ && odometry_ && match_);
   }
 
   void Run(const core::TaskStep& step) {
@@ -70,7 +73,9 @@ class EstimationNodesTest : public ::testing::Test {
 
   // The robot at rest for `seconds`: IMU and MEGA_STATE at 100 Hz, a GNSS fix at the site's
   // origin at 5 Hz (a good one: 9 satellites, HDOP 0.9); the EKF steps on each IMU sample.
-  void StandStill(double seconds) {
+  // `facing_east`: the magnetometer reads the site's field (sim.toml's hard iron included) with
+  // the robot facing east, so the calibrated magnetometer gives the EKF its heading at rest.
+  void StandStill(double seconds, bool facing_east = false) {
     const int steps = static_cast<int>(seconds * 100.0);
     for (int i = 0; i < steps; ++i) {
       clock_.AdvanceTo(clock_.NowUs() + 10'000);
@@ -96,15 +101,22 @@ class EstimationNodesTest : public ::testing::Test {
       }
       autopilot::imu_t s{};
       s.accel_mps2[2] = 9.81f;
+      if (facing_east) {
+        // Field east 0.8, north 21.0, up -43.0 uT in the body frame at yaw 0 (x east), plus
+        // the hard iron (12, -7, 30).
+        s.mag_ut[0] = 0.8f + 12.0f;
+        s.mag_ut[1] = 21.0f - 7.0f;
+        s.mag_ut[2] = -43.0f + 30.0f;
+      }
       imu_->Publish(t, s);
       Run(ekf_);
     }
   }
 
   // A revolution inside an 8 m x 6 m room with a 1 m pillar, the lidar at (x_m, 0).
-  void PublishRoomScan(double x_m) {
+  void PublishRoomScan(double x_m, bool complete = true) {
     autopilot::scan_t s{};
-    s.complete = true;
+    s.complete = complete;
     s.scan_frequency_hz = 7.0f;
     for (int i = 0; i < 720; ++i) {
       const double a = -M_PI + i * M_PI / 360.0;
@@ -138,9 +150,10 @@ class EstimationNodesTest : public ::testing::Test {
   core::LatestChannel<autopilot::gnss_fix_t>* gnss_ = nullptr;
   core::LatestChannel<autopilot::mega_state_t>* mega_ = nullptr;
   std::unique_ptr<EstimationGraph> graph_;
-  core::TaskStep ekf_, lidar_;
+  core::TaskStep ekf_, lidar_, matching_;
   const core::LatestChannel<autopilot::pose_estimate_t>* pose_ = nullptr;
   const core::LatestChannel<autopilot::lidar_odometry_t>* odometry_ = nullptr;
+  const core::LatestChannel<autopilot::map_match_t>* match_ = nullptr;
 };
 
 TEST_F(EstimationNodesTest, EkfNodeTakesItsPositionFromGnssAndPublishesEachStep) {
@@ -184,6 +197,41 @@ TEST_F(EstimationNodesTest, LidarOdometryNodeMeasuresTheMotionBetweenScans) {
     previous_end_us = o->header.sample_time_us;
   }
   EXPECT_EQ(odometry_->Latest()->header.seq, 3);  // one result per revolution
+}
+
+// The map_matching node: each whole scan, at most every estimation.map_match_interval_s (0.5 s
+// in sim.toml), against the site's walls around the estimate at the scan's time -> MAP_MATCH.
+// Without a heading there is no prior to search around, and nothing is published.
+TEST_F(EstimationNodesTest, MapMatchingNodeMatchesWholeScansAtItsInterval) {
+  StandStill(1.0);  // a position from GNSS, no heading yet
+  ASSERT_FALSE(pose_->Latest()->payload.heading_initialised);
+  PublishRoomScan(0.0);
+  Run(matching_);
+  EXPECT_FALSE(match_->Latest());
+
+  StandStill(1.0, /*facing_east=*/true);  // the calibrated magnetometer gives the heading
+  ASSERT_TRUE(pose_->Latest()->payload.heading_initialised) << pose_->Latest()->payload.status;
+  PublishRoomScan(0.0);
+  Run(matching_);
+  ASSERT_TRUE(match_->Latest());
+  const std::int64_t first = match_->Latest()->header.seq;
+  // At the time of the revolution's last point (the scan is deskewed to it).
+  EXPECT_EQ(match_->Latest()->header.sample_time_us,
+            scan_->Latest()->header.sample_time_us + 719 * 200);
+  Run(matching_);  // the same scan again: nothing new
+  EXPECT_EQ(match_->Latest()->header.seq, first);
+  StandStill(0.15, true);
+  PublishRoomScan(0.0);  // the next revolution, 0.15 s later: within the interval
+  Run(matching_);
+  EXPECT_EQ(match_->Latest()->header.seq, first);
+  StandStill(0.5, true);
+  PublishRoomScan(0.0, /*complete=*/false);  // a partial revolution is never matched
+  Run(matching_);
+  EXPECT_EQ(match_->Latest()->header.seq, first);
+  StandStill(0.15, true);
+  PublishRoomScan(0.0);  // whole, and past the interval
+  Run(matching_);
+  EXPECT_EQ(match_->Latest()->header.seq, first + 1);
 }
 
 }  // namespace
