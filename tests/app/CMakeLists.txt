@@ -68,3 +68,10 @@ autopilot_add_test(estimation_nodes_test
   LABELS unit
   DEPS autopilot::app autopilot::perception_enet)
 target_include_directories(estimation_nodes_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
+
+# The lidar_driver node through its channels, against the simulator's X4.
+autopilot_add_test(driver_nodes_test
+  SOURCES driver_nodes_test.cpp
+  LABELS unit
+  DEPS autopilot::app)
+target_include_directories(driver_nodes_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
