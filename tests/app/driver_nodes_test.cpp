@@ -1,16 +1,22 @@
-// The lidar_driver node driven through its channels: the X4's bytes in on LIDAR_RX (the
-// simulator's YDLIDAR X4, answering what the driver writes on LIDAR_TX), revolutions out on
-// SCAN and the driver's counters on LIDAR_STATS, on a virtual clock.
+// The driver nodes driven through their channels on a virtual clock. lidar_driver: the X4's
+// bytes in on LIDAR_RX (the simulator's YDLIDAR X4, answering what the driver writes on
+// LIDAR_TX), revolutions out on SCAN and the counters on LIDAR_STATS. gnss_driver: a real
+// NEO-M8N capture (tests/data/gnss_neo_m8n) in on GNSS_RX, one GNSS_FIX per epoch out, checked
+// against gpsd's reference decode.
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/time.hpp"
 #include "autopilot/driver_stats_t.hpp"
 #include "autopilot/drivers/ydlidar_x4_emitter.hpp"
+#include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "byte_io.hpp"
@@ -113,6 +119,65 @@ TEST(LidarDriverNodeTest, AfterASilenceItAsksAgainAndScansAgain) {
   EXPECT_GE(rig.ignored_commands(), 1u);
   rig.Run(1.0, 2.0);
   EXPECT_GE(rig.scans()->Latest()->header.seq, before + 5);  // scanning again
+}
+
+// The capture's epochs (each from its RMC on) arrive one a second on GNSS_RX; the driver steps
+// at 100 Hz and publishes a fix per epoch, as gpsd decodes them.
+TEST(GnssDriverNodeTest, OneFixPerEpochOfARealCapture) {
+  std::ifstream in(std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/gnss_neo_m8n/neo-m8n.log",
+                   std::ios::binary);
+  ASSERT_TRUE(in);
+  std::vector<std::string> epochs;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    if (line.rfind("$GNRMC", 0) == 0 || epochs.empty()) epochs.emplace_back();
+    epochs.back() += line + "\n";  // getline kept the CR: CR LF as sent
+  }
+  ASSERT_EQ(epochs.size(), 24u);  // 23 from an RMC on, and the capture's first lines before one
+  core::VirtualClock clock(0);
+  core::ChannelRegistry registry(clock);
+  auto* rx = &registry.AddFifo<ByteChunk>(ChannelSpecOf(kGnssRx), 4096);
+  auto* tx = &registry.AddFifo<ByteChunk>(ChannelSpecOf(kGnssTx), 64);
+  auto* fixes = &registry.AddLatest<autopilot::gnss_fix_t>(
+      ChannelSpecOf(kGnssFix), telemetry::LcmEncoder<autopilot::gnss_fix_t>());
+  auto* stats = &registry.AddLatest<autopilot::driver_stats_t>(
+      ChannelSpecOf(kGnssStats), telemetry::LcmEncoder<autopilot::driver_stats_t>());
+  ChannelByteIo io(rx, tx);
+  GnssDriver driver(&io, drivers::NmeaParserOptions{}, GeoOriginDeg{44.069, -121.3142, 1125.0},
+                    fixes, stats);
+  std::vector<autopilot::gnss_fix_t> published;
+  std::int64_t seq = -1;
+  for (int step = 0; step < 2500; ++step) {
+    const core::TimeUs now = static_cast<core::TimeUs>(step) * 10'000;
+    clock.AdvanceTo(now);
+    if (step % 100 == 0 && static_cast<std::size_t>(step / 100) < epochs.size()) {
+      const std::string& e = epochs[static_cast<std::size_t>(step / 100)];
+      rx->Publish(now, ByteChunk{now, {e.begin(), e.end()}});
+    }
+    core::TaskContext ctx;
+    ctx.now_us = now;
+    ctx.release_us = now;
+    driver.Step(ctx);
+    if (const auto f = fixes->Latest(); f && f->header.seq != seq) {
+      seq = f->header.seq;
+      published.push_back(f->payload);
+    }
+  }
+  // One per epoch (the last one, cut after its GGA, once the line has gone quiet).
+  EXPECT_GE(published.size(), 22u);
+  EXPECT_LE(published.size(), 24u);
+  // gpsd's TPV for 17:19:26: 44.069010500, -121.314246333, MSL 1147.2 m.
+  bool found = false;
+  for (const auto& f : published) {
+    if (!f.has_fix || std::abs(f.lat_deg - 44.0690105) > 1e-9) continue;
+    found = true;
+    EXPECT_NEAR(f.lon_deg, -121.314246333, 1e-9);
+    EXPECT_NEAR(f.alt_msl_m, 1147.2, 0.01);
+    EXPECT_GT(f.sats_used, 3);
+  }
+  EXPECT_TRUE(found);
+  ASSERT_TRUE(stats->Latest());
+  EXPECT_GT(stats->Latest()->payload.bytes, 10'000);
 }
 
 }  // namespace
