@@ -76,12 +76,10 @@ bool SameFile(const std::string& a, const std::string& b) {
          std::filesystem::equivalent(a, b, ec);
 }
 
-// A channel replay feeds from the log (an output of a row it does not run): the logged messages
-// published into it with their sample times and validity.
-template <class T>
-void ReplayInto(ReplaySource* replay, core::ChannelRegistry* reg, const char* name) {
-  core::LatestChannel<T>* channel = reg->FindLatest<T>(name);
-  if (channel == nullptr) channel = &reg->AddLatest<T>(Spec(name), telemetry::LcmEncoder<T>());
+// A channel replay feeds from the log (an output of a row it does not run, the operator's
+// input): each logged message published into it with its sample time and validity.
+template <class T, class Channel>
+void ReplayInto(ReplaySource* replay, Channel* channel, const char* name) {
   replay->AddInput(name, [channel](const void* data, int size) {
     T m;
     if (m.decode(data, 0, size) < 0) return false;
@@ -92,15 +90,12 @@ void ReplayInto(ReplaySource* replay, core::ChannelRegistry* reg, const char* na
   });
 }
 
+// The same into the latest-value channel `name`, registered here unless the process has it.
 template <class T>
-void ReplayIntoFifo(ReplaySource* replay, core::FifoChannel<T>* fifo, const char* name) {
-  replay->AddInput(name, [fifo](const void* data, int size) {
-    T m;
-    if (m.decode(data, 0, size) < 0) return false;
-    const core::TimeUs sample_us = m.header.sample_time_us;
-    fifo->Publish(sample_us, std::move(m));
-    return true;
-  });
+void ReplayInto(ReplaySource* replay, core::ChannelRegistry* reg, const char* name) {
+  core::LatestChannel<T>* channel = reg->FindLatest<T>(name);
+  if (channel == nullptr) channel = &reg->AddLatest<T>(Spec(name), telemetry::LcmEncoder<T>());
+  ReplayInto<T>(replay, channel, name);
 }
 
 // The typed outputs of a replayed row (the drivers', the simulator's truth and script, the camera
@@ -116,10 +111,6 @@ void ReplayOutput(const std::string& name, ReplaySource* replay, core::ChannelRe
   if (name == kRoadMatch) ReplayInto<autopilot::map_match_t>(replay, reg, kRoadMatch);
   if (name == kVisualOdometry)
     ReplayInto<autopilot::lidar_odometry_t>(replay, reg, kVisualOdometry);
-}
-
-std::string Bare(const std::string& name) {
-  return !name.empty() && name.back() == '?' ? name.substr(0, name.size() - 1) : name;
 }
 
 }  // namespace
@@ -173,8 +164,10 @@ struct Autopilot::Parts {
 Autopilot::Autopilot(std::unique_ptr<Parts> parts) : parts_(std::move(parts)) {}
 Autopilot::~Autopilot() = default;
 
-// Replay re-runs the logged run: its goal, seed, mission timeout and duration come from its
-// RUN_INFO where the command line does not give them.
+namespace {
+
+// Replay re-runs the logged run: its goal, seed, site, start, mission timeout and duration come
+// from its RUN_INFO where the command line does not give them.
 LaunchOptions WithLoggedRun(LaunchOptions launch, std::string* logged_mode) {
   const auto info = ReadRunInfo(launch.replay_log);
   if (!info) {
@@ -201,6 +194,8 @@ LaunchOptions WithLoggedRun(LaunchOptions launch, std::string* logged_mode) {
   }
   return launch;
 }
+
+}  // namespace
 
 core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions& launch_in) {
   auto p = std::make_unique<Parts>();
@@ -283,11 +278,13 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     // rows downstream of them; the operator's input reaches the supervisor as it did.
     for (const TaskRow& row : TaskTable()) {
       if (!row.when.live_only || !p->RowRuns(row)) continue;
-      for (const std::string& out : row.outputs) ReplayOutput(Bare(out), p->replay.get(), &reg);
+      for (const std::string& out : row.outputs)
+        ReplayOutput(ChannelName(out), p->replay.get(), &reg);
     }
     add_operator_channels();
-    ReplayIntoFifo(p->replay.get(), p->estops, kEstopReceived);
-    ReplayIntoFifo(p->replay.get(), p->commands, kOperatorCommandReceived);
+    ReplayInto<autopilot::estop_t>(p->replay.get(), p->estops, kEstopReceived);
+    ReplayInto<autopilot::operator_command_t>(p->replay.get(), p->commands,
+                                              kOperatorCommandReceived);
   } else {
     auto sensors =
         SensorGraph::Create(launch.mode == Mode::kSim, p->config,
@@ -404,14 +401,15 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     const core::TaskSpec& spec = row.spec;
     core::TaskStep step;
     if (spec.name == kReplayTask) {
-      step = [parts](core::TaskContext& ctx) {
+      const std::vector<std::string> operator_input = {kEstopReceived, kOperatorCommandReceived};
+      step = [parts, operator_input](core::TaskContext& ctx) {
         parts->replay->Advance(ctx.now_us);
-        parts->replay->Deliver({kEstopReceived, kOperatorCommandReceived}, ctx.now_us);
+        parts->replay->Deliver(operator_input, ctx.now_us);
         if (parts->replay->finished(ctx.now_us)) parts->runner->RequestStop();
       };
     } else if (replay && row.when.live_only) {
       std::vector<std::string> outputs;
-      for (const std::string& out : row.outputs) outputs.push_back(Bare(out));
+      for (const std::string& out : row.outputs) outputs.push_back(ChannelName(out));
       step = [parts, outputs](core::TaskContext& ctx) {
         parts->replay->Advance(ctx.now_us);
         parts->replay->Deliver(outputs, ctx.now_us);

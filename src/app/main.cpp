@@ -274,12 +274,7 @@ int main(int argc, char** argv) {
   launch.report_png = f.report;
   launch.goals_from_lcm = f.goals_from_lcm;
   launch.start_place = f.start;
-  if (!f.site.empty()) {
-    std::error_code ec;
-    launch.site_path = std::filesystem::is_directory(f.site, ec)
-                           ? (std::filesystem::path(f.site) / "site.toml").string()
-                           : f.site;
-  }
+  if (!f.site.empty()) launch.site_path = autopilot::sim::SiteSettingsPath(f.site);
 
   if (f.campaign > 0) {
     if (f.campaign_only >= f.campaign) {

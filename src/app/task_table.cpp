@@ -155,20 +155,16 @@ const std::vector<std::string>& ExternalChannels() {
   return external;
 }
 
-namespace {
-
-std::string Bare(const std::string& name) {
-  return !name.empty() && name.back() == '?' ? name.substr(0, name.size() - 1) : name;
+std::string ChannelName(const std::string& entry) {
+  return !entry.empty() && entry.back() == '?' ? entry.substr(0, entry.size() - 1) : entry;
 }
-
-}  // namespace
 
 core::Status CheckWiring(const std::vector<TaskRow>& rows,
                          const std::vector<std::string>& external) {
   std::map<std::string, std::string> writer;  // channel -> the row writing it
   for (const TaskRow& row : rows) {
     for (const std::string& o : row.outputs) {
-      const std::string c = Bare(o);
+      const std::string c = ChannelName(o);
       const auto [it, fresh] = writer.emplace(c, row.spec.name);
       if (!fresh) {
         return core::InvalidArgumentError("task table: channel " + c + " has two writers: " +

@@ -71,11 +71,11 @@ inline constexpr const char* kMissionTask = "mission";
 
 // Where a row runs, as named flags; all false: in every mode, always.
 struct RunsWhen {
-  bool sim_only = false;   // only in `autopilot sim` (and, as stand-ins, a replay of its log)
-  bool live_only = false;  // not run in replay: it needs the devices (or their simulation, or
-                           // camera frames, which are not logged); replay plays its logged
-                           // outputs instead, through a stand-in with its rate and priority
-  bool mission = false;    // only with a mission (--goal, --campaign, --goals-from-lcm)
+  bool sim_only = false;    // only in `autopilot sim` (and, as stand-ins, a replay of its log)
+  bool live_only = false;   // not run in replay: it needs the devices (or their simulation, or
+                            // camera frames, which are not logged); replay plays its logged
+                            // outputs instead, through a stand-in with its rate and priority
+  bool mission = false;     // only with a mission (--goal, --campaign, --goals-from-lcm)
   bool configured = false;  // only when its option is on (map matching; the camera rows:
                             // depth, visual_odometry, road_edges)
 };
@@ -109,6 +109,8 @@ core::Status CheckWiring(const std::vector<TaskRow>& rows,
 // `autopilot tasks`: the rows as a table (name, rate or trigger, budget, priority, CPU,
 // inputs -> outputs).
 std::string FormatTaskTable(const std::vector<TaskRow>& rows);
+// A row's input or output without its "?" (optional) mark: the channel's name.
+std::string ChannelName(const std::string& entry);
 // Channels the app registers (RUNTIME_STATS is the telemetry task's own).
 const std::vector<core::ChannelSpec>& ChannelTable();
 const core::ChannelSpec& ChannelSpecOf(const char* name);

@@ -193,6 +193,7 @@ class Supervisor {
 
   bool armed() const { return armed_; }
   std::int64_t time_regressions() const { return time_regressions_; }
+  const SupervisorOptions& options() const { return options_; }
 
  private:
   explicit Supervisor(const SupervisorOptions& options) : options_(options) {}

@@ -64,12 +64,10 @@ class SupervisorNode {
   void Step(core::TaskContext& ctx);
 
  private:
-  SupervisorNode(const SupervisorOptions& options, Supervisor supervisor,
-                 std::optional<CommandAuthenticator> authenticator, SupervisorNodeChannels channels,
-                 SupervisorNodeHooks hooks);
+  SupervisorNode(Supervisor supervisor, std::optional<CommandAuthenticator> authenticator,
+                 SupervisorNodeChannels channels, SupervisorNodeHooks hooks);
   OperatorRequests TakeOperatorInput();
 
-  SupervisorOptions options_;
   Supervisor supervisor_;
   std::optional<CommandAuthenticator> authenticator_;
   SupervisorNodeChannels channels_;

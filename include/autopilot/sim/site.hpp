@@ -51,6 +51,9 @@ struct SiteConfig {
   double sim_extent_m = 2000.0;  // [0, 20000]
 };
 
+// A site given as its folder (what `autopilot site init` writes) or as its site.toml: the file.
+std::string SiteSettingsPath(const std::string& folder_or_file);
+
 // Reads maps/<site>/site.toml. NotFound when the file is missing; InvalidArgument with every
 // bad key otherwise. `origin.lat_deg` and `origin.lon_deg` are required.
 core::StatusOr<SiteConfig> LoadSite(const std::string& path);

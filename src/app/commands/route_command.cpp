@@ -1,6 +1,7 @@
 // `autopilot places` and `autopilot route`: the map's named destinations, and a route between
 // two of them (or lat,lon points) as text, JSON and a PNG. The work is in mapping_route_tool.
 
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -44,8 +45,11 @@ void AddMapOptions(CLI::App* cmd, MapArgs* args, bool routing) {
 int ToolOptions(const MapArgs& args, mapping::RouteToolOptions* out) {
   out->map_path = args.map;
   const auto with_extra_highways = [&] {
+    // Types the profile does not route already.
     for (const std::string& type : args.add_highways) {
-      out->profile.highways.push_back({type, 1.5, 2.0, false});
+      const auto& h = out->profile.highways;
+      if (std::none_of(h.begin(), h.end(), [&](const auto& r) { return r.highway == type; }))
+        out->profile.highways.push_back({type, 1.5, 2.0, false});
     }
     if (const core::Status valid = out->profile.Validate(); !valid.ok()) {
       std::cerr << "route: " << valid.message() << "\n";
@@ -53,10 +57,7 @@ int ToolOptions(const MapArgs& args, mapping::RouteToolOptions* out) {
     }
     return 0;
   };
-  std::string site = args.site;
-  std::error_code dir_ec;
-  if (!site.empty() && std::filesystem::is_directory(site, dir_ec))
-    site = (std::filesystem::path(site) / "site.toml").string();
+  std::string site = args.site.empty() ? "" : sim::SiteSettingsPath(args.site);
   if (site.empty()) {
     const auto beside = std::filesystem::path(args.map).parent_path() / "site.toml";
     std::error_code ec;

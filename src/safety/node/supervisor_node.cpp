@@ -16,16 +16,15 @@ core::StatusOr<std::unique_ptr<SupervisorNode>> SupervisorNode::Create(
   }
   auto supervisor = Supervisor::Create(options);
   if (!supervisor.ok()) return supervisor.status();
-  return std::unique_ptr<SupervisorNode>(new SupervisorNode(options, std::move(supervisor).value(),
+  return std::unique_ptr<SupervisorNode>(new SupervisorNode(std::move(supervisor).value(),
                                                             std::move(authenticator),
                                                             std::move(channels), std::move(hooks)));
 }
 
-SupervisorNode::SupervisorNode(const SupervisorOptions& options, Supervisor supervisor,
+SupervisorNode::SupervisorNode(Supervisor supervisor,
                                std::optional<CommandAuthenticator> authenticator,
                                SupervisorNodeChannels channels, SupervisorNodeHooks hooks)
-    : options_(options),
-      supervisor_(std::move(supervisor)),
+    : supervisor_(std::move(supervisor)),
       authenticator_(std::move(authenticator)),
       channels_(std::move(channels)),
       hooks_(std::move(hooks)) {}
@@ -129,7 +128,8 @@ void SupervisorNode::Step(core::TaskContext& ctx) {
   out.return_to_start = v.return_to_start;
   for (const Fault f : v.active) {
     out.faults.push_back(FaultName(f));
-    if (out.return_fault.empty() && options_.PolicyFor(f).action == Action::kReturnToStart)
+    if (out.return_fault.empty() &&
+        supervisor_.options().PolicyFor(f).action == Action::kReturnToStart)
       out.return_fault = FaultName(f);
   }
   out.num_faults = static_cast<std::int32_t>(out.faults.size());

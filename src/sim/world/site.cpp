@@ -86,6 +86,13 @@ void ReadRouteProfile(core::ConfigReader& reader, mapping::RouteProfile* p) {
 
 }  // namespace
 
+std::string SiteSettingsPath(const std::string& folder_or_file) {
+  std::error_code ec;
+  return std::filesystem::is_directory(folder_or_file, ec)
+             ? (std::filesystem::path(folder_or_file) / "site.toml").string()
+             : folder_or_file;
+}
+
 core::StatusOr<SiteConfig> LoadSite(const std::string& path) {
   auto file = core::ConfigFile::Load(path);
   if (!file.ok()) return file.status();

@@ -53,12 +53,16 @@ std::string SiteToml(const std::string& name, const std::string& map_file, const
   }
   t << "\n# The route profile: the defaults (paths, footways, service and residential roads) and"
        " the\n# bigger roads of this map at a higher cost, so the robot prefers the paths.\n";
+  // What ProfileForHighways adds to the defaults, as the reader takes it back.
+  const mapping::RouteProfile defaults;
+  const mapping::RouteProfile profile = ProfileForHighways(types);
   bool any = false;
-  for (const AddedRoad& r : kAddedRoads) {
-    if (types.count(r.type) == 0) continue;
+  for (std::size_t i = defaults.highways.size(); i < profile.highways.size(); ++i) {
+    const mapping::HighwayRule& r = profile.highways[i];
     any = true;
-    t << "[route.highway." << r.type
-      << "]\nspeed_mps = 1.5\ncost_factor = " << Fixed(r.cost_factor, 1) << "\noneway = true\n";
+    t << "[route.highway." << r.highway << "]\nspeed_mps = " << Fixed(r.speed_mps, 1)
+      << "\ncost_factor = " << Fixed(r.cost_factor, 1)
+      << "\noneway = " << (r.respect_oneway ? "true" : "false") << "\n";
   }
   if (!any) t << "# (none here: the default profile)\n";
   t << "\n[buildings]\nlevel_height_m = 3.0\ndefault_height_m = 6.0\n\n";
