@@ -97,6 +97,17 @@ struct NavigationConfig {
   double ir_guard_m = 0.2;
   double failsafe_timeout_s = 20.0;  // driving refused by safety this long: the mission fails
   int max_reroutes = 5;
+  // Where the robot knows it starts (the simulator's start place, `run --at PLACE`) and has no
+  // converged position this long after the start (GNSS too weak beside a building), the EKF is
+  // told that place, on the way nearest it, with start_pose_stddev_m: map matching takes over.
+  double start_pose_after_s = 10.0;
+  double start_pose_stddev_m = 4.0;
+  // Driving without getting on: the route progress not 0.5 m further this long (boxed in where
+  // the local plan looks free but the swept arc is not) is a blocked route: re-route. 0 = off.
+  double no_progress_s = 30.0;
+  // The route kept this far off the map's building walls where its way is drawn nearer
+  // (mapping::WallClearance); 0 = the ways as drawn.
+  double route_wall_clearance_m = 0.8;
   // Simulator knobs, read from [sim]: with a goal pedestrians give way to the robot
   // (sim.pedestrians_yield), and one kept waiting sim.pedestrian_patience_s walks around it.
   bool sim_pedestrians_yield = true;

@@ -217,7 +217,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   }
   if (!launch.site_path.empty()) p->config.site_path = p->config.sim.site_path = launch.site_path;
   // A campaign's mission: its start, its obstacles and its GNSS outage.
-  if (!launch.start_place.empty()) p->config.sim.start_place = launch.start_place;
+  if (!launch.start_place.empty() && p->simulated) p->config.sim.start_place = launch.start_place;
   p->config.sim.placed_boxes = launch.placed_boxes;
   if (launch.mission_timeout_s > 0)
     p->config.navigation.mission_timeout_s = launch.mission_timeout_s;
@@ -355,6 +355,8 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     nl.simulate = launch.mode == Mode::kSim;
     nl.seed = static_cast<std::uint64_t>(launch.seed);
     nl.placed_boxes = launch.placed_boxes;
+    // Where the robot starts, as a person tells it: the simulator's start place, or run --at.
+    nl.start_place = p->simulated ? p->config.sim.start_place : launch.start_place;
     auto navigation = NavigationGraph::Create(p->config, nl, &reg, p->pose, p->control_command,
                                               [parts] { parts->runner->RequestStop(); });
     if (!navigation.ok()) return navigation.status();
@@ -367,6 +369,10 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     hooks.on_goal = [parts](const std::string& goal) {
       parts->navigation->RequestGoal(goal);
       return "goal accepted: " + goal;
+    };
+    hooks.on_pose = [parts](const std::string& where) {
+      parts->navigation->RequestPose(where);
+      return "pose accepted: " + where;
     };
   }
   // A replay takes each command as received at its own time (its HMAC and counter are checked

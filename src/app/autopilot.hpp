@@ -37,7 +37,8 @@ struct LaunchOptions {
   // Navigation runs and waits for the operator's goals (authenticated OPERATOR_COMMAND `goal`),
   // one mission after another, instead of a --goal; the run does not end with a mission.
   bool goals_from_lcm = false;
-  // sim only, for campaigns: the start place, boxes on the route, one GNSS outage.
+  // The start place (sim: where the car is put; run --at: where it stands); then, sim only, for
+  // campaigns: boxes on the route, one GNSS outage.
   std::string start_place;
   std::vector<sim::PlacedBox> placed_boxes;
   double gnss_outage_from_s = -1.0;

@@ -16,6 +16,7 @@
 #include "autopilot/estimation/robot_ekf.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
+#include "autopilot/initial_pose_t.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/map_match_t.hpp"
 #include "autopilot/mapping/building_outlines.hpp"
@@ -154,6 +155,9 @@ struct EstimationGraph::Impl {
   core::LatestChannel<autopilot::map_match_t>* map_match = nullptr;
   core::TimeUs last_match_us = -1;
   std::int64_t map_match_seq = -1;
+  // Where the robot is told it stands (the mission's start place, the operator's pose).
+  core::LatestChannel<autopilot::initial_pose_t>* initial_pose = nullptr;
+  std::int64_t initial_pose_seq = -1;
   // RGB-D visual odometry (camera.visual_odometry with camera frames).
   const core::LatestChannel<DepthFrame>* camera = nullptr;
   std::unique_ptr<perception::RgbdOdometry> vo;
@@ -249,6 +253,14 @@ void EstimationGraph::Impl::FuseOdometry(const autopilot::lidar_odometry_t& m,
 // IMU, then the estimate at the IMU's time is published.
 void EstimationGraph::Impl::EkfStep(core::TaskContext& ctx) {
   std::lock_guard<core::PiMutex> lock(ekf_mutex);
+  if (const auto p = initial_pose->Latest(); p && p->header.seq != initial_pose_seq) {
+    initial_pose_seq = p->header.seq;
+    if (p->header.valid) {
+      const autopilot::initial_pose_t& m = p->payload;
+      ekf->AddPosePrior({p->header.sample_time_us, m.x_m, m.y_m, m.position_stddev_m,
+                         m.has_yaw != 0, m.yaw_rad, m.yaw_stddev_rad});
+    }
+  }
   if (const auto g = gnss->Latest(); g && g->header.seq != gnss_seq) {
     gnss_seq = g->header.seq;
     FuseGnss(g->payload, gnss_clock.SampleTime(g->header.sample_time_us, g->payload.utc_time_us));
@@ -652,6 +664,7 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
   if (g->road_match == nullptr)
     g->road_match = registry->FindLatest<autopilot::map_match_t>(kRoadMatch);
   g->pose = Logged<autopilot::pose_estimate_t>(registry, kPoseEstimate);
+  g->initial_pose = Logged<autopilot::initial_pose_t>(registry, kInitialPose);
   return std::unique_ptr<EstimationGraph>(new EstimationGraph(std::move(g)));
 }
 

@@ -1,6 +1,7 @@
 // autopilot: the one binary. `autopilot sim | run | replay` and the tool subcommands, see --help.
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <ctime>
@@ -38,7 +39,7 @@ struct Flags {
   std::string goal;
   std::string report;
   std::string site;   // a site folder or its site.toml: replaces the config's [site]
-  std::string start;  // sim: the start place (replaces sim.start_place)
+  std::string start;  // sim: the start place (replaces sim.start_place); run: where it stands
   int campaign = 0;
   int campaign_only = -1;
   bool goals_from_lcm = false;
@@ -128,7 +129,8 @@ int RunCampaign(const LaunchOptions& base, int count, int only) {
     launch.placed_boxes = m.boxes;
     launch.gnss_outage_from_s = m.gnss_outage_from_s;
     launch.gnss_outage_for_s = m.gnss_outage_for_s;
-    launch.mission_timeout_s = config->campaign.mission_timeout_s;
+    launch.mission_timeout_s = std::max(config->campaign.mission_timeout_s,
+                                        config->campaign.timeout_per_route_m_s * m.route_length_m);
     if (!base.log_path.empty()) launch.log_path = base.log_path + "." + std::to_string(i);
     if (!base.report_png.empty())
       launch.report_png = base.report_png + "." + std::to_string(i) + ".png";
@@ -191,6 +193,9 @@ int main(int argc, char** argv) {
       app.add_subcommand("run", "Drive the robot: steady clock, real devices (systemd service)");
   AddCommon(run, &run_flags, AUTOPILOT_CONFIG_DIR "/robot.toml", false);
   AddMission(run, &run_flags);
+  run->add_option("--at", run_flags.start,
+                  "The place of the site's map the robot stands at: with a mission, the EKF takes "
+                  "it as its position when GNSS gives none within navigation.start_pose_after_s");
 
   CLI::App* replay =
       app.add_subcommand("replay", "Play an LCM log through the pipeline on the virtual clock");

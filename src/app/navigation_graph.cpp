@@ -27,6 +27,15 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
       site->route);
   if (!routing.ok()) return bad("map", routing.status());
   g->routing = std::move(routing).value();
+  if (config.navigation.route_wall_clearance_m > 0.0) {
+    const mapping::BuildingOutlines walls = mapping::ExtractBuildingOutlines(
+        g->routing->map, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m});
+    mapping::WallClearance::Options wo;
+    wo.clearance_m = config.navigation.route_wall_clearance_m;
+    auto clearance = mapping::WallClearance::Create(walls.rings, wo);
+    if (!clearance.ok()) return bad("route wall clearance", clearance.status());
+    g->wall_clearance.emplace(std::move(clearance).value());
+  }
   g->current_goal = launch.goal;
   g->awaiting_goal = launch.goal.empty();
   if (!launch.goal.empty()) {
@@ -89,9 +98,11 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   g->scan = registry->FindLatest<autopilot::scan_t>(kScan);
   g->mega = registry->FindLatest<autopilot::mega_state_t>(kMegaState);
   g->safety = registry->FindLatest<autopilot::safety_status_t>(kSafetyStatus);
-  if (!g->pose || !g->scan || !g->mega || !g->safety || !g->control)
+  g->initial_pose_out = registry->FindLatest<autopilot::initial_pose_t>(kInitialPose);
+  if (!g->pose || !g->scan || !g->mega || !g->safety || !g->control || !g->initial_pose_out)
     return core::InternalError(
-        "navigation needs POSE_ESTIMATE, SCAN, MEGA_STATE, SAFETY_STATUS, CONTROL_COMMAND");
+        "navigation needs POSE_ESTIMATE, INITIAL_POSE, SCAN, MEGA_STATE, SAFETY_STATUS, "
+        "CONTROL_COMMAND");
   // The simulator's truth scores the mission (in a replay of a sim log too: played from it).
   g->truth = registry->FindLatest<autopilot::sim_truth_t>(kSimTruth);
   if (launch.simulate) {
@@ -144,6 +155,11 @@ core::TaskStep NavigationGraph::StepFor(const std::string& task) {
 void NavigationGraph::RequestGoal(const std::string& goal) {
   std::lock_guard<std::mutex> lock(impl_->mu);
   impl_->pending_goal = goal;
+}
+
+void NavigationGraph::RequestPose(const std::string& where) {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->pending_pose = where;
 }
 
 MissionSummary NavigationGraph::Finish(core::TimeUs now_us) {

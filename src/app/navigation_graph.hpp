@@ -47,12 +47,16 @@ struct NavigationLaunch {
   bool simulate = false;                     // score from SIM_TRUTH and the simulated world
   std::uint64_t seed = 1;                    // the simulated world's (for the scoring copy)
   std::vector<sim::PlacedBox> placed_boxes;  // the simulated world's extra obstacles
+  // Where the robot knows it starts (a place of the site's map): told to the EKF when it has no
+  // converged position navigation.start_pose_after_s after the start. "" = not known.
+  std::string start_place;
 };
 
 class NavigationGraph {
  public:
-  // Registers COSTMAP, ROUTE, LOCAL_PATH, MISSION_STATE; POSE_ESTIMATE, SCAN, MEGA_STATE, SAFETY_STATUS (and SIM_TRUTH in sim)
-  // must exist. `finished` is called once, from the mission task, when the mission ends.
+  // Registers COSTMAP, ROUTE, LOCAL_PATH, MISSION_STATE; POSE_ESTIMATE, INITIAL_POSE, SCAN,
+  // MEGA_STATE, SAFETY_STATUS (and SIM_TRUTH in sim) must exist. `finished` is called once, from
+  // the mission task, when the mission ends.
   static core::StatusOr<std::unique_ptr<NavigationGraph>> Create(
       const AppConfig& config, const NavigationLaunch& launch, core::ChannelRegistry* registry,
       const core::LatestChannel<autopilot::pose_estimate_t>* pose,
@@ -62,6 +66,9 @@ class NavigationGraph {
   core::TaskStep StepFor(const std::string& task);
   // Any thread: the next mission's goal (taken by the mission task at its next step).
   void RequestGoal(const std::string& goal);
+  // Any thread: where the robot stands (a place or "lat,lon"), told to the EKF on INITIAL_POSE
+  // by the mission task at its next step.
+  void RequestPose(const std::string& where);
   // After the run: the outcome (a run stopped before the mission ended is a failure), and the
   // report picture when asked for.
   MissionSummary Finish(core::TimeUs now_us);

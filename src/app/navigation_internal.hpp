@@ -20,11 +20,14 @@
 #include "autopilot/control/path_follower.hpp"
 #include "autopilot/costmap_t.hpp"
 #include "autopilot/estimation/odom_frame.hpp"
+#include "autopilot/initial_pose_t.hpp"
 #include "autopilot/local_path_t.hpp"
+#include "autopilot/mapping/building_outlines.hpp"
 #include "autopilot/mapping/costmap_message.hpp"
 #include "autopilot/mapping/local_costmap.hpp"
 #include "autopilot/mapping/osm_map.hpp"
 #include "autopilot/mapping/places.hpp"
+#include "autopilot/mapping/route_clearance.hpp"
 #include "autopilot/mapping/route_graph.hpp"
 #include "autopilot/mapping/route_tool.hpp"
 #include "autopilot/mapping/router.hpp"
@@ -152,6 +155,7 @@ struct NavigationGraph::Impl {
   std::optional<control::PathFollower> follower;
   std::optional<control::DriveBehaviour> behaviour;  // recoveries (controller and planner, mu)
   std::optional<planning::Mission> mission;
+  std::optional<mapping::WallClearance> wall_clearance;  // navigation.route_wall_clearance_m
   std::optional<sim::Clearance> clearance;
   sim::VehicleOptions vehicle;
   bool pedestrians_yield = false;
@@ -175,6 +179,7 @@ struct NavigationGraph::Impl {
   core::LatestChannel<autopilot::route_t>* route_out = nullptr;
   core::LatestChannel<autopilot::local_path_t>* local_path_out = nullptr;
   core::LatestChannel<autopilot::mission_state_t>* mission_state_out = nullptr;
+  core::LatestChannel<autopilot::initial_pose_t>* initial_pose_out = nullptr;
 
   // Shared between the tasks.
   std::mutex mu;
@@ -209,10 +214,14 @@ struct NavigationGraph::Impl {
   double blocked_at_s_m = -1.0;
   bool blocked_pending = false;
   bool arrived_pending = false;
-  double progress_s_m = 0.0;     // route arc length of the robot's projection (last plan)
+  double progress_s_m = 0.0;  // route arc length of the robot's projection (last plan)
+  // The no-progress watchdog: the furthest progress and when it was last 0.5 m further.
+  double progress_mark_s_m = 0.0;
+  core::TimeUs progress_mark_us = -1;
   bool mission_started = false;  // the goal went in
 
   std::optional<std::string> pending_goal;  // RequestGoal's, under mu
+  std::optional<std::string> pending_pose;  // RequestPose's, under mu
   bool awaiting_goal = false;               // served, no goal yet: the car holds still
   // Mission task only.
   std::string current_goal;  // "" while idle between operator goals
@@ -223,6 +232,8 @@ struct NavigationGraph::Impl {
   bool goal_sent = false;
   bool done = false;
   core::TimeUs start_us = -1;
+  core::TimeUs first_step_us = -1;  // the mission task's first step: the robot's start
+  bool start_pose_told = false;     // the start place went to the EKF
   MissionSummary summary;
   std::int64_t scan_seq = -1;
   std::int64_t truth_seq = -1;
@@ -275,6 +286,9 @@ struct NavigationGraph::Impl {
   void PublishLocalPath(core::TimeUs now_us, const planning::LocalPlan* p, const char* status);
   void PublishMissionState(core::TimeUs now_us);
   void MissionStep(core::TaskContext& ctx);
+  void WatchProgress(core::TimeUs now_us, double length_m);  // under mu
+  // INITIAL_POSE: the robot stands at `where` (a place, on the way nearest it; or "lat,lon").
+  void TellPose(const std::string& where, const std::string& source, core::TimeUs now_us);
   void StartMission(const std::string& goal, core::TimeUs now_us);
   void Act(const planning::MissionOutput& out, core::TimeUs now_us);
   bool Route(core::TimeUs now_us, std::string* why);

@@ -55,7 +55,8 @@ bool NavigationGraph::Impl::Route(core::TimeUs now_us, std::string* why) {
     return false;
   }
   const Vec2 here(e->x_m, e->y_m);
-  const std::vector<Vec2> routed = mapping::RouteXy(*r);
+  const std::vector<Vec2> routed =
+      wall_clearance ? wall_clearance->Apply(mapping::RouteXy(*r)) : mapping::RouteXy(*r);
   // The robot's own position first, when it is off the route's start.
   std::vector<Vec2> xy;
   xy.reserve(routed.size() + 2);
@@ -72,6 +73,7 @@ bool NavigationGraph::Impl::Route(core::TimeUs now_us, std::string* why) {
   progress_s_m = 0.0;
   ++route_id;
   route_goal = return_xy ? "start" : current_goal;
+  progress_mark_us = -1;
   if (first_route.empty()) first_route = route;
   trace.routes.push_back(route);
   blocked_since_us = -1;
@@ -265,11 +267,54 @@ void NavigationGraph::Impl::StartMission(const std::string& goal, core::TimeUs n
   behaviour->Reset();
 }
 
+void NavigationGraph::Impl::TellPose(const std::string& where, const std::string& source,
+                                     core::TimeUs now_us) {
+  const mapping::PlaceIndex& places = *routing->places;
+  auto ll = mapping::ResolveGoal(places, where);
+  if (!ll.ok()) {
+    std::fprintf(stderr, "navigation: t=%.1f s pose '%s' (%s): %s\n", core::ToSeconds(now_us),
+                 where.c_str(), source.c_str(), ll.status().message().c_str());
+    return;
+  }
+  autopilot::initial_pose_t m{};
+  m.header.sample_time_us = now_us;
+  m.position_stddev_m = static_cast<float>(config.start_pose_stddev_m);
+  m.has_yaw = false;
+  m.source = source + ": " + where;
+  // A place is where people stand at it, not where the car can: the car stands on the way
+  // nearest it. A lat,lon is taken as given.
+  if (places.Resolve(where).ok()) {
+    auto at = routing->router->Snap(ll->first, ll->second);
+    if (!at.ok()) {
+      std::fprintf(stderr, "navigation: t=%.1f s pose '%s': %s\n", core::ToSeconds(now_us),
+                   where.c_str(), at.status().message().c_str());
+      return;
+    }
+    m.x_m = at->x_m;
+    m.y_m = at->y_m;
+  } else {
+    routing->router->ToXy(ll->first, ll->second, &m.x_m, &m.y_m);
+  }
+  std::fprintf(
+      stderr, "navigation: t=%.1f s told the EKF the robot stands at (%.2f, %.2f) +- %.1f m (%s)\n",
+      core::ToSeconds(now_us), m.x_m, m.y_m, config.start_pose_stddev_m, m.source.c_str());
+  initial_pose_out->Publish(now_us, std::move(m));
+}
+
 void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
-  std::optional<std::string> incoming;
+  std::optional<std::string> incoming, pose_told;
   {
     std::lock_guard<std::mutex> lock(mu);
     incoming.swap(pending_goal);
+    pose_told.swap(pending_pose);
+  }
+  if (first_step_us < 0) first_step_us = ctx.now_us;
+  if (pose_told) TellPose(*pose_told, "operator", ctx.now_us);
+  // The known start place, when nothing else has localised the robot by then.
+  if (!start_pose_told && !launch.start_place.empty() &&
+      ctx.now_us - first_step_us >= core::FromSeconds(config.start_pose_after_s)) {
+    start_pose_told = true;
+    if (!Estimate(ctx.now_us)) TellPose(launch.start_place, "start place", ctx.now_us);
   }
   if (incoming) StartMission(*incoming, ctx.now_us);
   if (done || current_goal.empty()) return;

@@ -2,13 +2,41 @@
 
 namespace autopilot::app {
 
+// Nav2's progress checker: driving for no_progress_s without getting 0.5 m further along the
+// route (a passage the local plan calls free but the swept arc refuses, a car boxed in between
+// a box and a wall) is a blocked route, just ahead of the robot: the mission re-routes around it.
+// Not in the goal's last metres, where the goal-against-an-obstacle cut stops the delivery.
+void NavigationGraph::Impl::WatchProgress(core::TimeUs now_us, double length_m) {
+  constexpr double kProgressM = 0.5;
+  constexpr double kBlockedAheadM = 1.0;
+  constexpr double kGoalZoneM = 3.0;
+  if (progress_mark_us < 0 || progress_s_m >= progress_mark_s_m + kProgressM) {
+    progress_mark_s_m = progress_s_m;
+    progress_mark_us = now_us;
+    return;
+  }
+  if (!(config.no_progress_s > 0.0) || blocked_pending ||
+      now_us - progress_mark_us < core::FromSeconds(config.no_progress_s) ||
+      progress_s_m > length_m - kGoalZoneM) {
+    return;
+  }
+  std::fprintf(stderr, "navigation: t=%.1f s no progress for %.0f s at s=%.1f m: blocked\n",
+               core::ToSeconds(now_us), core::ToSeconds(now_us - progress_mark_us), progress_s_m);
+  blocked_pending = true;
+  blocked_at_s_m = progress_s_m + kBlockedAheadM;
+  progress_mark_us = now_us;
+}
+
 void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
   std::vector<Vec2> r;
   std::shared_ptr<const mapping::Costmap2d> grid;
   double length = 0.0;
   {
     std::lock_guard<std::mutex> lock(mu);
-    if (!driving) return;
+    if (!driving) {
+      progress_mark_us = -1;  // held (failsafe, routing): the watchdog starts again after
+      return;
+    }
     r = route;
     grid = latest_costmap;
     length = route_length_m;
@@ -28,6 +56,7 @@ void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
   const planning::LocalPlan& p = *plan_or;
   ++plans;
   progress_s_m = p.route_start_s_m;
+  WatchProgress(ctx.now_us, length);
   // The goal itself against an obstacle (a door on a building's outline, a parked car on the
   // delivery point): the delivery stops in front of it, the route is cut there.
   constexpr double kGoalZoneM = 3.0;

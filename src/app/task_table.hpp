@@ -34,6 +34,7 @@ inline constexpr const char* kCostmap = "COSTMAP";
 inline constexpr const char* kRoute = "ROUTE";
 inline constexpr const char* kLocalPath = "LOCAL_PATH";
 inline constexpr const char* kMissionState = "MISSION_STATE";
+inline constexpr const char* kInitialPose = "INITIAL_POSE";
 // The operator's e-stop and commands: the LCM channels the robot listens on, and the channels of
 // what it received (logged under their own names, so the robot never hears its own log echo).
 inline constexpr const char* kEstop = "ESTOP";

@@ -132,6 +132,8 @@ const char* CommandKindName(CommandKind kind) {
       return "resume";
     case CommandKind::kCalibrate:
       return "calibrate";
+    case CommandKind::kPose:
+      return "pose";
   }
   return "?";
 }
@@ -217,9 +219,9 @@ CommandDecision CommandAuthenticator::Check(const OperatorCommand& c, core::Time
   }
   if (c.counter < 0) return reject(Rejection::kMalformed, &counters_.malformed, "negative counter");
 
-  static constexpr CommandKind kKinds[] = {CommandKind::kArm, CommandKind::kDisarm,
-                                           CommandKind::kGoal, CommandKind::kResume,
-                                           CommandKind::kCalibrate};
+  static constexpr CommandKind kKinds[] = {CommandKind::kArm,       CommandKind::kDisarm,
+                                           CommandKind::kGoal,      CommandKind::kResume,
+                                           CommandKind::kCalibrate, CommandKind::kPose};
   bool known = false;
   for (CommandKind k : kKinds) {
     if (c.command == CommandKindName(k)) {

@@ -15,6 +15,7 @@
 #include "autopilot/core/time.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
+#include "autopilot/initial_pose_t.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/map_match_t.hpp"
 #include "autopilot/mega_state_t.hpp"
@@ -75,7 +76,8 @@ class EstimationNodesTest : public ::testing::Test {
   // origin at 5 Hz (a good one: 9 satellites, HDOP 0.9); the EKF steps on each IMU sample.
   // `facing_east`: the magnetometer reads the site's field (sim.toml's hard iron included) with
   // the robot facing east, so the calibrated magnetometer gives the EKF its heading at rest.
-  void StandStill(double seconds, bool facing_east = false) {
+  // `hdop`: the fixes' HDOP (above estimation.gnss_max_hdop they fail the EKF's quality gate).
+  void StandStill(double seconds, bool facing_east = false, float hdop = 0.9f) {
     const int steps = static_cast<int>(seconds * 100.0);
     for (int i = 0; i < steps; ++i) {
       clock_.AdvanceTo(clock_.NowUs() + 10'000);
@@ -91,7 +93,7 @@ class EstimationNodesTest : public ::testing::Test {
         g.lon_deg = origin_lon_;
         g.quality = 1;
         g.sats_used = 9;
-        g.hdop = 0.9f;
+        g.hdop = hdop;
         g.rmc_status = "A";
         g.rmc_mode = "A";
         g.has_velocity = true;
@@ -168,6 +170,36 @@ TEST_F(EstimationNodesTest, EkfNodeTakesItsPositionFromGnssAndPublishesEachStep)
   EXPECT_FALSE(e->payload.converged);
   EXPECT_FALSE(e->payload.heading_initialised);
   EXPECT_NE(e->payload.status.find("no heading"), std::string::npos) << e->payload.status;
+}
+
+// Beside a building every fix fails the quality gate: no position, until INITIAL_POSE says
+// where the robot stands. The EKF then holds that position with the told uncertainty (not yet
+// converged: map matching has to pin it down) and its heading from the magnetometer.
+TEST_F(EstimationNodesTest, EkfNodeTakesTheToldPoseWhereNoFixPassesTheGate) {
+  StandStill(2.0, true, 8.0f);
+  auto e = pose_->Latest();
+  ASSERT_TRUE(e);
+  EXPECT_FALSE(e->payload.position_initialised);
+  EXPECT_NE(e->payload.status.find("no GNSS fix passed"), std::string::npos) << e->payload.status;
+
+  auto* told = registry_->FindLatest<autopilot::initial_pose_t>(kInitialPose);
+  ASSERT_TRUE(told);  // the EKF node's input, logged
+  autopilot::initial_pose_t p{};
+  p.header.sample_time_us = clock_.NowUs();
+  p.x_m = 5.0;
+  p.y_m = -3.0;
+  p.position_stddev_m = 4.0f;
+  p.source = "start place: Main Building";
+  told->Publish(clock_.NowUs(), p);
+  StandStill(0.5, true, 8.0f);
+  e = pose_->Latest();
+  ASSERT_TRUE(e);
+  EXPECT_TRUE(e->payload.position_initialised);
+  EXPECT_TRUE(e->payload.heading_initialised);
+  EXPECT_NEAR(e->payload.x_m, 5.0, 0.05);
+  EXPECT_NEAR(e->payload.y_m, -3.0, 0.05);
+  EXPECT_FALSE(e->payload.converged);
+  EXPECT_NE(e->payload.status.find("position stddev 4.0"), std::string::npos) << e->payload.status;
 }
 
 TEST_F(EstimationNodesTest, LidarOdometryNodeMeasuresTheMotionBetweenScans) {

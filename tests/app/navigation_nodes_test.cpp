@@ -17,6 +17,7 @@
 #include "autopilot/core/time.hpp"
 #include "autopilot/costmap_t.hpp"
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/initial_pose_t.hpp"
 #include "autopilot/local_path_t.hpp"
 #include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/mega_state_t.hpp"
@@ -63,6 +64,14 @@ Pose RoutePose(const AppConfig& config, double along_m) {
 class NavigationNodesTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    NavigationLaunch launch;
+    launch.goal = "Main Building";
+    Build(launch);
+  }
+  // The graph for `launch`, on a fresh registry with its input channels.
+  void Build(const NavigationLaunch& launch) {
+    steps_.clear();
+    graph_.reset();
     auto config = LoadAppConfig(kSimConfig, TaskSpecs());
     ASSERT_TRUE(config.ok()) << config.status().ToString();
     config_ = std::move(config).value();
@@ -79,8 +88,9 @@ class NavigationNodesTest : public ::testing::Test {
         ChannelSpecOf(kSafetyStatus), telemetry::LcmEncoder<autopilot::safety_status_t>());
     control_ = &registry_->AddLatest<autopilot::drive_command_t>(
         ChannelSpecOf(kControlCommand), telemetry::LcmEncoder<autopilot::drive_command_t>());
-    NavigationLaunch launch;
-    launch.goal = "Main Building";
+    // The EKF node's input (the estimation graph registers it on the robot).
+    told_ = &registry_->AddLatest<autopilot::initial_pose_t>(
+        ChannelSpecOf(kInitialPose), telemetry::LcmEncoder<autopilot::initial_pose_t>());
     auto graph = NavigationGraph::Create(config_, launch, registry_.get(), pose_, control_,
                                          [this] { ++finished_; });
     ASSERT_TRUE(graph.ok()) << graph.status().ToString();
@@ -182,6 +192,7 @@ class NavigationNodesTest : public ::testing::Test {
   core::LatestChannel<autopilot::mega_state_t>* mega_ = nullptr;
   core::LatestChannel<autopilot::safety_status_t>* safety_ = nullptr;
   core::LatestChannel<autopilot::drive_command_t>* control_ = nullptr;
+  const core::LatestChannel<autopilot::initial_pose_t>* told_ = nullptr;
   const core::LatestChannel<autopilot::costmap_t>* costmap_ = nullptr;
   const core::LatestChannel<autopilot::route_t>* route_ = nullptr;
   const core::LatestChannel<autopilot::local_path_t>* local_path_ = nullptr;
@@ -280,6 +291,65 @@ TEST_F(NavigationNodesTest, ReturnToStartRoutesBackToWhereTheGoalWentIn) {
   EXPECT_NEAR(r.x_m.front(), at_.x_m, 1e-6);
   EXPECT_LT(std::hypot(r.x_m.back() - start_.x_m, r.y_m.back() - start_.y_m), 1.0);
   EXPECT_GT(r.length_m, 15.0f);
+}
+
+// A start where GNSS gives no position: the mission node tells the EKF the known start place
+// (on the way nearest it) once navigation.start_pose_after_s has passed without a converged
+// estimate, once; the operator's pose command is told at once, a lat,lon as given.
+TEST_F(NavigationNodesTest, MissionNodeTellsTheStartPlaceWhenNothingElseLocalises) {
+  NavigationLaunch launch;
+  launch.goal = "Main Building";
+  launch.start_place = "Main Gate";
+  Build(launch);
+  const double after_s = config_.navigation.start_pose_after_s;
+  ASSERT_GT(after_s, 1.0);
+  // No POSE_ESTIMATE at all: the mission waits.
+  const auto step = [&] {
+    clock_.AdvanceTo(clock_.NowUs() + 100'000);
+    PublishSafety(false);
+    Run(3);
+  };
+  for (double t = 0.0; t < after_s - 0.2; t += 0.1) step();
+  EXPECT_FALSE(told_->Latest()) << "told before start_pose_after_s";
+  for (int i = 0; i < 5; ++i) step();
+  const auto told = told_->Latest();
+  ASSERT_TRUE(told);
+  EXPECT_NE(told->payload.source.find("start place: Main Gate"), std::string::npos)
+      << told->payload.source;
+  EXPECT_FLOAT_EQ(told->payload.position_stddev_m,
+                  static_cast<float>(config_.navigation.start_pose_stddev_m));
+  EXPECT_FALSE(told->payload.has_yaw);
+  // On the route graph, near the place.
+  auto site = sim::LoadSite(config_.site_path);
+  ASSERT_TRUE(site.ok());
+  auto routing = mapping::LoadRoutingMap(
+      site->map_path, {site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m},
+      site->route);
+  ASSERT_TRUE(routing.ok());
+  auto gate = mapping::ResolveGoal(*(*routing)->places, "Main Gate");
+  ASSERT_TRUE(gate.ok());
+  auto snapped = (*routing)->router->Snap(gate->first, gate->second);
+  ASSERT_TRUE(snapped.ok());
+  EXPECT_NEAR(told->payload.x_m, snapped->x_m, 1e-6);
+  EXPECT_NEAR(told->payload.y_m, snapped->y_m, 1e-6);
+  // Once only.
+  for (int i = 0; i < 50; ++i) step();
+  EXPECT_EQ(told_->Latest()->header.seq, told->header.seq);
+
+  // The operator's pose, a lat,lon: told at the next step, where it says.
+  double x = 0.0, y = 0.0;
+  (*routing)->router->ToXy(site->origin.lat_deg + 1e-4, site->origin.lon_deg, &x, &y);
+  char where[64];
+  std::snprintf(where, sizeof(where), "%.7f,%.7f", site->origin.lat_deg + 1e-4,
+                site->origin.lon_deg);
+  graph_->RequestPose(where);
+  step();
+  const auto op = told_->Latest();
+  ASSERT_TRUE(op);
+  EXPECT_GT(op->header.seq, told->header.seq);
+  EXPECT_NE(op->payload.source.find("operator"), std::string::npos) << op->payload.source;
+  EXPECT_NEAR(op->payload.x_m, x, 0.05);
+  EXPECT_NEAR(op->payload.y_m, y, 0.05);
 }
 
 }  // namespace

@@ -134,6 +134,21 @@ struct MapPoseSample {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();  // x, y, yaw; symmetric PD.
 };
 
+// Where the robot is told it stands: its known start place, an operator's "initial pose" (Nav2's
+// /initialpose). It replaces the position (and the heading, when has_yaw) with this honest
+// covariance, whatever the filter had: a prior for map matching to take over from, not a
+// measurement to average with. The GNSS bias keeps its estimate, uncorrelated with the new
+// position.
+struct PosePriorSample {
+  int64_t t_us = 0;
+  double x_m = 0.0;  // base_link in the map frame
+  double y_m = 0.0;
+  double position_stddev_m = 5.0;  // per axis, > 0
+  bool has_yaw = false;
+  double yaw_rad = 0.0;
+  double yaw_stddev_rad = 0.5;  // > 0 when has_yaw
+};
+
 // Measurement sources, for counters and health. kRelativePose is ICP, kVisualOdometry the
 // generic relative-motion input of the same type.
 enum class EkfSource : int {
@@ -145,8 +160,9 @@ enum class EkfSource : int {
   kSpeed,
   kMagnetometer,
   kMapMatch,
+  kPosePrior,
 };
-inline constexpr int kEkfSourceCount = 8;
+inline constexpr int kEkfSourceCount = 9;
 const char* EkfSourceName(EkfSource source);  // "imu", "gnss_position", ...
 
 // Per-source counters. The arrival counters of a GNSS epoch (too_old, out_of_order,
@@ -377,6 +393,7 @@ class RobotEkf {
                        EkfSource source = EkfSource::kRelativePose);
   bool AddSpeed(const SpeedSample& sample);
   bool AddMapPose(const MapPoseSample& sample);
+  bool AddPosePrior(const PosePriorSample& sample);
   // The shell's clock (steady on the robot, virtual in simulation/replay), once per cycle: makes
   // lag and IMU silence measurable. Predicts nothing by itself; never moves now backwards.
   void AdvanceTo(int64_t now_us);

@@ -43,14 +43,14 @@ class HmacKey {
 
 // operator_command_t without its header.
 struct OperatorCommand {
-  std::string command;   // "arm", "disarm", "goal", "resume", "calibrate"
+  std::string command;   // "arm", "disarm", "goal", "resume", "calibrate", "pose"
   std::string argument;  // goal: "lat,lon" or a named place; "" when unused
   std::int64_t counter = 0;
   std::int64_t time_us = 0;  // when signed, unix us
   std::string hmac;          // 64 hex digits (either case)
 };
 
-enum class CommandKind : std::uint8_t { kArm, kDisarm, kGoal, kResume, kCalibrate };
+enum class CommandKind : std::uint8_t { kArm, kDisarm, kGoal, kResume, kCalibrate, kPose };
 const char* CommandKindName(CommandKind kind);  // "arm", ...
 
 enum class Rejection : std::uint8_t {

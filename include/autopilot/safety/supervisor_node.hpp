@@ -48,6 +48,8 @@ struct SupervisorNodeHooks {
   // An accepted goal command's place or lat,lon; returns what SAFETY_STATUS reports of it.
   // Empty = this run has no navigation.
   std::function<std::string(const std::string& goal)> on_goal;
+  // An accepted pose command's place or lat,lon (where the robot stands); as on_goal.
+  std::function<std::string(const std::string& where)> on_pose;
   // The wall-clock time (us since the epoch) a command's signature window is checked at, given
   // the command's own time; empty = the system clock now.
   std::function<std::int64_t(std::int64_t command_time_us)> wall_clock_us;

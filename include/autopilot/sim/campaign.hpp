@@ -23,6 +23,9 @@ struct CampaignOptions {
   // Each mission's timeout, in place of the delivery's own (the runner's, not PlanCampaign's),
   // s, [1, 1e5].
   double mission_timeout_s = 120.0;
+  // ... or, for a longer route, this long per metre of it (4 s/m: the route driven at 0.25 m/s,
+  // the supervisor's degraded crawl where GNSS is weak beside tall buildings), s/m, [0, 100].
+  double timeout_per_route_m_s = 4.0;
   core::Status Validate() const;
 };
 

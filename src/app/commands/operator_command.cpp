@@ -1,4 +1,4 @@
-// `autopilot command arm|disarm|resume|goal [ARGUMENT] --key-file F`: an operator command,
+// `autopilot command arm|disarm|resume|goal|pose [ARGUMENT] --key-file F`: an operator command,
 // signed with the robot's operator key (HMAC-SHA256, src/safety/README.md) and sent over LCM.
 
 #include <chrono>
@@ -23,10 +23,12 @@ struct CommandArgs {
 };
 
 int SendCommand(const CommandArgs& args) {
-  if ((args.command == "goal") == args.argument.empty()) {
+  const bool needs_argument = args.command == "goal" || args.command == "pose";
+  if (needs_argument == args.argument.empty()) {
     std::fprintf(stderr, "autopilot: command %s: %s\n", args.command.c_str(),
-                 args.command == "goal" ? "needs the goal: a place name or \"lat,lon\""
-                                        : "takes no argument");
+                 args.command == "goal"   ? "needs the goal: a place name or \"lat,lon\""
+                 : args.command == "pose" ? "needs where the robot stands: a place or \"lat,lon\""
+                                          : "takes no argument");
     return 2;
   }
   auto key = safety::HmacKey::LoadFile(args.key_file);
@@ -70,12 +72,14 @@ int SendCommand(const CommandArgs& args) {
 void AddOperatorCommand(const CommandContext& ctx) {
   auto args = std::make_shared<CommandArgs>();
   CLI::App* cmd = ctx.app->add_subcommand(
-      "command", "Send an operator command (arm, disarm, resume, goal PLACE) signed with the key");
-  cmd->add_option("COMMAND", args->command, "arm, disarm, resume or goal")
+      "command",
+      "Send an operator command (arm, disarm, resume, goal PLACE, pose PLACE) signed with the key");
+  cmd->add_option("COMMAND", args->command, "arm, disarm, resume, goal or pose")
       ->required()
-      ->check(CLI::IsMember({"arm", "disarm", "resume", "goal"}));
+      ->check(CLI::IsMember({"arm", "disarm", "resume", "goal", "pose"}));
   cmd->add_option("ARGUMENT", args->argument,
-                  "goal: a place name of the site's map or \"lat,lon\"");
+                  "goal: a place name of the site's map or \"lat,lon\"; pose: where the robot "
+                  "stands (a place, or \"lat,lon\"), which the EKF takes as its position");
   cmd->add_option("--key-file", args->key_file,
                   "The robot's operator key (hex, mode 0600: safety.operator_key_file)")
       ->required();

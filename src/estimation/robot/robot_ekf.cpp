@@ -198,6 +198,22 @@ bool RobotEkf::AddMapPose(const MapPoseSample& s) {
   return impl_->Add(s.t_us, sym, EkfSource::kMapMatch, false);
 }
 
+bool RobotEkf::AddPosePrior(const PosePriorSample& s) {
+  const bool good = std::isfinite(s.x_m) && std::isfinite(s.y_m) &&
+                    std::isfinite(s.position_stddev_m) && s.position_stddev_m > 0.0 &&
+                    (!s.has_yaw || (std::isfinite(s.yaw_rad) && std::isfinite(s.yaw_stddev_rad) &&
+                                    s.yaw_stddev_rad > 0.0));
+  if (!good) {
+    auto& c = impl_->health[Z(Index(EkfSource::kPosePrior))].counters;
+    ++c.received;
+    ++c.rejected_quality;
+    return false;
+  }
+  PosePriorSample w = s;
+  if (w.has_yaw) w.yaw_rad = WrapAngleRad(w.yaw_rad);
+  return impl_->Add(s.t_us, w, EkfSource::kPosePrior, false);
+}
+
 EkfEstimate RobotEkf::Estimate(int64_t t_us) const {
   Impl& m = *impl_;
   if (!m.started || t_us < m.base.t_us) return EkfEstimate{};

@@ -30,6 +30,8 @@ const char* EkfSourceName(EkfSource source) {
       return "map_match";
     case EkfSource::kMagnetometer:
       return "magnetometer";
+    case EkfSource::kPosePrior:
+      return "pose_prior";
   }
   return "unknown";
 }

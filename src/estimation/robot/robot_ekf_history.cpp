@@ -112,6 +112,8 @@ void RobotEkf::Impl::Apply(FilterState& s, Event& ev) {
     ev.results[0] = {rel->source, ApplyRelative(s, *rel)};
   } else if (const auto* mp = std::get_if<MapPoseSample>(&ev.payload)) {
     ev.results[0] = {EkfSource::kMapMatch, ApplyMapPose(s, *mp)};
+  } else if (const auto* pp = std::get_if<PosePriorSample>(&ev.payload)) {
+    ev.results[0] = {EkfSource::kPosePrior, ApplyPosePrior(s, *pp)};
   } else if (const auto* sp = std::get_if<SpeedSample>(&ev.payload)) {
     Update u;
     u.model = Model::kSpeed;

@@ -172,7 +172,8 @@ struct RelativeInput {
   EkfSource source = EkfSource::kRelativePose;
 };
 
-using Payload = std::variant<ImuSample, GnssSample, RelativeInput, SpeedSample, MapPoseSample>;
+using Payload =
+    std::variant<ImuSample, GnssSample, RelativeInput, SpeedSample, MapPoseSample, PosePriorSample>;
 
 struct Event {
   int64_t t_us = 0;
@@ -233,6 +234,7 @@ struct RobotEkf::Impl {
   void TryInitHeading(FilterState& s, const GnssSample& g, const Eigen::Vector2d& z, double sd);
   Outcome ApplyMag(FilterState& s, const ImuSample& m);
   Outcome ApplyMapPose(FilterState& s, const MapPoseSample& m);
+  Outcome ApplyPosePrior(FilterState& s, const PosePriorSample& m) const;
   // A relative pose, its covariance scaled by the source's recent consistency.
   Outcome ApplyRelative(FilterState& s, const ekf_internal::RelativeInput& rel);
   void Apply(FilterState& s, Event& ev);

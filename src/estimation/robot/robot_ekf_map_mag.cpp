@@ -1,5 +1,5 @@
 // The absolute corrections besides GNSS: the magnetometer heading (with its field checks) and the
-// map-matched pose (gated, with the jump rule).
+// map-matched pose (gated, with the jump rule), and the pose prior that replaces the position.
 
 #include <cmath>
 
@@ -87,6 +87,31 @@ Outcome RobotEkf::Impl::ApplyMapPose(FilterState& s, const MapPoseSample& m) {
     s.map_accepted_t_us = m.t_us;
   }
   return o;
+}
+
+// The told pose replaces the position (and heading): its rows and columns are cleared, so
+// nothing the filter believed before stays correlated with it (the GNSS bias keeps its own
+// estimate and variance). A jump in progress starts over.
+Outcome RobotEkf::Impl::ApplyPosePrior(FilterState& s, const PosePriorSample& m) const {
+  s.x(kX) = m.x_m;
+  s.x(kY) = m.y_m;
+  if (m.has_yaw) s.x(kYaw) = m.yaw_rad;
+  for (int i : {kX, kY, kYaw}) {
+    if (i == kYaw && !m.has_yaw) continue;
+    s.p.row(i).setZero();
+    s.p.col(i).setZero();
+  }
+  const double var = m.position_stddev_m * m.position_stddev_m;
+  s.p(kX, kX) = var;
+  s.p(kY, kY) = var;
+  if (m.has_yaw) {
+    s.p(kYaw, kYaw) = m.yaw_stddev_rad * m.yaw_stddev_rad;
+    s.heading_initialised = true;
+  }
+  s.position_initialised = true;
+  s.jump_count = 0;
+  s.map_jump_count = 0;
+  return Outcome::kAccepted;
 }
 
 }  // namespace autopilot::estimation

@@ -9,6 +9,7 @@ autopilot_add_module(mapping_route
     drivable_edges.cpp
     osm_map.cpp
     places.cpp
+    route_clearance.cpp
     route_graph.cpp
     router.cpp
   PUBLIC_DEPS autopilot::core Eigen3::Eigen

@@ -61,6 +61,10 @@ OperatorRequests SupervisorNode::TakeOperatorInput() {
                                             : "goal accepted, but this run has no navigation "
                                               "(--goals-from-lcm)";
     }
+    if (d.kind == CommandKind::kPose) {
+      last_command_result_ = hooks_.on_pose ? hooks_.on_pose(m.argument)
+                                            : "pose accepted, but this run has no navigation";
+    }
     // calibrate reaches the calibration tools, which run with the service stopped.
   }
   return requests;

@@ -32,6 +32,8 @@ core::Status CampaignOptions::Validate() const {
   if (!In(obstacle_height_m, 0.05, 3.0)) return bad("obstacle_height_m must be in [0.05, 3]");
   if (!In(gnss_outage_s, 0.0, 60.0)) return bad("gnss_outage_s must be in [0, 60]");
   if (!In(mission_timeout_s, 1.0, 1e5)) return bad("mission_timeout_s must be in [1, 1e5]");
+  if (!In(timeout_per_route_m_s, 0.0, 100.0))
+    return bad("timeout_per_route_m_s must be in [0, 100]");
   return core::Status::Ok();
 }
 
@@ -84,7 +86,12 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& sit
     m.route_length_m = route->length_m;
     const std::vector<Vec2> xy = mapping::RouteXy(*route);
     const double len = mapping::PolylineLength(xy);
-    // Boxes beside the centre line, at least 6 m from either end and from each other.
+    // Boxes beside the centre line, at least 6 m from either end and from each other, each with
+    // a passage of kPassageM beside it clear of buildings and parked things: an obstacle to
+    // drive around. (A way drawn along a building's wall leaves no such room beside a box: there
+    // the box would block the way, a different test.)
+    constexpr double kPassageM = 1.0;
+    constexpr double kBoxM = 0.4;
     std::vector<double> at;
     for (int k = 0; k < nav.obstacles; ++k) {
       for (int tries = 0; tries < 20; ++tries) {
@@ -98,12 +105,20 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& sit
         const Vec2 n(-dir.y(), dir.x());
         const double side = (rng() & 1) != 0 ? 1.0 : -1.0;
         const Vec2 c = p + n * (side * Uniform(&rng, 0.4, 0.55));
+        const Vec2 passage = c - n * (side * (0.5 * kBoxM + 0.5 * kPassageM));
+        if (world
+                ->FootprintCollides(passage.x(), passage.y(), std::atan2(dir.y(), dir.x()),
+                                    3.0 * kBoxM, kPassageM)
+                .collides) {
+          at.pop_back();
+          continue;
+        }
         PlacedBox box;
         box.x_m = c.x();
         box.y_m = c.y();
         box.yaw_rad = std::atan2(dir.y(), dir.x());
-        box.length_m = 0.4;
-        box.width_m = 0.4;
+        box.length_m = kBoxM;
+        box.width_m = kBoxM;
         box.height_m = nav.obstacle_height_m;
         m.boxes.push_back(box);
         break;

@@ -84,7 +84,11 @@ core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationO
     }
     const Point2 p = place->entrance.value_or(place->position);
     // The nearest point of the road network where the footprint is clear, facing the way with
-    // more room ahead (the entrance itself is on the building's outline).
+    // more room ahead (the entrance itself is on the building's outline). Clear means with a
+    // hand's width all round, as a person parks the car: a start a few centimetres from a wall
+    // boxes the car in before it moves (the planner's footprint circles and costmap cells are
+    // coarser than that).
+    constexpr double kParkedClearanceM = 0.15;
     double best = std::numeric_limits<double>::infinity();
     const VehicleOptions& v = o.vehicle;
     const double ahead = 0.5 * v.length_m - v.rear_overhang_m;
@@ -103,6 +107,12 @@ core::StatusOr<std::unique_ptr<Simulation>> Simulation::Create(const SimulationO
           const double cy = y + ahead * std::sin(yaw);
           const FootprintCheck f = world->FootprintCollides(cx, cy, yaw, v.length_m, v.width_m);
           if (f.collides || f.off_drivable) continue;
+          if (world
+                  ->FootprintCollides(cx, cy, yaw, v.length_m + 2.0 * kParkedClearanceM,
+                                      v.width_m + 2.0 * kParkedClearanceM)
+                  .collides) {
+            continue;
+          }
           const RayHit room = world->RayCast(x, y, yaw, 5.0);
           if (room.hit && room.range_m < 2.0) continue;
           best = dist;

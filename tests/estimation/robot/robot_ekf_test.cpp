@@ -873,6 +873,88 @@ TEST(RobotEkf, BadMapPosesAreRejectedAndCounted) {
   EXPECT_STREQ(EkfSourceName(EkfSource::kMapMatch), "map_match");
 }
 
+// A start beside a building: every fix fails the quality gate (HDOP 8), so the filter has no
+// position until it is told where the robot stands. The told pose replaces the position with
+// its own uncertainty; map matches then pin it down. Told again elsewhere, it moves there.
+TEST(RobotEkf, APosePriorGivesAPositionThatMapMatchesThenPinDown) {
+  RobotEkf::Options o = OptionsFor(Scenario{});
+  auto ekf = MakeEkf(o);
+  GnssSample weak;
+  weak.fix_quality = 1;
+  weak.satellites = 6;
+  weak.hdop = 8.0;
+  weak.lat_deg = kLat0 + 1e-4;
+  weak.lon_deg = kLon0;
+  for (int64_t t = 0; t <= 2'000'000; t += 200'000) {
+    weak.t_us = t;
+    ekf->AddGnss(weak);
+    ekf->AddSpeed({t, 0.0, 0.01 * 0.01});
+  }
+  EXPECT_FALSE(ekf->Latest().position_initialised);
+
+  PosePriorSample prior;
+  prior.t_us = 2'100'000;
+  prior.x_m = 10.0;
+  prior.y_m = 5.0;
+  prior.position_stddev_m = 4.0;
+  prior.has_yaw = true;
+  prior.yaw_rad = 0.5;
+  prior.yaw_stddev_rad = 0.3;
+  ASSERT_TRUE(ekf->AddPosePrior(prior));
+  EkfEstimate e = ekf->Estimate(2'100'000);
+  EXPECT_TRUE(e.position_initialised);
+  EXPECT_TRUE(e.heading_initialised);
+  EXPECT_NEAR(e.x_m, 10.0, 1e-9);
+  EXPECT_NEAR(e.y_m, 5.0, 1e-9);
+  EXPECT_NEAR(std::sqrt(e.covariance(0, 0)), 4.0, 1e-6);
+  EXPECT_NEAR(e.covariance(0, 1), 0.0, 1e-12);
+  EXPECT_NEAR(std::sqrt(e.covariance(2, 2)), 0.3, 1e-6);
+
+  // The walls say (12, 6), yaw 0.45, 2.2 m and 0.05 rad from the told pose: within its
+  // uncertainty, so fused, not gated.
+  MapPoseSample m;
+  m.x_m = 12.0;
+  m.y_m = 6.0;
+  m.yaw_rad = 0.45;
+  m.covariance = Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.01 * 0.01).asDiagonal();
+  for (int64_t t = 2'200'000; t <= 5'000'000; t += 500'000) {
+    m.t_us = t;
+    EXPECT_TRUE(ekf->AddMapPose(m)) << t;
+    ekf->AddSpeed({t, 0.0, 0.01 * 0.01});
+  }
+  e = ekf->Estimate(5'000'000);
+  EXPECT_NEAR(e.x_m, 12.0, 0.05);
+  EXPECT_NEAR(e.y_m, 6.0, 0.05);
+  EXPECT_LT(std::sqrt(e.covariance(0, 0)), 0.1);
+  EXPECT_EQ(ekf->Health().sources[static_cast<size_t>(EkfSource::kPosePrior)].counters.accepted, 1);
+
+  // Told it stands 30 m away (the operator carried it): it is there, as unsure as it was told.
+  prior.t_us = 5'100'000;
+  prior.x_m = 40.0;
+  prior.has_yaw = false;
+  ASSERT_TRUE(ekf->AddPosePrior(prior));
+  e = ekf->Estimate(5'100'000);
+  EXPECT_NEAR(e.x_m, 40.0, 1e-9);
+  EXPECT_NEAR(std::sqrt(e.covariance(0, 0)), 4.0, 1e-6);
+  EXPECT_NEAR(e.yaw_rad, 0.45, 0.02);  // the heading stays the filter's
+
+  // Nonsense is counted, never fused.
+  PosePriorSample bad = prior;
+  bad.x_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(ekf->AddPosePrior(bad));
+  bad = prior;
+  bad.position_stddev_m = 0.0;
+  EXPECT_FALSE(ekf->AddPosePrior(bad));
+  bad = prior;
+  bad.has_yaw = true;
+  bad.yaw_stddev_rad = -1.0;
+  EXPECT_FALSE(ekf->AddPosePrior(bad));
+  EXPECT_EQ(
+      ekf->Health().sources[static_cast<size_t>(EkfSource::kPosePrior)].counters.rejected_quality,
+      3);
+  EXPECT_STREQ(EkfSourceName(EkfSource::kPosePrior), "pose_prior");
+}
+
 TEST(RobotEkf, HeadingIsInitialisedFromGnssCourseOnceMoving) {
   Scenario sc;
   sc.duration_s = 20.0;

@@ -8,6 +8,7 @@ autopilot_add_test(mapping_route_test
     building_outlines_test.cpp
     osm_map_test.cpp
     places_test.cpp
+    route_clearance_test.cpp
     route_graph_test.cpp
     route_tool_test.cpp
     router_test.cpp
