@@ -1,7 +1,9 @@
 #pragma once
 // The estimation side of the task graph: the lidar odometry task (SCAN -> LIDAR_ODOMETRY), the
 // map matching task (SCAN against the map's walls -> MAP_MATCH) and the EKF task (IMU, GNSS_FIX,
-// LIDAR_ODOMETRY, MAP_MATCH -> POSE_ESTIMATE), thin shells around the cores in src/estimation. Message conversion to and from the cores' types happens here and nowhere else.
+// LIDAR_ODOMETRY, MAP_MATCH, INITIAL_POSE -> POSE_ESTIMATE), thin shells around the cores in
+// src/estimation. It registers INITIAL_POSE (the mission node publishes it). Message conversion
+// to and from the cores' types happens here and nowhere else.
 // With a camera, the visual odometry task (DEPTH_IMAGE -> VISUAL_ODOMETRY) and the segmentation
 // task (DEPTH_IMAGE colour -> ENet -> ROAD_MATCH, ROAD_BOUNDARY) join them.
 // Thread-safety: built at start-up; each step is called by its own task. The tasks share

@@ -1,6 +1,11 @@
 #include "navigation_internal.hpp"
 
 namespace autopilot::app {
+namespace {
+// The goal's last metres: a block there is the goal against an obstacle (stop short), not a
+// blocked route (re-route).
+constexpr double kGoalZoneM = 3.0;
+}  // namespace
 
 // Nav2's progress checker: driving for no_progress_s without getting 0.5 m further along the
 // route (a passage the local plan calls free but the swept arc refuses, a car boxed in between
@@ -9,7 +14,6 @@ namespace autopilot::app {
 void NavigationGraph::Impl::WatchProgress(core::TimeUs now_us, double length_m) {
   constexpr double kProgressM = 0.5;
   constexpr double kBlockedAheadM = 1.0;
-  constexpr double kGoalZoneM = 3.0;
   if (progress_mark_us < 0 || progress_s_m >= progress_mark_s_m + kProgressM) {
     progress_mark_s_m = progress_s_m;
     progress_mark_us = now_us;
@@ -59,7 +63,6 @@ void NavigationGraph::Impl::PlannerStep(core::TaskContext& ctx) {
   WatchProgress(ctx.now_us, length);
   // The goal itself against an obstacle (a door on a building's outline, a parked car on the
   // delivery point): the delivery stops in front of it, the route is cut there.
-  constexpr double kGoalZoneM = 3.0;
   constexpr double kStopShortM = 0.6;
   if (p.status == planning::LocalPlanStatus::kBlocked && p.blocked_at_s_m >= 0 &&
       p.blocked_at_s_m > length - kGoalZoneM &&

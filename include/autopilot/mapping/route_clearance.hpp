@@ -11,9 +11,11 @@
 // start is where the car stands, the end is the delivery point).
 //
 // Units and frames: metres, the site's ENU map frame (walls and route alike). Thread safety: a
-// built WallClearance is immutable; Apply is const. Cost: an R-tree of wall segments; per
-// route point a nearest-segment query. Edges: no walls or a route shorter than two points gives
-// the route back densified; non-finite points are kept as they are.
+// built WallClearance is immutable; Apply is const. Cost: R-trees of wall segments and outlines;
+// per route point within clearance_m of a wall, up to 2 max_shift_m / 0.05 m queries of the walls
+// within clearance_m (a few ms for an 80 m route along a facade). Edges: no walls or a route
+// shorter than two points gives the route back densified; non-finite points are kept as they
+// are.
 
 #include <Eigen/Core>
 #include <memory>

@@ -16,9 +16,9 @@ namespace {
 struct CompareArgs {
   std::string a;
   std::string b;
-  std::vector<std::string> channels = {
-      kPoseEstimate, kLidarOdometry, kMapMatch,       kCostmap,      kRoute,
-      kLocalPath,    kMissionState,  kControlCommand, kDriveCommand, kSafetyStatus};
+  std::vector<std::string> channels = {kPoseEstimate,   kLidarOdometry, kMapMatch,     kCostmap,
+                                       kRoute,          kLocalPath,     kMissionState, kInitialPose,
+                                       kControlCommand, kDriveCommand,  kSafetyStatus};
   bool all = false;
 };
 

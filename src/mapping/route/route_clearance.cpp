@@ -1,5 +1,6 @@
-// WallClearance: wall segments in a boost::geometry R-tree; the nearest one to each route point
-// gives the direction away from the wall; inside-ness by the even-odd rule on that segment's ring.
+// WallClearance: wall segments and building outlines in boost::geometry R-trees. A point's room
+// is its distance to the nearest wall within reach (negative inside a building, boost's
+// `within` on the outline), capped at the reach: a move only needs to know whether it clears.
 
 #include "autopilot/mapping/route_clearance.hpp"
 
@@ -18,73 +19,75 @@ namespace bg = boost::geometry;
 namespace bgi = boost::geometry::index;
 using Pt = bg::model::point<double, 2, bg::cs::cartesian>;
 using Box = bg::model::box<Pt>;
+using Polygon = bg::model::polygon<Pt>;
 using Vec2 = Eigen::Vector2d;
 struct Wall {
   Vec2 a, b;
-  std::int32_t ring = 0;
 };
-using WallValue = std::pair<Box, std::int32_t>;  // bounding box, index into walls
-using WallTree = bgi::rtree<WallValue, bgi::rstar<16>>;
+using Indexed = std::pair<Box, std::int32_t>;  // a bounding box, an index into walls or outlines
+using Tree = bgi::rtree<Indexed, bgi::rstar<16>>;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kSearchStepM = 0.05;  // the sideways moves tried
 
-Vec2 NearestOnSegment(const Vec2& p, const Vec2& a, const Vec2& b) {
+double SegmentDistance(const Vec2& p, const Vec2& a, const Vec2& b) {
   const Vec2 ab = b - a;
   const double len2 = ab.squaredNorm();
-  if (len2 <= 0.0) return a;
-  const double t = std::clamp((p - a).dot(ab) / len2, 0.0, 1.0);
-  return a + t * ab;
+  const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
 }
 
-bool InsideRing(const std::vector<Vec2>& ring, const Vec2& p) {
-  bool inside = false;
-  for (std::size_t i = 0, j = ring.size() - 1; i < ring.size(); j = i++) {
-    const Vec2& a = ring[i];
-    const Vec2& b = ring[j];
-    if ((a.y() > p.y()) != (b.y() > p.y()) &&
-        p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x()) {
-      inside = !inside;
-    }
-  }
-  return inside;
+Box Around(const Vec2& p, double r) {
+  return Box(Pt(p.x() - r, p.y() - r), Pt(p.x() + r, p.y() + r));
 }
 
 bool In(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
+
+// The route's points every step_m (its vertices kept) and each one's arc length.
+std::vector<Vec2> Densify(const std::vector<Vec2>& route, double step_m, std::vector<double>* s) {
+  std::vector<Vec2> pts;
+  double along = 0.0;
+  for (std::size_t i = 0; i < route.size(); ++i) {
+    const Vec2 d = i > 0 ? Vec2(route[i] - route[i - 1]) : Vec2::Zero();
+    const double len = d.norm();
+    if (i == 0 || !std::isfinite(len)) {  // the first point, or one next to a non-finite one
+      pts.push_back(route[i]);
+      s->push_back(along);
+      continue;
+    }
+    const int n = std::max(1, static_cast<int>(std::ceil(len / step_m)));
+    for (int k = 1; k <= n; ++k) {
+      pts.push_back(route[i - 1] + d * (static_cast<double>(k) / n));
+      s->push_back(along + len * k / n);
+    }
+    along += len;
+  }
+  return pts;
+}
 
 }  // namespace
 
 struct WallClearance::Impl {
   Options options;
-  std::vector<std::vector<Vec2>> rings;
   std::vector<Wall> walls;
-  WallTree tree;
+  Tree wall_tree;
+  std::vector<Polygon> outlines;
+  Tree outline_tree;
 
-  // The nearest wall point within `radius` of p (nullopt-free: distance +inf when none), and
-  // whether p is inside any building whose wall is within that radius.
-  struct Near {
-    double distance = kInf;
-    Vec2 point = Vec2::Zero();
-    bool inside = false;
-  };
-  Near Nearest(const Vec2& p, double radius) const {
-    Near n;
-    const Box query(Pt(p.x() - radius, p.y() - radius), Pt(p.x() + radius, p.y() + radius));
-    std::vector<std::int32_t> seen_rings;
-    for (auto it = tree.qbegin(bgi::intersects(query)); it != tree.qend(); ++it) {
+  // The distance from p to the nearest wall, at most `reach`; negative (at most -reach) inside
+  // a building.
+  double Room(const Vec2& p, double reach) const {
+    double d = reach;
+    for (auto it = wall_tree.qbegin(bgi::intersects(Around(p, reach))); it != wall_tree.qend();
+         ++it) {
       const Wall& w = walls[static_cast<std::size_t>(it->second)];
-      const Vec2 q = NearestOnSegment(p, w.a, w.b);
-      const double d = (q - p).norm();
-      if (d < n.distance) {
-        n.distance = d;
-        n.point = q;
-      }
-      if (std::find(seen_rings.begin(), seen_rings.end(), w.ring) == seen_rings.end()) {
-        seen_rings.push_back(w.ring);
-        if (InsideRing(rings[static_cast<std::size_t>(w.ring)], p)) n.inside = true;
-      }
+      d = std::min(d, SegmentDistance(p, w.a, w.b));
     }
-    return n;
+    const Pt q(p.x(), p.y());
+    for (auto it = outline_tree.qbegin(bgi::contains(q)); it != outline_tree.qend(); ++it) {
+      if (bg::within(q, outlines[static_cast<std::size_t>(it->second)])) return -d;
+    }
+    return d;
   }
 };
 
@@ -108,68 +111,50 @@ core::StatusOr<WallClearance> WallClearance::Create(const std::vector<std::vecto
   }
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  std::vector<WallValue> values;
+  std::vector<Indexed> walls, outlines;
   for (const auto& ring : rings) {
-    if (ring.size() < 3) continue;
-    bool finite = true;
-    for (const Vec2& v : ring) finite = finite && v.allFinite();
-    if (!finite) continue;
-    const auto r = static_cast<std::int32_t>(impl->rings.size());
-    impl->rings.push_back(ring);
+    if (ring.size() < 3 ||
+        !std::all_of(ring.begin(), ring.end(), [](const Vec2& v) { return v.allFinite(); })) {
+      continue;
+    }
+    Polygon poly;
+    for (const Vec2& v : ring) bg::append(poly.outer(), Pt(v.x(), v.y()));
+    bg::correct(poly);  // closed, in boost's orientation, whichever way the map drew it
+    outlines.emplace_back(bg::return_envelope<Box>(poly),
+                          static_cast<std::int32_t>(impl->outlines.size()));
+    impl->outlines.push_back(std::move(poly));
     for (std::size_t i = 0; i < ring.size(); ++i) {
       const Vec2& a = ring[i];
       const Vec2& b = ring[(i + 1) % ring.size()];
-      values.emplace_back(Box(Pt(std::min(a.x(), b.x()), std::min(a.y(), b.y())),
-                              Pt(std::max(a.x(), b.x()), std::max(a.y(), b.y()))),
-                          static_cast<std::int32_t>(impl->walls.size()));
-      impl->walls.push_back({a, b, r});
+      walls.emplace_back(Box(Pt(std::min(a.x(), b.x()), std::min(a.y(), b.y())),
+                             Pt(std::max(a.x(), b.x()), std::max(a.y(), b.y()))),
+                         static_cast<std::int32_t>(impl->walls.size()));
+      impl->walls.push_back({a, b});
     }
   }
-  impl->tree = WallTree(values.begin(), values.end());  // packed
+  impl->wall_tree = Tree(walls.begin(), walls.end());  // packed
+  impl->outline_tree = Tree(outlines.begin(), outlines.end());
   return WallClearance(std::move(impl));
 }
 
 double WallClearance::SignedDistance(const Vec2& p) const {
   if (impl_->walls.empty()) return kInf;
-  // Widen the query until it finds a wall.
-  for (double r = 2.0; r < 1e5; r *= 4.0) {
-    const Impl::Near n = impl_->Nearest(p, r);
-    if (std::isfinite(n.distance) && n.distance <= r) return n.inside ? -n.distance : n.distance;
+  // Widen the reach until a wall is nearer than it.
+  for (double r = 2.0; r < 1e6; r *= 4.0) {
+    const double d = impl_->Room(p, r);
+    if (std::abs(d) < r) return d;
   }
   return kInf;
 }
 
 std::vector<Vec2> WallClearance::Apply(const std::vector<Vec2>& route) const {
   const Options& o = impl_->options;
-  // Densified: the original vertices, and points every step_m between them.
-  std::vector<Vec2> pts;
   std::vector<double> s;
-  double along = 0.0;
-  for (std::size_t i = 0; i < route.size(); ++i) {
-    if (i == 0 || !route[i].allFinite() || !route[i - 1].allFinite()) {
-      if (i > 0 && route[i].allFinite() && route[i - 1].allFinite())
-        along += (route[i] - route[i - 1]).norm();
-      pts.push_back(route[i]);
-      s.push_back(along);
-      continue;
-    }
-    const Vec2 d = route[i] - route[i - 1];
-    const double len = d.norm();
-    const int n = std::max(1, static_cast<int>(std::ceil(len / o.step_m)));
-    for (int k = 1; k <= n; ++k) {
-      pts.push_back(route[i - 1] + d * (static_cast<double>(k) / n));
-      s.push_back(along + len * k / n);
-    }
-    along += len;
-  }
+  const std::vector<Vec2> pts = Densify(route, o.step_m, &s);
   if (pts.size() < 2 || impl_->walls.empty()) return pts;
-  const double total = along;
-  const double radius = o.clearance_m + o.max_shift_m;
-  // The signed distance to the walls within reach (inside a building: negative).
-  const auto Clear = [&](const Vec2& q) {
-    const Impl::Near n = impl_->Nearest(q, radius);
-    return n.inside ? -n.distance : n.distance;
-  };
+  const double total = s.back();
+  // A move only has to know whether it clears the walls by clearance_m.
+  const auto Clear = [&](const Vec2& q) { return impl_->Room(q, o.clearance_m); };
   std::vector<Vec2> shift(pts.size(), Vec2::Zero());
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const Vec2& p = pts[i];
@@ -196,7 +181,7 @@ std::vector<Vec2> WallClearance::Apply(const std::vector<Vec2>& route) const {
     if (best_room < here + kSearchStepM) continue;  // nothing worth a move
     shift[i] = normal * best_t;
   }
-  // Smoothed along the route (a 5-point mean: no zigzag where walls meet), faded at the ends.
+  // Smoothed along the route (a 5-point mean: no zigzag where walls meet).
   std::vector<Vec2> out(pts.size());
   for (std::size_t i = 0; i < pts.size(); ++i) {
     Vec2 sum = Vec2::Zero();

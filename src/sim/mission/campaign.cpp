@@ -99,24 +99,22 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& sit
         const double s = Uniform(&rng, 6.0, len - 6.0);
         if (std::any_of(at.begin(), at.end(), [&](double o) { return std::abs(o - s) < 6.0; }))
           continue;
-        at.push_back(s);
         Vec2 p, dir;
         mapping::PointAtArc(xy, s, &p, &dir);
         const Vec2 n(-dir.y(), dir.x());
+        const double yaw = std::atan2(dir.y(), dir.x());
         const double side = (rng() & 1) != 0 ? 1.0 : -1.0;
         const Vec2 c = p + n * (side * Uniform(&rng, 0.4, 0.55));
         const Vec2 passage = c - n * (side * (0.5 * kBoxM + 0.5 * kPassageM));
-        if (world
-                ->FootprintCollides(passage.x(), passage.y(), std::atan2(dir.y(), dir.x()),
-                                    3.0 * kBoxM, kPassageM)
+        if (world->FootprintCollides(passage.x(), passage.y(), yaw, 3.0 * kBoxM, kPassageM)
                 .collides) {
-          at.pop_back();
           continue;
         }
+        at.push_back(s);
         PlacedBox box;
         box.x_m = c.x();
         box.y_m = c.y();
-        box.yaw_rad = std::atan2(dir.y(), dir.x());
+        box.yaw_rad = yaw;
         box.length_m = kBoxM;
         box.width_m = kBoxM;
         box.height_m = nav.obstacle_height_m;
