@@ -60,6 +60,10 @@ class NodeRig {
       goals_.push_back(goal);
       return "goal accepted: " + goal;
     };
+    hooks.on_pose = [this](const std::string& where) {
+      poses_.push_back(where);
+      return "pose accepted: " + where;
+    };
     hooks.wall_clock_us = [](std::int64_t) { return kWallUs; };
     node_ = SupervisorNode::Create(options, std::move(auth), c, hooks).value();
   }
@@ -123,6 +127,7 @@ class NodeRig {
 
   double battery_v = 25.0;
   std::vector<std::string> goals_;
+  std::vector<std::string> poses_;
 
  private:
   core::VirtualClock clock_{0};
@@ -215,6 +220,13 @@ TEST(SupervisorNodeTest, CommandsAreHonouredOnlyWhenSigned) {
   // The same signed command again is a replay.
   rig.Command("goal", "Main Building", 2, true);
   EXPECT_THAT(rig.Step().last_command_result, HasSubstr("replayed"));
+  // Where the robot stands goes to navigation the same way, signed only.
+  rig.Command("pose", "Main Gate", 3, /*sign=*/false);
+  EXPECT_EQ(rig.Step().commands_rejected, 3);  // the unsigned goal, the replay, this
+  rig.Command("pose", "Main Gate", 4, /*sign=*/true);
+  EXPECT_EQ(rig.Step().last_command_result, "pose accepted: Main Gate");
+  EXPECT_EQ(rig.poses_, std::vector<std::string>{"Main Gate"});
+  EXPECT_EQ(rig.goals_, std::vector<std::string>{"Main Building"});
 }
 
 TEST(SupervisorNodeTest, AStoppedTaskOfTheRunnerIsAFault) {
