@@ -36,6 +36,7 @@ add_subdirectory(src/perception)
 add_subdirectory(src/calibration)
 # The 360-degree catadioptric camera's unwarp.
 add_subdirectory(src/omni)
+add_subdirectory(src/config)
 add_subdirectory(src/app)
 add_subdirectory(tools/render_frames)
 # The Mega firmware (avr-gcc) and its host-built core.

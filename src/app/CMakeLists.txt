@@ -1,17 +1,13 @@
 autopilot_add_module(app
   SOURCES
-    app_config.cpp
     autopilot.cpp
-    byte_io.cpp
-    estimation_graph.cpp
     operator_input.cpp
-    replay_source.cpp
-    sensor_drivers.cpp
     sensor_graph.cpp
     service.cpp
     task_table.cpp
-    trajectory_metrics.cpp
-  PUBLIC_DEPS autopilot::core autopilot::control autopilot::control_node autopilot::safety
+  PUBLIC_DEPS autopilot::core autopilot::config autopilot::control autopilot::control_node
+              autopilot::safety autopilot::drivers_node autopilot::estimation_node
+              autopilot::planning_node
               autopilot::safety_node autopilot::telemetry autopilot::sim
               autopilot::drivers_link autopilot::drivers_nmea autopilot::drivers_ydlidar
               autopilot::drivers_serial autopilot::drivers_camera autopilot::sim_hil
@@ -53,10 +49,3 @@ autopilot_add_command(commands/omni_command.cpp autopilot::omni_tool)
 autopilot_add_command(commands/config_command.cpp)
 autopilot_add_command(commands/compare_command.cpp autopilot::telemetry)
 autopilot_add_command(commands/site_command.cpp autopilot::sim_world autopilot::mapping_route_tool)
-
-# Navigation: the mission's shells; the simulator's scoring, campaign and report (sim_mission).
-target_sources(autopilot_app PRIVATE navigation_graph.cpp navigation_costmap.cpp navigation_planner.cpp
-                                     navigation_controller.cpp navigation_mission.cpp)
-target_link_libraries(autopilot_app PUBLIC autopilot::mapping autopilot::mapping_route
-                      autopilot::mapping_route_tool autopilot::planning autopilot::sim_world
-                      autopilot::sim_mission autopilot::perception)

@@ -9,16 +9,18 @@
 #include <thread>
 #include <vector>
 
-#include "app_config.hpp"
+#include "autopilot/config/app_config.hpp"
 #include "autopilot/control/drive_gate_node.hpp"
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/runner.hpp"
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/estimation/estimation_graph.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/map_match_t.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/planning/navigation_graph.hpp"
 #include "autopilot/run_info_t.hpp"
 #include "autopilot/safety/operator_commands.hpp"
 #include "autopilot/safety/supervisor_node.hpp"
@@ -27,15 +29,21 @@
 #include "autopilot/sim_truth_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
+#include "autopilot/telemetry/replay_source.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
-#include "estimation_graph.hpp"
-#include "navigation_graph.hpp"
 #include "operator_input.hpp"
-#include "replay_source.hpp"
 #include "sensor_graph.hpp"
 #include "task_table.hpp"
 
 namespace autopilot::app {
+
+using namespace autopilot::config;
+using estimation::EstimationGraph;
+using planning::MissionSummary;
+using planning::NavigationGraph;
+using planning::NavigationLaunch;
+using telemetry::ReadRunInfo;
+using telemetry::ReplaySource;
 
 const char* ModeName(Mode mode) {
   switch (mode) {
@@ -55,15 +63,18 @@ constexpr const char* kVersion = "0.1.0";
 
 const core::ChannelSpec& Spec(const char* name) { return ChannelSpecOf(name); }
 
-// FNV-1a 64 of a file's bytes, as 16 hex digits ("" when unreadable).
-std::string FileHash(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return "";
+// FNV-1a 64 of the bytes of a config file and of each file it overlays, as 16 hex digits ("" when
+// one is unreadable).
+std::string ConfigHash(const std::vector<std::string>& files) {
   std::uint64_t h = 1469598103934665603ULL;
-  char c = 0;
-  while (in.get(c)) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 1099511628211ULL;
+  for (const std::string& path : files) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return "";
+    char c = 0;
+    while (in.get(c)) {
+      h ^= static_cast<unsigned char>(c);
+      h *= 1099511628211ULL;
+    }
   }
   char hex[17];
   std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(h));
@@ -168,7 +179,8 @@ namespace {
 
 // Replay re-runs the logged run: its goal, seed, site, start, mission timeout and duration come
 // from its RUN_INFO where the command line does not give them.
-LaunchOptions WithLoggedRun(LaunchOptions launch, std::string* logged_mode) {
+LaunchOptions WithLoggedRun(LaunchOptions launch, std::string* logged_mode,
+                            std::optional<autopilot::run_info_t>* logged) {
   const auto info = ReadRunInfo(launch.replay_log);
   if (!info) {
     std::fprintf(stderr, "autopilot: replay: %s has no RUN_INFO; the command line's options\n",
@@ -176,6 +188,7 @@ LaunchOptions WithLoggedRun(LaunchOptions launch, std::string* logged_mode) {
     return launch;
   }
   *logged_mode = info->mode;
+  *logged = info;
   if (launch.goal.empty() && !launch.goals_from_lcm) {
     launch.goal = info->goal;
     launch.goals_from_lcm = info->goals_from_lcm;
@@ -185,13 +198,6 @@ LaunchOptions WithLoggedRun(LaunchOptions launch, std::string* logged_mode) {
   if (launch.start_place.empty()) launch.start_place = info->start_place;
   if (launch.mission_timeout_s <= 0) launch.mission_timeout_s = info->mission_timeout_s;
   if (launch.duration_s <= 0) launch.duration_s = info->duration_s;
-  const std::string name = std::filesystem::path(launch.config_path).filename().string();
-  if (info->config_hash != FileHash(launch.config_path)) {
-    std::fprintf(stderr,
-                 "autopilot: replay: warning: %s is not the config of the logged run (%s, %s):"
-                 " its outputs will differ\n",
-                 name.c_str(), info->config_name.c_str(), info->config_hash.c_str());
-  }
   return launch;
 }
 
@@ -200,8 +206,9 @@ LaunchOptions WithLoggedRun(LaunchOptions launch, std::string* logged_mode) {
 core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions& launch_in) {
   auto p = std::make_unique<Parts>();
   std::string logged_mode;
+  std::optional<autopilot::run_info_t> logged;
   const LaunchOptions launch =
-      launch_in.mode == Mode::kReplay ? WithLoggedRun(launch_in, &logged_mode) : launch_in;
+      launch_in.mode == Mode::kReplay ? WithLoggedRun(launch_in, &logged_mode, &logged) : launch_in;
   p->launch = launch;
   const bool replay = launch.mode == Mode::kReplay;
   p->simulated = launch.mode == Mode::kSim || logged_mode == "sim";
@@ -210,6 +217,13 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   auto config = LoadAppConfig(launch.config_path, TaskSpecs());
   if (!config.ok()) return config.status();
   p->config = std::move(config).value();
+  if (logged && logged->config_hash != ConfigHash(p->config.files)) {
+    const std::string name = std::filesystem::path(launch.config_path).filename().string();
+    std::fprintf(stderr,
+                 "autopilot: replay: warning: %s is not the config of the logged run (%s, %s):"
+                 " its outputs will differ\n",
+                 name.c_str(), logged->config_name.c_str(), logged->config_hash.c_str());
+  }
   if (launch.lcm_url) p->config.sink.lcm_url = *launch.lcm_url;
   p->config.sink.log_path = launch.log_path;
   if (replay && !launch.log_path.empty() && SameFile(launch.log_path, launch.replay_log)) {
@@ -440,7 +454,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   info.mode = ModeName(launch.mode);
   info.seed = launch.seed;
   info.config_name = std::filesystem::path(launch.config_path).filename().string();
-  info.config_hash = FileHash(launch.config_path);
+  info.config_hash = ConfigHash(p->config.files);
   info.clock = launch.mode == Mode::kRun ? "steady" : "virtual";
   info.goal = launch.goal;
   info.goals_from_lcm = launch.goals_from_lcm;

@@ -12,6 +12,7 @@
 
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/time.hpp"
+#include "autopilot/planning/navigation_graph.hpp"
 #include "autopilot/sim/world.hpp"
 #include "task_table.hpp"
 
@@ -46,25 +47,11 @@ struct LaunchOptions {
   double mission_timeout_s = 0.0;  // > 0 replaces navigation.mission_timeout_s
 };
 
-// How a mission ended (Run() with a goal).
-struct MissionSummary {
-  bool arrived = false;
-  bool returned = false;  // back at the start after a return to start (a low battery)
-  // "mission=arrived distance_m=...", "mission=returned reason=battery_low ...",
-  // "mission=failed reason=...".
-  std::string line;
-  double distance_m = 0.0;
-  double time_s = 0.0;
-  int collisions = 0;
-  double min_clearance_m = -1.0;
-  double goal_error_m = -1.0;  // sim: truth distance to the route's end (the start, returned)
-};
-
 struct RunSummary {
   core::TimeUs virtual_end_us = 0;
-  std::int64_t encoded = 0;               // messages telemetry encoded
-  std::int64_t logged = 0;                // events written to the log
-  std::optional<MissionSummary> mission;  // with a goal
+  std::int64_t encoded = 0;                         // messages telemetry encoded
+  std::int64_t logged = 0;                          // events written to the log
+  std::optional<planning::MissionSummary> mission;  // with a goal
 };
 
 class Autopilot {

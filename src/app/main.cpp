@@ -9,11 +9,11 @@
 #include <optional>
 #include <string>
 
-#include "app_config.hpp"
 #include "autopilot.hpp"
+#include "autopilot/config/app_config.hpp"
+#include "autopilot/planning/navigation_graph.hpp"
 #include "autopilot/sim/campaign.hpp"
 #include "commands/commands.hpp"
-#include "navigation_graph.hpp"
 #include "service.hpp"
 #include "task_table.hpp"
 
@@ -103,7 +103,7 @@ std::string NewLogPath(const std::string& dir, const char* mode) {
 // pilot on its own virtual clock.
 // `only` >= 0 runs that mission alone (the same world, seed and obstacles as in the campaign).
 int RunCampaign(const LaunchOptions& base, int count, int only) {
-  auto config = autopilot::app::LoadAppConfig(base.config_path, autopilot::app::TaskSpecs());
+  auto config = autopilot::config::LoadAppConfig(base.config_path, autopilot::app::TaskSpecs());
   if (!config.ok()) {
     std::fprintf(stderr, "autopilot: %s\n", config.status().ToString().c_str());
     return 2;

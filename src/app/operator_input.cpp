@@ -4,6 +4,8 @@
 
 namespace autopilot::app {
 
+using namespace autopilot::config;
+
 namespace {
 
 struct Handlers {

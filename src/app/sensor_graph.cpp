@@ -4,27 +4,25 @@
 #include <cmath>
 #include <random>
 
+#include "autopilot/drivers/byte_io.hpp"
 #include "autopilot/drivers/camera.hpp"
 #include "autopilot/drivers/net_source.hpp"
+#include "autopilot/drivers/sensor_drivers.hpp"
 #include "autopilot/drivers/serial_port.hpp"
+#include "autopilot/perception/camera_frames.hpp"
 #include "autopilot/sim/depth_render.hpp"
 #include "autopilot/sim/simulation.hpp"
 #include "autopilot/sim_truth_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
-#include "byte_io.hpp"
-#include "depth_frame.hpp"
 #include "firmware_mega.h"
-#include "sensor_drivers.hpp"
 #include "task_table.hpp"
 
 namespace autopilot::app {
 
-namespace {
+using namespace autopilot::config;
+using namespace autopilot::drivers;
 
-template <class T>
-core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
-  return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
-}
+namespace {
 
 core::FifoChannel<ByteChunk>* Bytes(core::ChannelRegistry* reg, const char* name) {
   // Deep enough for a second of any device's chunks between two driver steps.
@@ -74,8 +72,9 @@ struct SensorGraph::Impl {
   std::vector<ScriptSegment> script;
   std::int64_t sim_steps = 0;
   // The simulated Astra (camera.depth): frames every depth_every steps.
-  core::LatestChannel<DepthFrame>* depth = nullptr;
+  core::LatestChannel<perception::DepthFrame>* depth = nullptr;
   CameraConfig camera;
+  VehicleConfig vehicle;
   sim::DepthCameraModel depth_model;
   std::int64_t depth_every = 10;
   std::mt19937_64 depth_rng{1};
@@ -84,9 +83,10 @@ struct SensorGraph::Impl {
   void RenderDepthFrame(core::TimeUs now_us) {
     const sim::VehicleState& v = simulation->vehicle();
     const double c = std::cos(v.yaw_rad), s = std::sin(v.yaw_rad);
-    const sim::DepthCameraPose pose{v.x_m + c * camera.mount_x_m, v.y_m + s * camera.mount_x_m,
-                                    camera.mount_z_m, v.yaw_rad, camera.pitch_deg * M_PI / 180.0};
-    DepthFrame f;
+    const sim::DepthCameraPose pose{v.x_m + c * vehicle.camera_x_m, v.y_m + s * vehicle.camera_x_m,
+                                    vehicle.camera_z_m, v.yaw_rad,
+                                    vehicle.camera_pitch_deg * M_PI / 180.0};
+    perception::DepthFrame f;
     f.time_us = now_us;
     if (camera.colour()) {
       // The registered colour frame too (one cast); the depth gets the Astra's range and noise.
@@ -204,8 +204,9 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     g->script = config.script;
     if (config.camera.frames()) {
       g->camera = config.camera;
-      g->depth = &registry->AddLatest<DepthFrame>(ChannelSpecOf(kDepthImage));
-      const perception::PinholeCamera cam = DepthCameraOf(config.camera);
+      g->vehicle = config.vehicle;
+      g->depth = &registry->AddLatest<perception::DepthFrame>(ChannelSpecOf(kDepthImage));
+      const perception::PinholeCamera cam = DepthCameraOf(config.camera, config.vehicle);
       g->depth_model.width = cam.width;
       g->depth_model.height = cam.height;
       g->depth_model.fx_px = cam.fx_px;
@@ -259,7 +260,7 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
         g->notes.push_back("camera " + s.message() + " (retrying)");
       g->camera_driver = std::make_unique<CameraDriver>(
           std::move(camera), config.camera.depth_rate_hz,
-          &registry->AddLatest<DepthFrame>(ChannelSpecOf(kDepthImage)),
+          &registry->AddLatest<perception::DepthFrame>(ChannelSpecOf(kDepthImage)),
           Logged<autopilot::driver_stats_t>(registry, kCameraStats));
     }
   }

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
+#include "autopilot/config/app_config.hpp"
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
@@ -23,8 +23,8 @@ class SensorGraph {
   // `simulate`: devices are the simulator's (seeded with `seed`; the Mega is `firmware_elf` in
   // simavr when given); else the robot's from config.
   static core::StatusOr<std::unique_ptr<SensorGraph>> Create(
-      bool simulate, const AppConfig& config, std::uint64_t seed, const std::string& firmware_elf,
-      const core::Clock& clock, core::ChannelRegistry* registry,
+      bool simulate, const config::AppConfig& config, std::uint64_t seed,
+      const std::string& firmware_elf, const core::Clock& clock, core::ChannelRegistry* registry,
       core::LatestChannel<autopilot::drive_command_t>* drive,
       core::LatestChannel<autopilot::drive_command_t>* control,
       const core::LatestChannel<autopilot::safety_status_t>* safety);

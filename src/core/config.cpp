@@ -3,6 +3,7 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -10,6 +11,7 @@ namespace autopilot::core {
 
 struct ConfigFile::Impl {
   std::string source_name;
+  std::vector<std::string> files;
   toml::table table;
 };
 
@@ -18,10 +20,12 @@ ConfigFile::ConfigFile(ConfigFile&&) noexcept = default;
 ConfigFile& ConfigFile::operator=(ConfigFile&&) noexcept = default;
 ConfigFile::~ConfigFile() = default;
 const std::string& ConfigFile::source_name() const { return impl_->source_name; }
+const std::vector<std::string>& ConfigFile::files() const { return impl_->files; }
 
 StatusOr<ConfigFile> ConfigFile::Parse(std::string_view text, const std::string& source_name) {
   auto impl = std::make_unique<Impl>();
   impl->source_name = source_name;
+  impl->files = {source_name};
   try {
     impl->table = toml::parse(text, source_name);
   } catch (const toml::parse_error& err) {
@@ -33,13 +37,61 @@ StatusOr<ConfigFile> ConfigFile::Parse(std::string_view text, const std::string&
   return ConfigFile(std::move(impl));
 }
 
-StatusOr<ConfigFile> ConfigFile::Load(const std::string& path) {
+namespace {
+
+constexpr int kMaxOverlayDepth = 4;
+
+// `over` onto `base`: a table merges key by key, anything else replaces. The nodes keep their
+// source (file and line) for the reader's messages.
+void MergeInto(toml::table& base, toml::table&& over) {
+  for (auto&& [key, node] : over) {
+    toml::table* into = base[key].as_table();
+    if (into != nullptr && node.is_table()) {
+      MergeInto(*into, std::move(*node.as_table()));
+    } else {
+      node.visit([&, &k = key](auto&& n) { base.insert_or_assign(k, std::move(n)); });
+    }
+  }
+}
+
+}  // namespace
+
+StatusOr<ConfigFile> ConfigFile::LoadAt(const std::string& path, int depth) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return NotFoundError("cannot open config file " + path);
   std::ostringstream text;
   text << in.rdbuf();
-  return Parse(text.str(), path);
+  auto file = ConfigFile::Parse(text.str(), path);
+  if (!file.ok()) return file;
+  const toml::node* base = file->impl_->table.get(kOverlayOfKey);
+  if (base == nullptr) return file;
+  const auto base_path = base->value_exact<std::string>();
+  if (!base_path) {
+    return InvalidArgumentError(path + ":" + std::to_string(base->source().begin.line) + ": key '" +
+                                kOverlayOfKey + "' must be a string");
+  }
+  if (depth >= kMaxOverlayDepth) {
+    return InvalidArgumentError(path + ": '" + kOverlayOfKey + "' chains deeper than " +
+                                std::to_string(kMaxOverlayDepth) + " files (a cycle?)");
+  }
+  const std::filesystem::path p(*base_path);
+  const std::string resolved =
+      p.is_absolute() ? p.string()
+                      : (std::filesystem::path(path).parent_path() / p).lexically_normal().string();
+  auto merged = LoadAt(resolved, depth + 1);
+  if (!merged.ok()) {
+    return Status(merged.status().code(), path + ": " + kOverlayOfKey + " = \"" + *base_path +
+                                              "\": " + merged.status().message());
+  }
+  toml::table over = std::move(file->impl_->table);
+  over.erase(kOverlayOfKey);
+  MergeInto(merged->impl_->table, std::move(over));
+  merged->impl_->source_name = path;
+  merged->impl_->files.insert(merged->impl_->files.begin(), path);
+  return merged;
 }
+
+StatusOr<ConfigFile> ConfigFile::Load(const std::string& path) { return LoadAt(path, 0); }
 
 namespace {
 
@@ -85,12 +137,22 @@ const void* ConfigReader::Lookup(std::string_view key) const {
 
 std::string ConfigReader::Where(const void* node) const {
   std::ostringstream m;
-  m << file_.source_name();
-  if (node != nullptr) m << ":" << AsNode(node)->source().begin.line;
+  if (node != nullptr && AsNode(node)->source().path) {
+    m << *AsNode(node)->source().path << ":" << AsNode(node)->source().begin.line;
+  } else {
+    m << file_.source_name();
+    if (node != nullptr) m << ":" << AsNode(node)->source().begin.line;
+  }
   return m.str();
 }
 
 bool ConfigReader::Has(std::string_view key) const { return Lookup(key) != nullptr; }
+
+std::string ConfigReader::FileOf(std::string_view key) const {
+  const void* n = Lookup(key);
+  if (n != nullptr && AsNode(n)->source().path) return *AsNode(n)->source().path;
+  return file_.source_name();
+}
 
 std::vector<std::string> ConfigReader::Children(std::string_view key) {
   std::vector<std::string> out;

@@ -6,3 +6,4 @@ autopilot_add_module(estimation
 add_subdirectory(landmarks)
 add_subdirectory(carmen)
 add_subdirectory(robot)
+add_subdirectory(node)

@@ -7,3 +7,4 @@ autopilot_add_module(planning
     path_smoothing.cpp
   PUBLIC_DEPS autopilot::core autopilot::mapping Eigen3::Eigen
   PRIVATE_DEPS autopilot::dep_ompl autopilot::dep_opencv)
+add_subdirectory(node)

@@ -377,4 +377,11 @@ core::StatusOr<LocalPlan> LocalPlanner::Plan(const std::vector<Eigen::Vector2d>&
   return Finish(std::move(plan), base, field, o);
 }
 
+std::vector<FootprintCircle> TwoCircleFootprint(double length_m, double width_m,
+                                                double rear_overhang_m) {
+  const double quarter = 0.25 * length_m;
+  const double radius = std::hypot(quarter, 0.5 * width_m);
+  return {{quarter - rear_overhang_m, radius}, {3.0 * quarter - rear_overhang_m, radius}};
+}
+
 }  // namespace autopilot::planning

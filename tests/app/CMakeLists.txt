@@ -23,18 +23,6 @@ if(TARGET autopilot_firmware)
   add_dependencies(autopilot_system_test autopilot_firmware)
 endif()
 
-autopilot_add_test(lidar_pty_test
-  SOURCES lidar_pty_test.cpp
-  LABELS unit
-  DEPS autopilot::app)
-target_include_directories(lidar_pty_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
-
-autopilot_add_test(trajectory_metrics_test
-  SOURCES trajectory_metrics_test.cpp
-  LABELS unit
-  DEPS autopilot::app)
-target_include_directories(trajectory_metrics_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
-
 # The state estimator in the whole task graph, scored against the simulator's truth.
 autopilot_add_test(estimation_system_test
   SOURCES estimation_system_test.cpp subprocess.cpp
@@ -55,23 +43,3 @@ autopilot_add_test(navigation_system_test
 add_dependencies(navigation_system_test autopilot)
 target_compile_definitions(navigation_system_test PRIVATE AUTOPILOT_BIN="$<TARGET_FILE:autopilot>")
 
-# The four navigation tasks driven through their channels on a virtual clock (no binary).
-autopilot_add_test(navigation_nodes_test
-  SOURCES navigation_nodes_test.cpp
-  LABELS unit
-  DEPS autopilot::app)
-target_include_directories(navigation_nodes_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
-
-# The estimation tasks driven through their channels on a virtual clock (no binary).
-autopilot_add_test(estimation_nodes_test
-  SOURCES estimation_nodes_test.cpp
-  LABELS unit
-  DEPS autopilot::app autopilot::perception_enet)
-target_include_directories(estimation_nodes_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
-
-# The lidar_driver node through its channels, against the simulator's X4.
-autopilot_add_test(driver_nodes_test
-  SOURCES driver_nodes_test.cpp
-  LABELS unit
-  DEPS autopilot::app)
-target_include_directories(driver_nodes_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)

@@ -1,4 +1,4 @@
-#include "app_config.hpp"
+#include "autopilot/config/app_config.hpp"
 
 #include <gtest/gtest.h>
 
@@ -18,6 +18,8 @@
 #include "task_table.hpp"
 
 namespace autopilot::app {
+
+using namespace autopilot::config;
 namespace {
 
 TEST(AppConfigTest, ShippedConfigsLoad) {
@@ -96,10 +98,10 @@ std::vector<TaskRow> Rows(const std::vector<std::string>& names) {
 }
 
 TEST(TaskTableTest, CheckWiringRefusesAnUnpublishedInputAndASecondWriter) {
-  const std::vector<std::string> sim = {"sim_devices",    "safety_supervisor", "mega_link",
-                                        "drive_gate",     "lidar_driver",      "gnss_driver",
-                                        "ekf",            "lidar_odometry",    "costmap",
-                                        "local_planner",  "path_controller",   "mission",
+  const std::vector<std::string> sim = {"sim_devices",   "safety_supervisor", "mega_link",
+                                        "drive_gate",    "lidar_driver",      "gnss_driver",
+                                        "ekf",           "lidar_odometry",    "costmap",
+                                        "local_planner", "path_controller",   "mission",
                                         "telemetry"};
   EXPECT_TRUE(CheckWiring(Rows(sim), ExternalChannels()).ok())
       << CheckWiring(Rows(sim), ExternalChannels()).message();
@@ -120,11 +122,11 @@ TEST(TaskTableTest, CheckWiringRefusesAnUnpublishedInputAndASecondWriter) {
             std::string::npos)
       << unread.message();
   // The robot waiting without a mission: no controller, and the gate drives zero.
-  EXPECT_TRUE(CheckWiring(Rows({"safety_supervisor", "mega_link", "drive_gate", "lidar_driver",
-                                "gnss_driver", "ekf", "lidar_odometry", "map_matching",
-                                "telemetry"}),
-                          ExternalChannels())
-                  .ok());
+  EXPECT_TRUE(
+      CheckWiring(Rows({"safety_supervisor", "mega_link", "drive_gate", "lidar_driver",
+                        "gnss_driver", "ekf", "lidar_odometry", "map_matching", "telemetry"}),
+                  ExternalChannels())
+          .ok());
   // Without the operator's channels as external, the supervisor's inputs have no publisher.
   EXPECT_FALSE(CheckWiring(Rows(sim), {}).ok());
   // Optional inputs ("NAME?") need no publisher: the costmap without a camera.
@@ -200,8 +202,7 @@ TEST(AppConfigTest, ConfigDocShowsEveryDeclaredKey) {
       if (line.rfind(k.key + " ", 0) != 0) continue;
       found = line.find(" " + k.unit + " ") != std::string::npos &&
               line.find(" " + k.range + " ") != std::string::npos &&
-              line.find(" " + k.default_value + " ") != std::string::npos &&
-              line.ends_with(k.doc);
+              line.find(" " + k.default_value + " ") != std::string::npos && line.ends_with(k.doc);
     }
     EXPECT_TRUE(found) << k.key << " is not a row of\n" << text;
     EXPECT_NE(markdown.find("| `" + k.key + "` | " + k.unit + " | " + k.range + " | `" +
@@ -274,11 +275,11 @@ TEST(AppConfigTest, AValueOutsideItsDeclaredRangeIsRefused) {
     ++checked;
   }
   EXPECT_GT(checked, 100);
-  std::ofstream(path) << "[camera]\nmount_z_m = 0.005\n";
+  std::ofstream(path) << "[vehicle]\ncamera_z_m = 0.005\n";
   auto z = LoadAppConfig(path, TaskSpecs());
   ASSERT_FALSE(z.ok());
   EXPECT_NE(z.status().message().find(
-                path + ":2: key 'camera.mount_z_m' = 0.005 is out of range [0.01, 3]"),
+                path + ":2: key 'vehicle.camera_z_m' = 0.005 is out of range [0.01, 3]"),
             std::string::npos)
       << z.status().message();
   // The cross-checks after the ranges.
@@ -326,14 +327,19 @@ TEST(AppConfigTest, SimulatorKnobsLiveUnderSim) {
 TEST(AppConfigTest, AMovedKeyUnderItsOldNameIsRefused) {
   const std::string path = ::testing::TempDir() + "/moved.toml";
   const std::vector<std::pair<std::string, std::string>> moved = {
-      {"[navigation]\ncampaign_obstacles = 2\n", "'navigation.campaign_obstacles' has moved to "
-                                                 "'sim.campaign.obstacles'"},
+      {"[navigation]\ncampaign_obstacles = 2\n",
+       "'navigation.campaign_obstacles' has moved to "
+       "'sim.campaign.obstacles'"},
       {"[navigation]\nsim_pedestrians_yield = true\n",
        "'navigation.sim_pedestrians_yield' has moved to 'sim.pedestrians_yield'"},
       {"[navigation]\ncampaign_mission_timeout_s = 180.0\n",
        "'navigation.campaign_mission_timeout_s' has moved to 'sim.campaign.mission_timeout_s'"},
       {"[camera]\nsim_pixel_noise = 2.0\n",
        "'camera.sim_pixel_noise' has moved to 'sim.camera_pixel_noise_dn'"},
+      {"[navigation]\nlidar_x_m = 0.12\n",
+       "'navigation.lidar_x_m' has moved to 'vehicle.lidar_x_m'"},
+      {"[camera]\npitch_deg = 14.0\n",
+       "'camera.pitch_deg' has moved to 'vehicle.camera_pitch_deg'"},
   };
   for (const auto& [text, what] : moved) {
     std::ofstream(path) << text;
@@ -341,9 +347,61 @@ TEST(AppConfigTest, AMovedKeyUnderItsOldNameIsRefused) {
     ASSERT_FALSE(c.ok()) << text;
     EXPECT_NE(c.status().message().find(path + ":2: key " + what), std::string::npos)
         << c.status().message();
-    EXPECT_EQ(c.status().message().find("unknown key"), std::string::npos)
-        << c.status().message();
+    EXPECT_EQ(c.status().message().find("unknown key"), std::string::npos) << c.status().message();
   }
+}
+
+// One robot: [vehicle] is robot.toml's, and sim.toml (an overlay on it) drives the same car; the
+// simulator's vehicle, the planner's turn and the camera's mount all come from it.
+TEST(AppConfigTest, TheSimulatorDrivesTheVehicleOfRobotToml) {
+  const std::string dir = std::string(AUTOPILOT_SOURCE_DIR) + "/config/";
+  auto robot = LoadAppConfig(dir + "robot.toml", TaskSpecs());
+  auto sim = LoadAppConfig(dir + "sim.toml", TaskSpecs());
+  ASSERT_TRUE(robot.ok()) << robot.status().ToString();
+  ASSERT_TRUE(sim.ok()) << sim.status().ToString();
+  const auto vehicle_lines = [](const AppConfig& c) {
+    std::istringstream in(FormatConfigValues(c));
+    std::string out;
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("vehicle.", 0) == 0) out += line + "\n";
+    return out;
+  };
+  EXPECT_FALSE(vehicle_lines(*robot).empty());
+  EXPECT_EQ(vehicle_lines(*sim), vehicle_lines(*robot));
+  EXPECT_EQ(sim->sim.vehicle.wheelbase_m, sim->vehicle.wheelbase_m);
+  EXPECT_EQ(sim->sim.vehicle.width_m, sim->vehicle.width_m);
+  EXPECT_EQ(sim->sim.lidar_ahead_m, sim->vehicle.lidar_x_m);
+  EXPECT_NEAR(sim->vehicle.turning_radius_m(), 0.26 / std::tan(0.45), 1e-12);
+  // What only the simulator has is sim.toml's; the rest is robot.toml's.
+  EXPECT_TRUE(sim->supervisor.auto_arm);
+  EXPECT_FALSE(robot->supervisor.auto_arm);
+  EXPECT_EQ(sim->navigation.route_wall_clearance_m, robot->navigation.route_wall_clearance_m);
+}
+
+// A value from a user's file: a new vehicle reaches every part that drives it.
+TEST(AppConfigTest, AVehicleBlockSetsTheSimulatorsCarAndItsSensors) {
+  const std::string path = ::testing::TempDir() + "/vehicle.toml";
+  std::ofstream(path) << "[vehicle]\nwheelbase_m = 0.5\nlength_m = 0.8\nwidth_m = 0.5\n"
+                         "rear_overhang_m = 0.15\nlidar_x_m = 0.3\ngnss_antenna_x_m = 0.2\n"
+                         "ir_side_y_m = 0.2\n";
+  auto c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->sim.vehicle.wheelbase_m, 0.5);
+  EXPECT_EQ(c->sim.vehicle.length_m, 0.8);
+  EXPECT_EQ(c->sim.vehicle.rear_overhang_m, 0.15);
+  EXPECT_EQ(c->sim.lidar_ahead_m, 0.3);
+  EXPECT_EQ(c->sim.antenna_x_m, 0.2);
+  EXPECT_EQ(c->estimation.ekf.gnss_antenna_x_m, 0.2);
+  EXPECT_EQ(c->sim.ir_mounts[0].y_m, 0.2);
+  EXPECT_EQ(c->sim.ir_mounts[2].y_m, -0.2);
+  EXPECT_NEAR(c->vehicle.front_m(), 0.65, 1e-12);
+  std::ofstream(path) << "[vehicle]\nlength_m = 0.4\nrear_overhang_m = 0.5\n";
+  auto bad = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find(
+                path + ":3: key 'vehicle.rear_overhang_m' must be less than vehicle.length_m"),
+            std::string::npos)
+      << bad.status().message();
 }
 
 }  // namespace

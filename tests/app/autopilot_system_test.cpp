@@ -69,17 +69,14 @@ std::string ReadBytes(const std::string& path) {
   return s.str();
 }
 
-// config/sim.toml with these replacements (and the site and model by absolute path), written to
-// a temporary file; its path.
+// config/sim.toml with these replacements (overlaying config/robot.toml by absolute path), written
+// to a temporary file; its path.
 std::string SimConfigWith(const std::string& name,
                           std::vector<std::pair<std::string, std::string>> replace) {
   std::string config = ReadBytes(kSimConfig);
   replace.emplace_back(
-      "settings = \"../maps/campus/site.toml\"",
-      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
-  replace.emplace_back(
-      "segmentation_model = \"../models/enet_road.pt\"",
-      "segmentation_model = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/models/enet_road.pt\"");
+      "overlay_of = \"robot.toml\"",
+      "overlay_of = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/config/robot.toml\"");
   for (const auto& [from, to] : replace) {
     const auto at = config.find(from);
     EXPECT_NE(at, std::string::npos) << from;
@@ -94,7 +91,8 @@ const std::vector<std::pair<std::string, std::string>> kSilentLidar = {
     {"lidar_silent_from_s = -1.0", "lidar_silent_from_s = 4.0"},
     {"lidar_silent_for_s = 0.0", "lidar_silent_for_s = 2.0"}};
 
-// sim.toml without the camera's road segmentation, its paths made absolute. ENet's floating
+// sim.toml without the camera's road segmentation, overlaying robot.toml by its absolute path.
+// ENet's floating
 // point may round differently on another CPU (oneDNN picks kernels by instruction set); a
 // committed byte-exact log must not depend on it.
 std::string SimConfigWithoutCamera() {
@@ -105,8 +103,8 @@ std::string SimConfigWithoutCamera() {
     if (at != std::string::npos) config.replace(at, from.size(), to);
   };
   set("road_edges = true", "road_edges = false");
-  set("settings = \"../maps/campus/site.toml\"",
-      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
+  set("overlay_of = \"robot.toml\"",
+      "overlay_of = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/config/robot.toml\"");
   std::filesystem::create_directories(Temp("without_camera"));
   const std::string path = Temp("without_camera/sim.toml");  // RUN_INFO names the file
   std::ofstream(path) << config;

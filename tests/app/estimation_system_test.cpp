@@ -17,22 +17,22 @@
 #include <string>
 #include <vector>
 
+#include "autopilot/estimation/trajectory_metrics.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/pose_estimate_t.hpp"
 #include "autopilot/sim_truth_t.hpp"
 #include "subprocess.hpp"
-#include "trajectory_metrics.hpp"
 
 namespace autopilot {
 namespace {
 
-using app::CompareFixes;
-using app::CompareTrajectories;
-using app::ErrorStats;
-using app::LoggedTrajectories;
-using app::PoseSample;
-using app::TrajectoryMetrics;
-using app::TrajectoryMetricsOptions;
+using estimation::CompareFixes;
+using estimation::CompareTrajectories;
+using estimation::ErrorStats;
+using estimation::LoggedTrajectories;
+using estimation::PoseSample;
+using estimation::TrajectoryMetrics;
+using estimation::TrajectoryMetricsOptions;
 using testing::RunProgram;
 
 const std::string kBin = AUTOPILOT_BIN;
@@ -52,7 +52,8 @@ std::string ReadText(const std::string& path) {
   return s.str();
 }
 
-// sim.toml with the circle script and `edits` (exact "key = value" replacements) applied.
+// sim.toml (overlaying config/robot.toml by its absolute path) with the circle script and
+// `edits` (exact "key = value" replacements) applied.
 std::string CircleConfig(const std::string& name,
                          const std::vector<std::pair<std::string, std::string>>& edits) {
   std::string config = ReadText(kSimConfig);
@@ -61,10 +62,8 @@ std::string CircleConfig(const std::string& name,
     EXPECT_NE(at, std::string::npos) << from;
     if (at != std::string::npos) config.replace(at, from.size(), to);
   };
-  set("settings = \"../maps/campus/site.toml\"",
-      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
-  set("segmentation_model = \"../models/enet_road.pt\"",
-      "segmentation_model = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/models/enet_road.pt\"");
+  set("overlay_of = \"robot.toml\"",
+      "overlay_of = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/config/robot.toml\"");
   // Still 4 s, 8 m east, then a right-hand circle of 3.2 m radius (steering -0.08 rad) at 0.8
   // m/s: clear of the buildings around the start for the whole run.
   const auto script_at = config.find("script = [");
@@ -91,7 +90,7 @@ SimRun SimCircle(const std::string& name,
                              "--speed", "0", "--log", log_path, "--lcm-url", ""},
                             kHangGuardS);
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  auto logged = app::ReadLoggedTrajectories(log_path);
+  auto logged = estimation::ReadLoggedTrajectories(log_path);
   EXPECT_TRUE(logged.ok()) << logged.status().ToString();
   if (logged.ok()) run.log = std::move(logged).value();
   lcm::LogFile f(log_path, "r");

@@ -237,18 +237,15 @@ TEST(NavigationSystemTest, UnknownGoalFailsWithAReason) {
   EXPECT_NE(lines.back().find("Nowhere Hall"), std::string::npos) << lines.back();
 }
 
-// The sim config with the site by absolute path, written into `dir` with these replacements.
+// The sim config overlaying config/robot.toml by its absolute path, written into `dir` with these
+// replacements.
 std::string WriteSimConfig(const std::filesystem::path& dir,
                            const std::vector<std::pair<std::string, std::string>>& replace) {
   std::filesystem::create_directories(dir);
   std::string config = ReadBytes(kSimConfig);
   auto all = replace;
-  all.emplace_back(
-      "settings = \"../maps/campus/site.toml\"",
-      "settings = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml\"");
-  all.emplace_back(
-      "segmentation_model = \"../models/enet_road.pt\"",
-      "segmentation_model = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/models/enet_road.pt\"");
+  all.emplace_back("overlay_of = \"robot.toml\"",
+                   "overlay_of = \"" + std::string(AUTOPILOT_SOURCE_DIR) + "/config/robot.toml\"");
   for (const auto& [from, to] : all) {
     const auto at = config.find(from);
     EXPECT_NE(at, std::string::npos) << from;
@@ -297,8 +294,8 @@ TEST(NavigationSystemTest, GoalFromTheOperatorOverLcmIsDelivered) {
     k << "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff\n";
   }
   fs::permissions(key, fs::perms::owner_read | fs::perms::owner_write);
-  const std::string config_path =
-      WriteSimConfig(dir, {{"operator_key_file = \"\"", "operator_key_file = \"" + key + "\""}});
+  const std::string config_path = WriteSimConfig(
+      dir, {{"auto_arm = true", "auto_arm = true\noperator_key_file = \"" + key + "\""}});
 
   const std::string url = "udpm://239.255.76.99:7699?ttl=0";
   testing::Subprocess pilot({kBin, "sim", "--config", config_path, "--speed", "10", "--duration",
@@ -357,8 +354,8 @@ TEST(NavigationSystemTest, LowObstaclesOnlyTheDepthCameraSeesAreAvoided) {
 // The segmentation's not-road boundary as a costmap layer (camera.road_obstacles): the same
 // delivery with ENet's boundary points in the costmap arrives as well, and the points reached it.
 TEST(NavigationSystemTest, TheNotRoadBoundaryFeedsTheCostmapAndTheDeliveryArrives) {
-  const std::string config =
-      WriteSimConfig(Temp("road_obstacles"), {{"road_obstacles = false", "road_obstacles = true"}});
+  const std::string config = WriteSimConfig(
+      Temp("road_obstacles"), {{"road_edges = true", "road_edges = true\nroad_obstacles = true"}});
   const auto r = RunProgram({kBin, "sim", "--config", config, "--speed", "0", "--seed", "1",
                              "--goal", "Main Building", "--lcm-url", ""},
                             300.0);

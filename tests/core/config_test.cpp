@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 
 namespace autopilot::core {
@@ -138,6 +139,66 @@ TEST(ConfigTest, LoadsFromDiskWithThePathInMessages) {
   Options o;
   const Status s = ReadAll(*f, &o);
   EXPECT_NE(s.message().find(path + ":3: key 'control.rate_hz'"), std::string::npos) << s.message();
+}
+
+// An overlay names only what differs: its values replace the base's, table by table, the base's
+// other keys stay; a message names the file and line the key came from; a path key is resolved
+// against the folder of the file that set it.
+TEST(ConfigTest, AnOverlayReplacesWhatItNamesAndKeepsTheRest) {
+  const std::string dir =
+      (std::filesystem::path(testing::TempDir()) / "overlay_test").lexically_normal().string();
+  std::filesystem::create_directories(dir + "/base");
+  std::ofstream(dir + "/base/robot.toml") << "[control]\nmax_speed_mps = 1.0\nrate_hz = "
+                                             "20\nenabled = true\n[lidar]\nport = \"/dev/x\"\n";
+  std::ofstream(dir + "/sim.toml") << "overlay_of = \"base/robot.toml\"\n[control]\nrate_hz = 50\n";
+  auto f = ConfigFile::Load(dir + "/sim.toml");
+  ASSERT_TRUE(f.ok()) << f.status().message();
+  Options o;
+  ASSERT_TRUE(ReadAll(*f, &o).ok());
+  EXPECT_EQ(o.rate_hz, 50);                // the overlay's
+  EXPECT_DOUBLE_EQ(o.max_speed_mps, 1.0);  // the base's, the rest of its table
+  EXPECT_TRUE(o.enabled);
+  EXPECT_EQ(o.port, "/dev/x");
+  ConfigReader r(*f);
+  EXPECT_EQ(r.FileOf("control.rate_hz"), dir + "/sim.toml");
+  EXPECT_EQ(r.FileOf("lidar.port"), dir + "/base/robot.toml");
+  EXPECT_EQ(r.FileOf("control.absent"), dir + "/sim.toml");
+
+  // An error in either file names that file and line.
+  std::ofstream(dir + "/base/robot.toml") << "[control]\n\nrate_hz = 500\n";
+  std::ofstream(dir + "/sim.toml") << "overlay_of = \"base/robot.toml\"\n[control]\nspeeed = 1\n";
+  auto bad = ConfigFile::Load(dir + "/sim.toml");
+  ASSERT_TRUE(bad.ok()) << bad.status().message();
+  const Status s = ReadAll(*bad, &o);
+  EXPECT_NE(s.message().find(dir + "/base/robot.toml:3: key 'control.rate_hz' = 500"),
+            std::string::npos)
+      << s.message();
+  EXPECT_NE(s.message().find(dir + "/sim.toml:3: unknown key 'control.speeed'"), std::string::npos)
+      << s.message();
+}
+
+TEST(ConfigTest, AMissingOrCircularOverlayIsRefusedWithTheChain) {
+  const std::string dir = testing::TempDir() + "/overlay_bad";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/a.toml") << "overlay_of = \"missing.toml\"\n";
+  auto missing = ConfigFile::Load(dir + "/a.toml");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(missing.status().message().find(dir + "/a.toml: overlay_of = \"missing.toml\""),
+            std::string::npos)
+      << missing.status().message();
+  std::ofstream(dir + "/a.toml") << "overlay_of = \"b.toml\"\n";
+  std::ofstream(dir + "/b.toml") << "overlay_of = \"a.toml\"\n";
+  auto cycle = ConfigFile::Load(dir + "/a.toml");
+  ASSERT_FALSE(cycle.ok());
+  EXPECT_NE(cycle.status().message().find("a cycle?"), std::string::npos)
+      << cycle.status().message();
+  std::ofstream(dir + "/a.toml") << "overlay_of = 3\n";
+  auto typed = ConfigFile::Load(dir + "/a.toml");
+  ASSERT_FALSE(typed.ok());
+  EXPECT_NE(typed.status().message().find(":1: key 'overlay_of' must be a string"),
+            std::string::npos)
+      << typed.status().message();
 }
 
 }  // namespace

@@ -22,3 +22,9 @@ autopilot_add_test(planning_path_smoothing_test
   SOURCES path_smoothing_test.cpp
   LABELS unit
   DEPS autopilot::planning)
+
+# The four navigation rows driven through their channels on a virtual clock (no binary).
+autopilot_add_test(navigation_nodes_test
+  SOURCES navigation_nodes_test.cpp
+  LABELS unit
+  DEPS autopilot::planning_node)

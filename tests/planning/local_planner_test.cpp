@@ -89,6 +89,28 @@ double MaxCurvature(const std::vector<PathPose>& path) {
   return best;
 }
 
+TEST(LocalPlannerTest, TwoCirclesCoverTheChassisRectangle) {
+  // The default chassis: 0.45 x 0.34 m, 0.095 m behind the rear axle (the Options' default).
+  const std::vector<FootprintCircle> c = TwoCircleFootprint(0.45, 0.34, 0.095);
+  ASSERT_EQ(c.size(), 2u);
+  const LocalPlanner::Options defaults;
+  ASSERT_EQ(defaults.footprint.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_NEAR(c[i].offset_x_m, defaults.footprint[i].offset_x_m, 1e-9);
+    EXPECT_NEAR(c[i].radius_m, defaults.footprint[i].radius_m, 5e-4);
+  }
+  // Every point of the rectangle is inside a circle; a point just outside its corner is not.
+  const auto covered = [&](double x, double y) {
+    for (const FootprintCircle& k : c)
+      if (std::hypot(x - k.offset_x_m, y) <= k.radius_m + 1e-12) return true;
+    return false;
+  };
+  for (double x = -0.095; x <= 0.355 + 1e-9; x += 0.005)
+    for (double y = -0.17; y <= 0.17 + 1e-9; y += 0.005)
+      EXPECT_TRUE(covered(x, y)) << x << "," << y;
+  EXPECT_FALSE(covered(0.355 + 0.01, 0.17 + 0.01));
+}
+
 TEST(LocalPlannerTest, CropsTheRouteFromTheRobotsProjection) {
   const LocalPlanner planner = MakePlanner();
   double start_s = 0.0;

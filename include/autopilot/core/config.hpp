@@ -4,6 +4,9 @@
 // unknown or misspelt key, with a suggestion), or if a value had the wrong type or was out of
 // range. Every message names the key, the file and the line. Keys absent from the file keep
 // the defaults of the Options structs they fill.
+// A file may be an overlay: `overlay_of = "robot.toml"` (relative to its own folder) loads that
+// file first and then this one over it, table by table, so the overlay names only what differs;
+// every message still names the file and line a key came from.
 // Thread-safety: start-up only (one thread).
 
 #include <cstdint>
@@ -17,6 +20,8 @@
 
 namespace autopilot::core {
 
+inline constexpr const char* kOverlayOfKey = "overlay_of";
+
 class ConfigFile {
  public:
   // Parse errors name the file, the line and the column.
@@ -27,9 +32,12 @@ class ConfigFile {
   ConfigFile& operator=(ConfigFile&&) noexcept;
   ~ConfigFile();
   const std::string& source_name() const;
+  // The file, then each file it overlays, in order (one for a file without overlay_of).
+  const std::vector<std::string>& files() const;
 
  private:
   friend class ConfigReader;
+  static StatusOr<ConfigFile> LoadAt(const std::string& path, int depth);  // overlays resolved
   struct Impl;
   explicit ConfigFile(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
@@ -53,6 +61,8 @@ class ConfigReader {
   void AddError(std::string_view key, const std::string& what);
 
   bool Has(std::string_view key) const;
+  // The file `key` was read from (its overlay or the file under it); the top file when absent.
+  std::string FileOf(std::string_view key) const;
   // The names directly under the table `key` (e.g. the highway types of "way_width_m"), sorted;
   // none when it is absent. A `key` that is not a table is an error. The caller reads
   // each child's keys, so a name there is never itself "unknown".

@@ -61,6 +61,11 @@ struct FootprintCircle {
   double radius_m = 0.2;
 };
 
+// A length_m x width_m rectangle starting rear_overhang_m behind base_link, covered by two
+// circles (each over one half of it).
+std::vector<FootprintCircle> TwoCircleFootprint(double length_m, double width_m,
+                                                double rear_overhang_m);
+
 enum class LocalPlanStatus {
   kFollowRoute,  // the cropped route is free
   kSlid,         // sliding waypoints freed it

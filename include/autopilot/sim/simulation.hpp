@@ -6,6 +6,7 @@
 // Frames: map = ENU of the site origin; base_link = the vehicle's rear-axle centre.
 // Thread-safety: one owner (the simulator task). Deterministic for a given seed.
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -46,6 +47,13 @@ struct DeviceFaultOptions {
   double link_garbage_bytes_per_s = 0.0;
 };
 
+// An IR ranger's mount in base_link: x ahead of the rear axle, y left, its axis' yaw.
+struct IrMount {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
+};
+
 struct SimulationOptions {
   std::string site_path;  // maps/<site>/site.toml
   std::uint64_t seed = 1;
@@ -68,6 +76,11 @@ struct SimulationOptions {
   int gnss_baud = 38400;           // the receiver's UART, [4800, 921600]
   double lidar_ahead_m = 0.12;     // lidar centre ahead of the rear axle
   double antenna_height_m = 0.35;  // GNSS antenna above ground
+  double antenna_x_m = 0.0;        // ... and its lever arm in base_link
+  double antenna_y_m = 0.0;
+  // The IR rangers on the front bumper (left, centre, right) in base_link, and their height.
+  std::array<IrMount, 3> ir_mounts = {{{0.34, 0.12, 0.5}, {0.355, 0.0, 0.0}, {0.34, -0.12, -0.5}}};
+  double ir_height_m = 0.08;
   DeviceFaultOptions faults;
   // Obstacles placed where the caller says (World::Options::placed_boxes); empty by default.
   std::vector<PlacedBox> placed_boxes;

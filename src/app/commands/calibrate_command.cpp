@@ -6,7 +6,9 @@
 #include <string>
 
 #include "autopilot/calibration/tools.hpp"
+#include "autopilot/config/app_config.hpp"
 #include "commands.hpp"
+#include "task_table.hpp"
 
 namespace autopilot::app {
 
@@ -91,14 +93,30 @@ void AddCalibrateCommands(const CommandContext& ctx) {
                    "CSV: time_s, servo_goal_ticks, duty_permille, speed_mps, yaw_rate_radps")
       ->required()
       ->check(CLI::ExistingFile);
-  steering->add_option("--wheelbase-m", st->wheelbase_m, "Rear to front axle, m");
+  auto vehicle_config =
+      std::make_shared<std::string>(std::string(AUTOPILOT_CONFIG_DIR) + "/robot.toml");
+  steering
+      ->add_option("--config", *vehicle_config,
+                   "The robot's config: its [vehicle] wheelbase_m (default config/robot.toml)")
+      ->capture_default_str();
+  auto* wheelbase = steering->add_option("--wheelbase-m", st->wheelbase_m,
+                                         "Rear to front axle, m (not --config's)");
   steering->add_option("--out", st->out_path, "Write the [steering] block here");
   steering->add_option("--write-link", st->link_port,
                        "Send the servo calibration to the firmware on this serial port (stop "
                        "the autopilot first)");
   steering->add_option("--baud", st->link_baud, "Link baud rate");
-  OnRun(steering, ctx,
-        [st] { return calibration::RunSteeringCalibration(*st, std::cout, std::cerr); });
+  OnRun(steering, ctx, [st, vehicle_config, wheelbase] {
+    if (wheelbase->count() == 0) {
+      auto config = config::LoadAppConfig(*vehicle_config, TaskSpecs());
+      if (!config.ok()) {
+        std::cerr << config.status().ToString() << "\n";
+        return 2;
+      }
+      st->wheelbase_m = config->vehicle.wheelbase_m;
+    }
+    return calibration::RunSteeringCalibration(*st, std::cout, std::cerr);
+  });
 }
 
 }  // namespace autopilot::app

@@ -11,6 +11,8 @@
 #include "task_table.hpp"
 
 namespace autopilot::app {
+
+using namespace autopilot::config;
 namespace {
 
 struct CompareArgs {

@@ -8,10 +8,12 @@
 #include <utility>
 #include <vector>
 
+#include "autopilot/estimation/trajectory_metrics.hpp"
 #include "commands.hpp"
-#include "trajectory_metrics.hpp"
 
 namespace autopilot::app {
+using namespace autopilot::estimation;
+
 namespace {
 
 struct Args {

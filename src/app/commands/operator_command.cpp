@@ -13,6 +13,8 @@
 #include "task_table.hpp"
 
 namespace autopilot::app {
+
+using namespace autopilot::config;
 namespace {
 
 struct CommandArgs {

@@ -14,13 +14,7 @@ std::uint64_t SubSeed(std::uint64_t seed, std::uint64_t device) {
   return seed * 0x9E3779B97F4A7C15ULL + device;
 }
 
-// IR rangers on the front bumper, in base_link: x ahead of the rear axle, y left, yaw.
-struct IrMount {
-  double x_m, y_m, yaw_rad;
-};
-constexpr IrMount kIrMounts[3] = {{0.34, 0.12, 0.5}, {0.355, 0.0, 0.0}, {0.34, -0.12, -0.5}};
 constexpr double kIrMaxRangeM = 1.0;
-constexpr double kIrHeightM = 0.08;
 
 bool InWindow(double t_s, double from_s, double for_s) {
   return from_s >= 0 && t_s >= from_s && t_s < from_s + for_s;
@@ -174,10 +168,11 @@ MegaSensorInputs Simulation::SenseForMega() const {
   const double c = std::cos(s.yaw_rad);
   const double sn = std::sin(s.yaw_rad);
   for (int i = 0; i < 3; ++i) {
-    const IrMount& m = kIrMounts[i];
+    const IrMount& m = options_.ir_mounts[static_cast<std::size_t>(i)];
     const double x = s.x_m + c * m.x_m - sn * m.y_m;
     const double y = s.y_m + sn * m.x_m + c * m.y_m;
-    const RayHit hit = world_.RayCast(x, y, s.yaw_rad + m.yaw_rad, kIrMaxRangeM, kIrHeightM);
+    const RayHit hit =
+        world_.RayCast(x, y, s.yaw_rad + m.yaw_rad, kIrMaxRangeM, options_.ir_height_m);
     in.ir_range_m[i] = hit.hit ? hit.range_m : -1.0;
   }
   in.bump = collision_.collided;
@@ -225,9 +220,13 @@ void Simulation::StepGnss(core::TimeUs now_us, DeviceBytes* out) {
     const VehicleState& s = vehicle_.state();
     GnssTruth truth;
     truth.time_us = now_us - start_us_;
-    truth.position_enu_m = {s.x_m, s.y_m, options_.antenna_height_m};
-    truth.velocity_enu_mps = {s.speed_mps * std::cos(s.yaw_rad), s.speed_mps * std::sin(s.yaw_rad),
-                              0.0};
+    // The antenna at its lever arm: its position, and its velocity with the turn's part.
+    const double c = std::cos(s.yaw_rad), sn = std::sin(s.yaw_rad);
+    const double ax = c * options_.antenna_x_m - sn * options_.antenna_y_m;
+    const double ay = sn * options_.antenna_x_m + c * options_.antenna_y_m;
+    truth.position_enu_m = {s.x_m + ax, s.y_m + ay, options_.antenna_height_m};
+    truth.velocity_enu_mps = {s.speed_mps * c - s.yaw_rate_radps * ay,
+                              s.speed_mps * sn + s.yaw_rate_radps * ax, 0.0};
     truth.sky_visibility = world_.SkyVisibility(s.x_m, s.y_m);
     const GnssReceiverSample sample = gnss_.Step(truth);
     if (!sample.silent) {

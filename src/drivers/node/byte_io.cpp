@@ -1,6 +1,6 @@
-#include "byte_io.hpp"
+#include "autopilot/drivers/byte_io.hpp"
 
-namespace autopilot::app {
+namespace autopilot::drivers {
 
 void ChannelByteIo::Read(core::TimeUs now_us, std::vector<ByteChunk>* out) {
   (void)now_us;  // the simulator publishes chunks when they have arrived
@@ -26,4 +26,4 @@ void SourceByteIo::Write(std::span<const std::uint8_t> bytes, core::TimeUs now_u
   source_->Write(bytes, 2'000);
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::drivers

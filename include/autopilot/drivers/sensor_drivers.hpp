@@ -14,16 +14,16 @@
 #include "autopilot/core/task.hpp"
 #include "autopilot/drive_command_t.hpp"
 #include "autopilot/driver_stats_t.hpp"
+#include "autopilot/drivers/byte_io.hpp"
 #include "autopilot/drivers/link.hpp"
 #include "autopilot/drivers/nmea.hpp"
 #include "autopilot/drivers/ydlidar_x4.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/perception/camera_frames.hpp"
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
-#include "byte_io.hpp"
-#include "depth_frame.hpp"
 
 namespace GeographicLib {
 class LocalCartesian;
@@ -32,7 +32,7 @@ namespace autopilot::drivers {
 class RgbdCamera;
 }
 
-namespace autopilot::app {
+namespace autopilot::drivers {
 
 // Publishes a driver's counters on its stats channel once a second.
 class StatsPublisher {
@@ -127,7 +127,7 @@ class LinkDriver {
 class CameraDriver {
  public:
   CameraDriver(std::unique_ptr<drivers::RgbdCamera> camera, double max_rate_hz,
-               core::LatestChannel<DepthFrame>* frames,
+               core::LatestChannel<perception::DepthFrame>* frames,
                core::LatestChannel<autopilot::driver_stats_t>* stats);
   ~CameraDriver();
   void Step(core::TaskContext& ctx);
@@ -135,11 +135,11 @@ class CameraDriver {
  private:
   std::unique_ptr<drivers::RgbdCamera> camera_;
   core::DurationUs min_gap_us_;
-  core::LatestChannel<DepthFrame>* frames_;
+  core::LatestChannel<perception::DepthFrame>* frames_;
   StatsPublisher stats_;
   core::TimeUs last_frame_us_ = -1;
   std::int64_t published_ = 0;
   std::int64_t bytes_ = 0;  // of the frames published
 };
 
-}  // namespace autopilot::app
+}  // namespace autopilot::drivers

@@ -1,33 +1,51 @@
 // The estimation tasks (ekf, lidar_odometry, map_matching) driven through their channels on a
 // virtual clock: IMU, MEGA_STATE and GNSS_FIX in -> POSE_ESTIMATE out; SCAN in -> LIDAR_ODOMETRY
-// and MAP_MATCH out. The site is the bundled campus (config/sim.toml).
+// and MAP_MATCH out; with a camera, DEPTH_IMAGE (frames the simulator renders of the campus) in
+// -> VISUAL_ODOMETRY, ROAD_BOUNDARY and ROAD_MATCH out. The site is the bundled campus
+// (config/sim.toml).
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
+#include "../perception/rendered_camera.hpp"
+#include "autopilot/config/app_config.hpp"
+#include "autopilot/config/channels.hpp"
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/time.hpp"
+#include "autopilot/estimation/estimation_graph.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/imu_t.hpp"
 #include "autopilot/initial_pose_t.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/map_match_t.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/perception/camera_frames.hpp"
 #include "autopilot/pose_estimate_t.hpp"
 #include "autopilot/scan_t.hpp"
+#include "autopilot/sim/depth_render.hpp"
 #include "autopilot/sim/site.hpp"
+#include "autopilot/sim/world.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
-#include "estimation_graph.hpp"
-#include "task_table.hpp"
 
-namespace autopilot::app {
+namespace autopilot::estimation {
+
+using namespace autopilot::config;
+
 namespace {
+
+// The rows sim.toml has [tasks.*] tables for (the task table is the app's).
+std::vector<core::TaskSpec> ConfiguredTasks() {
+  core::TaskSpec gate, telemetry;
+  gate.name = kDriveGateTask;
+  telemetry.name = kTelemetryTask;
+  return {gate, telemetry};
+}
 
 const std::string kSimConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml";
 
@@ -39,7 +57,7 @@ core::LatestChannel<T>* Add(core::ChannelRegistry* reg, const char* name) {
 class EstimationNodesTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    auto config = LoadAppConfig(kSimConfig, TaskSpecs());
+    auto config = LoadAppConfig(kSimConfig, ConfiguredTasks());
     ASSERT_TRUE(config.ok()) << config.status().ToString();
     config_ = std::move(config).value();
     auto site = sim::LoadSite(config_.site_path);
@@ -266,5 +284,125 @@ TEST_F(EstimationNodesTest, MapMatchingNodeMatchesWholeScansAtItsInterval) {
   EXPECT_EQ(match_->Latest()->header.seq, first + 1);
 }
 
+// The camera rows: the colour and depth frames of the Astra the simulator renders, standing on
+// the campus's road south of the default start and driving east at 0.8 m/s (10 Hz frames).
+class CameraNodesTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto config = LoadAppConfig(kSimConfig, ConfiguredTasks());
+    ASSERT_TRUE(config.ok()) << config.status().ToString();
+    config_ = std::move(config).value();
+    config_.camera.visual_odometry = true;
+    config_.camera.road_obstacles = true;  // ROAD_BOUNDARY too
+    config_.estimation.map_match_interval_s = 0.0;
+    auto site = sim::LoadSite(config_.site_path);
+    ASSERT_TRUE(site.ok()) << site.status().ToString();
+    sim::World::Options wo = sim::WorldOptionsFromSite(*site, 1);
+    wo.pedestrians = 0;
+    auto world = sim::World::FromOsmFile(site->map_path, wo);
+    ASSERT_TRUE(world.ok()) << world.status().ToString();
+    world_.emplace(std::move(world).value());
+    registry_ = std::make_unique<core::ChannelRegistry>(clock_);
+    Add<autopilot::scan_t>(registry_.get(), kScan);
+    Add<autopilot::imu_t>(registry_.get(), kImu);
+    Add<autopilot::gnss_fix_t>(registry_.get(), kGnssFix);
+    Add<autopilot::mega_state_t>(registry_.get(), kMegaState);
+    frames_ = &registry_->AddLatest<perception::DepthFrame>(ChannelSpecOf(kDepthImage));
+    auto graph = EstimationGraph::Create(config_, 0, registry_.get());
+    ASSERT_TRUE(graph.ok()) << graph.status().ToString();
+    graph_ = std::move(graph).value();
+    EXPECT_TRUE(graph_->has_task(kVisualOdometryTask));
+    EXPECT_TRUE(graph_->has_task(kSegmentationTask));
+    vo_ = graph_->StepFor(kVisualOdometryTask);
+    segmentation_ = graph_->StepFor(kSegmentationTask);
+    ASSERT_TRUE(vo_ && segmentation_);
+    odometry_ = registry_->FindLatest<autopilot::lidar_odometry_t>(kVisualOdometry);
+    boundary_ = registry_->FindLatest<perception::RoadBoundary>(kRoadBoundary);
+    ASSERT_TRUE(odometry_ && boundary_);
+  }
+
+  // The frame seen from base_link at (x, y, yaw), published as the camera row does.
+  void PublishFrame(double x, double y, double yaw) {
+    const perception::PinholeCamera c = DepthCameraOf(config_.camera, config_.vehicle);
+    const sim::DepthCameraModel m = testing::SimModelOf(c);
+    const sim::RgbdImage img = sim::RenderRgbd(
+        *world_, {x + std::cos(yaw) * c.x_m, y + std::sin(yaw) * c.x_m, c.z_m, yaw, c.pitch_rad}, m,
+        1.0, nullptr, 0.0);
+    perception::DepthFrame f;
+    f.time_us = clock_.NowUs();
+    f.width = img.width;
+    f.height = img.height;
+    f.depth_m = img.depth_m;
+    f.rgb = img.rgb;
+    frames_->Publish(f.time_us, std::move(f));
+  }
+
+  void Run(const core::TaskStep& step) {
+    core::TaskContext ctx;
+    ctx.now_us = clock_.NowUs();
+    ctx.release_us = ctx.now_us;
+    step(ctx);
+  }
+
+  core::VirtualClock clock_{1'000'000};
+  AppConfig config_;
+  std::optional<sim::World> world_;
+  std::unique_ptr<core::ChannelRegistry> registry_;
+  core::LatestChannel<perception::DepthFrame>* frames_ = nullptr;
+  std::unique_ptr<EstimationGraph> graph_;
+  core::TaskStep vo_, segmentation_;
+  const core::LatestChannel<autopilot::lidar_odometry_t>* odometry_ = nullptr;
+  const core::LatestChannel<perception::RoadBoundary>* boundary_ = nullptr;
+};
+
+// Each frame's motion since the one before: 8 cm ahead a frame, in base_link, valid from the
+// second frame on (the first has nothing to compare with).
+TEST_F(CameraNodesTest, VisualOdometryNodeMeasuresEachFramesMotion) {
+  double x = -19.5;
+  for (int k = 0; k < 6; ++k) {
+    clock_.AdvanceTo(clock_.NowUs() + 100'000);
+    PublishFrame(x, -35.0, 0.0);
+    Run(vo_);
+    const auto o = odometry_->Latest();
+    ASSERT_TRUE(o);
+    EXPECT_EQ(o->header.seq, k);
+    if (k == 0) {
+      EXPECT_FALSE(o->header.valid);
+    } else {
+      ASSERT_TRUE(o->header.valid) << o->payload.quality;
+      EXPECT_NEAR(o->payload.dx_m, 0.08, 0.02);
+      EXPECT_NEAR(o->payload.dy_m, 0.0, 0.02);
+      EXPECT_NEAR(o->payload.dyaw_rad, 0.0, 0.01);
+      EXPECT_EQ(o->payload.from_time_us, clock_.NowUs() - 100'000);
+    }
+    x += 0.08;
+  }
+}
+
+// ENet on the frames at most every camera.segmentation_interval_s (1 s in sim.toml): of 10 Hz
+// frames over 2 s, two segmentations; each gives the not-road boundary ahead on the ground.
+TEST_F(CameraNodesTest, SegmentationNodeSegmentsAtItsIntervalAndFindsTheRoadsBoundary) {
+  std::int64_t last = -1;
+  int segmented = 0;
+  for (int k = 0; k < 20; ++k) {
+    clock_.AdvanceTo(clock_.NowUs() + 100'000);
+    PublishFrame(-19.5 + 0.08 * k, -35.0, 0.0);
+    Run(segmentation_);
+    const auto b = boundary_->Latest();
+    if (!b || b->header.seq == last) continue;
+    last = b->header.seq;
+    ++segmented;
+    EXPECT_EQ(b->payload.time_us, clock_.NowUs());
+    ASSERT_FALSE(b->payload.x_m.empty());
+    for (std::size_t i = 0; i < b->payload.x_m.size(); ++i) {
+      EXPECT_GT(b->payload.x_m[i], 0.0f);  // ahead, on the ground, within reach
+      EXPECT_LE(std::hypot(b->payload.x_m[i], b->payload.y_m[i]),
+                config_.camera.road_obstacle_max_range_m + 0.5);
+      EXPECT_GE(b->payload.confidence[i], config_.camera.road_obstacle_min_confidence);
+    }
+  }
+  EXPECT_EQ(segmented, 2);
+}
+
 }  // namespace
-}  // namespace autopilot::app
+}  // namespace autopilot::estimation

@@ -1,4 +1,4 @@
-#include "app_config.hpp"
+#include "autopilot/config/app_config.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -12,9 +12,17 @@
 #include "autopilot/calibration/calibration_file.hpp"
 #include "autopilot/core/config.hpp"
 
-namespace autopilot::app {
+namespace autopilot::config {
 
-perception::PinholeCamera DepthCameraOf(const CameraConfig& camera) {
+double VehicleConfig::turning_radius_m() const { return wheelbase_m / std::tan(max_steering_rad); }
+
+std::array<IrMount, 3> VehicleConfig::ir_mounts() const {
+  return {{{ir_side_x_m, ir_side_y_m, ir_side_yaw_rad},
+           {ir_centre_x_m, 0.0, 0.0},
+           {ir_side_x_m, -ir_side_y_m, -ir_side_yaw_rad}}};
+}
+
+perception::PinholeCamera DepthCameraOf(const CameraConfig& camera, const VehicleConfig& vehicle) {
   perception::PinholeCamera c;
   const double k = camera.depth_width / 640.0;
   c.width = camera.depth_width;
@@ -22,9 +30,9 @@ perception::PinholeCamera DepthCameraOf(const CameraConfig& camera) {
   c.fx_px = c.fy_px = 570.0 * k;
   c.cx_px = 0.5 * (c.width - 1);
   c.cy_px = 0.5 * (c.height - 1);
-  c.x_m = camera.mount_x_m;
-  c.z_m = camera.mount_z_m;
-  c.pitch_rad = camera.pitch_deg * M_PI / 180.0;
+  c.x_m = vehicle.camera_x_m;
+  c.z_m = vehicle.camera_z_m;
+  c.pitch_rad = vehicle.camera_pitch_deg * M_PI / 180.0;
   return c;
 }
 
@@ -34,7 +42,7 @@ namespace {
 // and the AppConfig field it fills; that field's initialiser is its default.
 template <typename T>
 using Field = T& (*)(AppConfig&);
-// CONFIG_FIELD(navigation.lidar_x_m): [](AppConfig& c) -> auto& { return c.navigation.lidar_x_m; }
+// CONFIG_FIELD(vehicle.lidar_x_m): [](AppConfig& c) -> auto& { return c.vehicle.lidar_x_m; }
 #define CONFIG_FIELD(member) \
   [](AppConfig & c) -> auto& { return c.member; }
 
@@ -123,6 +131,45 @@ const std::vector<KeyDecl>& Declarations() {
        PerTask{&TaskOverride::cpu},
        "the CPU the task is pinned to, -1 = any"},
 
+      Number("vehicle.wheelbase_m", "m", 0.1, 2.0, CONFIG_FIELD(vehicle.wheelbase_m),
+             "rear to front axle"),
+      Number("vehicle.length_m", "m", 0.05, 3.0, CONFIG_FIELD(vehicle.length_m),
+             "the footprint's length (a rectangle)"),
+      Number("vehicle.width_m", "m", 0.05, 3.0, CONFIG_FIELD(vehicle.width_m),
+             "the footprint's width"),
+      Number("vehicle.rear_overhang_m", "m", 0.0, 3.0, CONFIG_FIELD(vehicle.rear_overhang_m),
+             "the footprint behind the rear axle, < length_m"),
+      Number("vehicle.max_steering_rad", "rad", 0.05, 1.2, CONFIG_FIELD(vehicle.max_steering_rad),
+             "the front wheels' angle limit (the tightest turn: wheelbase / tan of it)"),
+      Number("vehicle.steering_rate_radps", "rad/s", 0.1, 50.0,
+             CONFIG_FIELD(vehicle.steering_rate_radps), "the steering servo's slew at the wheels"),
+      Number("vehicle.max_speed_mps", "m/s", 0.1, 10.0, CONFIG_FIELD(vehicle.max_speed_mps),
+             "the drive's top speed"),
+      Number("vehicle.lidar_x_m", "m", -2.0, 2.0, CONFIG_FIELD(vehicle.lidar_x_m),
+             "the lidar's centre ahead of the rear axle"),
+      Number("vehicle.camera_x_m", "m", -2.0, 2.0, CONFIG_FIELD(vehicle.camera_x_m),
+             "the camera ahead of the rear axle"),
+      Number("vehicle.camera_z_m", "m", 0.01, 3.0, CONFIG_FIELD(vehicle.camera_z_m),
+             "the camera above the ground"),
+      Number("vehicle.camera_pitch_deg", "deg", -30.0, 80.0, CONFIG_FIELD(vehicle.camera_pitch_deg),
+             "the camera looking down"),
+      Number("vehicle.gnss_antenna_x_m", "m", -5.0, 5.0, CONFIG_FIELD(vehicle.gnss_antenna_x_m),
+             "the GNSS antenna ahead of the rear axle (the EKF's lever arm)"),
+      Number("vehicle.gnss_antenna_y_m", "m", -5.0, 5.0, CONFIG_FIELD(vehicle.gnss_antenna_y_m),
+             "the GNSS antenna left of the centreline"),
+      Number("vehicle.gnss_antenna_z_m", "m", 0.0, 3.0, CONFIG_FIELD(vehicle.gnss_antenna_z_m),
+             "the GNSS antenna above the ground"),
+      Number("vehicle.ir_centre_x_m", "m", -2.0, 2.0, CONFIG_FIELD(vehicle.ir_centre_x_m),
+             "the centre IR ranger ahead of the rear axle, looking forward"),
+      Number("vehicle.ir_side_x_m", "m", -2.0, 2.0, CONFIG_FIELD(vehicle.ir_side_x_m),
+             "the left and right IR rangers ahead of the rear axle"),
+      Number("vehicle.ir_side_y_m", "m", 0.0, 1.5, CONFIG_FIELD(vehicle.ir_side_y_m),
+             "the left IR ranger left of the centreline (the right one mirrored)"),
+      Number("vehicle.ir_side_yaw_rad", "rad", 0.0, 1.6, CONFIG_FIELD(vehicle.ir_side_yaw_rad),
+             "the left IR ranger's axis turned left of forward (the right one mirrored)"),
+      Number("vehicle.ir_z_m", "m", 0.0, 1.0, CONFIG_FIELD(vehicle.ir_z_m),
+             "the IR rangers above the ground"),
+
       Text("site.settings", CONFIG_FIELD(site_path),
            "the site's settings (map, ENU origin, way widths, route profile), relative to this "
            "file"),
@@ -141,12 +188,6 @@ const std::vector<KeyDecl>& Declarations() {
 
       Flag("camera.depth", CONFIG_FIELD(camera.depth),
            "depth obstacles into the costmap (the simulator renders the Astra's frames)"),
-      Number("camera.mount_x_m", "m", -2.0, 2.0, CONFIG_FIELD(camera.mount_x_m),
-             "the camera ahead of the rear axle (base_link)"),
-      Number("camera.mount_z_m", "m", 0.01, 3.0, CONFIG_FIELD(camera.mount_z_m),
-             "the camera above the ground"),
-      Number("camera.pitch_deg", "deg", -30.0, 80.0, CONFIG_FIELD(camera.pitch_deg),
-             "the camera looking down"),
       Number("camera.depth_width", "px", 16, 640, CONFIG_FIELD(camera.depth_width),
              "the depth frame's width (the Astra's 640x480 binned)"),
       Number("camera.depth_height", "px", 12, 480, CONFIG_FIELD(camera.depth_height),
@@ -209,10 +250,6 @@ const std::vector<KeyDecl>& Declarations() {
             "the site's inclination (WMM), downward positive"),
       Number("estimation.mag_field_norm_ut", "uT", 1.0, 1000.0,
              CONFIG_FIELD(estimation.ekf.mag_expected_norm_ut), "the site's field strength (WMM)"),
-      Number("estimation.gnss_antenna_x_m", "m", -5.0, 5.0,
-             CONFIG_FIELD(estimation.ekf.gnss_antenna_x_m), "the GNSS antenna in base_link, x"),
-      Number("estimation.gnss_antenna_y_m", "m", -5.0, 5.0,
-             CONFIG_FIELD(estimation.ekf.gnss_antenna_y_m), "the GNSS antenna in base_link, y"),
       Number("estimation.gnss_min_satellites", "-", 0, 64,
              CONFIG_FIELD(estimation.ekf.gnss_min_satellites),
              "a fix with fewer fails the EKF's quality gate"),
@@ -281,8 +318,6 @@ const std::vector<KeyDecl>& Declarations() {
              CONFIG_FIELD(navigation.costmap_window_m), "the local costmap's edge"),
       Number("navigation.costmap_resolution_m", "m", 0.02, 0.5,
              CONFIG_FIELD(navigation.costmap_resolution_m), "the local costmap's cell"),
-      Number("navigation.lidar_x_m", "m", -2.0, 2.0, CONFIG_FIELD(navigation.lidar_x_m),
-             "the lidar's centre ahead of the rear axle (base_link)"),
       Number("navigation.blocked_confirm_s", "s", 0.0, 60.0,
              CONFIG_FIELD(navigation.blocked_confirm_s),
              "blocked this long (not a passing pedestrian): re-route"),
@@ -453,6 +488,12 @@ constexpr std::pair<std::string_view, std::string_view> kMovedKeys[] = {
     {"navigation.sim_pedestrian_patience_s", "sim.pedestrian_patience_s"},
     {"camera.sim_brightness_min", "sim.camera_brightness_min"},
     {"camera.sim_pixel_noise", "sim.camera_pixel_noise_dn"},
+    {"navigation.lidar_x_m", "vehicle.lidar_x_m"},
+    {"camera.mount_x_m", "vehicle.camera_x_m"},
+    {"camera.mount_z_m", "vehicle.camera_z_m"},
+    {"camera.pitch_deg", "vehicle.camera_pitch_deg"},
+    {"estimation.gnss_antenna_x_m", "vehicle.gnss_antenna_x_m"},
+    {"estimation.gnss_antenna_y_m", "vehicle.gnss_antenna_y_m"},
 };
 
 template <typename... F>
@@ -536,24 +577,30 @@ std::string FormatNumber(double v) {
 
 std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
 
-ConfigKeyDoc DocOf(const KeyDecl& d) {
-  AppConfig c;  // the defaults
-  ConfigKeyDoc doc{d.key, d.unit, "-", "", d.doc};
+// The value of `d`'s field in `c`, as TOML.
+std::string ValueOf(const KeyDecl& d, AppConfig& c) {
+  std::string out;
   std::visit(Overloaded{
-                 [&](Field<bool> f) { doc.default_value = f(c) ? "true" : "false"; },
-                 [&](Field<int> f) { doc.default_value = std::to_string(f(c)); },
-                 [&](Field<double> f) { doc.default_value = FormatNumber(f(c)); },
-                 [&](Field<std::string> f) { doc.default_value = Quoted(f(c)); },
+                 [&](Field<bool> f) { out = f(c) ? "true" : "false"; },
+                 [&](Field<int> f) { out = std::to_string(f(c)); },
+                 [&](Field<double> f) { out = FormatNumber(f(c)); },
+                 [&](Field<std::string> f) { out = Quoted(f(c)); },
                  [&](Field<std::vector<std::string>> f) {
                    std::string list;
                    for (const auto& s : f(c)) list += (list.empty() ? "" : ", ") + Quoted(s);
-                   doc.default_value = "[" + list + "]";
+                   out = "[" + list + "]";
                  },
-                 [&](Degrees f) { doc.default_value = FormatNumber(f.radians(c) * 180.0 / M_PI); },
-                 [&](PerTask) { doc.default_value = "the task table's"; },
-                 [&](Parsed p) { doc.default_value = p.default_value; },
+                 [&](Degrees f) { out = FormatNumber(f.radians(c) * 180.0 / M_PI); },
+                 [&](PerTask) { out = "the task table's"; },
+                 [&](Parsed p) { out = p.default_value; },
              },
              d.field);
+  return out;
+}
+
+ConfigKeyDoc DocOf(const KeyDecl& d) {
+  AppConfig c;  // the defaults
+  ConfigKeyDoc doc{d.key, d.unit, "-", ValueOf(d, c), d.doc};
   const bool numeric = std::holds_alternative<Field<int>>(d.field) ||
                        std::holds_alternative<Field<double>>(d.field) ||
                        std::holds_alternative<Degrees>(d.field) ||
@@ -576,6 +623,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   core::ConfigReader r(*file);
   AppConfig c;
   c.path = path;
+  c.files = file->files();
   for (const core::TaskSpec& spec : table) c.tasks[spec.name] = {spec.priority, spec.cpu};
   for (const KeyDecl& d : Declarations()) ReadKey(r, d, d.key, table, c);
 
@@ -591,18 +639,19 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
     }
   }
 
-  // Paths in the config are relative to the config file's folder.
-  const std::filesystem::path base = std::filesystem::path(path).parent_path();
-  const auto resolve = [&](const std::string& p) {
+  // A path in the config is relative to the folder of the file that sets it (an overlay's or
+  // the file under it); a default one to the config file's.
+  const auto resolve = [&](const char* key, const std::string& p) {
+    const std::filesystem::path base = std::filesystem::path(r.FileOf(key)).parent_path();
     return p.empty() || std::filesystem::path(p).is_absolute()
                ? p
                : (base / p).lexically_normal().string();
   };
-  c.site_path = resolve(c.site_path);
-  c.camera.segmentation_model = resolve(c.camera.segmentation_model);
-  c.camera.folder = resolve(c.camera.folder);
-  c.operator_key_file = resolve(c.operator_key_file);
-  c.calibration_path = resolve(c.calibration_path);
+  c.site_path = resolve("site.settings", c.site_path);
+  c.camera.segmentation_model = resolve("camera.segmentation_model", c.camera.segmentation_model);
+  c.camera.folder = resolve("camera.folder", c.camera.folder);
+  c.operator_key_file = resolve("safety.operator_key_file", c.operator_key_file);
+  c.calibration_path = resolve("calibration.file", c.calibration_path);
 
   sim::SimulationOptions& so = c.sim;
   so.site_path = c.site_path;
@@ -630,7 +679,27 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   EstimationConfig& est = c.estimation;
   est.ekf.use_magnetometer = est.use_magnetometer;
   NavigationConfig& nav = c.navigation;
-  est.lidar_x_m = nav.lidar_x_m;
+  const VehicleConfig& v = c.vehicle;
+  if (!(v.rear_overhang_m < v.length_m))
+    r.AddError("vehicle.rear_overhang_m", "must be less than vehicle.length_m");
+  // The simulator's car is the vehicle.
+  so.vehicle.wheelbase_m = v.wheelbase_m;
+  so.vehicle.length_m = v.length_m;
+  so.vehicle.width_m = v.width_m;
+  so.vehicle.rear_overhang_m = v.rear_overhang_m;
+  so.vehicle.max_steering_rad = v.max_steering_rad;
+  so.vehicle.steering_slew_radps = v.steering_rate_radps;
+  so.vehicle.max_speed_mps = v.max_speed_mps;
+  so.lidar_ahead_m = v.lidar_x_m;
+  so.antenna_height_m = v.gnss_antenna_z_m;
+  so.antenna_x_m = v.gnss_antenna_x_m;
+  so.antenna_y_m = v.gnss_antenna_y_m;
+  est.ekf.gnss_antenna_x_m = v.gnss_antenna_x_m;
+  est.ekf.gnss_antenna_y_m = v.gnss_antenna_y_m;
+  const std::array<IrMount, 3> ir = v.ir_mounts();
+  for (std::size_t i = 0; i < ir.size(); ++i)
+    so.ir_mounts[i] = {ir[i].x_m, ir[i].y_m, ir[i].yaw_rad};
+  so.ir_height_m = v.ir_z_m;
   if (nav.ir_guard_m > 0.0 && nav.ir_guard_m <= 0.12) {
     r.AddError("navigation.ir_guard_m",
                "must be 0 (off) or beyond the firmware's 0.12 m IR stop, or it guards nothing");
@@ -664,7 +733,8 @@ std::string FormatConfigDoc(bool markdown) {
     out +=
         "# Config keys\n\n"
         "Generated by `autopilot config --doc --markdown > docs/config.md` from the declarations\n"
-        "in `src/app/app_config.cpp`; do not edit. Every key is optional: an absent key keeps the\n"
+        "in `src/config/app_config.cpp`; do not edit. Every key is optional: an absent key keeps "
+        "the\n"
         "default; an unknown key, a wrong type or a value out of range stops start-up naming the\n"
         "file and the line. Paths are relative to the config file's folder.\n\n";
     out += "| key | unit | range | default | doc |\n|---|---|---|---|---|\n";
@@ -695,4 +765,27 @@ std::string FormatConfigDoc(bool markdown) {
   return out;
 }
 
-}  // namespace autopilot::app
+std::string FormatConfigValues(const AppConfig& config) {
+  AppConfig c = config;
+  std::string out;
+  for (const KeyDecl& d : Declarations()) {
+    if (std::holds_alternative<PerTask>(d.field)) {
+      const auto member = std::get<PerTask>(d.field).member;
+      const std::string leaf = std::string(d.key).substr(std::string("tasks.<task>.").size());
+      for (const auto& [task, o] : c.tasks)
+        out += "tasks." + task + "." + leaf + " = " + std::to_string(o.*member) + "\n";
+    } else if (std::string(d.key) == "sim.script") {
+      std::string list;
+      for (const ScriptSegment& seg : c.script) {
+        list += (list.empty() ? "\"" : ", \"") + FormatNumber(seg.duration_s) + " " +
+                FormatNumber(seg.speed_mps) + " " + FormatNumber(seg.steering_rad) + "\"";
+      }
+      out += std::string(d.key) + " = [" + list + "]\n";
+    } else {
+      out += std::string(d.key) + " = " + ValueOf(d, c) + "\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace autopilot::config

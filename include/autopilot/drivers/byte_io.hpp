@@ -14,7 +14,7 @@
 #include "autopilot/core/time.hpp"
 #include "autopilot/drivers/byte_source.hpp"
 
-namespace autopilot::app {
+namespace autopilot::drivers {
 
 // Bytes with the arrival time of the last of them on the process clock.
 struct ByteChunk {
@@ -66,4 +66,4 @@ class SourceByteIo final : public ByteIo {
   std::vector<std::uint8_t> buffer_ = std::vector<std::uint8_t>(4096);
 };
 
-}  // namespace autopilot::app
+}  // namespace autopilot::drivers

@@ -1,12 +1,12 @@
 // ATE / RPE against hand-computed answers on synthetic trajectories.
 
-#include "trajectory_metrics.hpp"
+#include "autopilot/estimation/trajectory_metrics.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-namespace autopilot::app {
+namespace autopilot::estimation {
 namespace {
 
 // A circle of radius 10 m at 1 m/s, sampled every `dt_s`, from t = 0 to 60 s.
@@ -88,4 +88,4 @@ TEST(TrajectoryMetricsTest, MissingLogIsAnError) {
 }
 
 }  // namespace
-}  // namespace autopilot::app
+}  // namespace autopilot::estimation

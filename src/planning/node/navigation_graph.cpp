@@ -1,6 +1,8 @@
 #include "navigation_internal.hpp"
 
-namespace autopilot::app {
+namespace autopilot::planning {
+
+using namespace autopilot::config;
 
 NavigationGraph::NavigationGraph(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 NavigationGraph::~NavigationGraph() = default;
@@ -13,7 +15,12 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   g->config = config.navigation;
   g->launch = launch;
   g->finished_callback = std::move(finished);
-  g->vehicle = config.sim.vehicle;
+  g->vehicle = config.vehicle;
+  g->chassis = {config.vehicle.rear_overhang_m, config.vehicle.front_m(),
+                0.5 * config.vehicle.width_m};
+  const std::array<IrMount, 3> ir = config.vehicle.ir_mounts();
+  for (std::size_t i = 0; i < ir.size(); ++i)
+    g->ir_mounts[i] = {0.0, ir[i].x_m, ir[i].y_m, ir[i].yaw_rad, config.vehicle.ir_z_m};
   g->pedestrians_yield = config.sim.pedestrians_yield;
   g->yield_margin_m = config.sim.pedestrian_yield_margin_m;
   g->pass_margin_m = config.sim.pedestrian_pass_margin_m;
@@ -68,19 +75,23 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   // The costmap sits in the map frame of a GNSS-fused estimate that moves by decimetres between
   // fixes: more cushion than the planner's default.
   po.safety_cushion_m = 0.15;
+  po.turning_radius_m = config.vehicle.turning_radius_m();
+  po.footprint = planning::TwoCircleFootprint(config.vehicle.length_m, config.vehicle.width_m,
+                                              config.vehicle.rear_overhang_m);
   auto planner = planning::LocalPlanner::Create(po);
   if (!planner.ok()) return bad("local planner", planner.status());
   g->planner.emplace(std::move(planner).value());
 
   control::PathFollower::Options fo;
-  fo.wheelbase_m = config.sim.vehicle.wheelbase_m;
+  fo.wheelbase_m = config.vehicle.wheelbase_m;
+  fo.max_steering_rad = config.vehicle.max_steering_rad;
   fo.max_speed_mps = g->config.max_speed_mps;
   auto follower = control::PathFollower::Create(fo);
   if (!follower.ok()) return bad("path follower", follower.status());
   g->follower.emplace(std::move(follower).value());
 
   control::DriveBehaviourOptions bo;
-  bo.vehicle_width_m = config.sim.vehicle.width_m;
+  bo.vehicle_width_m = config.vehicle.width_m;
   bo.ir_guard_m = g->config.ir_guard_m;
   bo.max_steering_rad = g->follower->options().max_steering_rad;
   auto behaviour = control::DriveBehaviour::Create(bo);
@@ -118,8 +129,8 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   g->local_path_out = Logged<autopilot::local_path_t>(registry, kLocalPath);
   g->mission_state_out = Logged<autopilot::mission_state_t>(registry, kMissionState);
   if (config.camera.depth) {
-    g->depth = registry->FindLatest<DepthFrame>(kDepthImage);
-    const perception::PinholeCamera cam = DepthCameraOf(config.camera);
+    g->depth = registry->FindLatest<perception::DepthFrame>(kDepthImage);
+    const perception::PinholeCamera cam = DepthCameraOf(config.camera, config.vehicle);
     perception::DepthObstacles::Options dopt;
     dopt.stride = 1;
     auto d = perception::DepthObstacles::Create(cam, dopt);
@@ -128,7 +139,7 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   }
   // Absent without camera frames (a replay): the costmap then has no camera layer.
   if (config.camera.road_obstacles)
-    g->road_boundary = registry->FindLatest<RoadBoundary>(kRoadBoundary);
+    g->road_boundary = registry->FindLatest<perception::RoadBoundary>(kRoadBoundary);
   return std::unique_ptr<NavigationGraph>(new NavigationGraph(std::move(g)));
 }
 
@@ -183,4 +194,4 @@ MissionSummary NavigationGraph::Finish(core::TimeUs now_us) {
   return g.summary;
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::planning

@@ -7,7 +7,7 @@
 
 #include "autopilot/core/time.hpp"
 
-namespace autopilot::app {
+namespace autopilot::perception {
 
 struct DepthFrame {
   core::TimeUs time_us = 0;  // exposure time
@@ -27,4 +27,4 @@ struct RoadBoundary {
   std::vector<float> confidence;
 };
 
-}  // namespace autopilot::app
+}  // namespace autopilot::perception

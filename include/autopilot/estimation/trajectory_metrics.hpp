@@ -15,7 +15,7 @@
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/time.hpp"
 
-namespace autopilot::app {
+namespace autopilot::estimation {
 
 struct PoseSample {
   core::TimeUs t_us = 0;
@@ -69,4 +69,4 @@ struct LoggedTrajectories {
 };
 core::StatusOr<LoggedTrajectories> ReadLoggedTrajectories(const std::string& log_path);
 
-}  // namespace autopilot::app
+}  // namespace autopilot::estimation

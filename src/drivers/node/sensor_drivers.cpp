@@ -1,4 +1,4 @@
-#include "sensor_drivers.hpp"
+#include "autopilot/drivers/sensor_drivers.hpp"
 
 #include <GeographicLib/LocalCartesian.hpp>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include "autopilot/drivers/camera.hpp"
 #include "autopilot/drivers/link_decode.hpp"
 
-namespace autopilot::app {
+namespace autopilot::drivers {
 
 namespace {
 constexpr float kDegToRad = static_cast<float>(M_PI / 180.0);
@@ -223,7 +223,7 @@ void LinkDriver::Step(core::TaskContext& ctx) {
 }
 
 CameraDriver::CameraDriver(std::unique_ptr<drivers::RgbdCamera> camera, double max_rate_hz,
-                           core::LatestChannel<DepthFrame>* frames,
+                           core::LatestChannel<perception::DepthFrame>* frames,
                            core::LatestChannel<autopilot::driver_stats_t>* stats)
     : camera_(std::move(camera)),
       min_gap_us_(core::FromSeconds(0.9 / max_rate_hz)),
@@ -237,7 +237,7 @@ void CameraDriver::Step(core::TaskContext& ctx) {
   if (camera_->Step(ctx.now_us, &f) &&
       (last_frame_us_ < 0 || f.time_us - last_frame_us_ >= min_gap_us_)) {
     last_frame_us_ = f.time_us;
-    DepthFrame out;
+    perception::DepthFrame out;
     out.time_us = f.time_us;
     out.width = f.width;
     out.height = f.height;
@@ -259,4 +259,4 @@ void CameraDriver::Step(core::TaskContext& ctx) {
   stats_.MaybePublish(ctx.now_us, std::move(st));
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::drivers

@@ -1,6 +1,8 @@
 #include "navigation_internal.hpp"
 
-namespace autopilot::app {
+namespace autopilot::planning {
+
+using namespace autopilot::config;
 
 void NavigationGraph::Impl::PublishRoute(core::TimeUs now_us) {
   autopilot::route_t m{};
@@ -434,4 +436,4 @@ void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
   Act(mission->Tick(ctx.now_us), ctx.now_us);
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::planning

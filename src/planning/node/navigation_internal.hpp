@@ -5,6 +5,7 @@
 // Private to src/app.
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "autopilot/config/channels.hpp"
 #include "autopilot/control/drive_behaviour.hpp"
 #include "autopilot/control/path_follower.hpp"
 #include "autopilot/costmap_t.hpp"
@@ -34,10 +36,12 @@
 #include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/mission_state_t.hpp"
+#include "autopilot/perception/camera_frames.hpp"
 #include "autopilot/perception/depth_obstacles.hpp"
 #include "autopilot/planning/arc_check.hpp"
 #include "autopilot/planning/local_planner.hpp"
 #include "autopilot/planning/mission.hpp"
+#include "autopilot/planning/navigation_graph.hpp"
 #include "autopilot/planning/path_smoothing.hpp"
 #include "autopilot/route_t.hpp"
 #include "autopilot/safety_status_t.hpp"
@@ -47,17 +51,12 @@
 #include "autopilot/sim/site.hpp"
 #include "autopilot/sim_truth_t.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
-#include "depth_frame.hpp"
-#include "navigation_graph.hpp"
-#include "task_table.hpp"
 
-namespace autopilot::app {
+namespace autopilot::planning {
+
+using namespace autopilot::config;
 
 using Vec2 = Eigen::Vector2d;
-
-// The robot's IR rangers (front bumper; the simulator's and the robot's mounts), base_link.
-inline constexpr mapping::IrReading kIrMounts[3] = {
-    {0.0, 0.34, 0.12, 0.5, 0.08}, {0.0, 0.355, 0.0, 0.0, 0.08}, {0.0, 0.34, -0.12, -0.5, 0.08}};
 
 // Wall-clock execution times of a task's steps, for the figures printed at the end (stderr
 // only: the log stays a function of the seed).
@@ -140,11 +139,6 @@ inline bool FillPoints(const std::vector<Vec2>& line, M* m) {
   return m->num_points >= 2;
 }
 
-template <class T>
-core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
-  return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
-}
-
 struct NavigationGraph::Impl {
   NavigationConfig config;
   NavigationLaunch launch;
@@ -157,7 +151,9 @@ struct NavigationGraph::Impl {
   std::optional<planning::Mission> mission;
   std::optional<mapping::WallClearance> wall_clearance;  // navigation.route_wall_clearance_m
   std::optional<sim::Clearance> clearance;
-  sim::VehicleOptions vehicle;
+  VehicleConfig vehicle;                        // [vehicle]
+  planning::ChassisFootprint chassis;           // its footprint, for the arc checks
+  std::array<mapping::IrReading, 3> ir_mounts;  // its IR rangers (range_m per reading)
   bool pedestrians_yield = false;
   double yield_margin_m = 0.4;
   double pass_margin_m = 0.0;
@@ -167,11 +163,12 @@ struct NavigationGraph::Impl {
   const core::LatestChannel<autopilot::mega_state_t>* mega = nullptr;
   const core::LatestChannel<autopilot::safety_status_t>* safety = nullptr;
   const core::LatestChannel<autopilot::sim_truth_t>* truth = nullptr;
-  const core::LatestChannel<DepthFrame>* depth = nullptr;  // camera.depth
+  const core::LatestChannel<perception::DepthFrame>* depth = nullptr;  // camera.depth
   std::optional<perception::DepthObstacles> depth_obstacles;
   std::int64_t depth_seq = -1;
   std::int64_t depth_frames = 0, depth_points = 0;
-  const core::LatestChannel<RoadBoundary>* road_boundary = nullptr;  // camera.road_obstacles
+  const core::LatestChannel<perception::RoadBoundary>* road_boundary =
+      nullptr;  // camera.road_obstacles
   std::int64_t road_boundary_seq = -1;
   std::int64_t road_boundaries = 0, road_boundary_points = 0;
   core::LatestChannel<autopilot::drive_command_t>* control = nullptr;
@@ -297,4 +294,4 @@ struct NavigationGraph::Impl {
   void Score(core::TimeUs now_us);
 };
 
-}  // namespace autopilot::app
+}  // namespace autopilot::planning

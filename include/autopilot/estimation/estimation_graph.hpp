@@ -14,13 +14,13 @@
 #include <memory>
 #include <string>
 
-#include "app_config.hpp"
+#include "autopilot/config/app_config.hpp"
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
 #include "autopilot/pose_estimate_t.hpp"
 
-namespace autopilot::app {
+namespace autopilot::estimation {
 
 class EstimationGraph {
  public:
@@ -28,7 +28,7 @@ class EstimationGraph {
   // already (the sensor graph's, or the replay's). The ENU origin is the site's.
   // `utc_at_zero_us`: UTC (unix us) at the process clock's zero, to stamp GNSS fixes with their
   // measurement time; 0 = unknown (fixes keep their arrival times).
-  static core::StatusOr<std::unique_ptr<EstimationGraph>> Create(const AppConfig& config,
+  static core::StatusOr<std::unique_ptr<EstimationGraph>> Create(const config::AppConfig& config,
                                                                  core::TimeUs utc_at_zero_us,
                                                                  core::ChannelRegistry* registry);
   ~EstimationGraph();
@@ -46,4 +46,4 @@ class EstimationGraph {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace autopilot::app
+}  // namespace autopilot::estimation

@@ -26,8 +26,7 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
-#include "autopilot.hpp"
+#include "autopilot/config/app_config.hpp"
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
@@ -35,7 +34,21 @@
 #include "autopilot/pose_estimate_t.hpp"
 #include "autopilot/sim/world.hpp"
 
-namespace autopilot::app {
+namespace autopilot::planning {
+
+// How a mission ended (Run() with a goal).
+struct MissionSummary {
+  bool arrived = false;
+  bool returned = false;  // back at the start after a return to start (a low battery)
+  // "mission=arrived distance_m=...", "mission=returned reason=battery_low ...",
+  // "mission=failed reason=...".
+  std::string line;
+  double distance_m = 0.0;
+  double time_s = 0.0;
+  int collisions = 0;
+  double min_clearance_m = -1.0;
+  double goal_error_m = -1.0;  // sim: truth distance to the route's end (the start, returned)
+};
 
 struct NavigationLaunch {
   std::string goal;  // "lat,lon" or a place name of the site's map
@@ -58,8 +71,8 @@ class NavigationGraph {
   // MEGA_STATE, SAFETY_STATUS (and SIM_TRUTH in sim) must exist. `finished` is called once, from
   // the mission task, when the mission ends.
   static core::StatusOr<std::unique_ptr<NavigationGraph>> Create(
-      const AppConfig& config, const NavigationLaunch& launch, core::ChannelRegistry* registry,
-      const core::LatestChannel<autopilot::pose_estimate_t>* pose,
+      const config::AppConfig& config, const NavigationLaunch& launch,
+      core::ChannelRegistry* registry, const core::LatestChannel<autopilot::pose_estimate_t>* pose,
       core::LatestChannel<autopilot::drive_command_t>* control, std::function<void()> finished);
   ~NavigationGraph();
 
@@ -79,4 +92,4 @@ class NavigationGraph {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace autopilot::app
+}  // namespace autopilot::planning

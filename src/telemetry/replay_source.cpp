@@ -1,8 +1,8 @@
-#include "replay_source.hpp"
+#include "autopilot/telemetry/replay_source.hpp"
 
 #include <lcm/lcm-cpp.hpp>
 
-namespace autopilot::app {
+namespace autopilot::telemetry {
 
 class ReplaySource::Impl {
  public:
@@ -101,4 +101,4 @@ bool ReplaySource::finished(core::TimeUs now_us) const {
   return at_end_ && queued_ == 0 && now_us > last_due_us_;
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::telemetry

@@ -3,6 +3,7 @@
 // Each key's unit, range and doc are declared once, in app_config.cpp's table, bound to the field
 // here that gives its default: `autopilot config --doc` (docs/config.md) is the reference.
 
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -19,7 +20,7 @@
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
 
-namespace autopilot::app {
+namespace autopilot::config {
 
 struct TaskOverride {
   int priority = 0;
@@ -46,6 +47,43 @@ struct GnssSourceConfig {
   int baud = 38400;
   std::string host = "127.0.0.1";
   int net_port = 10110;
+};
+
+// [vehicle]: the robot, once: its chassis, its limits and where its sensors sit, in base_link
+// (the rear axle's centre on the ground; x forward, y left, z up). The simulator, the local
+// planner, the path follower, the drive behaviours, the costmap's lidar and IR, the camera and
+// the steering calibration all take it from here.
+struct IrMount {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;  // the ranger's axis, 0 = forward
+};
+struct VehicleConfig {
+  double wheelbase_m = 0.26;
+  double length_m = 0.45;  // the footprint, a rectangle
+  double width_m = 0.34;
+  double rear_overhang_m = 0.095;  // the footprint behind the rear axle
+  double max_steering_rad = 0.45;  // the front wheels' angle limit
+  double steering_rate_radps = 3.0;
+  double max_speed_mps = 1.5;
+  double lidar_x_m = 0.12;  // the X4's centre
+  double camera_x_m = 0.2;  // the Astra
+  double camera_z_m = 0.3;
+  double camera_pitch_deg = 14.0;  // looking down
+  double gnss_antenna_x_m = 0.0;   // the EKF's lever arm
+  double gnss_antenna_y_m = 0.0;
+  double gnss_antenna_z_m = 0.35;
+  // The three IR rangers on the front bumper (left, centre, right; the sides mirrored in y).
+  double ir_centre_x_m = 0.355;
+  double ir_side_x_m = 0.34;
+  double ir_side_y_m = 0.12;
+  double ir_side_yaw_rad = 0.5;
+  double ir_z_m = 0.08;
+
+  double front_m() const { return length_m - rear_overhang_m; }  // front edge ahead of the axle
+  // The tightest turn: wheelbase / tan(max steering).
+  double turning_radius_m() const;
+  std::array<IrMount, 3> ir_mounts() const;
 };
 
 // [estimation]: the EKF (its origin is the site's) and the inputs' calibration.
@@ -79,7 +117,6 @@ struct EstimationConfig {
   // Map matching: a scan against the site map's building walls every map_match_interval_s
   // (0 = off), fused by the EKF as an absolute pose; the lidar's mount ahead of base_link.
   double map_match_interval_s = 0.5;
-  double lidar_x_m = 0.12;  // navigation.lidar_x_m
 };
 
 // [navigation]: the delivery mission (routing, costmap, local planner, path follower).
@@ -90,7 +127,6 @@ struct NavigationConfig {
   double look_ahead_m = 6.0;         // local planner horizon
   double costmap_window_m = 12.0;    // local costmap edge
   double costmap_resolution_m = 0.1;
-  double lidar_x_m = 0.12;         // lidar centre ahead of the rear axle (base_link)
   double blocked_confirm_s = 3.0;  // kBlocked this long (not a passing pedestrian): re-route
   // No forward command while an IR ranger reads nearer than this, 0 = off: the firmware latches
   // a stop (an operator's resume) at its ir_stop_mm (120 mm) with one.
@@ -117,11 +153,8 @@ struct NavigationConfig {
 // [camera]: the Orbbec Astra (colour through V4L2, depth through OpenNI2 on the robot; the
 // simulator renders both).
 struct CameraConfig {
-  bool depth = false;       // depth obstacles into the costmap
-  double mount_x_m = 0.2;   // ahead of the rear axle (base_link)
-  double mount_z_m = 0.3;   // above the ground
-  double pitch_deg = 14.0;  // looking down
-  int depth_width = 160;    // the depth frame's size (the Astra's 640x480 binned)
+  bool depth = false;     // depth obstacles into the costmap
+  int depth_width = 160;  // the depth frame's size (the Astra's 640x480 binned)
   int depth_height = 120;
   double depth_rate_hz = 10.0;
   double obstacle_memory_s = 3.0;  // camera obstacle points are kept this long
@@ -171,11 +204,13 @@ struct CameraConfig {
 };
 
 // The depth (and registered colour) camera as a pinhole: the Astra's 640x480 intrinsics
-// (f 570 px) binned to depth_width x depth_height, at its mount.
-perception::PinholeCamera DepthCameraOf(const CameraConfig& camera);
+// (f 570 px) binned to depth_width x depth_height, at the vehicle's camera mount.
+perception::PinholeCamera DepthCameraOf(const CameraConfig& camera, const VehicleConfig& vehicle);
 
 struct AppConfig {
   std::string path;
+  std::vector<std::string> files;  // path, then each file it overlays (overlay_of)
+  VehicleConfig vehicle;
   CameraConfig camera;
   // sim
   // `autopilot sim --campaign N`, read from [sim.campaign]: what sim::PlanCampaign draws.
@@ -230,7 +265,10 @@ struct ConfigKeyDoc {
 // Every key LoadAppConfig reads, grouped by table.
 std::vector<ConfigKeyDoc> ConfigKeyDocs();
 
+// Every key as `config` has it ("key = value", TOML), the defaults included: what a run reads.
+std::string FormatConfigValues(const AppConfig& config);
+
 // ConfigKeyDocs() as an aligned text table, or as docs/config.md (a Markdown table).
 std::string FormatConfigDoc(bool markdown);
 
-}  // namespace autopilot::app
+}  // namespace autopilot::config

@@ -1,6 +1,8 @@
 #include "navigation_internal.hpp"
 
-namespace autopilot::app {
+namespace autopilot::planning {
+
+using namespace autopilot::config;
 
 // Before the mission: heading alignment (control::DriveBehaviour) while the estimator has a
 // position and waits for motion to learn its heading; otherwise the car holds still.
@@ -42,7 +44,7 @@ void NavigationGraph::Impl::BackupStep(core::TimeUs now_us, const planning::Path
   if (latest_costmap) {
     rear_free = planning::ArcFreeDistance(*latest_costmap, odom,
                                           std::tan(behaviour->backup_steering_rad()) / wheelbase,
-                                          bo.backup_rear_check_m, false);
+                                          bo.backup_rear_check_m, false, chassis);
   }
   const control::BackupStep b = behaviour->StepBackup(odometer_m, rear_free);
   if (b.finished) {
@@ -117,7 +119,8 @@ void NavigationGraph::Impl::ControllerStep(core::TaskContext& ctx) {
   double arc_free_m = std::numeric_limits<double>::infinity();
   if (latest_costmap) {
     const double kappa = std::tan(last_steering_rad) / fo.wheelbase_m;
-    const double d = planning::ArcFreeDistance(*latest_costmap, odom, kappa, check_m, true);
+    const double d =
+        planning::ArcFreeDistance(*latest_costmap, odom, kappa, check_m, true, chassis);
     if (d < check_m) arc_free_m = d;
     if (costmap_seq != arc_costmap_seq) {
       arc_costmap_seq = costmap_seq;
@@ -209,9 +212,9 @@ double NavigationGraph::Impl::ProximityClearance(core::TimeUs now_us,
     pts.clear();
     for (std::size_t i = 0; i < r.size() && i < a.size(); ++i) {
       if (r[i] > 0.05f && r[i] < max_m + 1.0f)
-        pts.emplace_back(config.lidar_x_m + r[i] * std::cos(a[i]), r[i] * std::sin(a[i]));
+        pts.emplace_back(vehicle.lidar_x_m + r[i] * std::cos(a[i]), r[i] * std::sin(a[i]));
     }
-    const double c = planning::ForwardClearance(pts, kWalkerBandM, max_m);
+    const double c = planning::ForwardClearance(pts, kWalkerBandM, max_m, chassis);
     const double dt_s = core::ToSeconds(scan_t_us - scan_clearance_t_us);
     if (c < max_m && scan_clearance_m < max_m && dt_s > 0.0 && dt_s < 0.5) {
       const double closing = (scan_clearance_m - c) / dt_s - std::max(0.0, speed_mps);
@@ -226,8 +229,8 @@ double NavigationGraph::Impl::ProximityClearance(core::TimeUs now_us,
   const bool scan_fresh = now_us - scan_clearance_t_us <= kScanMaxAgeUs;
   double nearest_m = scan_fresh ? scan_clearance_m : max_m;
   if (latest_costmap) {
-    nearest_m =
-        std::min(nearest_m, planning::ForwardClearance(*latest_costmap, odom, kWalkerBandM, max_m));
+    nearest_m = std::min(
+        nearest_m, planning::ForwardClearance(*latest_costmap, odom, kWalkerBandM, max_m, chassis));
   }
   return std::max(0.0, nearest_m - (scan_fresh ? scan_closing_mps : 0.0) * kLookS);
 }
@@ -261,4 +264,4 @@ void NavigationGraph::Impl::TrackArcObstacle(core::TimeUs now_us, double arc_fre
   arc_obstacle_t_us = now_us;
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::planning

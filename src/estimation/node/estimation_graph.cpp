@@ -1,4 +1,4 @@
-#include "estimation_graph.hpp"
+#include "autopilot/estimation/estimation_graph.hpp"
 
 #include <GeographicLib/LocalCartesian.hpp>
 #include <algorithm>
@@ -8,6 +8,7 @@
 #include <optional>
 #include <vector>
 
+#include "autopilot/config/channels.hpp"
 #include "autopilot/core/pi_mutex.hpp"
 #include "autopilot/estimation/lidar_odometry.hpp"
 #include "autopilot/estimation/map_matcher.hpp"
@@ -23,16 +24,17 @@
 #include "autopilot/mapping/drivable_edges.hpp"
 #include "autopilot/mapping/osm_map.hpp"
 #include "autopilot/mega_state_t.hpp"
+#include "autopilot/perception/camera_frames.hpp"
 #include "autopilot/perception/road_edges.hpp"
 #include "autopilot/perception/road_segmenter.hpp"
 #include "autopilot/perception/visual_odometry.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/site.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
-#include "depth_frame.hpp"
-#include "task_table.hpp"
 
-namespace autopilot::app {
+namespace autopilot::estimation {
+
+using namespace autopilot::config;
 namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
@@ -113,15 +115,11 @@ double RoadAhead(const std::vector<std::uint8_t>& mask, int width, int height) {
   return all > 0 ? static_cast<double>(road) / all : 0.0;
 }
 
-template <class T>
-core::LatestChannel<T>* Logged(core::ChannelRegistry* reg, const char* name) {
-  return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
-}
-
 }  // namespace
 
 struct EstimationGraph::Impl {
   EstimationConfig config;
+  VehicleConfig vehicle;
   // The filter is the EKF task's; the map matchers (other tasks) take this lock to ask it for
   // the pose at their sample's time.
   core::PiMutex ekf_mutex;
@@ -159,7 +157,7 @@ struct EstimationGraph::Impl {
   core::LatestChannel<autopilot::initial_pose_t>* initial_pose = nullptr;
   std::int64_t initial_pose_seq = -1;
   // RGB-D visual odometry (camera.visual_odometry with camera frames).
-  const core::LatestChannel<DepthFrame>* camera = nullptr;
+  const core::LatestChannel<perception::DepthFrame>* camera = nullptr;
   std::unique_ptr<perception::RgbdOdometry> vo;
   core::LatestChannel<autopilot::lidar_odometry_t>* vo_out = nullptr;
   std::int64_t camera_seq = -1;
@@ -172,9 +170,9 @@ struct EstimationGraph::Impl {
   std::unique_ptr<perception::RoadSegmenter> segmenter;
   std::optional<estimation::MapMatcher> road_matcher;
   perception::PinholeCamera camera_model;
-  const core::LatestChannel<DepthFrame>* road_camera = nullptr;
+  const core::LatestChannel<perception::DepthFrame>* road_camera = nullptr;
   core::LatestChannel<autopilot::map_match_t>* road_match = nullptr;
-  core::LatestChannel<RoadBoundary>* road_boundary = nullptr;
+  core::LatestChannel<perception::RoadBoundary>* road_boundary = nullptr;
   perception::RoadBoundaryOptions boundary_options;
   std::int64_t road_camera_seq = -1;
   core::TimeUs last_road_us = -1;
@@ -495,7 +493,7 @@ void EstimationGraph::Impl::MatchToMap(const estimation::LidarScan& revolution,
     const double dt = core::ToSeconds(p.t_us - revolution.t_us);  // <= 0
     const double a = e.yaw_rate_radps * dt;
     const double c = std::cos(a), s = std::sin(a);
-    const double x = p.x_m + config.lidar_x_m;
+    const double x = p.x_m + vehicle.lidar_x_m;
     pts.emplace_back(c * x - s * p.y_m + e.speed_mps * dt, s * x + c * p.y_m);
   }
   const estimation::MapMatch m =
@@ -519,13 +517,13 @@ void EstimationGraph::Impl::SegmentationStep(core::TaskContext& ctx) {
       road_matcher ? PriorAt(t) : std::optional<estimation::EkfEstimate>();
   if (!prior && road_boundary == nullptr) return;  // nothing to match around yet
   last_road_us = t;
-  const DepthFrame& frame = f->payload;
+  const perception::DepthFrame& frame = f->payload;
   auto seg = segmenter->Segment({frame.width, frame.height, frame.rgb, t});
   const bool sized = frame.width == camera_model.width && frame.height == camera_model.height;
   if (road_boundary != nullptr && seg.ok() && sized) {
     const perception::RoadBoundaryPoints b = perception::FindRoadBoundary(
         camera_model, seg->mask, seg->road_probability, frame.depth_m, boundary_options);
-    RoadBoundary out;
+    perception::RoadBoundary out;
     out.time_us = t;
     for (std::size_t i = 0; i < b.points.size(); ++i) {
       out.x_m.push_back(static_cast<float>(b.points[i].x()));
@@ -561,6 +559,7 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
   auto g = std::make_unique<Impl>();
   g->gnss_clock = GnssClock(utc_at_zero_us, core::FromSeconds(60.0));
   g->config = config.estimation;
+  g->vehicle = config.vehicle;
   // The ENU origin is the site's, as for the GNSS driver and the simulator.
   auto site = sim::LoadSite(config.site_path);
   if (!site.ok()) return site.status();
@@ -596,16 +595,16 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
     g->motor_speed.emplace(mo);
   }
   if (config.camera.visual_odometry) {
-    g->camera = registry->FindLatest<DepthFrame>(kDepthImage);
+    g->camera = registry->FindLatest<perception::DepthFrame>(kDepthImage);
     if (g->camera != nullptr) {
-      auto vo = perception::RgbdOdometry::Create(DepthCameraOf(config.camera), {});
+      auto vo = perception::RgbdOdometry::Create(DepthCameraOf(config.camera, config.vehicle), {});
       if (!vo.ok()) return vo.status();
       g->vo = std::move(vo).value();
       g->vo_out = Logged<autopilot::lidar_odometry_t>(registry, kVisualOdometry);
     }
   }
   if (config.camera.segmentation()) {
-    g->road_camera = registry->FindLatest<DepthFrame>(kDepthImage);
+    g->road_camera = registry->FindLatest<perception::DepthFrame>(kDepthImage);
   }
   // The site's map, read once for both matchers (walls, drivable surface).
   std::optional<mapping::OsmMap> map;
@@ -636,10 +635,11 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
           config.path + ": [camera] segmentation_model: " + segmenter.status().message());
     }
     g->segmenter = std::make_unique<perception::RoadSegmenter>(std::move(segmenter).value());
-    g->camera_model = DepthCameraOf(config.camera);
+    g->camera_model = DepthCameraOf(config.camera, config.vehicle);
     g->segmentation_interval_s = config.camera.segmentation_interval_s;
     if (config.camera.road_obstacles) {
-      g->road_boundary = &registry->AddLatest<RoadBoundary>(ChannelSpecOf(kRoadBoundary));
+      g->road_boundary =
+          &registry->AddLatest<perception::RoadBoundary>(ChannelSpecOf(kRoadBoundary));
       g->boundary_options.max_range_m = config.camera.road_obstacle_max_range_m;
       g->boundary_options.min_confidence =
           static_cast<float>(config.camera.road_obstacle_min_confidence);
@@ -690,4 +690,4 @@ const core::LatestChannel<autopilot::pose_estimate_t>* EstimationGraph::pose() c
   return impl_->pose;
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::estimation

@@ -1,6 +1,8 @@
 #include "navigation_internal.hpp"
 
-namespace autopilot::app {
+namespace autopilot::planning {
+
+using namespace autopilot::config;
 
 void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   const auto e = Estimate(ctx.now_us);
@@ -18,8 +20,8 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
       ls.angles_rad.resize(n);
       ls.ranges_m.resize(n);
       mapping::SensorPose2d sensor;
-      sensor.x_m = at.x_m + config.lidar_x_m * std::cos(at.yaw_rad);
-      sensor.y_m = at.y_m + config.lidar_x_m * std::sin(at.yaw_rad);
+      sensor.x_m = at.x_m + vehicle.lidar_x_m * std::cos(at.yaw_rad);
+      sensor.y_m = at.y_m + vehicle.lidar_x_m * std::sin(at.yaw_rad);
       sensor.yaw_rad = at.yaw_rad;
       (void)costmap->InsertScan(ls, sensor);
     }
@@ -41,7 +43,7 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   if (const auto b = road_boundary ? road_boundary->Latest() : nullptr;
       b && b->header.seq != road_boundary_seq) {
     road_boundary_seq = b->header.seq;
-    const RoadBoundary& rb = b->payload;
+    const perception::RoadBoundary& rb = b->payload;
     const std::vector<Eigen::Vector2d> pts =
         BaseToOdom(OdomPoseAt(rb.time_us, base), rb.x_m.size(),
                    [&](std::size_t i) { return std::pair<double, double>(rb.x_m[i], rb.y_m[i]); });
@@ -51,7 +53,7 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   }
   if (const auto m = mega->Latest(); m && m->header.valid) {
     for (int i = 0; i < 3; ++i) {
-      mapping::IrReading r = kIrMounts[i];
+      mapping::IrReading r = ir_mounts[static_cast<std::size_t>(i)];
       const double v = m->payload.ir_range_m[i];
       r.range_m = v < 0 ? std::numeric_limits<double>::infinity() : v;
       (void)costmap->InsertIr(r, base);
@@ -69,4 +71,4 @@ void NavigationGraph::Impl::CostmapStep(core::TaskContext& ctx) {
   ++costmap_seq;
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::planning

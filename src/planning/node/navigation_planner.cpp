@@ -1,6 +1,8 @@
 #include "navigation_internal.hpp"
 
-namespace autopilot::app {
+namespace autopilot::planning {
+
+using namespace autopilot::config;
 namespace {
 // The goal's last metres: a block there is the goal against an obstacle (stop short), not a
 // blocked route (re-route).
@@ -159,4 +161,4 @@ void NavigationGraph::Impl::PublishLocalPath(core::TimeUs now_us, const planning
   local_path_out->Publish(now_us, std::move(m), valid);
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::planning

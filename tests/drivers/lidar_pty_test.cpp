@@ -10,14 +10,14 @@
 #include <thread>
 
 #include "autopilot/core/channel_registry.hpp"
+#include "autopilot/drivers/byte_io.hpp"
 #include "autopilot/drivers/pty.hpp"
+#include "autopilot/drivers/sensor_drivers.hpp"
 #include "autopilot/drivers/serial_port.hpp"
 #include "autopilot/drivers/ydlidar_x4_emitter.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
-#include "byte_io.hpp"
-#include "sensor_drivers.hpp"
 
-namespace autopilot::app {
+namespace autopilot::drivers {
 namespace {
 
 // Half a second of scanning at 7 Hz of a round room of 3 m radius, as the X4 sends it.
@@ -147,4 +147,4 @@ TEST(LidarPtyTest, ReadsThroughAPtyAndReconnectsAfterTheDeviceComesBack) {
 }
 
 }  // namespace
-}  // namespace autopilot::app
+}  // namespace autopilot::drivers

@@ -12,7 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "app_config.hpp"
+#include "autopilot/config/app_config.hpp"
+#include "autopilot/config/channels.hpp"
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/time.hpp"
 #include "autopilot/costmap_t.hpp"
@@ -22,17 +23,27 @@
 #include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/mission_state_t.hpp"
+#include "autopilot/planning/navigation_graph.hpp"
 #include "autopilot/pose_estimate_t.hpp"
 #include "autopilot/route_t.hpp"
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/site.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
-#include "navigation_graph.hpp"
-#include "task_table.hpp"
 
-namespace autopilot::app {
+namespace autopilot::planning {
+
+using namespace autopilot::config;
+
 namespace {
+
+// The rows sim.toml has [tasks.*] tables for (the task table is the app's).
+std::vector<core::TaskSpec> ConfiguredTasks() {
+  core::TaskSpec gate, telemetry;
+  gate.name = kDriveGateTask;
+  telemetry.name = kTelemetryTask;
+  return {gate, telemetry};
+}
 
 const std::string kSimConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml";
 
@@ -72,7 +83,7 @@ class NavigationNodesTest : public ::testing::Test {
   void Build(const NavigationLaunch& launch) {
     steps_.clear();
     graph_.reset();
-    auto config = LoadAppConfig(kSimConfig, TaskSpecs());
+    auto config = LoadAppConfig(kSimConfig, ConfiguredTasks());
     ASSERT_TRUE(config.ok()) << config.status().ToString();
     config_ = std::move(config).value();
     start_ = RoutePose(config_, 1.0);
@@ -219,7 +230,7 @@ TEST_F(NavigationNodesTest, CostmapNodeMapsTheScanAroundTheOdomPose) {
     const int row = static_cast<int>((y - m.origin_y_m) / m.resolution_m);
     return m.cells[static_cast<std::size_t>(row * m.width + col)];
   };
-  const double ahead = 2.0 + config_.navigation.lidar_x_m;
+  const double ahead = 2.0 + config_.vehicle.lidar_x_m;
   int lethal = 0;
   for (double d = ahead - 0.1; d <= ahead + 0.1; d += 0.02) {
     lethal += cell(start_.x_m + d * std::cos(start_.yaw_rad),
@@ -353,4 +364,4 @@ TEST_F(NavigationNodesTest, MissionNodeTellsTheStartPlaceWhenNothingElseLocalise
 }
 
 }  // namespace
-}  // namespace autopilot::app
+}  // namespace autopilot::planning

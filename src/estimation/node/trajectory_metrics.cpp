@@ -1,16 +1,18 @@
-#include "trajectory_metrics.hpp"
+#include "autopilot/estimation/trajectory_metrics.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <lcm/lcm-cpp.hpp>
 #include <limits>
 
+#include "autopilot/config/channels.hpp"
 #include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/pose_estimate_t.hpp"
 #include "autopilot/sim_truth_t.hpp"
-#include "task_table.hpp"
 
-namespace autopilot::app {
+namespace autopilot::estimation {
+
+using namespace autopilot::config;
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -184,4 +186,4 @@ core::StatusOr<LoggedTrajectories> ReadLoggedTrajectories(const std::string& log
   return out;
 }
 
-}  // namespace autopilot::app
+}  // namespace autopilot::estimation

@@ -24,7 +24,7 @@
 #include "autopilot/core/time.hpp"
 #include "autopilot/run_info_t.hpp"
 
-namespace autopilot::app {
+namespace autopilot::telemetry {
 
 struct ReplayChannelSummary {
   std::int64_t events = 0;
@@ -84,4 +84,4 @@ class ReplaySource {
   bool at_end_ = false;
 };
 
-}  // namespace autopilot::app
+}  // namespace autopilot::telemetry
