@@ -105,7 +105,7 @@ const std::vector<TaskRow>& TaskTable() {
        .what = "pure pursuit, swept-arc check, IR guard, backups, heading alignment"},
       {.spec = {kMissionTask, PeriodFromRateUs(10.0), "", 20'000, 20, -1},
        .when = {.mission = true},
-       .inputs = {kPoseEstimate, kSafetyStatus, "SIM_TRUTH?"},
+       .inputs = {kPoseEstimate, kSafetyStatus, "GNSS_FIX?", "SIM_TRUTH?"},
        .outputs = {kRoute, kMissionState, kInitialPose},
        .what = "goal, A* router over OSM, mission state machine, failsafe, return to start"},
       {.spec = {kSimScriptTask, PeriodFromRateUs(50.0), "", 200, 50, -1},

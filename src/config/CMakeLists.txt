@@ -4,6 +4,7 @@ autopilot_add_module(config
   SOURCES
     app_config.cpp
     channels.cpp
+    config_keys.cpp
   PUBLIC_DEPS autopilot::core autopilot::telemetry autopilot::control autopilot::safety
               autopilot::estimation_robot autopilot::perception autopilot::sim
               autopilot::sim_mission

@@ -18,6 +18,7 @@
 #include "autopilot/core/time.hpp"
 #include "autopilot/costmap_t.hpp"
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/initial_pose_t.hpp"
 #include "autopilot/local_path_t.hpp"
 #include "autopilot/mapping/routing_map.hpp"
@@ -102,6 +103,8 @@ class NavigationNodesTest : public ::testing::Test {
     // The EKF node's input (the estimation graph registers it on the robot).
     told_ = &registry_->AddLatest<autopilot::initial_pose_t>(
         ChannelSpecOf(kInitialPose), telemetry::LcmEncoder<autopilot::initial_pose_t>());
+    gnss_ = &registry_->AddLatest<autopilot::gnss_fix_t>(
+        ChannelSpecOf(kGnssFix), telemetry::LcmEncoder<autopilot::gnss_fix_t>());
     auto graph = NavigationGraph::Create(config_, launch, registry_.get(), pose_, control_,
                                          [this] { ++finished_; });
     ASSERT_TRUE(graph.ok()) << graph.status().ToString();
@@ -211,6 +214,7 @@ class NavigationNodesTest : public ::testing::Test {
   std::unique_ptr<NavigationGraph> graph_;
   std::vector<core::TaskStep> steps_;
   int finished_ = 0;
+  core::LatestChannel<autopilot::gnss_fix_t>* gnss_ = nullptr;
 };
 
 TEST_F(NavigationNodesTest, CostmapNodeMapsTheScanAroundTheOdomPose) {
@@ -361,6 +365,55 @@ TEST_F(NavigationNodesTest, MissionNodeTellsTheStartPlaceWhenNothingElseLocalise
   EXPECT_NE(op->payload.source.find("operator"), std::string::npos) << op->payload.source;
   EXPECT_NEAR(op->payload.x_m, x, 0.05);
   EXPECT_NEAR(op->payload.y_m, y, 0.05);
+}
+
+// Where no fix passes the EKF's gate and no start place is known, the mission says why at once
+// (MISSION_STATE.waiting: the estimate's status, the fix's satellites and HDOP) and fails with
+// that reason after navigation.start_timeout_s instead of waiting for its timeout.
+TEST_F(NavigationNodesTest, AMissionThatCannotStartSaysWhyAndFailsAtTheStartTimeout) {
+  NavigationLaunch launch;
+  launch.goal = "Main Building";
+  Build(launch);
+  const double timeout_s = config_.navigation.start_timeout_s;
+  ASSERT_GT(timeout_s, 2.0);
+  ASSERT_LT(timeout_s, config_.navigation.mission_timeout_s);
+  int step = 0;
+  const auto tick = [&] {
+    clock_.AdvanceTo(clock_.NowUs() + 100'000);
+    autopilot::pose_estimate_t e{};
+    e.status = "no position yet: no GNSS fix passed the quality gate";
+    pose_->Publish(clock_.NowUs(), e, false);
+    if (step++ % 2 == 0) {
+      autopilot::gnss_fix_t f{};
+      f.has_fix = true;
+      f.sats_used = 5;
+      f.hdop = 6.5f;
+      gnss_->Publish(clock_.NowUs(), f);
+    }
+    PublishSafety(false);
+    Run(3);
+  };
+  for (int i = 0; i < 10; ++i) tick();
+  const auto m = mission_->Latest();
+  ASSERT_TRUE(m);
+  EXPECT_EQ(m->payload.state, "idle");
+  EXPECT_NE(m->payload.waiting.find("no position: no position yet: no GNSS fix passed"),
+            std::string::npos)
+      << m->payload.waiting;
+  EXPECT_NE(m->payload.waiting.find("(GNSS: 5 satellites, HDOP 6.5)"), std::string::npos)
+      << m->payload.waiting;
+  EXPECT_NE(m->payload.waiting.find("no start place known"), std::string::npos)
+      << m->payload.waiting;
+  while (finished_ == 0 && clock_.NowUs() < core::FromSeconds(timeout_s + 5.0)) tick();
+  EXPECT_EQ(finished_, 1);
+  EXPECT_NEAR(core::ToSeconds(clock_.NowUs()) - 1.1, timeout_s, 0.15);  // from its first step
+  const MissionSummary s = graph_->Finish(clock_.NowUs());
+  EXPECT_FALSE(s.arrived);
+  EXPECT_NE(s.line.find("cannot start in " + std::to_string(static_cast<int>(timeout_s)) +
+                        " s: no position"),
+            std::string::npos)
+      << s.line;
+  EXPECT_TRUE(mission_->Latest()->payload.waiting.empty());
 }
 
 }  // namespace

@@ -138,6 +138,10 @@ struct NavigationConfig {
   // told that place, on the way nearest it, with start_pose_stddev_m: map matching takes over.
   double start_pose_after_s = 10.0;
   double start_pose_stddev_m = 4.0;
+  // A goal that cannot go in this long (no position, or safety refusing to drive) fails the
+  // mission with the reason (the estimate's, the GNSS fix's satellites and HDOP, the
+  // supervisor's), instead of its timeout; 0 = wait for mission_timeout_s.
+  double start_timeout_s = 60.0;
   // Driving without getting on: the route progress not 0.5 m further this long (boxed in where
   // the local plan looks free but the swept arc is not) is a blocked route: re-route. 0 = off.
   double no_progress_s = 30.0;

@@ -116,6 +116,7 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
         "CONTROL_COMMAND");
   // The simulator's truth scores the mission (in a replay of a sim log too: played from it).
   g->truth = registry->FindLatest<autopilot::sim_truth_t>(kSimTruth);
+  g->gnss = registry->FindLatest<autopilot::gnss_fix_t>(kGnssFix);
   if (launch.simulate) {
     sim::World::Options wo = sim::WorldOptionsFromSite(*site, launch.seed);
     wo.placed_boxes = launch.placed_boxes;

@@ -22,6 +22,7 @@
 #include "autopilot/control/path_follower.hpp"
 #include "autopilot/costmap_t.hpp"
 #include "autopilot/estimation/odom_frame.hpp"
+#include "autopilot/gnss_fix_t.hpp"
 #include "autopilot/initial_pose_t.hpp"
 #include "autopilot/local_path_t.hpp"
 #include "autopilot/mapping/building_outlines.hpp"
@@ -163,6 +164,7 @@ struct NavigationGraph::Impl {
   const core::LatestChannel<autopilot::mega_state_t>* mega = nullptr;
   const core::LatestChannel<autopilot::safety_status_t>* safety = nullptr;
   const core::LatestChannel<autopilot::sim_truth_t>* truth = nullptr;
+  const core::LatestChannel<autopilot::gnss_fix_t>* gnss = nullptr;    // optional: its detail
   const core::LatestChannel<perception::DepthFrame>* depth = nullptr;  // camera.depth
   std::optional<perception::DepthObstacles> depth_obstacles;
   std::int64_t depth_seq = -1;
@@ -231,6 +233,7 @@ struct NavigationGraph::Impl {
   core::TimeUs start_us = -1;
   core::TimeUs first_step_us = -1;  // the mission task's first step: the robot's start
   bool start_pose_told = false;     // the start place went to the EKF
+  std::string waiting;              // why the goal has not gone in yet (MISSION_STATE)
   MissionSummary summary;
   std::int64_t scan_seq = -1;
   std::int64_t truth_seq = -1;
@@ -287,6 +290,9 @@ struct NavigationGraph::Impl {
   // INITIAL_POSE: the robot stands at `where` (a place, on the way nearest it; or "lat,lon").
   void TellPose(const std::string& where, const std::string& source, core::TimeUs now_us);
   void StartMission(const std::string& goal, core::TimeUs now_us);
+  // Why the goal cannot go in now: no usable estimate (with the GNSS fix's state) or the
+  // supervisor's refusal.
+  std::string WhyNotStarted(core::TimeUs now_us, bool have_estimate) const;
   void Act(const planning::MissionOutput& out, core::TimeUs now_us);
   bool Route(core::TimeUs now_us, std::string* why);
   // `returned`: back at the start after a return to start (reason: why), not arrived.

@@ -30,6 +30,7 @@ void NavigationGraph::Impl::PublishMissionState(core::TimeUs now_us) {
     m.progress_m = static_cast<float>(progress_s_m);
     m.limit = last_limit;
   }
+  m.waiting = waiting;
   mission_state_out->Publish(now_us, std::move(m));
 }
 
@@ -179,6 +180,7 @@ void NavigationGraph::Impl::Score(core::TimeUs now_us) {
 void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core::TimeUs now_us,
                                    bool returned) {
   if (done) return;
+  waiting.clear();
   {
     std::lock_guard<std::mutex> lock(mu);
     done = true;
@@ -303,6 +305,32 @@ void NavigationGraph::Impl::TellPose(const std::string& where, const std::string
   initial_pose_out->Publish(now_us, std::move(m));
 }
 
+std::string NavigationGraph::Impl::WhyNotStarted(core::TimeUs now_us, bool have_estimate) const {
+  if (have_estimate) {
+    const auto sv = safety->Latest();
+    return "safety: " + (sv ? sv->payload.reason : std::string("no verdict"));
+  }
+  const auto raw = pose->Latest();
+  std::string why = "no position: ";
+  why += raw ? raw->payload.status : std::string("no estimate");
+  const auto fix = gnss ? gnss->Latest() : nullptr;
+  char b[128];
+  if (gnss == nullptr) {
+    // No receiver in this graph (a replay without it): nothing more to say.
+  } else if (!fix || now_us - fix->header.publish_time_us > core::FromSeconds(2.0)) {
+    why += " (no GNSS fix received)";
+  } else if (!fix->payload.has_fix) {
+    std::snprintf(b, sizeof(b), " (GNSS: no fix, %d satellites)", fix->payload.sats_used);
+    why += b;
+  } else {
+    std::snprintf(b, sizeof(b), " (GNSS: %d satellites, HDOP %.1f)", fix->payload.sats_used,
+                  static_cast<double>(fix->payload.hdop));
+    why += b;
+  }
+  if (launch.start_place.empty()) why += "; no start place known (--at PLACE, command pose)";
+  return why;
+}
+
 void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
   std::optional<std::string> incoming, pose_told;
   {
@@ -355,8 +383,20 @@ void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
     }
   }
   if (!goal_sent) {
-    // The goal goes in once the estimate has converged and the supervisor allows driving.
-    if (!e || !allowed) return;
+    // The goal goes in once the estimate has converged and the supervisor allows driving; a
+    // goal that cannot go in says why, and fails with it after start_timeout_s.
+    if (!e || !allowed) {
+      waiting = WhyNotStarted(ctx.now_us, e.has_value());
+      if (config.start_timeout_s > 0 &&
+          ctx.now_us - start_us >= core::FromSeconds(config.start_timeout_s)) {
+        Finish(false,
+               "cannot start in " + std::to_string(static_cast<int>(config.start_timeout_s)) +
+                   " s: " + waiting,
+               ctx.now_us);
+      }
+      return;
+    }
+    waiting.clear();
     planning::MissionEvent ev;
     ev.type = planning::MissionEvent::Type::kGoal;
     ev.time_us = ctx.now_us;
