@@ -188,6 +188,23 @@ TEST(AutopilotCliTest, BadConfigKeyExitsNonZeroNamingKeyFileAndLine) {
       << r.err;
 }
 
+// `autopilot config --values F`: every key as the run reads it, the overlaid robot.toml and the
+// defaults included; a key the overlay sets comes from it, the rest from robot.toml.
+TEST(AutopilotCliTest, ConfigValuesPrintsWhatARunReads) {
+  const auto r = RunProgram({kBin, "config", "--values", kSimConfig});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("\nvehicle.wheelbase_m = 0.26\n"), std::string::npos) << r.out;  // robot's
+  EXPECT_NE(r.out.find("\nsafety.auto_arm = true\n"), std::string::npos);  // the overlay's
+  EXPECT_NE(r.out.find("\nnavigation.route_wall_clearance_m = 0.8\n"), std::string::npos);
+  const auto robot = RunProgram({kBin, "config", "--values", kRobotConfig});
+  ASSERT_EQ(robot.exit_code, 0) << robot.err;
+  EXPECT_NE(robot.out.find("\nsafety.auto_arm = false\n"), std::string::npos);
+  const auto missing = RunProgram({kBin, "config", "--values", Temp("no_such.toml")});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("no_such.toml"), std::string::npos) << missing.err;
+  EXPECT_EQ(RunProgram({kBin, "config"}).exit_code, 2);
+}
+
 TEST(AutopilotCliTest, ShippedConfigsAreValid) {
   for (const std::string& cfg : {kSimConfig, kRobotConfig}) {
     const auto r = RunProgram(

@@ -2,7 +2,7 @@
 // The navigation graph's shared state (NavigationGraph::Impl) and its helpers, for the files
 // of its four task shells: navigation_costmap.cpp, navigation_planner.cpp,
 // navigation_controller.cpp, navigation_mission.cpp (and navigation_graph.cpp, the wiring).
-// Private to src/app.
+// Private to src/planning/node.
 
 #include <algorithm>
 #include <array>
