@@ -17,7 +17,7 @@ namespace autopilot::config {
 
 double VehicleConfig::turning_radius_m() const { return wheelbase_m / std::tan(max_steering_rad); }
 
-std::array<IrMount, 3> VehicleConfig::ir_mounts() const {
+std::array<sim::IrMount, 3> VehicleConfig::ir_mounts() const {
   return {{{ir_side_x_m, ir_side_y_m, ir_side_yaw_rad},
            {ir_centre_x_m, 0.0, 0.0},
            {ir_side_x_m, -ir_side_y_m, -ir_side_yaw_rad}}};
@@ -137,7 +137,7 @@ std::string ValueOf(const KeyDecl& d, AppConfig& c) {
                  },
                  [&](Degrees f) { out = FormatNumber(f.radians(c) * 180.0 / M_PI); },
                  [&](PerTask) { out = "the task table's"; },
-                 [&](Parsed p) { out = p.default_value; },
+                 [&](Parsed p) { out = p.value(c); },
              },
              d.field);
   return out;
@@ -241,9 +241,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   so.antenna_y_m = v.gnss_antenna_y_m;
   est.ekf.gnss_antenna_x_m = v.gnss_antenna_x_m;
   est.ekf.gnss_antenna_y_m = v.gnss_antenna_y_m;
-  const std::array<IrMount, 3> ir = v.ir_mounts();
-  for (std::size_t i = 0; i < ir.size(); ++i)
-    so.ir_mounts[i] = {ir[i].x_m, ir[i].y_m, ir[i].yaw_rad};
+  so.ir_mounts = v.ir_mounts();
   so.ir_height_m = v.ir_z_m;
   if (nav.ir_guard_m > 0.0 && nav.ir_guard_m <= 0.12) {
     r.AddError("navigation.ir_guard_m",
@@ -319,13 +317,6 @@ std::string FormatConfigValues(const AppConfig& config) {
       const std::string leaf = std::string(d.key).substr(std::string("tasks.<task>.").size());
       for (const auto& [task, o] : c.tasks)
         out += "tasks." + task + "." + leaf + " = " + std::to_string(o.*member) + "\n";
-    } else if (std::string(d.key) == "sim.script") {
-      std::string list;
-      for (const ScriptSegment& seg : c.script) {
-        list += (list.empty() ? "\"" : ", \"") + FormatNumber(seg.duration_s) + " " +
-                FormatNumber(seg.speed_mps) + " " + FormatNumber(seg.steering_rad) + "\"";
-      }
-      out += std::string(d.key) + " = [" + list + "]\n";
     } else {
       out += std::string(d.key) + " = " + ValueOf(d, c) + "\n";
     }

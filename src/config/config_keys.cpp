@@ -1,5 +1,7 @@
 #include "config_keys.hpp"
 
+#include <sstream>
+
 namespace autopilot::config::keys {
 namespace {
 
@@ -338,7 +340,15 @@ const std::vector<KeyDecl>& Declarations() {
        0.0,
        0.0,
        {},
-       Parsed{"[]"},
+       Parsed{
+           [](const AppConfig& c) {
+             std::ostringstream list;
+             for (const ScriptSegment& s : c.script) {
+               list << (list.tellp() == 0 ? "\"" : ", \"") << s.duration_s << " " << s.speed_mps
+                    << " " << s.steering_rad << "\"";
+             }
+             return "[" + list.str() + "]";
+           }},
        "the test command without a goal: \"duration_s speed_mps steering_rad\" held in turn"},
       Flag("sim.pedestrians_yield", CONFIG_FIELD(navigation.sim_pedestrians_yield),
            "with a goal, pedestrians give way to the robot"),

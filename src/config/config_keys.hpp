@@ -24,7 +24,7 @@ struct PerTask {  // tasks.<task>.<member> for each task of the table; defaults 
   int TaskOverride::*member;
 };
 struct Parsed {  // read and checked by its own code after the loop (a format of its own)
-  const char* default_value;
+  std::string (*value)(const AppConfig&);  // the field as TOML (the defaults': the doc's default)
 };
 using Binding = std::variant<Field<bool>, Field<int>, Field<double>, Field<std::string>,
                              Field<std::vector<std::string>>, Degrees, PerTask, Parsed>;

@@ -8,7 +8,6 @@
 // its rate and CAMERA_STATS.
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -319,8 +318,7 @@ TEST(LinkDriverNodeTest, AnIrStopLatchesAndTheSupervisorsClearLiftsIt) {
 
 // A recording of 30 Hz frames (64x48, depth in mm) in a folder.
 std::filesystem::path RecordFolder(const std::string& name, int frames) {
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()));
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / name;
   std::filesystem::create_directories(dir);
   std::ofstream index(dir / "frames.csv");
   for (int k = 0; k < frames; ++k) {

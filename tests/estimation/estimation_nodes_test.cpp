@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "../perception/rendered_camera.hpp"
+#include "../support/sim_config.hpp"
 #include "autopilot/config/app_config.hpp"
 #include "autopilot/config/channels.hpp"
 #include "autopilot/core/channel_registry.hpp"
@@ -39,16 +40,6 @@ using namespace autopilot::config;
 
 namespace {
 
-// The rows sim.toml has [tasks.*] tables for (the task table is the app's).
-std::vector<core::TaskSpec> ConfiguredTasks() {
-  core::TaskSpec gate, telemetry;
-  gate.name = kDriveGateTask;
-  telemetry.name = kTelemetryTask;
-  return {gate, telemetry};
-}
-
-const std::string kSimConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml";
-
 template <class T>
 core::LatestChannel<T>* Add(core::ChannelRegistry* reg, const char* name) {
   return &reg->AddLatest<T>(ChannelSpecOf(name), telemetry::LcmEncoder<T>());
@@ -57,7 +48,7 @@ core::LatestChannel<T>* Add(core::ChannelRegistry* reg, const char* name) {
 class EstimationNodesTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    auto config = LoadAppConfig(kSimConfig, ConfiguredTasks());
+    auto config = testing::LoadSimConfig();
     ASSERT_TRUE(config.ok()) << config.status().ToString();
     config_ = std::move(config).value();
     auto site = sim::LoadSite(config_.site_path);
@@ -289,7 +280,7 @@ TEST_F(EstimationNodesTest, MapMatchingNodeMatchesWholeScansAtItsInterval) {
 class CameraNodesTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    auto config = LoadAppConfig(kSimConfig, ConfiguredTasks());
+    auto config = testing::LoadSimConfig();
     ASSERT_TRUE(config.ok()) << config.status().ToString();
     config_ = std::move(config).value();
     config_.camera.visual_odometry = true;

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/sim_config.hpp"
 #include "autopilot/config/app_config.hpp"
 #include "autopilot/config/channels.hpp"
 #include "autopilot/core/channel_registry.hpp"
@@ -37,16 +38,6 @@ namespace autopilot::planning {
 using namespace autopilot::config;
 
 namespace {
-
-// The rows sim.toml has [tasks.*] tables for (the task table is the app's).
-std::vector<core::TaskSpec> ConfiguredTasks() {
-  core::TaskSpec gate, telemetry;
-  gate.name = kDriveGateTask;
-  telemetry.name = kTelemetryTask;
-  return {gate, telemetry};
-}
-
-const std::string kSimConfig = std::string(AUTOPILOT_SOURCE_DIR) + "/config/sim.toml";
 
 struct Pose {
   double x_m = 0.0, y_m = 0.0, yaw_rad = 0.0;
@@ -84,7 +75,7 @@ class NavigationNodesTest : public ::testing::Test {
   void Build(const NavigationLaunch& launch) {
     steps_.clear();
     graph_.reset();
-    auto config = LoadAppConfig(kSimConfig, ConfiguredTasks());
+    auto config = testing::LoadSimConfig();
     ASSERT_TRUE(config.ok()) << config.status().ToString();
     config_ = std::move(config).value();
     start_ = RoutePose(config_, 1.0);

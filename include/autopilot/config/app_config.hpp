@@ -53,11 +53,6 @@ struct GnssSourceConfig {
 // (the rear axle's centre on the ground; x forward, y left, z up). The simulator, the local
 // planner, the path follower, the drive behaviours, the costmap's lidar and IR, the camera and
 // the steering calibration all take it from here.
-struct IrMount {
-  double x_m = 0.0;
-  double y_m = 0.0;
-  double yaw_rad = 0.0;  // the ranger's axis, 0 = forward
-};
 struct VehicleConfig {
   double wheelbase_m = 0.26;
   double length_m = 0.45;  // the footprint, a rectangle
@@ -83,7 +78,7 @@ struct VehicleConfig {
   double front_m() const { return length_m - rear_overhang_m; }  // front edge ahead of the axle
   // The tightest turn: wheelbase / tan(max steering).
   double turning_radius_m() const;
-  std::array<IrMount, 3> ir_mounts() const;
+  std::array<sim::IrMount, 3> ir_mounts() const;
 };
 
 // [estimation]: the EKF (its origin is the site's) and the inputs' calibration.

@@ -18,7 +18,7 @@ core::StatusOr<std::unique_ptr<NavigationGraph>> NavigationGraph::Create(
   g->vehicle = config.vehicle;
   g->chassis = {config.vehicle.rear_overhang_m, config.vehicle.front_m(),
                 0.5 * config.vehicle.width_m};
-  const std::array<IrMount, 3> ir = config.vehicle.ir_mounts();
+  const std::array<sim::IrMount, 3> ir = config.vehicle.ir_mounts();
   for (std::size_t i = 0; i < ir.size(); ++i)
     g->ir_mounts[i] = {0.0, ir[i].x_m, ir[i].y_m, ir[i].yaw_rad, config.vehicle.ir_z_m};
   g->pedestrians_yield = config.sim.pedestrians_yield;
