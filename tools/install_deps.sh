@@ -29,6 +29,8 @@ packages=(
   libtomlplusplus-dev libcli11-dev
   # systemd notify for the robot service
   libsystemd-dev
+  # the proving ground: missions fanned out by GNU parallel, the report's picture
+  parallel python3-matplotlib
 )
 
 missing=()

@@ -1,6 +1,11 @@
+# The campaign's one-line JSON results; PCL's VTK may have found jsoncpp already.
+if(NOT TARGET JsonCpp::JsonCpp)
+  find_package(jsoncpp CONFIG REQUIRED)
+endif()
 autopilot_add_module(app
   SOURCES
     autopilot.cpp
+    campaign.cpp
     operator_input.cpp
     sensor_graph.cpp
     service.cpp
@@ -13,7 +18,7 @@ autopilot_add_module(app
               autopilot::drivers_serial autopilot::drivers_camera autopilot::sim_hil
               autopilot::estimation_robot
               autopilot::estimation autopilot::calibration
-  PRIVATE_DEPS PkgConfig::SYSTEMD ${GeographicLib_LIBRARIES})
+  PRIVATE_DEPS PkgConfig::SYSTEMD JsonCpp::JsonCpp ${GeographicLib_LIBRARIES})
 target_include_directories(autopilot_app SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
 
 add_executable(autopilot main.cpp)

@@ -242,6 +242,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     p->config.sim.gnss.faults.silent_from_s = launch.gnss_outage_from_s;
     p->config.sim.gnss.faults.silent_for_s = launch.gnss_outage_for_s;
   }
+  if (p->simulated && !replay) sim::ApplyFault(launch.fault, &p->config.sim);
   AUTOPILOT_RETURN_IF_ERROR(p->config.telemetry.Validate());
 
   if (launch.mode == Mode::kRun) {
@@ -330,14 +331,35 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   sc.estops = p->estops;
   sc.commands = p->commands;
   sc.status = p->safety_status;
-  std::optional<safety::CommandAuthenticator> authenticator;
+  std::optional<safety::HmacKey> operator_key;
   if (!p->config.operator_key_file.empty()) {
     auto key = safety::HmacKey::LoadFile(p->config.operator_key_file);
     if (!key.ok()) {
       return core::InvalidArgumentError(p->config.path +
                                         ": safety.operator_key_file: " + key.status().message());
     }
-    auto auth = safety::CommandAuthenticator::Create({}, std::move(key).value());
+    operator_key = std::move(key).value();
+  }
+  // The simulated operator's e-stop and signed resume (sim.events): under the configured key, or
+  // a key of this run's own, drawn from the seed.
+  if (p->sensors && p->simulated && p->config.sim.events.estop_at_s >= 0) {
+    if (!operator_key) {
+      std::mt19937_64 rng(static_cast<std::uint64_t>(launch.seed) * 0x9E3779B97F4A7C15ULL + 29);
+      std::string hex;
+      for (int i = 0; i < 4; ++i) {
+        char word[17];
+        std::snprintf(word, sizeof(word), "%016llx", static_cast<unsigned long long>(rng()));
+        hex += word;
+      }
+      auto key = safety::HmacKey::FromHex(hex);
+      if (!key.ok()) return key.status();
+      operator_key = std::move(key).value();
+    }
+    p->sensors->SetSimOperator(p->estops, p->commands, operator_key);
+  }
+  std::optional<safety::CommandAuthenticator> authenticator;
+  if (operator_key) {
+    auto auth = safety::CommandAuthenticator::Create({}, *operator_key);
     if (!auth.ok()) return auth.status();
     authenticator.emplace(std::move(auth).value());
   }
@@ -369,6 +391,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     nl.simulate = launch.mode == Mode::kSim;
     nl.seed = static_cast<std::uint64_t>(launch.seed);
     nl.placed_boxes = launch.placed_boxes;
+    nl.timeout_per_route_m_s = launch.timeout_per_route_m_s;
     // Where the robot starts, as a person tells it: the simulator's start place, or run --at.
     nl.start_place = p->simulated ? p->config.sim.start_place : launch.start_place;
     auto navigation = NavigationGraph::Create(p->config, nl, &reg, p->pose, p->control_command,

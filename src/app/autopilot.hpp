@@ -45,6 +45,10 @@ struct LaunchOptions {
   double gnss_outage_from_s = -1.0;
   double gnss_outage_for_s = 0.0;
   double mission_timeout_s = 0.0;  // > 0 replaces navigation.mission_timeout_s
+  double timeout_per_route_m_s = 0.0;  // NavigationLaunch::timeout_per_route_m_s
+  // Sim only: a proving-ground fault (its devices' faults and scripted events; a parked car
+  // goes in placed_boxes).
+  sim::FaultSchedule fault;
 };
 
 struct RunSummary {

@@ -10,9 +10,10 @@
 #include <string>
 
 #include "autopilot.hpp"
+#include "campaign.hpp"
 #include "autopilot/config/app_config.hpp"
 #include "autopilot/planning/navigation_graph.hpp"
-#include "autopilot/sim/campaign.hpp"
+#include "autopilot/sim/site.hpp"
 #include "commands/commands.hpp"
 #include "service.hpp"
 #include "task_table.hpp"
@@ -42,6 +43,9 @@ struct Flags {
   std::string start;  // sim: the start place (replaces sim.start_place); run: where it stands
   int campaign = 0;
   int campaign_only = -1;
+  std::string fault;
+  std::string result;
+  bool faults = false;
   bool goals_from_lcm = false;
 };
 
@@ -99,61 +103,6 @@ std::string NewLogPath(const std::string& dir, const char* mode) {
   return path;
 }
 
-// `autopilot sim --campaign N`: one process, N missions one after the other, each a fresh
-// pilot on its own virtual clock.
-// `only` >= 0 runs that mission alone (the same world, seed and obstacles as in the campaign).
-int RunCampaign(const LaunchOptions& base, int count, int only) {
-  auto config = autopilot::config::LoadAppConfig(base.config_path, autopilot::app::TaskSpecs());
-  if (!config.ok()) {
-    std::fprintf(stderr, "autopilot: %s\n", config.status().ToString().c_str());
-    return 2;
-  }
-  const std::string site_path = base.site_path.empty() ? config->site_path : base.site_path;
-  auto missions = autopilot::sim::PlanCampaign(site_path, config->campaign, count,
-                                               static_cast<std::uint64_t>(base.seed));
-  if (!missions.ok()) {
-    std::fprintf(stderr, "autopilot: campaign: %s\n", missions.status().ToString().c_str());
-    return 2;
-  }
-  int arrived = 0;
-  int collisions = 0;
-  int ran = 0;
-  for (int i = 0; i < count; ++i) {
-    if (only >= 0 && i != only) continue;
-    ++ran;
-    const autopilot::sim::CampaignMission& m = (*missions)[static_cast<std::size_t>(i)];
-    LaunchOptions launch = base;
-    launch.seed = base.seed * 1000 + i;
-    launch.goal = m.goal_place;
-    launch.start_place = m.start_place;
-    launch.placed_boxes = m.boxes;
-    launch.gnss_outage_from_s = m.gnss_outage_from_s;
-    launch.gnss_outage_for_s = m.gnss_outage_for_s;
-    launch.mission_timeout_s = std::max(config->campaign.mission_timeout_s,
-                                        config->campaign.timeout_per_route_m_s * m.route_length_m);
-    if (!base.log_path.empty()) launch.log_path = base.log_path + "." + std::to_string(i);
-    if (!base.report_png.empty())
-      launch.report_png = base.report_png + "." + std::to_string(i) + ".png";
-    auto pilot = autopilot::app::Autopilot::Create(launch);
-    std::string line;
-    if (!pilot.ok()) {
-      line = "mission=failed reason=\"" + pilot.status().ToString() + "\"";
-    } else {
-      const autopilot::app::RunSummary s = (*pilot)->Run();
-      if (s.mission) {
-        line = s.mission->line;
-        arrived += s.mission->arrived ? 1 : 0;
-        collisions += s.mission->collisions;
-      }
-    }
-    std::printf("%d start=\"%s\" goal=\"%s\" route_m=%.1f boxes=%zu %s\n", i, m.start_place.c_str(),
-                m.goal_place.c_str(), m.route_length_m, m.boxes.size(), line.c_str());
-    std::fflush(stdout);
-  }
-  std::printf("arrived=%d/%d collisions=%d\n", arrived, ran, collisions);
-  return arrived == ran && collisions == 0 ? 0 : 1;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -188,6 +137,15 @@ int main(int argc, char** argv) {
                   "With --campaign N: run only mission K (0-based) of those N, as in the campaign")
       ->check(CLI::Range(0, 9999))
       ->needs("--campaign");
+  sim->add_option("--fault", sim_flags.fault,
+                  "With --campaign: inject this fault into each mission at a seeded time and judge "
+                  "each mission by the truth against the fault's expected outcome (--faults)")
+      ->needs("--campaign");
+  sim->add_option("--result", sim_flags.result,
+                  "With --campaign: append one JSON object per mission to this file")
+      ->needs("--campaign");
+  sim->add_flag("--faults", sim_flags.faults,
+                "Print the proving ground's faults and their expected outcomes, and exit");
 
   CLI::App* run =
       app.add_subcommand("run", "Drive the robot: steady clock, real devices (systemd service)");
@@ -236,6 +194,10 @@ int main(int argc, char** argv) {
   }
 
   if (tool_exit.has_value()) return *tool_exit;
+  if (sim->parsed() && sim_flags.faults) {
+    std::printf("%s", autopilot::app::FaultTableMarkdown().c_str());
+    return 0;
+  }
   if (tasks->parsed()) {
     LaunchOptions t;
     t.mode = tasks_mode == "run" ? Mode::kRun : Mode::kSim;
@@ -287,7 +249,13 @@ int main(int argc, char** argv) {
                    f.campaign_only, f.campaign - 1);
       return 2;
     }
-    return RunCampaign(launch, f.campaign, f.campaign_only);
+    autopilot::app::CampaignRun campaign;
+    campaign.count = f.campaign;
+    campaign.only = f.campaign_only;
+    campaign.fault = f.fault.empty() ? "none" : f.fault;
+    campaign.judge_in_line = !f.fault.empty();
+    campaign.result_path = f.result;
+    return autopilot::app::RunCampaign(launch, campaign);
   }
   if (launch.mode == Mode::kSim && launch.speed == 0.0 && launch.duration_s == 0.0 &&
       (launch.goal.empty() || launch.goals_from_lcm)) {

@@ -1,6 +1,7 @@
 #include "sensor_graph.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <random>
 
@@ -79,6 +80,47 @@ struct SensorGraph::Impl {
   std::int64_t depth_every = 10;
   std::mt19937_64 depth_rng{1};
   double brightness = 1.0;  // this run's light, drawn from the seed
+  // The simulated operator (sim.events.estop_at_s).
+  sim::ScriptedEvents events;
+  core::FifoChannel<autopilot::estop_t>* estops = nullptr;
+  core::FifoChannel<autopilot::operator_command_t>* commands = nullptr;
+  std::optional<safety::HmacKey> operator_key;
+  int operator_phase = 0;  // 0 waiting, 1 e-stop engaged, 2 released and resumed
+
+  // The operator as a person at a pendant and a laptop would: e-stop; later, release and a
+  // signed resume (signed with the wall clock, as `autopilot command` signs).
+  void OperatorStep(core::TimeUs now_us) {
+    if (estops == nullptr || events.estop_at_s < 0 || operator_phase >= 2) return;
+    const double t_s = core::ToSeconds(now_us);
+    const auto estop = [&](bool engage) {
+      autopilot::estop_t e{};
+      e.engage = engage;
+      e.source = "sim operator";
+      estops->Publish(now_us, std::move(e));
+    };
+    if (operator_phase == 0 && t_s >= events.estop_at_s) {
+      estop(true);
+      operator_phase = 1;
+    } else if (operator_phase == 1 && t_s >= events.estop_at_s + events.estop_hold_s) {
+      estop(false);
+      if (operator_key) {
+        safety::OperatorCommand c;
+        c.command = "resume";
+        c.counter = 1;
+        c.time_us = std::chrono::duration_cast<std::chrono::microseconds>(
+                        std::chrono::system_clock::now().time_since_epoch())
+                        .count();
+        autopilot::operator_command_t m{};
+        m.command = c.command;
+        m.argument = c.argument;
+        m.counter = c.counter;
+        m.time_us = c.time_us;
+        m.hmac = safety::SignCommand(*operator_key, c);
+        commands->Publish(now_us, std::move(m));
+      }
+      operator_phase = 2;
+    }
+  }
 
   void RenderDepthFrame(core::TimeUs now_us) {
     const sim::VehicleState& v = simulation->vehicle();
@@ -139,6 +181,7 @@ struct SensorGraph::Impl {
       truth->Publish(ctx.now_us, std::move(t));
     }
     if (depth != nullptr && (sim_steps - 1) % depth_every == 0) RenderDepthFrame(ctx.now_us);
+    OperatorStep(ctx.now_us);
   }
 
   // The keyboard-free test command: each segment held for its duration, then zero.
@@ -163,6 +206,14 @@ SensorGraph::SensorGraph(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 SensorGraph::~SensorGraph() = default;
 const std::vector<std::string>& SensorGraph::notes() const { return impl_->notes; }
 bool SensorGraph::has_camera_driver() const { return impl_->camera_driver != nullptr; }
+
+void SensorGraph::SetSimOperator(core::FifoChannel<autopilot::estop_t>* estops,
+                                 core::FifoChannel<autopilot::operator_command_t>* commands,
+                                 std::optional<safety::HmacKey> key) {
+  impl_->estops = estops;
+  impl_->commands = commands;
+  impl_->operator_key = std::move(key);
+}
 
 core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     bool simulate, const AppConfig& config, std::uint64_t seed, const std::string& firmware_elf,
@@ -191,6 +242,7 @@ core::StatusOr<std::unique_ptr<SensorGraph>> SensorGraph::Create(
     auto simulation = sim::Simulation::Create(so, std::move(mega));
     if (!simulation.ok()) return simulation.status();
     g->simulation = std::move(simulation).value();
+    g->events = so.events;
     g->lidar_rx = Bytes(registry, kLidarRx);
     g->lidar_tx = Bytes(registry, kLidarTx);
     g->gnss_rx = Bytes(registry, kGnssRx);

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,9 @@
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/estop_t.hpp"
+#include "autopilot/operator_command_t.hpp"
+#include "autopilot/safety/operator_commands.hpp"
 #include "autopilot/safety_status_t.hpp"
 
 namespace autopilot::app {
@@ -36,6 +40,11 @@ class SensorGraph {
   const std::vector<std::string>& notes() const;
   // The robot's camera runs (a camera option is on and this is not the simulator).
   bool has_camera_driver() const;
+  // The simulated operator of sim.events (its e-stop, then the release and a resume signed with
+  // `key`), into the channels the supervisor reads. Simulation only; without a call, none.
+  void SetSimOperator(core::FifoChannel<autopilot::estop_t>* estops,
+                      core::FifoChannel<autopilot::operator_command_t>* commands,
+                      std::optional<safety::HmacKey> key);
 
  private:
   struct Impl;

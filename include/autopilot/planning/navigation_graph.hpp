@@ -43,11 +43,20 @@ struct MissionSummary {
   // "mission=arrived distance_m=...", "mission=returned reason=battery_low ...",
   // "mission=failed reason=...".
   std::string line;
+  std::string reason;  // why it failed or returned; "" when arrived
   double distance_m = 0.0;
   double time_s = 0.0;
   int collisions = 0;
   double min_clearance_m = -1.0;
   double goal_error_m = -1.0;  // sim: truth distance to the route's end (the start, returned)
+  // Sim: the estimate's true position error while driving, at each SIM_TRUTH sample: a
+  // histogram of kErrorBinM bins (the last one: everything beyond), and the episodes of an
+  // estimate more than 2 m off for more than 5 s.
+  static constexpr double kErrorBinM = 0.05;
+  std::vector<std::int64_t> position_error_histogram;
+  double position_error_max_m = 0.0;
+  int wrong_lock_episodes = 0;
+  double Percentile(double q) const;  // of the histogram, m (bin upper edges); -1 when empty
 };
 
 struct NavigationLaunch {
@@ -63,6 +72,9 @@ struct NavigationLaunch {
   // Where the robot knows it starts (a place of the site's map): told to the EKF when it has no
   // converged position navigation.start_pose_after_s after the start. "" = not known.
   std::string start_place;
+  // > 0: a route (a re-route included) leaves at least this long per metre of it from when it
+  // is planned, beyond navigation.mission_timeout_s (a campaign's timeout follows its route).
+  double timeout_per_route_m_s = 0.0;
 };
 
 class NavigationGraph {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "autopilot/core/status.hpp"
+#include "autopilot/sim/faults.hpp"
 #include "autopilot/sim/world.hpp"
 
 namespace autopilot::sim {
@@ -36,12 +37,15 @@ struct CampaignMission {
   std::vector<PlacedBox> boxes;
   double gnss_outage_from_s = -1.0;
   double gnss_outage_for_s = 0.0;
+  FaultSchedule fault;  // PlanCampaign's `fault`, drawn for this mission (FaultKind::kNone: none)
 };
 
 // NotFound when the site has fewer than two named places or fewer than `count` pairs with a
-// route of the wanted length.
+// route of the wanted length. `fault` is drawn into each mission from its own stream (the
+// missions are the same for every fault).
 core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& site_path,
                                                           const CampaignOptions& options, int count,
-                                                          std::uint64_t seed);
+                                                          std::uint64_t seed,
+                                                          FaultKind fault = FaultKind::kNone);
 
 }  // namespace autopilot::sim

@@ -45,6 +45,23 @@ struct DeviceFaultOptions {
   double link_silent_from_s = -1.0;        // the Mega's telemetry stops for link_silent_for_s
   double link_silent_for_s = 0.0;
   double link_garbage_bytes_per_s = 0.0;
+  double gnss_garbage_bytes_per_s = 0.0;  // random bytes mixed into the receiver's NMEA
+  // The garbage rates apply in [garbage_from_s, garbage_from_s + garbage_for_s) only.
+  double garbage_from_s = 0.0;
+  double garbage_for_s = 1e7;
+};
+
+// Scripted events of the world and the operator, in sim seconds; a negative time disables one.
+struct ScriptedEvents {
+  // A person steps out from beside the car's path, step_out_ahead_m in front of its bumper,
+  // and walks across it (from the car's left for step_out_side +1, right for -1) and away.
+  double step_out_at_s = -1.0;
+  double step_out_ahead_m = 1.5;
+  int step_out_side = 1;
+  double step_out_speed_mps = 1.0;
+  // The operator's e-stop, then its release and a signed resume estop_hold_s later.
+  double estop_at_s = -1.0;
+  double estop_hold_s = 5.0;
 };
 
 // An IR ranger's mount in base_link: x ahead of the rear axle, y left, its axis' yaw.
@@ -82,6 +99,7 @@ struct SimulationOptions {
   std::array<IrMount, 3> ir_mounts = {{{0.34, 0.12, 0.5}, {0.355, 0.0, 0.0}, {0.34, -0.12, -0.5}}};
   double ir_height_m = 0.08;
   DeviceFaultOptions faults;
+  ScriptedEvents events;
   // Obstacles placed where the caller says (World::Options::placed_boxes); empty by default.
   std::vector<PlacedBox> placed_boxes;
   // Pedestrians give way to the vehicle (World::SetKeepOut around its footprint); off by default.
@@ -138,6 +156,7 @@ class Simulation {
   VehicleCommand command_;
   CollisionReport collision_;
   bool on_drivable_ = true;
+  bool stepped_out_ = false;  // events.step_out_at_s has been played
   core::TimeUs start_us_ = -1;
   core::TimeUs last_us_ = -1;
   core::TimeUs next_gnss_us_ = 0;

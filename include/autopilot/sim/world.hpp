@@ -214,6 +214,10 @@ class World {
     pass_radius_m_ = pass_radius_m;
   }
   double time_s() const { return time_s_; }
+  // A person who walks blind (not giving way) from `from` to `to` at speed_mps (> 0), starting
+  // now, and is gone once there: a scripted step-out into the car's path. While walking, one of
+  // pedestrians(), after the seeded walkers.
+  void AddCrossing(Point2 from, Point2 to, double speed_mps);
   // Pedestrian i as a circle at the current time.
   const std::vector<Circle>& pedestrians() const { return pedestrian_circles_; }
 
@@ -262,6 +266,13 @@ class World {
 
   std::shared_ptr<const Static> static_;
   std::vector<Walker> walkers_;
+  struct Crossing {
+    Point2 from;
+    Point2 to;
+    double duration_s = 0.0;
+    double elapsed_s = 0.0;
+  };
+  std::vector<Crossing> crossings_;
   std::vector<Circle> pedestrian_circles_;
   double time_s_ = 0.0;
   std::optional<Circle> keep_out_;

@@ -28,8 +28,12 @@ Outcome RobotEkf::Impl::ApplyMag(FilterState& s, const ImuSample& m) {
       WrapAngleRad(kPi / 2 - options.mag_declination_rad - std::atan2(m.mag_y_ut, m.mag_x_ut));
   // Heading without a trusted magnetometer comes from GNSS; the magnetometer only refines it.
   // A calibrated one (mag_initialises_heading) sets it at rest from a reading that passed the
-  // field norm and inclination checks.
-  if (!s.heading_initialised) {
+  // field norm and inclination checks; and sets it again where the filter has lost it (its yaw
+  // standard deviation beyond the disagreement it would gate the magnetometer with: after seconds
+  // without the gyro, say), which no gate against that yaw could otherwise let in.
+  const bool lost = s.heading_initialised && options.mag_initialises_heading &&
+                    !(std::sqrt(s.p(kYaw, kYaw)) <= options.mag_max_disagreement_rad);
+  if (!s.heading_initialised || lost) {
     if (!options.mag_initialises_heading) return Outcome::kNone;
     s.x(kYaw) = yaw;
     s.p.row(kYaw).setZero();

@@ -231,6 +231,7 @@ struct NavigationGraph::Impl {
   bool goal_sent = false;
   bool done = false;
   core::TimeUs start_us = -1;
+  double timeout_s = 0.0;  // the mission's, from start_us (grown by long re-routes)
   core::TimeUs first_step_us = -1;  // the mission task's first step: the robot's start
   bool start_pose_told = false;     // the start place went to the EKF
   std::string waiting;              // why the goal has not gone in yet (MISSION_STATE)
@@ -239,6 +240,8 @@ struct NavigationGraph::Impl {
   std::int64_t truth_seq = -1;
   std::optional<autopilot::sim_truth_t> last_truth;
   bool last_collided = false;
+  core::TimeUs off_since_us = -1;  // the estimate more than 2 m off since (ScorePosition)
+  bool off_counted = false;        // ... and that episode counted
   std::vector<Vec2> first_route;
   sim::MissionTrace trace;
   // Controller task only.
@@ -298,6 +301,7 @@ struct NavigationGraph::Impl {
   // `returned`: back at the start after a return to start (reason: why), not arrived.
   void Finish(bool arrived, const std::string& reason, core::TimeUs now_us, bool returned = false);
   void Score(core::TimeUs now_us);
+  void ScorePosition(const autopilot::sim_truth_t& s, core::TimeUs truth_us, core::TimeUs now_us);
 };
 
 }  // namespace autopilot::planning

@@ -73,6 +73,10 @@ bool NavigationGraph::Impl::Route(core::TimeUs now_us, std::string* why) {
   std::lock_guard<std::mutex> lock(mu);
   route = std::move(xy);
   route_length_m = mapping::PolylineLength(route);
+  if (launch.timeout_per_route_m_s > 0 && start_us >= 0) {
+    timeout_s = std::max(timeout_s, core::ToSeconds(now_us - start_us) +
+                                        launch.timeout_per_route_m_s * route_length_m);
+  }
   progress_s_m = 0.0;
   ++route_id;
   route_goal = return_xy ? "start" : current_goal;
@@ -152,7 +156,6 @@ void NavigationGraph::Impl::Act(const planning::MissionOutput& out, core::TimeUs
 
 // Scoring (sim): distance, collisions and clearance from the truth; never used to drive.
 void NavigationGraph::Impl::Score(core::TimeUs now_us) {
-  (void)now_us;
   if (!truth) return;
   const auto t = truth->Latest();
   if (!t || t->header.seq == truth_seq) return;
@@ -175,6 +178,56 @@ void NavigationGraph::Impl::Score(core::TimeUs now_us) {
   }
   if (trace.truth.empty() || (trace.truth.back() - Vec2(s.x_m, s.y_m)).norm() > 0.2)
     trace.truth.emplace_back(s.x_m, s.y_m);
+  ScorePosition(s, t->header.sample_time_us, now_us);
+}
+
+// The estimate against the truth while driving; an episode is more than kOffM off for more
+// than kEpisodeS.
+void NavigationGraph::Impl::ScorePosition(const autopilot::sim_truth_t& s, core::TimeUs truth_us,
+                                          core::TimeUs now_us) {
+  constexpr double kOffM = 2.0;
+  constexpr double kEpisodeS = 5.0;
+  constexpr int kBins = 101;  // 0-5 m and beyond
+  bool moving = false;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    moving = driving && !done;
+  }
+  const auto e = Estimate(now_us);
+  if (!moving || !e) {
+    off_since_us = -1;
+    return;
+  }
+  const double err = std::hypot(e->x_m - s.x_m, e->y_m - s.y_m);
+  auto& h = summary.position_error_histogram;
+  if (h.empty()) h.assign(kBins, 0);
+  const auto bin = static_cast<std::size_t>(
+      std::min(err / MissionSummary::kErrorBinM, static_cast<double>(kBins - 1)));
+  ++h[bin];
+  summary.position_error_max_m = std::max(summary.position_error_max_m, err);
+  if (err <= kOffM) {
+    off_since_us = -1;
+    off_counted = false;
+    return;
+  }
+  if (off_since_us < 0) off_since_us = truth_us;
+  if (!off_counted && core::ToSeconds(truth_us - off_since_us) > kEpisodeS) {
+    ++summary.wrong_lock_episodes;
+    off_counted = true;
+  }
+}
+
+double MissionSummary::Percentile(double q) const {
+  std::int64_t n = 0;
+  for (std::int64_t c : position_error_histogram) n += c;
+  if (n == 0) return -1.0;
+  const double want = q * static_cast<double>(n);
+  std::int64_t seen = 0;
+  for (std::size_t i = 0; i < position_error_histogram.size(); ++i) {
+    seen += position_error_histogram[i];
+    if (static_cast<double>(seen) >= want) return static_cast<double>(i + 1) * kErrorBinM;
+  }
+  return static_cast<double>(position_error_histogram.size()) * kErrorBinM;
 }
 
 void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core::TimeUs now_us,
@@ -188,6 +241,7 @@ void NavigationGraph::Impl::Finish(bool arrived, const std::string& reason, core
   }
   summary.arrived = arrived;
   summary.returned = returned;
+  summary.reason = arrived ? "" : reason.empty() ? "unknown" : reason;
   summary.time_s = core::ToSeconds(now_us);
   if (last_truth && !route.empty()) {
     summary.goal_error_m =
@@ -251,6 +305,7 @@ void NavigationGraph::Impl::StartMission(const std::string& goal, core::TimeUs n
   }
   goal_sent = false;
   start_us = now_us;
+  timeout_s = config.mission_timeout_s;
   start_xy.reset();
   return_xy.reset();
   summary = MissionSummary{};
@@ -348,16 +403,19 @@ void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
   }
   if (incoming) StartMission(*incoming, ctx.now_us);
   if (done || current_goal.empty()) return;
-  if (start_us < 0) start_us = ctx.now_us;
+  if (start_us < 0) {
+    start_us = ctx.now_us;
+    timeout_s = config.mission_timeout_s;
+  }
   Score(ctx.now_us);
   if (!goal_error.empty()) {
     Finish(false, goal_error, ctx.now_us);
     return;
   }
-  if (ctx.now_us - start_us > core::FromSeconds(config.mission_timeout_s)) {
+  if (ctx.now_us - start_us > core::FromSeconds(timeout_s)) {
     Finish(false,
-           std::string("timeout after ") +
-               std::to_string(static_cast<int>(config.mission_timeout_s)) + " s in state " +
+           std::string("timeout after ") + std::to_string(static_cast<int>(timeout_s)) +
+               " s in state " +
                planning::MissionStateName(mission->state()),
            ctx.now_us);
     return;

@@ -39,7 +39,7 @@ core::Status CampaignOptions::Validate() const {
 
 core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& site_path,
                                                           const CampaignOptions& nav, int count,
-                                                          std::uint64_t seed) {
+                                                          std::uint64_t seed, FaultKind fault) {
   AUTOPILOT_RETURN_IF_ERROR(nav.Validate());
   auto site = LoadSite(site_path);
   if (!site.ok()) return site.status();
@@ -126,6 +126,11 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& sit
       m.gnss_outage_from_s = Uniform(&rng, 12.0, 25.0);
       m.gnss_outage_for_s = nav.gnss_outage_s;
     }
+    std::vector<Point2> route_xy;
+    route_xy.reserve(xy.size());
+    for (const Vec2& p : xy) route_xy.push_back({p.x(), p.y()});
+    m.fault = DrawFault(fault, m.route_length_m, route_xy, *world,
+                        seed * 1000 + static_cast<std::uint64_t>(out.size()));
     out.push_back(std::move(m));
   }
   if (static_cast<int>(out.size()) < count) {

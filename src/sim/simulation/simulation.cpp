@@ -39,9 +39,20 @@ core::Status SimulationOptions::Validate() const {
         "walkers into the circle they wait at)");
   if (gnss_baud < 4800 || gnss_baud > 921600)
     return core::InvalidArgumentError("gnss_baud must be in [4800, 921600]");
-  if (!(faults.lidar_garbage_bytes_per_s >= 0 && faults.lidar_garbage_bytes_per_s <= 1e5) ||
-      !(faults.link_garbage_bytes_per_s >= 0 && faults.link_garbage_bytes_per_s <= 1e5)) {
-    return core::InvalidArgumentError("garbage_bytes_per_s must be in [0, 1e5]");
+  for (double rate : {faults.lidar_garbage_bytes_per_s, faults.link_garbage_bytes_per_s,
+                      faults.gnss_garbage_bytes_per_s}) {
+    if (!(rate >= 0 && rate <= 1e5))
+      return core::InvalidArgumentError("garbage_bytes_per_s must be in [0, 1e5]");
+  }
+  if (!(faults.garbage_from_s >= 0) || !(faults.garbage_for_s >= 0))
+    return core::InvalidArgumentError("garbage_from_s and garbage_for_s must be >= 0");
+  if (!(events.step_out_ahead_m >= 0 && events.step_out_ahead_m <= 20) ||
+      (events.step_out_side != 1 && events.step_out_side != -1) ||
+      !(events.step_out_speed_mps > 0 && events.step_out_speed_mps <= 5) ||
+      !(events.estop_hold_s >= 0 && events.estop_hold_s <= 600)) {
+    return core::InvalidArgumentError(
+        "events: step_out_ahead_m in [0, 20], step_out_side +-1, step_out_speed_mps in (0, 5], "
+        "estop_hold_s in [0, 600]");
   }
   return core::Status::Ok();
 }
@@ -278,6 +289,24 @@ void Simulation::Step(core::TimeUs now_us, DeviceBytes* out) {
                                     ? circumscribed + options_.pedestrian_pass_margin_m
                                     : 0.0);
   }
+  if (!stepped_out_ && options_.events.step_out_at_s >= 0 &&
+      t_s >= options_.events.step_out_at_s) {
+    // Out from beside the car's path (its half width and 0.6 m more), across it, and away.
+    stepped_out_ = true;
+    const VehicleState& v = vehicle_.state();
+    const VehicleOptions& vo = options_.vehicle;
+    const double ahead = vo.length_m - vo.rear_overhang_m + options_.events.step_out_ahead_m;
+    const double c = std::cos(v.yaw_rad);
+    const double sn = std::sin(v.yaw_rad);
+    const Point2 in_path{v.x_m + ahead * c, v.y_m + ahead * sn};
+    const Point2 left{-sn, c};
+    const double side = options_.events.step_out_side;
+    const double from = side * (0.5 * vo.width_m + 0.6);
+    const double to = -side * (0.5 * vo.width_m + 4.0);
+    world_.AddCrossing({in_path.x_m + from * left.x_m, in_path.y_m + from * left.y_m},
+                       {in_path.x_m + to * left.x_m, in_path.y_m + to * left.y_m},
+                       options_.events.step_out_speed_mps);
+  }
   world_.Step(dt_s);
   if (!collision_.collided) {
     vehicle_.Step(command_, dt_s);
@@ -306,11 +335,14 @@ void Simulation::Step(core::TimeUs now_us, DeviceBytes* out) {
       !link_bytes.empty()) {
     out->link.push_back(BytesAt{now_us, std::move(link_bytes)});
   }
-  AddGarbage(options_.faults.link_garbage_bytes_per_s, dt_s, now_us, &out->link);
+  const DeviceFaultOptions& f = options_.faults;
+  const bool garbage = InWindow(t_s, f.garbage_from_s, f.garbage_for_s);
+  if (garbage) AddGarbage(f.link_garbage_bytes_per_s, dt_s, now_us, &out->link);
 
   StepLidar(now_us, out);
-  AddGarbage(options_.faults.lidar_garbage_bytes_per_s, dt_s, now_us, &out->lidar);
+  if (garbage) AddGarbage(f.lidar_garbage_bytes_per_s, dt_s, now_us, &out->lidar);
   StepGnss(now_us, out);
+  if (garbage) AddGarbage(f.gnss_garbage_bytes_per_s, dt_s, now_us, &out->gnss);
 }
 
 }  // namespace autopilot::sim

@@ -313,7 +313,14 @@ void World::Step(double dt_s) {
     next.waited_s = 0.0;
     w = std::move(next);
   }
+  for (Crossing& c : crossings_) c.elapsed_s += dt_s;
   time_s_ += dt_s;
+  RefreshCircles();
+}
+
+void World::AddCrossing(Point2 from, Point2 to, double speed_mps) {
+  if (!(speed_mps > 0) || !std::isfinite(from.x_m + from.y_m + to.x_m + to.y_m)) return;
+  crossings_.push_back({from, to, Norm(Sub(to, from)) / speed_mps, 0.0});
   RefreshCircles();
 }
 
@@ -322,6 +329,13 @@ void World::RefreshCircles() {
   for (std::size_t i = 0; i < walkers_.size(); ++i) {
     pedestrian_circles_[i] = {walkers_[i].Position(), static_->options.pedestrian_radius_m,
                               static_->options.pedestrian_height_m};
+  }
+  for (const Crossing& c : crossings_) {
+    if (c.elapsed_s >= c.duration_s) continue;
+    const double f = c.duration_s > 0 ? c.elapsed_s / c.duration_s : 1.0;
+    pedestrian_circles_.push_back({Add(c.from, Scale(Sub(c.to, c.from), f)),
+                                   static_->options.pedestrian_radius_m,
+                                   static_->options.pedestrian_height_m});
   }
 }
 
