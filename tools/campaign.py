@@ -106,8 +106,10 @@ def cmd_run(a):
             for fault in faults:
                 for k in range(a.missions):
                     jid = job_id(site_label(site), seed, fault, k)
-                    if (out / "results" / f"{jid}.json").exists() and not a.again:
+                    result = out / "results" / f"{jid}.json"
+                    if has_result(result) and not a.again:
                         continue  # done in an earlier run: resumable
+                    result.unlink(missing_ok=True)  # a mission cut off: run it again
                     # One job: the mission alone; its result, its log and its output under DIR.
                     words = [str(binary), "sim", "--config", str(config)]
                     if site != "bundled":
@@ -126,6 +128,14 @@ def cmd_run(a):
         cmd += ["--sshloginfile", a.sshloginfile]
     cmd += ["::::", str(jobs_file)]
     total = len(rows)
+    # What made this folder, for the report: the command, the machine, the day.
+    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo")
+                if l.startswith("model name")), "unknown CPU") if Path("/proc/cpuinfo").exists() \
+        else "unknown CPU"
+    (out / "matrix.json").write_text(json.dumps({
+        "command": " ".join(shlex.quote(w) for w in ["tools/campaign.py"] + sys.argv[1:]),
+        "machine": f"{cpu}, {os.cpu_count()} CPUs", "date": time.strftime("%Y-%m-%d"),
+        "jobs": a.jobs}, indent=1) + "\n")
     print(f"campaign: {total} missions ({len(sites)} sites x {len(seeds)} seeds x "
           f"{len(faults)} faults x {a.missions} missions, less those already done), "
           f"{a.jobs} jobs at a time", flush=True)
@@ -154,9 +164,21 @@ def cmd_run(a):
     return 0 if bad == 0 else 1
 
 
+def has_result(path):
+    """A mission's result file holds its one complete JSON line (a job cut off leaves none)."""
+    try:
+        return any(json.loads(l).get("mission") is not None
+                   for l in path.read_text().splitlines() if l.strip())
+    except (OSError, ValueError):
+        return False
+
+
 def load_results(out):
     results = []
     for f in sorted((out / "results").glob("*.json")):
+        if not has_result(f):
+            print(f"campaign: {f.name}: no complete result (cut off?), left out", file=sys.stderr)
+            continue
         for line in f.read_text().splitlines():
             if line.strip():
                 r = json.loads(line)
@@ -257,6 +279,8 @@ def write_report(out, results, docs):
                                              "goal", "cause", "cause_class", "rerun", "replay")}
                      for r in results if not r["as_expected"]],
     }
+    matrix = out / "matrix.json"
+    report["matrix"] = json.loads(matrix.read_text()) if matrix.exists() else {}
     (out / "report.json").write_text(json.dumps(report, indent=1) + "\n")
     md = markdown(report)
     (out / "report.md").write_text(md)
@@ -272,10 +296,12 @@ def markdown(rep):
     lines = [
         "# Proving ground report",
         "",
-        "Written by `tools/campaign.py` (see docs/proving-ground.md for the command that",
-        "made it). Each mission is judged by the simulator's truth against its fault's expected",
-        "outcome (`autopilot sim --faults`): an arrival counts within 1 m of the goal.",
+        "Written by `tools/campaign.py` (docs/proving-ground.md). Each mission is judged by the",
+        "simulator's truth against its fault's expected outcome (`autopilot sim --faults`): an",
+        "arrival counts within 1 m of the goal.",
         "",
+        f"- made by: `{rep['matrix'].get('command', '?')}`, {rep['matrix'].get('date', '?')}, "
+        f"{rep['matrix'].get('machine', '?')}, {rep['matrix'].get('jobs', '?')} jobs at a time",
         f"- missions: {rep['missions']}; as expected: {pct(rep['as_expected'], rep['missions'])};"
         f" collisions: {rep['collisions']}",
         f"- fault-free, arrived within 1 m: "

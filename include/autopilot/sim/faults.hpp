@@ -13,6 +13,9 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
 
 #include "autopilot/sim/world.hpp"
 
@@ -68,8 +71,9 @@ struct FaultSchedule {
 // route_m / 0.6 m/s after ~8 s of start-up. `route_xy` (map frame) and `world` place the parked
 // car for kParkedCarOnWay (30-70 % along the route, across its way); `stream` is the mission's
 // own seed.
-FaultSchedule DrawFault(FaultKind kind, double route_m, std::span<const Point2> route_xy,
-                        const World& world, std::uint64_t stream);
+FaultSchedule DrawFault(FaultKind kind, double route_m,
+                        const std::vector<Eigen::Vector2d>& route_xy, const World& world,
+                        std::uint64_t stream);
 
 // Writes the device faults and the scripted events of `fault` into the simulator's options (the
 // parked car goes with the campaign's boxes: PlacedBox).

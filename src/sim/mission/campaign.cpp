@@ -126,10 +126,7 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& sit
       m.gnss_outage_from_s = Uniform(&rng, 12.0, 25.0);
       m.gnss_outage_for_s = nav.gnss_outage_s;
     }
-    std::vector<Point2> route_xy;
-    route_xy.reserve(xy.size());
-    for (const Vec2& p : xy) route_xy.push_back({p.x(), p.y()});
-    m.fault = DrawFault(fault, m.route_length_m, route_xy, *world,
+    m.fault = DrawFault(fault, m.route_length_m, xy, *world,
                         seed * 1000 + static_cast<std::uint64_t>(out.size()));
     out.push_back(std::move(m));
   }

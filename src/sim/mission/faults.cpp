@@ -6,6 +6,7 @@
 #include <limits>
 #include <random>
 
+#include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/sim/simulation.hpp"
 
 namespace autopilot::sim {
@@ -39,31 +40,6 @@ constexpr std::array<FaultKindInfo, 11> kFaults = {{
 
 double Uniform(std::mt19937_64* rng, double a, double b) {
   return a + (b - a) * static_cast<double>((*rng)() >> 11) * 0x1.0p-53;
-}
-
-// Where along the polyline (arc length) and its direction there.
-Point2 AtArc(std::span<const Point2> xy, double s, Point2* dir) {
-  for (std::size_t i = 1; i < xy.size(); ++i) {
-    const double dx = xy[i].x_m - xy[i - 1].x_m;
-    const double dy = xy[i].y_m - xy[i - 1].y_m;
-    const double l = std::hypot(dx, dy);
-    if (l <= 0) continue;
-    if (s <= l || i + 1 == xy.size()) {
-      const double f = std::clamp(s / l, 0.0, 1.0);
-      *dir = {dx / l, dy / l};
-      return {xy[i - 1].x_m + f * dx, xy[i - 1].y_m + f * dy};
-    }
-    s -= l;
-  }
-  *dir = {1.0, 0.0};
-  return xy.empty() ? Point2{} : xy.front();
-}
-
-double Length(std::span<const Point2> xy) {
-  double len = 0;
-  for (std::size_t i = 1; i < xy.size(); ++i)
-    len += std::hypot(xy[i].x_m - xy[i - 1].x_m, xy[i].y_m - xy[i - 1].y_m);
-  return len;
 }
 
 // The half width of the drivable way nearest p (its buffered segment).
@@ -114,8 +90,9 @@ std::optional<FaultKind> FaultKindNamed(std::string_view name) {
   return std::nullopt;
 }
 
-FaultSchedule DrawFault(FaultKind kind, double route_m, std::span<const Point2> route_xy,
-                        const World& world, std::uint64_t stream) {
+FaultSchedule DrawFault(FaultKind kind, double route_m,
+                        const std::vector<Eigen::Vector2d>& route_xy, const World& world,
+                        std::uint64_t stream) {
   std::mt19937_64 rng(stream * 0xD1B54A32D192ED03ULL + static_cast<std::uint64_t>(kind) + 17);
   FaultSchedule f;
   f.kind = kind;
@@ -164,16 +141,17 @@ FaultSchedule DrawFault(FaultKind kind, double route_m, std::span<const Point2> 
       f.side = (rng() & 1) != 0 ? 1 : -1;
       break;
     case FaultKind::kParkedCarOnWay: {
-      const double len = Length(route_xy);
+      const double len = mapping::PolylineLength(route_xy);
       if (len <= 0) break;
-      Point2 dir;
-      const Point2 c = AtArc(route_xy, Uniform(&rng, 0.3, 0.7) * len, &dir);
+      Eigen::Vector2d c;
+      Eigen::Vector2d dir;
+      mapping::PointAtArc(route_xy, Uniform(&rng, 0.3, 0.7) * len, &c, &dir);
       PlacedBox car;
-      car.x_m = c.x_m;
-      car.y_m = c.y_m;
+      car.x_m = c.x();
+      car.y_m = c.y();
       // Across the way: its length spans the buffered width and half a metre beyond each side.
-      car.yaw_rad = std::atan2(dir.x_m, -dir.y_m);
-      car.length_m = std::min(2.0 * HalfWidthAt(world, c) + 1.0, 20.0);
+      car.yaw_rad = std::atan2(dir.x(), -dir.y());
+      car.length_m = std::min(2.0 * HalfWidthAt(world, {c.x(), c.y()}) + 1.0, 20.0);
       car.width_m = 1.8;
       car.height_m = 1.5;
       f.car = car;
