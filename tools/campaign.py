@@ -330,8 +330,9 @@ def markdown(rep):
     if not rep["failures"]:
         lines.append("None.")
     for f in rep["failures"]:
+        replay = f"; its log: `{f['replay']}`" if f.get("replay") else ""
         lines.append(f"- `{f['id']}` ({f['start']} -> {f['goal']}): {f['cause']}. Rerun: "
-                     f"`{f['rerun']}`")
+                     f"`{f['rerun']}`{replay}")
     return "\n".join(lines) + "\n"
 
 
