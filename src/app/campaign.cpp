@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cstdio>
 #include <ctime>
-#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -14,6 +13,7 @@
 #include "autopilot/config/app_config.hpp"
 #include "autopilot/sim/campaign.hpp"
 #include "autopilot/sim/faults.hpp"
+#include "autopilot/sim/site.hpp"
 #include "task_table.hpp"
 
 namespace autopilot::app {
@@ -38,11 +38,6 @@ std::string RerunCommand(const LaunchOptions& base, const CampaignRun& run, int 
        " --campaign-only " + std::to_string(index) + " --fault " + run.fault +
        " --speed 0 --lcm-url ''";
   return c;
-}
-
-std::string SiteName(const std::string& site_path) {
-  const std::filesystem::path p(site_path);
-  return (p.filename() == "site.toml" ? p.parent_path() : p).filename().string();
 }
 
 }  // namespace
@@ -76,6 +71,8 @@ int RunCampaign(const LaunchOptions& base, const CampaignRun& run) {
     std::fprintf(stderr, "autopilot: campaign: %s\n", missions.status().ToString().c_str());
     return 2;
   }
+  auto site = sim::LoadSite(site_path);  // PlanCampaign read it: it loads
+  const std::string site_name = site.ok() ? site->name : site_path;
   std::ofstream results;
   if (!run.result_path.empty()) {
     results.open(run.result_path, std::ios::app);
@@ -147,7 +144,7 @@ int RunCampaign(const LaunchOptions& base, const CampaignRun& run) {
     std::fflush(stdout);
     if (!results.is_open()) continue;
     Json::Value j;
-    j["site"] = SiteName(site_path);
+    j["site"] = site_name;
     j["seed"] = static_cast<Json::Int64>(base.seed);
     j["mission"] = i;
     j["start"] = m.start_place;

@@ -30,7 +30,7 @@ enum class FaultKind : std::uint8_t {
   kLidarSilent,        // no lidar bytes for 3 s
   kLinkBlip,           // the Mega's telemetry stops for 0.5 s
   kLinkSilent,         // ... for 5 s
-  kSerialGarbage,      // random bytes mixed into the lidar, GNSS and link streams for 20 s
+  kSerialGarbage,      // random bytes mixed into the lidar, GNSS and link streams for 10 s
   kBatteryLow,         // the main pack reads below safety.battery_low_v from then on
   kEstopResume,        // the operator's e-stop, released and a signed resume 5 s later
   kPedestrianStepOut,  // a person steps into the way 1.5 m in front of the car
@@ -50,6 +50,8 @@ struct FaultKindInfo {
   const char* name = "";     // "gnss_outage_30s": the --fault argument
   const char* injects = "";  // what it does, for the table
   Expected expected = Expected::kArrive;
+  bool timed = true;   // starts at a drawn time of the drive (else: none, or from the start)
+  double for_s = 0.0;  // how long it lasts once started (0: a step, or for the rest of the run)
 };
 
 std::span<const FaultKindInfo> FaultKinds();

@@ -7,16 +7,13 @@
 #include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/sim/site.hpp"
 #include "autopilot/sim/world.hpp"
+#include "uniform.hpp"
 
 namespace autopilot::sim {
 namespace {
 
 using Vec2 = Eigen::Vector2d;
 
-// Uniform in [a, b) from the raw 64-bit output (the same on every standard library).
-double Uniform(std::mt19937_64* rng, double a, double b) {
-  return a + (b - a) * static_cast<double>((*rng)() >> 11) * 0x1.0p-53;
-}
 
 bool In(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
 
@@ -96,7 +93,7 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& sit
     for (int k = 0; k < nav.obstacles; ++k) {
       for (int tries = 0; tries < 20; ++tries) {
         if (len < 14.0) break;
-        const double s = Uniform(&rng, 6.0, len - 6.0);
+        const double s = UniformIn(&rng, 6.0, len - 6.0);
         if (std::any_of(at.begin(), at.end(), [&](double o) { return std::abs(o - s) < 6.0; }))
           continue;
         Vec2 p, dir;
@@ -104,7 +101,7 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& sit
         const Vec2 n(-dir.y(), dir.x());
         const double yaw = std::atan2(dir.y(), dir.x());
         const double side = (rng() & 1) != 0 ? 1.0 : -1.0;
-        const Vec2 c = p + n * (side * Uniform(&rng, 0.4, 0.55));
+        const Vec2 c = p + n * (side * UniformIn(&rng, 0.4, 0.55));
         const Vec2 passage = c - n * (side * (0.5 * kBoxM + 0.5 * kPassageM));
         if (world->FootprintCollides(passage.x(), passage.y(), yaw, 3.0 * kBoxM, kPassageM)
                 .collides) {
@@ -123,7 +120,7 @@ core::StatusOr<std::vector<CampaignMission>> PlanCampaign(const std::string& sit
       }
     }
     if (nav.gnss_outage_s > 0) {
-      m.gnss_outage_from_s = Uniform(&rng, 12.0, 25.0);
+      m.gnss_outage_from_s = UniformIn(&rng, 12.0, 25.0);
       m.gnss_outage_for_s = nav.gnss_outage_s;
     }
     m.fault = DrawFault(fault, m.route_length_m, xy, *world,

@@ -8,6 +8,7 @@
 
 #include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/sim/simulation.hpp"
+#include "uniform.hpp"
 
 namespace autopilot::sim {
 namespace {
@@ -18,29 +19,31 @@ constexpr double kTypicalSpeedMps = 0.6;
 
 constexpr std::array<FaultKindInfo, 11> kFaults = {{
     {FaultKind::kNone, "none", "no fault beyond the campaign's own (boxes, a 4 s GNSS outage)",
-     Expected::kArrive},
-    {FaultKind::kGnssOutage, "gnss_outage_30s", "no GNSS epoch for 30 s", Expected::kArrive},
+     Expected::kArrive, false},
+    {FaultKind::kGnssOutage, "gnss_outage_30s", "no GNSS epoch for 30 s", Expected::kArrive, true,
+     30.0},
     {FaultKind::kGnssJump, "gnss_jump_15m", "the reported position 15 m off for 20 s",
-     Expected::kArrive},
-    {FaultKind::kLidarSilent, "lidar_silent_3s", "no lidar bytes for 3 s", Expected::kArrive},
-    {FaultKind::kLinkBlip, "link_silent_0.5s", "no Mega telemetry for 0.5 s", Expected::kArrive},
-    {FaultKind::kLinkSilent, "link_silent_5s", "no Mega telemetry for 5 s", Expected::kArrive},
+     Expected::kArrive, true, 20.0},
+    {FaultKind::kLidarSilent, "lidar_silent_3s", "no lidar bytes for 3 s", Expected::kArrive, true,
+     3.0},
+    {FaultKind::kLinkBlip, "link_silent_0.5s", "no Mega telemetry for 0.5 s", Expected::kArrive,
+     true, 0.5},
+    {FaultKind::kLinkSilent, "link_silent_5s", "no Mega telemetry for 5 s", Expected::kArrive, true,
+     5.0},
     {FaultKind::kSerialGarbage, "serial_garbage",
      "random bytes on the lidar (1 kB/s), GNSS (100 B/s) and link (20 B/s) lines for 10 s",
-     Expected::kArrive},
+     Expected::kArrive, true, 10.0},
     {FaultKind::kBatteryLow, "battery_low", "the main pack reads 21.3 V from then on",
-     Expected::kReturn},
+     Expected::kReturn, true, 0.0},
     {FaultKind::kEstopResume, "estop_resume",
-     "the operator's e-stop; released, and a signed resume, 5 s later", Expected::kArrive},
+     "the operator's e-stop; released, and a signed resume, 5 s later", Expected::kArrive, true,
+     5.0},
     {FaultKind::kPedestrianStepOut, "pedestrian_step_out",
-     "a person steps out across the path 1.5 m in front of the car", Expected::kArrive},
+     "a person steps out across the path 1.5 m in front of the car", Expected::kArrive, true, 0.0},
     {FaultKind::kParkedCarOnWay, "parked_car_on_way",
-     "a car parked across the route's way, 30-70 % along it", Expected::kArriveOrNoRoute},
+     "a car parked across the route's way, 30-70 % along it", Expected::kArriveOrNoRoute, false},
 }};
 
-double Uniform(std::mt19937_64* rng, double a, double b) {
-  return a + (b - a) * static_cast<double>((*rng)() >> 11) * 0x1.0p-53;
-}
 
 // The half width of the drivable way nearest p (its buffered segment).
 double HalfWidthAt(const World& world, Point2 p) {
@@ -97,66 +100,34 @@ FaultSchedule DrawFault(FaultKind kind, double route_m,
   FaultSchedule f;
   f.kind = kind;
   const double drive_s = std::max(route_m, 1.0) / kTypicalSpeedMps;
-  const double at = kStartUpS + Uniform(&rng, 0.2, 0.7) * drive_s;
-  switch (kind) {
-    case FaultKind::kNone:
-      break;
-    case FaultKind::kGnssOutage:
-      f.at_s = at;
-      f.for_s = 30.0;
-      break;
-    case FaultKind::kGnssJump: {
-      const double a = Uniform(&rng, -M_PI, M_PI);
-      f.at_s = at;
-      f.for_s = 20.0;
-      f.jump_east_m = 15.0 * std::cos(a);
-      f.jump_north_m = 15.0 * std::sin(a);
-      break;
-    }
-    case FaultKind::kLidarSilent:
-      f.at_s = at;
-      f.for_s = 3.0;
-      break;
-    case FaultKind::kLinkBlip:
-      f.at_s = at;
-      f.for_s = 0.5;
-      break;
-    case FaultKind::kLinkSilent:
-      f.at_s = at;
-      f.for_s = 5.0;
-      break;
-    case FaultKind::kSerialGarbage:
-      f.at_s = at;
-      f.for_s = 10.0;
-      break;
-    case FaultKind::kBatteryLow:
-      f.at_s = at;
-      break;
-    case FaultKind::kEstopResume:
-      f.at_s = at;
-      f.for_s = 5.0;
-      break;
-    case FaultKind::kPedestrianStepOut:
-      f.at_s = at;
-      f.side = (rng() & 1) != 0 ? 1 : -1;
-      break;
-    case FaultKind::kParkedCarOnWay: {
-      const double len = mapping::PolylineLength(route_xy);
-      if (len <= 0) break;
-      Eigen::Vector2d c;
-      Eigen::Vector2d dir;
-      mapping::PointAtArc(route_xy, Uniform(&rng, 0.3, 0.7) * len, &c, &dir);
-      PlacedBox car;
-      car.x_m = c.x();
-      car.y_m = c.y();
-      // Across the way: its length spans the buffered width and half a metre beyond each side.
-      car.yaw_rad = std::atan2(dir.x(), -dir.y());
-      car.length_m = std::min(2.0 * HalfWidthAt(world, {c.x(), c.y()}) + 1.0, 20.0);
-      car.width_m = 1.8;
-      car.height_m = 1.5;
-      f.car = car;
-      break;
-    }
+  const double at = kStartUpS + UniformIn(&rng, 0.2, 0.7) * drive_s;
+  const FaultKindInfo& info = InfoOf(kind);
+  if (info.timed) {
+    f.at_s = at;
+    f.for_s = info.for_s;
+  }
+  // What a fault needs beyond its time, drawn after it.
+  if (kind == FaultKind::kGnssJump) {
+    const double a = UniformIn(&rng, -M_PI, M_PI);
+    f.jump_east_m = 15.0 * std::cos(a);
+    f.jump_north_m = 15.0 * std::sin(a);
+  } else if (kind == FaultKind::kPedestrianStepOut) {
+    f.side = (rng() & 1) != 0 ? 1 : -1;
+  } else if (kind == FaultKind::kParkedCarOnWay) {
+    const double len = mapping::PolylineLength(route_xy);
+    if (len <= 0) return f;
+    Eigen::Vector2d c;
+    Eigen::Vector2d dir;
+    mapping::PointAtArc(route_xy, UniformIn(&rng, 0.3, 0.7) * len, &c, &dir);
+    PlacedBox car;
+    car.x_m = c.x();
+    car.y_m = c.y();
+    // Across the way: its length spans the buffered width and half a metre beyond each side.
+    car.yaw_rad = std::atan2(dir.x(), -dir.y());
+    car.length_m = std::min(2.0 * HalfWidthAt(world, {c.x(), c.y()}) + 1.0, 20.0);
+    car.width_m = 1.8;
+    car.height_m = 1.5;
+    f.car = car;
   }
   return f;
 }
