@@ -48,7 +48,16 @@ find_package(ompl REQUIRED)
 find_package(mrpt-slam REQUIRED)
 find_package(mrpt-maps REQUIRED)
 find_package(mrpt-poses REQUIRED)
+# Debian's Ceres was built against ATLAS: it exports ATLAS's libf77blas and libatlas in its link
+# interface, and its FindSuiteSparse asks FindBLAS, which prefers ATLAS. Linked straight into a
+# binary they come before the BLAS that update-alternatives picked (libblas.so.3, OpenBLAS once
+# installed), and every sgemm_ in the process, libtorch's convolutions included, runs ATLAS's
+# untuned generic kernels. The generic libblas.so and liblapack.so carry the same Fortran symbols.
+set(BLA_VENDOR Generic)
 find_package(Ceres 2 REQUIRED)
+get_target_property(_autopilot_ceres_libs Ceres::ceres INTERFACE_LINK_LIBRARIES)
+list(FILTER _autopilot_ceres_libs EXCLUDE REGEX "/lib(f77blas|atlas)\\.so$")
+set_target_properties(Ceres::ceres PROPERTIES INTERFACE_LINK_LIBRARIES "${_autopilot_ceres_libs}")
 find_package(octomap REQUIRED)
 find_package(Torch REQUIRED)
 

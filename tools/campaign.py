@@ -5,6 +5,7 @@ one mission per job, fanned out by GNU parallel, then one report.
   tools/campaign.py run --out DIR [--sites bundled,SITE...] [--seeds 11-15] [--faults all]
                         [--missions 20] [--jobs 2] [--sshloginfile F] [--logs failed|all|none]
   tools/campaign.py report DIR [--docs docs/proving-ground.md]
+  tools/campaign.py bench --baseline OLD_BINARY [--binary NEW] [--missions 20] [--seed 1]
 
 Each job is `autopilot sim --campaign N --campaign-only K --fault F --result R.json`: one
 delivery of the seeded campaign, judged by the truth against its fault's expected outcome
@@ -14,12 +15,20 @@ same paths, and DIR on a shared file system). Every mission writes its LCM log; 
 --logs failed (the default) the logs of missions that ended as expected are deleted afterwards.
 The report (DIR/report.json, .md, .png) counts per site and fault, lists every failure with the
 command that replays it, and gives the matrix's figures of merit.
+
+`bench` runs the same fault-free missions with a baseline binary (an older build) and this one,
+mission by mission in turn on this machine, and prints missions per core-hour for each (the
+processes' user + system time, start-up included), their ratio, and what each task of the pilot
+costs per mission.
 """
 
 import argparse
 import json
 import math
 import os
+import resource
+import statistics
+import tempfile
 import shlex
 import shutil
 import subprocess
@@ -367,6 +376,76 @@ def cmd_report(a):
     return 0
 
 
+def run_timed(words):
+    """Runs a command to its end; returns the CPU seconds (user + system) it and its children used."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(words, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def cmd_bench(a):
+    config = Path(a.config).resolve()
+    builds = [("baseline", a.baseline), ("this build", a.binary)]
+    # Mission by mission, the two builds in turn (the first of the pair alternating): a machine
+    # that slows down or speeds up during the bench weighs on both alike.
+    runs = [(label, binary, 0.0, []) for label, binary in builds]
+    with tempfile.TemporaryDirectory(prefix="campaign-bench-") as tmp:
+        for k in range(a.missions):
+            order = (0, 1) if k % 2 == 0 else (1, 0)
+            for b in order:
+                label, binary, cpu_s, rows = runs[b]
+                result = Path(tmp) / f"{b}-{k}.json"
+                words = [str(Path(binary).resolve()), "sim", "--config", str(config), "--seed",
+                         str(a.seed), "--campaign", str(a.missions), "--campaign-only", str(k),
+                         "--speed", "0", "--lcm-url", "", "--result", str(result)]
+                cpu_s += run_timed(words)
+                got = [json.loads(l) for l in result.read_text().splitlines() if l.strip()] \
+                    if result.exists() else []
+                if len(got) != 1:
+                    sys.exit(f"bench: {label} wrote no result for mission {k}: "
+                             f"{' '.join(shlex.quote(w) for w in words)}")
+                rows.append(got[0])
+                runs[b] = (label, binary, cpu_s, rows)
+            print(f"bench: mission {k}: baseline {runs[0][3][-1]['cpu_s']:.2f} CPU s, "
+                  f"this build {runs[1][3][-1]['cpu_s']:.2f}", flush=True)
+    cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo")
+                if l.startswith("model name")), "unknown CPU")
+    print(f"\n{a.missions} fault-free missions, seed {a.seed}, bundled campus, --speed 0, one "
+          f"process each (start-up included); {cpu}, {os.cpu_count()} CPUs\n")
+    print("| build | core-s (all missions) | missions per core-hour | CPU s per mission p50 / max "
+          "| arrived within 1 m |")
+    print("|---|---|---|---|---|")
+    for label, binary, cpu_s, rows in runs:
+        per = [r["cpu_s"] for r in rows]
+        within = sum(1 for r in rows if r["outcome"] == "arrived" and r["goal_error_m"] <= 1.0)
+        print(f"| {label} (`{binary}`) | {cpu_s:.1f} | {3600.0 * a.missions / cpu_s:.0f} "
+              f"| {statistics.median(per):.2f} / {max(per):.2f} | {within}/{len(rows)} |")
+    base, new = runs[0][2], runs[1][2]
+    print(f"\nratio: {base / new:.2f}x the missions per core-hour of the baseline")
+    same = sum(1 for x, y in zip(runs[0][3], runs[1][3])
+               if x["goal_error_m"] == y["goal_error_m"] and x["time_s"] == y["time_s"])
+    print(f"missions ending exactly as the baseline's (goal error and time to the bit): "
+          f"{same}/{a.missions}")
+    tasks = defaultdict(list)
+    for r in runs[1][3]:
+        for name, t in r.get("task_cpu_s", {}).items():
+            tasks[name].append(t)
+    if tasks:
+        print("\nper task, this build (CPU s per mission; the rest of a mission's cpu_s is start-up"
+              " and the libraries' own worker threads)\n")
+        print("| task | p50 | max | share |")
+        print("|---|---|---|---|")
+        total = sum(sum(v) for v in tasks.values())
+        for name, v in sorted(tasks.items(), key=lambda kv: -sum(kv[1])):
+            print(f"| {name} | {statistics.median(v):.3f} | {max(v):.3f} "
+                  f"| {100.0 * sum(v) / total:.1f} % |")
+        missions_cpu = sum(r["cpu_s"] for r in runs[1][3])
+        print(f"| (outside the tasks) | | | {100.0 * (missions_cpu - total) / missions_cpu:.1f} % "
+              f"of cpu_s |")
+    return 0
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -391,7 +470,15 @@ def main():
     q = sub.add_parser("report", help="(re)write the report of a matrix folder")
     q.add_argument("dir")
     q.add_argument("--docs")
+    b = sub.add_parser("bench", help="missions per core-hour: a baseline build against this one")
+    b.add_argument("--baseline", required=True, help="the older autopilot binary")
+    b.add_argument("--binary", default=str(DEFAULT_BIN))
+    b.add_argument("--config", default=str(DEFAULT_CONFIG))
+    b.add_argument("--missions", type=int, default=20)
+    b.add_argument("--seed", type=int, default=1)
     a = p.parse_args()
+    if a.cmd == "bench":
+        return cmd_bench(a)
     if a.cmd == "run":
         if a.missions > a.campaign:
             sys.exit("campaign: --missions must not exceed --campaign")

@@ -9,6 +9,10 @@ packages=(
   # the design's libraries
   libeigen3-dev libopencv-dev libpcl-dev libompl-dev libmrpt-dev libceres-dev
   liboctomap-dev libtorch-dev
+  # OpenBLAS for the BLAS the alternatives system hands out (libtorch's convolutions call it):
+  # the ATLAS that libceres-dev pulls in runs its untuned generic kernels, ~2x slower here.
+  # Serial: the pilot sizes its own threads (camera.segmentation_threads).
+  libopenblas0-serial
   # the depth camera (OpenNI2; the colour camera is V4L2 through OpenCV)
   libopenni2-dev
   # LCM: library, lcm-gen / lcm-logplayer, Java runtime for lcm-spy and the types jar

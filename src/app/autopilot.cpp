@@ -524,6 +524,8 @@ RunSummary Autopilot::Run() {
   summary.virtual_end_us = now;
   summary.encoded = p.telemetry->encoded();
   summary.logged = p.sink->counters().logged;
+  for (std::size_t i = 0; i < p.runner->specs().size(); ++i)
+    summary.task_cpu_s.emplace_back(p.runner->specs()[i].name, p.runner->Stats(i).host_cpu_s);
   return summary;
 }
 

@@ -8,6 +8,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "autopilot/core/status.hpp"
@@ -56,6 +57,8 @@ struct RunSummary {
   std::int64_t encoded = 0;                         // messages telemetry encoded
   std::int64_t logged = 0;                          // events written to the log
   std::optional<planning::MissionSummary> mission;  // with a goal
+  // Each task's CPU time on this machine (table order), and the whole process's.
+  std::vector<std::pair<std::string, double>> task_cpu_s;
 };
 
 class Autopilot {

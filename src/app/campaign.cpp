@@ -111,11 +111,13 @@ int RunCampaign(const LaunchOptions& base, const CampaignRun& run) {
     const std::clock_t cpu_start = std::clock();
     auto pilot = Autopilot::Create(launch);
     planning::MissionSummary s;
+    std::vector<std::pair<std::string, double>> task_cpu_s;
     if (!pilot.ok()) {
       s.line = "mission=failed reason=\"" + pilot.status().ToString() + "\"";
       s.reason = pilot.status().ToString();
     } else if (const RunSummary r = (*pilot)->Run(); r.mission) {
       s = *r.mission;
+      task_cpu_s = r.task_cpu_s;
     } else {
       s.line = "mission=failed reason=\"no mission summary\"";
       s.reason = "no mission summary";
@@ -173,7 +175,10 @@ int RunCampaign(const LaunchOptions& base, const CampaignRun& run) {
     j["wrong_lock_episodes"] = s.wrong_lock_episodes;
     j["wrong_lock_flagged"] = 0;  // no integrity check flags a wrong lock yet
     j["wall_s"] = wall_s;
-    j["cpu_s"] = cpu_s;  // all the pilot's threads
+    j["cpu_s"] = cpu_s;  // all the pilot's threads, its start-up (the map, the model) too
+    Json::Value tasks(Json::objectValue);
+    for (const auto& [name, t] : task_cpu_s) tasks[name] = t;
+    j["task_cpu_s"] = tasks;
     j["log"] = launch.log_path;
     j["rerun"] = RerunCommand(base, run, i);
     if (!launch.log_path.empty()) j["replay"] = "autopilot replay " + Quote(launch.log_path);

@@ -3,6 +3,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/prctl.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -34,6 +35,13 @@ TimeUs NextRelease(TimeUs release_us, DurationUs period_us, TimeUs finish_us,
 // Threads get this long after they are all up before the first release, so that activation 0's
 // lateness measures the loop, not thread creation.
 constexpr DurationUs kStartLeadUs = 10'000;
+
+// The calling thread's CPU time: what a step cost this machine, whichever clock the runner runs on.
+std::int64_t ThreadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
 
 std::chrono::steady_clock::time_point SteadyPoint(TimeUs t_us) {
   // libstdc++'s steady_clock is CLOCK_MONOTONIC, the SteadyClock's source.
@@ -96,7 +104,9 @@ DurationUs Runner::Activate(std::size_t index, TimeUs release_us, TimeUs start_u
   ctx.activation = slot.activations++;
   slot.in_activation_since.store(start_us, std::memory_order_release);
   const TimeUs begin_us = measure.NowUs();
+  const std::int64_t cpu_begin_ns = ThreadCpuNs();
   slot.task.step(ctx);
+  stats_[index]->RecordHostCpu(ThreadCpuNs() - cpu_begin_ns);
   const TimeUs end_us = measure.NowUs();
   const DurationUs exec_us =
       measure.IsVirtual() ? std::max<DurationUs>(ctx.simulated_cost_us, 0) : end_us - begin_us;

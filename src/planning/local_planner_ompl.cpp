@@ -5,6 +5,7 @@
 #include <ompl/base/spaces/DubinsStateSpace.h>
 #include <ompl/base/spaces/SE2StateSpace.h>
 #include <ompl/base/terminationconditions/IterationTerminationCondition.h>
+#include <ompl/datastructures/NearestNeighborsSqrtApprox.h>
 #include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
@@ -16,6 +17,8 @@
 #include <memory>
 #include <mutex>
 #include <numbers>
+#include <utility>
+#include <vector>
 
 #include "local_planner_internal.hpp"
 
@@ -225,12 +228,51 @@ class SafeDubinsMotionValidator : public ob::MotionValidator {
   const SafeDubinsStateSpace* space_;
 };
 
+// OMPL's default neighbours for a non-metric space (Dubins), with each distance computed once
+// per query. The inherited k-nearest sorts with a comparator that computes two Dubins distances
+// per comparison: O(n log k) of them per query, most of a plan's time. The same partial sort
+// over the same sequence, on the distances cached, orders the neighbours the same way.
+template <typename T>
+class CachedDistanceNeighbors : public ompl::NearestNeighborsSqrtApprox<T> {
+ public:
+  void nearestK(const T& data, std::size_t k, std::vector<T>& nbh) const override {
+    Sorted(data, [](double) { return true; }, k, nbh);
+  }
+  void nearestR(const T& data, double radius, std::vector<T>& nbh) const override {
+    Sorted(data, [radius](double d) { return d <= radius; }, 0, nbh);
+  }
+
+ private:
+  // The elements `keep` accepts by distance, sorted by it; k > 0: only the k nearest.
+  template <typename Keep>
+  void Sorted(const T& data, Keep keep, std::size_t k, std::vector<T>& nbh) const {
+    std::vector<std::pair<double, T>> by;
+    by.reserve(this->data_.size());
+    for (const T& d : this->data_) {
+      const double dist = this->distFun_(d, data);
+      if (keep(dist)) by.emplace_back(dist, d);
+    }
+    const auto closer = [](const std::pair<double, T>& a, const std::pair<double, T>& b) {
+      return a.first < b.first;
+    };
+    if (k > 0 && by.size() > k) {
+      std::partial_sort(by.begin(), by.begin() + static_cast<std::ptrdiff_t>(k), by.end(), closer);
+      by.resize(k);
+    } else {
+      std::sort(by.begin(), by.end(), closer);
+    }
+    nbh.clear();
+    for (const auto& e : by) nbh.push_back(e.second);
+  }
+};
+
 // RRT* and the simplifier with their own generators seeded per plan (OMPL seeds them from the
 // process-wide sequence otherwise, so a plan would depend on how many came before it).
 class SeededRrtStar : public og::RRTstar {
  public:
   SeededRrtStar(const ob::SpaceInformationPtr& si, std::uint32_t seed) : og::RRTstar(si) {
     rng_.setLocalSeed(seed);
+    setNearestNeighbors<CachedDistanceNeighbors>();
   }
 };
 

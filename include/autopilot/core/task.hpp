@@ -49,6 +49,7 @@ struct TaskStatsSnapshot {
   std::int64_t missed_deadlines = 0;  // releases skipped because an activation ran past them
   Percentiles exec_us;
   Percentiles lateness_us;  // start of the step - release time
+  double host_cpu_s = 0.0;  // CPU time of this machine's thread in the steps, all of them
 };
 
 // Counters of one task, written by the task's thread, read by telemetry.
@@ -61,6 +62,7 @@ class TaskStats {
     activations_.fetch_add(1, std::memory_order_relaxed);
   }
   void RecordMissed(std::int64_t n) { missed_.fetch_add(n, std::memory_order_relaxed); }
+  void RecordHostCpu(std::int64_t ns) { host_cpu_ns_.fetch_add(ns, std::memory_order_relaxed); }
   TaskStatsSnapshot Snapshot() const {
     TaskStatsSnapshot s;
     s.activations = activations_.load(std::memory_order_relaxed);
@@ -68,6 +70,7 @@ class TaskStats {
     s.missed_deadlines = missed_.load(std::memory_order_relaxed);
     s.exec_us = exec_.Snapshot();
     s.lateness_us = lateness_.Snapshot();
+    s.host_cpu_s = static_cast<double>(host_cpu_ns_.load(std::memory_order_relaxed)) * 1e-9;
     return s;
   }
 
@@ -77,6 +80,7 @@ class TaskStats {
   std::atomic<std::int64_t> activations_{0};
   std::atomic<std::int64_t> overruns_{0};
   std::atomic<std::int64_t> missed_{0};
+  std::atomic<std::int64_t> host_cpu_ns_{0};
 };
 
 }  // namespace autopilot::core

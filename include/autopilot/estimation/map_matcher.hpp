@@ -89,6 +89,10 @@ class MapMatcher {
     double max_seen_through_fraction = 0.3;  // (0, 1]; 1 turns the check off
     double seen_through_reach = 0.8;         // (0, 1]
     double seen_through_tolerance_m = 0.3;   // (0, 2]
+    // The coarse search scores candidate by candidate, point by point, as written (the reference
+    // the tests and the bench compare with) instead of point by point over rows of candidates.
+    // Both add the same terms in the same order: the scores are equal to the bit.
+    bool reference_search = false;
     core::Status Validate() const;
   };
   // For the road's edges seen by the camera (perception::RoadEdgePoints) against the map's

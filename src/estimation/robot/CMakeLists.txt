@@ -8,3 +8,6 @@ autopilot_add_module(estimation_robot
   PUBLIC_DEPS autopilot::core autopilot::estimation Eigen3::Eigen
   PRIVATE_DEPS mrpt::slam autopilot::dep_opencv ${GeographicLib_LIBRARIES})
 target_include_directories(autopilot_estimation_robot SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
+# The map matcher's coarse search adds rows of the likelihood field into rows of sums: -O3 lets
+# GCC vectorise those loops (-O2's cost model leaves them scalar).
+set_source_files_properties(map_matcher.cpp PROPERTIES COMPILE_OPTIONS -O3)

@@ -227,7 +227,11 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
   for (int r = 0; r < n; ++r) {
     const float* d = dist.ptr<float>(r);
     float* l = like.ptr<float>(r);
-    for (int c = 0; c < n; ++c) l[c] = static_cast<float>(std::exp(k * d[c] * d[c]));
+    for (int c = 0; c < n; ++c) {
+      // Below e^-104 the float is 0 (half the least subnormal): no exp, which is slow there.
+      const double e = k * d[c] * d[c];
+      l[c] = e < -104.0 ? 0.0F : static_cast<float>(std::exp(e));
+    }
   }
 
   // With sides: the areas of the window (255 inside), filled outlines first, holes over them.
@@ -314,14 +318,85 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
   const int step = std::max(1, static_cast<int>(std::lround(o.search_step_m / res)));
   const int reach = static_cast<int>(std::floor(radius / res / step)) * step;
   const int yaw_steps = static_cast<int>(std::floor(o.yaw_window_rad / o.yaw_step_rad + 1e-9));
+  // The coarse grid, grid x grid candidates a step apart. Point by point over it: each candidate's sum
+  // takes the points in the same order as score() does, so the two agree to the bit. A point's
+  // cells for one candidate row are a step apart in a row of the field: the field split by column
+  // phase (column c in phase c % step, at c / step) makes them contiguous.
+  const int grid = 2 * reach / step + 1;
+  std::vector<cv::Mat> like_phase, inside_phase;
+  if (!o.reference_search) {
+    const int w = (n + step - 1) / step;
+    const auto split = [&]<typename T>(const cv::Mat& full, int type, std::vector<cv::Mat>* phases,
+                                       T /*element*/) {
+      for (int ph = 0; ph < step; ++ph) {
+        cv::Mat part(n, w, type, cv::Scalar(0));
+        for (int r = 0; r < n; ++r) {
+          const T* from = full.ptr<T>(r);
+          T* to = part.ptr<T>(r);
+          for (int c = ph, j = 0; c < n; c += step, ++j) to[j] = from[c];
+        }
+        phases->push_back(std::move(part));
+      }
+    };
+    split(like, CV_32F, &like_phase, 0.0F);
+    if (sided) split(inside, CV_8U, &inside_phase, std::uint8_t{0});
+  }
+  std::vector<double> sums(static_cast<std::size_t>(grid) * static_cast<std::size_t>(grid));
+  // Each candidate row's sums for one point; false when a cell falls outside the field (the
+  // window is sized so that none does; then the reference scores this yaw).
+  const auto add_point = [&](std::size_t i) {
+    const auto fits = [&](int c, int r) {
+      return c - reach >= 0 && c + reach < n && r - reach >= 0 && r + reach < n;
+    };
+    if (!fits(pc[i], pr[i]) || (sided && (!fits(ic[i], ir[i]) || !fits(oc[i], orr[i]))))
+      return false;
+    const auto at = [&](int c) { return std::pair<int, int>{c % step, c / step}; };
+    const auto [lp, lk] = at(pc[i] - reach);
+    for (int a = 0; a < grid; ++a) {
+      const int dr = -reach + a * step;
+      const float* l = like_phase[static_cast<std::size_t>(lp)].ptr<float>(pr[i] + dr) + lk;
+      double* sum = sums.data() + static_cast<std::size_t>(a) * static_cast<std::size_t>(grid);
+      if (!sided) {
+        for (int b = 0; b < grid; ++b) sum[b] += l[b];
+        continue;
+      }
+      const auto [ip, ik] = at(ic[i] - reach);
+      const auto [op, ok] = at(oc[i] - reach);
+      const std::uint8_t* in =
+          inside_phase[static_cast<std::size_t>(ip)].ptr<std::uint8_t>(ir[i] + dr) + ik;
+      const std::uint8_t* out_ =
+          inside_phase[static_cast<std::size_t>(op)].ptr<std::uint8_t>(orr[i] + dr) + ok;
+      // x 1 or x 0 (+ 0 leaves a sum as it was): the same sums as skipping, without a branch.
+      for (int b = 0; b < grid; ++b) {
+        sum[b] += static_cast<double>(l[b]) * static_cast<double>((in[b] != 0) & (out_[b] == 0));
+      }
+    }
+    return true;
+  };
+  const auto coarse_scores = [&]() {
+    std::fill(sums.begin(), sums.end(), 0.0);
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      if (!add_point(i)) return false;
+    }
+    for (int a = 0; a < grid; ++a) {
+      for (int b = 0; b < grid; ++b) {
+        const int dr = -reach + a * step, dc = -reach + b * step;
+        double& v = sums[static_cast<std::size_t>(a * grid + b)];
+        v = solid && in_building(dc, dr) ? 0.0 : v / static_cast<double>(pts.size());
+      }
+    }
+    return true;
+  };
+
   std::vector<Cand> cands;
   Cand best{0, 0, prior.yaw_rad, -1.0};
   for (int iy = -yaw_steps; iy <= yaw_steps; ++iy) {
     const double yaw = prior.yaw_rad + iy * o.yaw_step_rad;
     rotate(yaw);
-    for (int dr = -reach; dr <= reach; dr += step) {
-      for (int dc = -reach; dc <= reach; dc += step) {
-        const Cand c{dc, dr, yaw, score(dc, dr)};
+    const bool fast = !o.reference_search && coarse_scores();
+    for (int a = 0, dr = -reach; dr <= reach; dr += step, ++a) {
+      for (int b = 0, dc = -reach; dc <= reach; dc += step, ++b) {
+        const Cand c{dc, dr, yaw, fast ? sums[static_cast<std::size_t>(a * grid + b)] : score(dc, dr)};
         cands.push_back(c);
         if (c.score > best.score) best = c;
       }

@@ -82,11 +82,31 @@ struct Hit {
   int what = -2;
 };
 
+// Whether the ray, in plan, enters the prism's bounding box (grown by a micrometre, far more than
+// the rounding of a hit point) before `before`: where it does not, no side and no top of the
+// prism can be hit nearer than that, and HitPrism need not walk its ring.
+bool MayHitBefore(const V3& o, const V3& d, const Prism& p, double before) {
+  constexpr double kGrowM = 1e-6;
+  double enter = 0.0, leave = before;
+  const auto slab = [&](double origin, double dir, double lo, double hi) {
+    lo -= kGrowM;
+    hi += kGrowM;
+    if (dir == 0.0) return origin >= lo && origin <= hi;
+    double t0 = (lo - origin) / dir, t1 = (hi - origin) / dir;
+    if (t0 > t1) std::swap(t0, t1);
+    enter = std::max(enter, t0);
+    leave = std::min(leave, t1);
+    return enter <= leave;
+  };
+  return slab(o.x, d.x, p.lo_x, p.hi_x) && slab(o.y, d.y, p.lo_y, p.hi_y);
+}
+
 Hit Cast(const V3& o, const V3& d, const std::vector<Prism>& prisms,
          const std::vector<Circle>& circles) {
   Hit h;
   if (d.z < 0) h = {-o.z / d.z, -1};
   for (std::size_t i = 0; i < prisms.size(); ++i) {
+    if (!MayHitBefore(o, d, prisms[i], h.t)) continue;
     const double t = HitPrism(o, d, prisms[i]);
     if (t < h.t) h = {t, static_cast<int>(i)};
   }

@@ -216,5 +216,67 @@ TEST(MapMatcherTest, ABoxsCornerIsNotABuildingsCornerWhoseFacesAreNotSeen) {
   EXPECT_NE(m.reason.find("beams saw through"), std::string::npos) << m.reason;
 }
 
+// The coarse search over rows of candidates against the candidate-by-candidate reference: the
+// same pose, score, inliers and covariance to the bit, on lidar walls (solid buildings and not)
+// and on areas with sides, from priors near and far.
+TEST(MapMatcherTest, TheRowSearchEqualsTheReferenceToTheBit) {
+  const std::vector<Ring> rings = {Box(2.0, 2.0, 20.0, 15.0), Box(-15.0, -12.0, -3.0, 1.0),
+                                   Box(-6.0, 4.0, -1.0, 9.0)};
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> off(-2.5, 2.5), turn(-0.05, 0.05);
+  const auto same = [](const MapMatch& a, const MapMatch& b) {
+    EXPECT_EQ(a.valid, b.valid);
+    EXPECT_EQ(a.reason, b.reason);
+    EXPECT_EQ(a.pose.x_m, b.pose.x_m);
+    EXPECT_EQ(a.pose.y_m, b.pose.y_m);
+    EXPECT_EQ(a.pose.yaw_rad, b.pose.yaw_rad);
+    EXPECT_EQ(a.score, b.score);
+    EXPECT_EQ(a.inliers, b.inliers);
+    EXPECT_EQ(a.covariance, b.covariance);
+  };
+  for (const bool solid : {true, false}) {
+    MapMatcher::Options fast;
+    fast.solid_buildings = solid;
+    MapMatcher::Options reference = fast;
+    reference.reference_search = true;
+    auto a = MapMatcher::Create(rings, fast);
+    auto b = MapMatcher::Create(rings, reference);
+    ASSERT_TRUE(a.ok() && b.ok());
+    for (int k = 0; k < 6; ++k) {
+      const Pose2d truth{0.5 + 0.3 * k, -1.0 - 0.2 * k, 0.3 - 0.1 * k};
+      const std::vector<Eigen::Vector2d> scan = Scan(rings, truth, static_cast<std::uint32_t>(10 + k));
+      const Pose2d prior{truth.x_m + off(rng), truth.y_m + off(rng), truth.yaw_rad + turn(rng)};
+      const double stddev = k % 2 == 0 ? 0.0 : 3.0;  // the wider window too
+      SCOPED_TRACE(testing::Message() << "solid " << solid << ", case " << k);
+      same(a->Match(scan, prior, nullptr, stddev), b->Match(scan, prior, nullptr, stddev));
+    }
+  }
+  // With sides: the rings as areas (the first two outlines, the third a hole in the first), the
+  // points the walls' scan with each one's outward normal from the area.
+  const std::vector<Ring> areas = {Box(-20.0, -15.0, 25.0, 20.0), Box(2.0, 2.0, 20.0, 15.0)};
+  const std::vector<int> depth = {0, 1};
+  MapMatcher::Options fast = MapMatcher::RoadEdgeOptions();
+  MapMatcher::Options reference = fast;
+  reference.reference_search = true;
+  auto a = MapMatcher::Create(areas, fast, depth);
+  auto b = MapMatcher::Create(areas, reference, depth);
+  ASSERT_TRUE(a.ok() && b.ok());
+  for (int k = 0; k < 4; ++k) {
+    const Pose2d truth{0.0 + 0.4 * k, 0.5, 0.8 + 0.05 * k};
+    std::vector<Eigen::Vector2d> scan = Scan({areas[1]}, truth, static_cast<std::uint32_t>(20 + k)), outward;
+    for (const Eigen::Vector2d& p : scan) {
+      // The hole's wall seen from the road: outward (towards the hole) is the beam's direction.
+      outward.push_back(p.normalized());
+    }
+    const Pose2d prior{truth.x_m + off(rng), truth.y_m + off(rng), truth.yaw_rad + turn(rng)};
+    SCOPED_TRACE(testing::Message() << "sided, case " << k);
+    const MapMatch fa = a->Match(scan, prior, &outward, 2.0);
+    same(fa, b->Match(scan, prior, &outward, 2.0));
+    if (k == 0) {
+      EXPECT_GT(fa.inliers, 0);  // the sides do not make every point score nothing
+    }
+  }
+}
+
 }  // namespace
 }  // namespace autopilot::estimation
