@@ -280,6 +280,8 @@ def write_report(out, results, docs):
                                     default=None),
         "wrong_lock_episodes": sum(r.get("wrong_lock_episodes", 0) for r in results),
         "wrong_lock_flagged": sum(r.get("wrong_lock_flagged", 0) for r in results),
+        "integrity_alarms": sum(r.get("integrity_alarms", 0) for r in results),
+        "integrity_false_alarms": sum(r.get("integrity_false_alarms", 0) for r in results),
         "cpu_s_per_mission_p50": percentile(cpu, 0.5),
         "missions_per_core_hour": 3600.0 / (sum(cpu) / len(cpu)) if cpu else None,
         "wall_s_per_mission_p50": percentile(wall, 0.5),
@@ -320,7 +322,9 @@ def markdown(rep):
         f"- true position error while driving: p50 {fmt(rep['position_error_p50_m'])} m, p99 "
         f"{fmt(rep['position_error_p99_m'])} m, max {fmt(rep['position_error_max_m'])} m",
         f"- estimate more than 2 m off for more than 5 s: {rep['wrong_lock_episodes']} episodes,"
-        f" {rep['wrong_lock_flagged']} flagged by an integrity check",
+        f" {rep['wrong_lock_flagged']} of them flagged by the integrity check; its alarms:"
+        f" {rep['integrity_alarms']}, {rep['integrity_false_alarms']} of them with the estimate"
+        f" within 2 m of the truth",
         f"- cost: {fmt(rep['cpu_s_per_mission_p50'], 1)} CPU s per mission (p50), "
         f"{fmt(rep['missions_per_core_hour'], 0)} missions per core-hour",
         "",

@@ -173,7 +173,9 @@ int RunCampaign(const LaunchOptions& base, const CampaignRun& run) {
     j["position_error_histogram"] = hist;
     j["position_error_bin_m"] = planning::MissionSummary::kErrorBinM;
     j["wrong_lock_episodes"] = s.wrong_lock_episodes;
-    j["wrong_lock_flagged"] = 0;  // no integrity check flags a wrong lock yet
+    j["wrong_lock_flagged"] = s.wrong_lock_flagged;
+    j["integrity_alarms"] = s.integrity_alarms;
+    j["integrity_false_alarms"] = s.integrity_false_alarms;
     j["wall_s"] = wall_s;
     j["cpu_s"] = cpu_s;  // all the pilot's threads, its start-up (the map, the model) too
     Json::Value tasks(Json::objectValue);

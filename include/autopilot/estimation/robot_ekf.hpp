@@ -224,6 +224,9 @@ struct EkfHealth {
   std::array<EkfSourceHealth, kEkfSourceCount> sources;  // Index: static_cast<size_t>(EkfSource).
 
   int64_t repropagations = 0;  // Inputs re-applied because of out-of-order arrivals.
+  // Times the integrity check found GNSS and the map disagreeing (Options::integrity_window_s);
+  // the latest holds `reason` at "integrity: ..." for integrity_hold_s.
+  int64_t integrity_alarms = 0;
   int64_t internal_errors = 0;
   // "gnss_position(lag 10.2 s), ..." for lagging sources; empty when none.
   std::string lagging_sources;
@@ -324,6 +327,18 @@ class RobotEkf {
     double map_jump_persist_s = 1.0;     // [0, 600].
     double map_jump_noise_factor = 4.0;  // [1, 1e6] (variance factor).
     double map_in_use_s = 5.0;           // (0, 600].
+    // The integrity check, in the spirit of RAIM: the good fixes' offsets from the estimate
+    // over integrity_window_s, while the map is in use. Their mean off by more than
+    // integrity_alert_m, and by more than 3 sigma of what the fixes, the bias and the estimate
+    // allow, says the two references disagree: a map lock on the wrong walls (a first fix from
+    // multipath, a facade like another) or a GNSS the map does not explain. The estimate is
+    // not to be trusted: it moves onto the fixes' mean with a position covariance that covers
+    // the disagreement (so the next map matches search a window holding both places), the bias
+    // starts over, and Health() is not converged for integrity_hold_s with an "integrity:"
+    // reason (the supervisor stops). The simulated receiver's multipath is 3-10 m for ~5 s.
+    double integrity_window_s = 10.0;  // [0, 60]; 0 turns the check off
+    double integrity_alert_m = 12.0;   // [0, 1000]
+    double integrity_hold_s = 2.0;     // [0, 60]
 
     // Relative poses (lidar and visual odometry) persistently farther off than their covariance
     // says: the mean NIS of a source's last relative_nis_window samples (with the covariance it

@@ -56,6 +56,9 @@ struct MissionSummary {
   std::vector<std::int64_t> position_error_histogram;
   double position_error_max_m = 0.0;
   int wrong_lock_episodes = 0;
+  int wrong_lock_flagged = 0;  // of them, those the estimator's integrity check flagged
+  int integrity_alarms = 0;    // the check's alarms, and of them those raised
+  int integrity_false_alarms = 0;  // with the estimate (before re-localising) within 2 m
   double Percentile(double q) const;  // of the histogram, m (bin upper edges); -1 when empty
 };
 

@@ -66,6 +66,9 @@ core::Status RobotEkf::Options::Validate() const {
   AP_CHECK(relative_nis_window, 0, kMaxRelativeNisWindow, "[0, 32]");
   AP_CHECK(relative_max_noise_scale, 1.0, 1e6, "[1, 1e6]");
   AP_CHECK(map_in_use_s, 1e-9, 600.0, "(0, 600]");
+  AP_CHECK(integrity_window_s, 0.0, 60.0, "[0, 60]");
+  AP_CHECK(integrity_alert_m, 0.0, 1000.0, "[0, 1000]");
+  AP_CHECK(integrity_hold_s, 0.0, 60.0, "[0, 60]");
   AP_CHECK(gnss_bias_stddev_m, 0.0, 100.0, "[0, 100]");
   AP_CHECK(gnss_bias_time_constant_s, 1.0, 1e5, "[1, 1e5]");
   AP_CHECK(gnss_residual_stddev_m, 0.0, 100.0, "[0, 100]");

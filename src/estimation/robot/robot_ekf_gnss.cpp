@@ -40,6 +40,70 @@ bool RobotEkf::Impl::GnssQualityOk(const GnssSample& g) const {
   return true;
 }
 
+// The integrity check (Options::integrity_window_s): each good fix's disagreement with the
+// estimate (the fix against the antenna at the estimated pose, the bias estimate not taken off:
+// a wrong lock hides in it) joins a window; while the map is in use, a window whose mean is off
+// by more than the alert limit, or by more than 3 sigma of what the fixes, the bias and the
+// estimate allow, is an alarm. Then the estimate moves onto the fixes' mean, its position
+// covariance covers the disagreement (the map matcher's window then holds both places) and the
+// bias starts over at its prior. True on an alarm, the fix then used.
+bool RobotEkf::Impl::IntegrityAlarm(FilterState& s, const GnssSample& g, const Eigen::Vector2d& z,
+                                    double fix_var, bool map_in_use) const {
+  if (!(options.integrity_window_s > 0.0)) return false;
+  const double c = std::cos(s.x(kYaw)), sn = std::sin(s.x(kYaw));
+  const Eigen::Vector2d antenna(
+      s.x(kX) + c * options.gnss_antenna_x_m - sn * options.gnss_antenna_y_m,
+      s.x(kY) + sn * options.gnss_antenna_x_m + c * options.gnss_antenna_y_m);
+  IntegrityWindow& w = s.integrity;
+  w.Push({g.t_us, z - antenna, fix_var});
+  if (!map_in_use) return false;
+  const int64_t from_us = g.t_us - static_cast<int64_t>(std::llround(options.integrity_window_s * 1e6));
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  double var = 0.0;
+  int n = 0;
+  int64_t first_us = g.t_us;
+  for (int i = 0; i < w.count; ++i) {
+    const IntegrityWindow::Fix& f = w.At(i);
+    if (f.t_us < from_us) continue;
+    mean += f.offset_m;
+    var += f.var_m2;
+    first_us = std::min(first_us, f.t_us);
+    ++n;
+  }
+  if (n < kIntegrityMinFixes ||
+      ToSeconds(g.t_us - first_us) < kIntegrityMinSpan * options.integrity_window_s) {
+    return false;
+  }
+  mean /= n;
+  var /= n;
+  const double allowed_m =
+      std::max(options.integrity_alert_m,
+               3.0 * std::sqrt(var + options.gnss_bias_stddev_m * options.gnss_bias_stddev_m +
+                               LargerAxisStddevM(s.p.block<2, 2>(kX, kX)) *
+                                   LargerAxisStddevM(s.p.block<2, 2>(kX, kX))));
+  if (mean.norm() <= allowed_m) return false;
+  // Re-localise on the GNSS: the position at the fixes' mean, the bias at its prior.
+  s.x(kX) += mean.x();
+  s.x(kY) += mean.y();
+  s.x.segment<2>(kGe).setZero();
+  for (int i : {kX, kY, kGe, kGn}) {
+    s.p.row(i).setZero();
+    s.p.col(i).setZero();
+  }
+  s.p.block<2, 2>(kX, kX) = mean * mean.transpose() + var * Eigen::Matrix2d::Identity();
+  s.p.block<2, 2>(kGe, kGe) =
+      options.gnss_bias_stddev_m * options.gnss_bias_stddev_m * Eigen::Matrix2d::Identity();
+  s.integrity_alarm_t_us = g.t_us;
+  s.integrity_offset_m = mean.norm();
+  s.integrity_window_s = ToSeconds(g.t_us - first_us);
+  s.integrity_fixes = n;
+  ++s.integrity_alarms;
+  s.map_accepted_t_us = -1;
+  s.jump_count = 0;
+  w.count = 0;
+  return true;
+}
+
 void RobotEkf::Impl::ApplyGnss(FilterState& s, const GnssSample& g,
                                std::array<Result, 2>& results) {
   results[0].source = EkfSource::kGnssPosition;
@@ -85,6 +149,8 @@ void RobotEkf::Impl::ApplyGnss(FilterState& s, const GnssSample& g,
     s.p.block<2, 2>(kGe, kX) = -p_bb;
     s.position_initialised = true;
     results[0].outcome = Outcome::kAccepted;
+  } else if (IntegrityAlarm(s, g, z, sd * sd, map_in_use)) {
+    results[0].outcome = Outcome::kJumpReaccepted;
   } else {
     Update u;
     u.model = Model::kGnssPosition;

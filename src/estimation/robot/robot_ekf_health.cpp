@@ -83,6 +83,7 @@ EkfHealth RobotEkf::Health() const {
   const FilterState& s = m.Newest();
   h.position_initialised = m.started && s.position_initialised;
   h.heading_initialised = m.started && s.heading_initialised;
+  h.integrity_alarms = s.integrity_alarms;
   h.position_stddev_m = LargerAxisStddevM(s.p.block<2, 2>(kX, kX));
   h.heading_stddev_rad = std::sqrt(std::max(0.0, s.p(kYaw, kYaw)));
   const int64_t timeout_us = static_cast<int64_t>(std::llround(o.source_timeout_s * 1e6));
@@ -111,6 +112,13 @@ EkfHealth RobotEkf::Health() const {
   } else if (!h.heading_initialised) {
     std::snprintf(buf, sizeof(buf), "no heading yet: drive %.1f m above %.1f m/s with GNSS",
                   o.heading_init_baseline_m, o.heading_init_min_speed_mps);
+    h.reason = buf;
+  } else if (s.integrity_alarm_t_us >= 0 &&
+             ToSeconds(m.now_us - s.integrity_alarm_t_us) <= o.integrity_hold_s) {
+    std::snprintf(buf, sizeof(buf),
+                  "integrity: GNSS and the map-matched pose disagreed by %.1f m over %.0f s "
+                  "(%d good fixes); re-localising",
+                  s.integrity_offset_m, s.integrity_window_s, s.integrity_fixes);
     h.reason = buf;
   } else if (h.position_stddev_m > o.converged_max_position_stddev_m) {
     std::snprintf(buf, sizeof(buf), "position stddev %.2f m > %.2f m", h.position_stddev_m,

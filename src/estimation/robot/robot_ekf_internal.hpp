@@ -117,6 +117,32 @@ class MrptFilter : public mrpt::bayes::CKalmanFilterCapable<6, 3, 2, 2> {
   Update* update_ = nullptr;
 };
 
+// The integrity check's last good fixes: each one's offset from the antenna at the estimated
+// pose and its variance (RobotEkf::Impl::IntegrityAlarm). A ring: the newest overwrite the
+// oldest; 64 hold 12 s at 5 Hz.
+struct IntegrityWindow {
+  struct Fix {
+    int64_t t_us = 0;
+    Eigen::Vector2d offset_m = Eigen::Vector2d::Zero();
+    double var_m2 = 0.0;
+  };
+  static constexpr int kSize = 64;
+  std::array<Fix, kSize> fixes{};
+  int head = 0;   // where the next one goes
+  int count = 0;  // held, <= kSize
+  void Push(const Fix& f) {
+    fixes[static_cast<std::size_t>(head)] = f;
+    head = (head + 1) % kSize;
+    count = std::min(count + 1, kSize);
+  }
+  const Fix& At(int i) const {  // 0 = the oldest held
+    return fixes[static_cast<std::size_t>((head - count + i + kSize) % kSize)];
+  }
+};
+// A window's mean needs this many fixes over this fraction of integrity_window_s.
+constexpr int kIntegrityMinFixes = 10;
+constexpr double kIntegrityMinSpan = 0.8;
+
 // Everything that re-propagation must restore: the filter and the logic around it.
 struct FilterState {
   int64_t t_us = 0;
@@ -138,6 +164,14 @@ struct FilterState {
   int map_jump_count = 0;
   int64_t map_jump_first_t_us = 0;
   int64_t map_accepted_t_us = -1;
+  // The integrity check: its window of fixes, its last alarm (-1: none), what that found, and
+  // how many there were.
+  IntegrityWindow integrity;
+  int64_t integrity_alarm_t_us = -1;
+  double integrity_offset_m = 0.0;
+  double integrity_window_s = 0.0;
+  int integrity_fixes = 0;
+  int64_t integrity_alarms = 0;
   // Per relative source (lidar, visual odometry): the NIS of its last samples and their
   // whitened innovations, with the covariance each reported (robot_ekf_relative.cpp).
   struct NisWindow {
@@ -231,6 +265,8 @@ struct RobotEkf::Impl {
   Outcome Correct(FilterState& s, Update& u, EkfSource source);
   bool GnssQualityOk(const GnssSample& g) const;
   void ApplyGnss(FilterState& s, const GnssSample& g, std::array<Result, 2>& results);
+  bool IntegrityAlarm(FilterState& s, const GnssSample& g, const Eigen::Vector2d& z,
+                      double fix_var, bool map_in_use) const;
   void TryInitHeading(FilterState& s, const GnssSample& g, const Eigen::Vector2d& z, double sd);
   Outcome ApplyMag(FilterState& s, const ImuSample& m);
   Outcome ApplyMapPose(FilterState& s, const MapPoseSample& m);

@@ -242,6 +242,9 @@ struct NavigationGraph::Impl {
   bool last_collided = false;
   core::TimeUs off_since_us = -1;  // the estimate more than 2 m off since (ScorePosition)
   bool off_counted = false;        // ... and that episode counted
+  bool off_flagged = false;        // ... and the integrity check flagged it
+  bool integrity_alarm = false;    // the last estimate's status was an integrity alarm
+  double last_error_m = 0.0;       // the estimate's true error at the last truth sample
   std::vector<Vec2> first_route;
   sim::MissionTrace trace;
   // Controller task only.

@@ -194,6 +194,23 @@ void NavigationGraph::Impl::ScorePosition(const autopilot::sim_truth_t& s, core:
     moving = driving && !done;
   }
   const auto e = Estimate(now_us);
+  // The estimator's integrity alarm (its status while it re-localises) during an episode: that
+  // episode was flagged. Checked first: the same estimate is already the re-localised one.
+  // (Estimate() has no pose while it is not converged, as during the alarm: the latest message.)
+  const auto latest = pose->Latest();
+  const bool alarm = latest &&
+                     now_us - latest->header.publish_time_us <= core::FromSeconds(0.2) &&
+                     latest->payload.status.rfind("integrity:", 0) == 0;
+  if (alarm && !integrity_alarm) {
+    ++summary.integrity_alarms;
+    if (last_error_m <= kOffM) ++summary.integrity_false_alarms;
+  }
+  integrity_alarm = alarm;
+  if (alarm && off_since_us >= 0 && !off_flagged) {
+    off_flagged = true;
+    if (off_counted) ++summary.wrong_lock_flagged;
+  }
+  if (e) last_error_m = std::hypot(e->x_m - s.x_m, e->y_m - s.y_m);
   if (!moving || !e) {
     off_since_us = -1;
     return;
@@ -208,11 +225,13 @@ void NavigationGraph::Impl::ScorePosition(const autopilot::sim_truth_t& s, core:
   if (err <= kOffM) {
     off_since_us = -1;
     off_counted = false;
+    off_flagged = false;
     return;
   }
   if (off_since_us < 0) off_since_us = truth_us;
   if (!off_counted && core::ToSeconds(truth_us - off_since_us) > kEpisodeS) {
     ++summary.wrong_lock_episodes;
+    if (off_flagged) ++summary.wrong_lock_flagged;
     off_counted = true;
   }
 }

@@ -857,6 +857,107 @@ TEST(RobotEkf, TheGnssBiasLearntAtTheWallsCarriesAlongTheWay) {
   EXPECT_GT(EndError(white), 3.0);
 }
 
+// The integrity check. The filter starts 15 m north of the truth (a first fix from multipath)
+// and the map matcher locks onto walls that fit there (its poses agree with the filter, 15 m off
+// the truth) until the filter moves; then it finds the true walls. The GNSS is right, but with
+// the map in use it never moves the estimate: without the check the wrong lock lasts for ever.
+// With it, the disagreement is flagged after integrity_window_s, the estimate is not converged
+// for integrity_hold_s with the reason, re-localises on the GNSS and the map pins it there.
+// Multipath beside a building (10 m for 5 s, or under the alert limit for 25 s) raises no alarm.
+struct LockRun {
+  double end_error_m = 0.0;
+  int64_t alarms = 0;
+  int64_t first_alarm_us = -1;
+  std::string alarm_reason;
+  bool converged_at_end = false;
+};
+LockRun RunWrongLock(double check_s, double start_off_m, double gnss_off_m, double gnss_off_for_s) {
+  Scenario sc;
+  sc.duration_s = 40.0;
+  RobotEkf::Options o = OptionsFor(sc);
+  o.integrity_window_s = check_s;
+  auto conv = MakeEkf(o);
+  SimRun run = Simulate(sc, *conv, 31);
+  auto ekf = MakeEkf(o);
+  Vector6 x0 = run.x0_est;
+  x0(1) += start_off_m;
+  Matrix6 p0 = run.p0;
+  p0(0, 0) = p0(1, 1) = 1.0;
+  EXPECT_TRUE(ekf->Reset(0, x0, p0));
+  std::size_t ti = 0;
+  int64_t next_map_us = 500'000;
+  LockRun out;
+  for (Input in : run.inputs) {
+    if (auto* g = std::get_if<GnssSample>(&in.sample);
+        g && g->t_us >= 10'000'000 && g->t_us < 10'000'000 + static_cast<int64_t>(gnss_off_for_s * 1e6)) {
+      Eigen::Vector2d p = conv->ToEnu(g->lat_deg, g->lon_deg);
+      p.y() += gnss_off_m;
+      EnuToGeodetic(*conv, p, g->lat_deg, g->lon_deg);
+    }
+    Deliver(*ekf, in);
+    const EkfHealth h = ekf->Health();
+    if (h.integrity_alarms > out.alarms) {
+      out.alarms = h.integrity_alarms;
+      if (out.first_alarm_us < 0) {
+        out.first_alarm_us = h.now_us;
+        out.alarm_reason = h.reason;
+        EXPECT_FALSE(h.converged);
+      }
+    }
+    const auto* imu = std::get_if<ImuSample>(&in.sample);
+    if (imu == nullptr) continue;
+    while (ti + 1 < run.truth.size() && run.truth[ti].t_us < imu->t_us) ++ti;
+    if (run.truth[ti].t_us != imu->t_us || imu->t_us < next_map_us) continue;
+    next_map_us += 500'000;
+    // The matcher: of the walls that fit (the wrong ones start_off_m north, the true ones), those
+    // nearest the estimate, if within its 12 m window.
+    const Vector6& x = run.truth[ti].x;
+    const EkfEstimate e = ekf->Latest();
+    const double wrong_y = x(1) + start_off_m;
+    const bool on_wrong = std::abs(e.y_m - wrong_y) < std::abs(e.y_m - x(1));
+    const double y = on_wrong ? wrong_y : x(1);
+    if (std::hypot(e.x_m - x(0), e.y_m - y) > 12.0) continue;
+    MapPoseSample m;
+    m.t_us = run.truth[ti].t_us;
+    m.x_m = x(0);
+    m.y_m = y;
+    m.yaw_rad = x(2);
+    m.covariance = Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.01 * 0.01).asDiagonal();
+    ekf->AddMapPose(m);
+  }
+  const EkfEstimate e = ekf->Latest();
+  out.end_error_m = std::hypot(e.x_m - run.truth.back().x(0), e.y_m - run.truth.back().x(1));
+  out.converged_at_end = ekf->Health().converged;
+  return out;
+}
+
+TEST(RobotEkf, AWrongMapLockIsFlaggedAndReLocalisedOnTheGnss) {
+  const LockRun off = RunWrongLock(0.0, 15.0, 0.0, 0.0);
+  const LockRun on = RunWrongLock(10.0, 15.0, 0.0, 0.0);
+  std::printf("[ integrity ] wrong lock 15 m: end error %.2f m without the check, %.2f m with it "
+              "(alarm at %.1f s: %s)\n",
+              off.end_error_m, on.end_error_m, static_cast<double>(on.first_alarm_us) * 1e-6, on.alarm_reason.c_str());
+  EXPECT_GT(off.end_error_m, 10.0);  // the map holds the filter on the wrong walls
+  EXPECT_EQ(off.alarms, 0);
+  EXPECT_EQ(on.alarms, 1);
+  EXPECT_GE(on.first_alarm_us, 8'000'000);  // a window's worth of fixes
+  EXPECT_LT(on.first_alarm_us, 12'000'000);
+  EXPECT_EQ(on.alarm_reason.rfind("integrity: ", 0), 0U) << on.alarm_reason;
+  EXPECT_LT(on.end_error_m, 0.5);
+  EXPECT_TRUE(on.converged_at_end);
+
+  // The map right, the GNSS off: no alarm, the map keeps the estimate.
+  for (const auto& [off_m, for_s] : {std::pair{10.0, 5.0}, std::pair{10.0, 25.0}}) {
+    const LockRun multipath = RunWrongLock(10.0, 0.0, off_m, for_s);
+    EXPECT_EQ(multipath.alarms, 0) << off_m << " m for " << for_s << " s";
+    EXPECT_LT(multipath.end_error_m, 0.5);
+  }
+  // 20 m for 15 s (beyond what multipath does here): an alarm, and the map brings it back.
+  const LockRun far = RunWrongLock(10.0, 0.0, 20.0, 15.0);
+  EXPECT_EQ(far.alarms, 1);
+  EXPECT_LT(far.end_error_m, 0.5);
+}
+
 TEST(RobotEkf, BadMapPosesAreRejectedAndCounted) {
   auto ekf = MakeEkf(OptionsFor(Scenario{}));
   MapPoseSample m;
