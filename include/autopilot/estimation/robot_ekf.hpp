@@ -227,6 +227,9 @@ struct EkfHealth {
   // Times the integrity check found GNSS and the map disagreeing (Options::integrity_window_s);
   // the latest holds `reason` at "integrity: ..." for integrity_hold_s.
   int64_t integrity_alarms = 0;
+  // Windows in which the GNSS disagreed as much with a lock it had confirmed before: the GNSS is
+  // taken to be wrong (a jump), the map keeps the estimate.
+  int64_t integrity_gnss_distrusted = 0;
   int64_t internal_errors = 0;
   // "gnss_position(lag 10.2 s), ..." for lagging sources; empty when none.
   std::string lagging_sources;
@@ -330,12 +333,14 @@ class RobotEkf {
     // The integrity check, in the spirit of RAIM: the good fixes' offsets from the estimate
     // over integrity_window_s, while the map is in use. Their mean off by more than
     // integrity_alert_m, and by more than 3 sigma of what the fixes, the bias and the estimate
-    // allow, says the two references disagree: a map lock on the wrong walls (a first fix from
-    // multipath, a facade like another) or a GNSS the map does not explain. The estimate is
-    // not to be trusted: it moves onto the fixes' mean with a position covariance that covers
-    // the disagreement (so the next map matches search a window holding both places), the bias
-    // starts over, and Health() is not converged for integrity_hold_s with an "integrity:"
-    // reason (the supervisor stops). The simulated receiver's multipath is 3-10 m for ~5 s.
+    // allow, says the two references disagree. On a lock the GNSS has confirmed (its window's
+    // mean within half the alert limit since the lock began) the GNSS is the one wrong (a jump,
+    // a datum shift): counted, the map keeps the estimate. On a lock it never confirmed (a
+    // first fix from multipath, a facade like another) the estimate is not to be trusted: it
+    // moves onto the fixes' mean with a position covariance that covers the disagreement (so
+    // the next map matches search a window holding both places), the bias starts over, and
+    // Health() is not converged for integrity_hold_s with an "integrity:" reason (the
+    // supervisor stops). The simulated receiver's multipath is 3-10 m for ~5 s.
     double integrity_window_s = 10.0;  // [0, 60]; 0 turns the check off
     double integrity_alert_m = 12.0;   // [0, 1000]
     double integrity_hold_s = 2.0;     // [0, 60]

@@ -43,10 +43,11 @@ bool RobotEkf::Impl::GnssQualityOk(const GnssSample& g) const {
 // The integrity check (Options::integrity_window_s): each good fix's disagreement with the
 // estimate (the fix against the antenna at the estimated pose, the bias estimate not taken off:
 // a wrong lock hides in it) joins a window; while the map is in use, a window whose mean is off
-// by more than the alert limit, or by more than 3 sigma of what the fixes, the bias and the
-// estimate allow, is an alarm. Then the estimate moves onto the fixes' mean, its position
-// covariance covers the disagreement (the map matcher's window then holds both places) and the
-// bias starts over at its prior. True on an alarm, the fix then used.
+// by more than the alert limit and by more than 3 sigma of what the fixes, the bias and the
+// estimate allow, on a lock the GNSS never confirmed, is an alarm. Then the estimate moves onto
+// the fixes' mean, its position covariance covers the disagreement (the map matcher's window
+// then holds both places) and the bias starts over at its prior. True on an alarm, the fix then
+// used.
 bool RobotEkf::Impl::IntegrityAlarm(FilterState& s, const GnssSample& g, const Eigen::Vector2d& z,
                                     double fix_var, bool map_in_use) const {
   if (!(options.integrity_window_s > 0.0)) return false;
@@ -56,7 +57,10 @@ bool RobotEkf::Impl::IntegrityAlarm(FilterState& s, const GnssSample& g, const E
       s.x(kY) + sn * options.gnss_antenna_x_m + c * options.gnss_antenna_y_m);
   IntegrityWindow& w = s.integrity;
   w.Push({g.t_us, z - antenna, fix_var});
-  if (!map_in_use) return false;
+  if (!map_in_use) {
+    s.lock_confirmed = false;  // the next lock is a new one
+    return false;
+  }
   const int64_t from_us = g.t_us - static_cast<int64_t>(std::llround(options.integrity_window_s * 1e6));
   Eigen::Vector2d mean = Eigen::Vector2d::Zero();
   double var = 0.0;
@@ -81,7 +85,15 @@ bool RobotEkf::Impl::IntegrityAlarm(FilterState& s, const GnssSample& g, const E
                3.0 * std::sqrt(var + options.gnss_bias_stddev_m * options.gnss_bias_stddev_m +
                                LargerAxisStddevM(s.p.block<2, 2>(kX, kX)) *
                                    LargerAxisStddevM(s.p.block<2, 2>(kX, kX))));
+  // A lock the GNSS has agreed with (half the alert limit over a whole window) is confirmed:
+  // a later disagreement is the GNSS's (a jump, a datum shift), and the map keeps the estimate.
+  if (mean.norm() <= 0.5 * options.integrity_alert_m) s.lock_confirmed = true;
   if (mean.norm() <= allowed_m) return false;
+  if (s.lock_confirmed) {
+    ++s.integrity_gnss_distrusted;
+    w.count = 0;  // one count per window
+    return false;
+  }
   // Re-localise on the GNSS: the position at the fixes' mean, the bias at its prior.
   s.x(kX) += mean.x();
   s.x(kY) += mean.y();
@@ -98,6 +110,7 @@ bool RobotEkf::Impl::IntegrityAlarm(FilterState& s, const GnssSample& g, const E
   s.integrity_window_s = ToSeconds(g.t_us - first_us);
   s.integrity_fixes = n;
   ++s.integrity_alarms;
+  s.lock_confirmed = false;
   s.map_accepted_t_us = -1;
   s.jump_count = 0;
   w.count = 0;

@@ -172,6 +172,8 @@ struct FilterState {
   double integrity_window_s = 0.0;
   int integrity_fixes = 0;
   int64_t integrity_alarms = 0;
+  bool lock_confirmed = false;           // the GNSS agreed with the map lock over a window
+  int64_t integrity_gnss_distrusted = 0;  // windows where a confirmed lock outvoted the GNSS
   // Per relative source (lidar, visual odometry): the NIS of its last samples and their
   // whitened innovations, with the covariance each reported (robot_ekf_relative.cpp).
   struct NisWindow {

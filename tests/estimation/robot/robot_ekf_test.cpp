@@ -863,10 +863,12 @@ TEST(RobotEkf, TheGnssBiasLearntAtTheWallsCarriesAlongTheWay) {
 // the map in use it never moves the estimate: without the check the wrong lock lasts for ever.
 // With it, the disagreement is flagged after integrity_window_s, the estimate is not converged
 // for integrity_hold_s with the reason, re-localises on the GNSS and the map pins it there.
-// Multipath beside a building (10 m for 5 s, or under the alert limit for 25 s) raises no alarm.
+// Multipath beside a building (10 m for 5 s, or under the alert limit for 25 s) raises no alarm,
+// nor does a GNSS jump on a lock it had confirmed.
 struct LockRun {
   double end_error_m = 0.0;
   int64_t alarms = 0;
+  int64_t gnss_distrusted = 0;
   int64_t first_alarm_us = -1;
   std::string alarm_reason;
   bool converged_at_end = false;
@@ -928,6 +930,7 @@ LockRun RunWrongLock(double check_s, double start_off_m, double gnss_off_m, doub
   const EkfEstimate e = ekf->Latest();
   out.end_error_m = std::hypot(e.x_m - run.truth.back().x(0), e.y_m - run.truth.back().x(1));
   out.converged_at_end = ekf->Health().converged;
+  out.gnss_distrusted = ekf->Health().integrity_gnss_distrusted;
   return out;
 }
 
@@ -952,10 +955,12 @@ TEST(RobotEkf, AWrongMapLockIsFlaggedAndReLocalisedOnTheGnss) {
     EXPECT_EQ(multipath.alarms, 0) << off_m << " m for " << for_s << " s";
     EXPECT_LT(multipath.end_error_m, 0.5);
   }
-  // 20 m for 15 s (beyond what multipath does here): an alarm, and the map brings it back.
-  const LockRun far = RunWrongLock(10.0, 0.0, 20.0, 15.0);
-  EXPECT_EQ(far.alarms, 1);
-  EXPECT_LT(far.end_error_m, 0.5);
+  // 20 m for 15 s from 10 s on (a jump, beyond what multipath does here), on a lock the GNSS
+  // had agreed with: the GNSS is outvoted, no alarm, the map keeps the estimate.
+  const LockRun jump = RunWrongLock(10.0, 0.0, 20.0, 15.0);
+  EXPECT_EQ(jump.alarms, 0);
+  EXPECT_GE(jump.gnss_distrusted, 1);
+  EXPECT_LT(jump.end_error_m, 0.5);
 }
 
 TEST(RobotEkf, BadMapPosesAreRejectedAndCounted) {
