@@ -110,25 +110,25 @@ def cmd_run(a):
     seeds = parse_seeds(a.seeds)
     config = Path(a.config).resolve()
     rows = []
-    for site in sites:
-        for seed in seeds:
-            for fault in faults:
-                for k in range(a.missions):
-                    jid = job_id(site_label(site), seed, fault, k)
-                    result = out / "results" / f"{jid}.json"
-                    if has_result(result) and not a.again:
-                        continue  # done in an earlier run: resumable
-                    result.unlink(missing_ok=True)  # a mission cut off: run it again
-                    # One job: the mission alone; its result, its log and its output under DIR.
-                    words = [str(binary), "sim", "--config", str(config)]
-                    if site != "bundled":
-                        words += ["--site", str(Path(site).resolve())]
-                    words += ["--seed", str(seed), "--campaign", str(a.campaign),
-                              "--campaign-only", str(k), "--fault", fault, "--speed", "0",
-                              "--lcm-url", "", "--result", str(out / "results" / f"{jid}.json"),
-                              "--log", str(out / "logs" / f"{jid}.lcm")]
-                    rows.append(" ".join(shlex.quote(w) for w in words) + " > " +
-                                shlex.quote(str(out / "stdout" / f"{jid}.txt")) + " 2>&1")
+    # Mission index outermost: a matrix cut short has run every site, seed and fault alike.
+    cells = [(site, seed, fault, k) for k in range(a.missions) for seed in seeds
+             for site in sites for fault in faults]
+    for site, seed, fault, k in cells:
+        jid = job_id(site_label(site), seed, fault, k)
+        result = out / "results" / f"{jid}.json"
+        if has_result(result) and not a.again:
+            continue  # done in an earlier run: resumable
+        result.unlink(missing_ok=True)  # a mission cut off: run it again
+        # One job: the mission alone; its result, its log and its output under DIR.
+        words = [str(binary), "sim", "--config", str(config)]
+        if site != "bundled":
+            words += ["--site", str(Path(site).resolve())]
+        words += ["--seed", str(seed), "--campaign", str(a.campaign),
+                  "--campaign-only", str(k), "--fault", fault, "--speed", "0",
+                  "--lcm-url", "", "--result", str(out / "results" / f"{jid}.json"),
+                  "--log", str(out / "logs" / f"{jid}.lcm")]
+        rows.append(" ".join(shlex.quote(w) for w in words) + " > " +
+                    shlex.quote(str(out / "stdout" / f"{jid}.txt")) + " 2>&1")
     jobs_file = out / "jobs.txt"
     jobs_file.write_text("".join(r + "\n" for r in rows))
     cmd = ["parallel", "--will-cite", "--jobs", str(a.jobs), "--joblog", str(out / "joblog"),
