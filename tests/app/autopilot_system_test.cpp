@@ -480,6 +480,8 @@ int StatsSoFar(const std::string& path) {
 // SIGINT/SIGTERM: drive output to zero first, then the tasks, then the log; within a second.
 void ExpectOrderlyStop(const std::vector<std::string>& argv, const std::string& log_path, int sig,
                        const std::string& config_name) {
+  // A log left by an earlier run would hold statistics before this one has started.
+  std::filesystem::remove(log_path);
   Subprocess p(argv);
   // Past the 1 s statistics even when loading the binary's libraries (libtorch, MRPT, PCL)
   // takes a second or two on a loaded machine (CI's -j2 once took longer than 2.5 s): at least

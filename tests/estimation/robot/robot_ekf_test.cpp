@@ -746,7 +746,7 @@ TEST(RobotEkf, GnssJumpIsRejectedThenReacceptedWhenItPersists) {
     }
     Deliver(*ekf, in);
   }
-  const auto& c = ekf->Health().sources[static_cast<size_t>(EkfSource::kGnssPosition)].counters;
+  const auto c = ekf->Health().sources[static_cast<size_t>(EkfSource::kGnssPosition)].counters;
   EXPECT_EQ(c.jump_reaccepted, 1);
   // Rejected while it could be an outlier: at least persist_fixes and persist_s worth.
   EXPECT_GE(gated_after_jump, o.gnss_jump_persist_fixes - 1);
@@ -974,7 +974,7 @@ TEST(RobotEkf, BadMapPosesAreRejectedAndCounted) {
   EXPECT_FALSE(ekf->AddMapPose(m));
   m.covariance = -Eigen::Matrix3d::Identity();  // not positive definite
   EXPECT_FALSE(ekf->AddMapPose(m));
-  const auto& c = ekf->Health().sources[static_cast<size_t>(EkfSource::kMapMatch)].counters;
+  const auto c = ekf->Health().sources[static_cast<size_t>(EkfSource::kMapMatch)].counters;
   EXPECT_EQ(c.rejected_quality, 3);
   EXPECT_STREQ(EkfSourceName(EkfSource::kMapMatch), "map_match");
 }
@@ -1161,7 +1161,7 @@ TEST(RobotEkf, MagnetometerOnlyWhenItPassesItsChecks) {
   send(field(0.35, 80.0, 1.13));  // Norm off (a motor's field).
   send(field(0.35, 48.0, 0.6));   // Inclination off.
   send(field(2.0, 48.0, 1.13));   // Disagrees with the filter by 1.7 rad.
-  const auto& c = ekf->Health().sources[static_cast<size_t>(EkfSource::kMagnetometer)].counters;
+  const auto c = ekf->Health().sources[static_cast<size_t>(EkfSource::kMagnetometer)].counters;
   EXPECT_EQ(c.accepted, 1);
   EXPECT_EQ(c.rejected_quality, 3);
   const EkfEstimate e = ekf->Latest();
