@@ -318,10 +318,10 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
   const int step = std::max(1, static_cast<int>(std::lround(o.search_step_m / res)));
   const int reach = static_cast<int>(std::floor(radius / res / step)) * step;
   const int yaw_steps = static_cast<int>(std::floor(o.yaw_window_rad / o.yaw_step_rad + 1e-9));
-  // The coarse grid, grid x grid candidates a step apart. Point by point over it: each candidate's sum
-  // takes the points in the same order as score() does, so the two agree to the bit. A point's
-  // cells for one candidate row are a step apart in a row of the field: the field split by column
-  // phase (column c in phase c % step, at c / step) makes them contiguous.
+  // The coarse grid, grid x grid candidates a step apart. Point by point over it: each
+  // candidate's sum takes the points in the same order as score() does, so the two agree to the
+  // bit. A point's cells for one candidate row are a step apart in a row of the field: the field
+  // split by column phase (column c in phase c % step, at c / step) makes them contiguous.
   const int grid = 2 * reach / step + 1;
   std::vector<cv::Mat> like_phase, inside_phase;
   if (!o.reference_search) {
@@ -396,7 +396,8 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     const bool fast = !o.reference_search && coarse_scores();
     for (int a = 0, dr = -reach; dr <= reach; dr += step, ++a) {
       for (int b = 0, dc = -reach; dc <= reach; dc += step, ++b) {
-        const Cand c{dc, dr, yaw, fast ? sums[static_cast<std::size_t>(a * grid + b)] : score(dc, dr)};
+        const double v = fast ? sums[static_cast<std::size_t>(a * grid + b)] : score(dc, dr);
+        const Cand c{dc, dr, yaw, v};
         cands.push_back(c);
         if (c.score > best.score) best = c;
       }

@@ -40,6 +40,13 @@ bool RobotEkf::Impl::GnssQualityOk(const GnssSample& g) const {
   return true;
 }
 
+// The GNSS antenna's offset from base_link in the map frame, at the state's heading.
+Eigen::Vector2d RobotEkf::Impl::AntennaOffset(const FilterState& s) const {
+  const double c = std::cos(s.x(kYaw)), sn = std::sin(s.x(kYaw));
+  return {c * options.gnss_antenna_x_m - sn * options.gnss_antenna_y_m,
+          sn * options.gnss_antenna_x_m + c * options.gnss_antenna_y_m};
+}
+
 // The integrity check (Options::integrity_window_s): each good fix's disagreement with the
 // estimate (the fix against the antenna at the estimated pose, the bias estimate not taken off:
 // a wrong lock hides in it) joins a window; while the map is in use, a window whose mean is off
@@ -51,17 +58,15 @@ bool RobotEkf::Impl::GnssQualityOk(const GnssSample& g) const {
 bool RobotEkf::Impl::IntegrityAlarm(FilterState& s, const GnssSample& g, const Eigen::Vector2d& z,
                                     double fix_var, bool map_in_use) const {
   if (!(options.integrity_window_s > 0.0)) return false;
-  const double c = std::cos(s.x(kYaw)), sn = std::sin(s.x(kYaw));
-  const Eigen::Vector2d antenna(
-      s.x(kX) + c * options.gnss_antenna_x_m - sn * options.gnss_antenna_y_m,
-      s.x(kY) + sn * options.gnss_antenna_x_m + c * options.gnss_antenna_y_m);
+  const Eigen::Vector2d antenna = s.x.segment<2>(kX) + AntennaOffset(s);
   IntegrityWindow& w = s.integrity;
   w.Push({g.t_us, z - antenna, fix_var});
   if (!map_in_use) {
     s.lock_confirmed = false;  // the next lock is a new one
     return false;
   }
-  const int64_t from_us = g.t_us - static_cast<int64_t>(std::llround(options.integrity_window_s * 1e6));
+  const int64_t from_us =
+      g.t_us - static_cast<int64_t>(std::llround(options.integrity_window_s * 1e6));
   Eigen::Vector2d mean = Eigen::Vector2d::Zero();
   double var = 0.0;
   int n = 0;
@@ -80,11 +85,11 @@ bool RobotEkf::Impl::IntegrityAlarm(FilterState& s, const GnssSample& g, const E
   }
   mean /= n;
   var /= n;
-  const double allowed_m =
-      std::max(options.integrity_alert_m,
-               3.0 * std::sqrt(var + options.gnss_bias_stddev_m * options.gnss_bias_stddev_m +
-                               LargerAxisStddevM(s.p.block<2, 2>(kX, kX)) *
-                                   LargerAxisStddevM(s.p.block<2, 2>(kX, kX))));
+  const double position_sd = LargerAxisStddevM(s.p.block<2, 2>(kX, kX));
+  const double allowed_m = std::max(
+      options.integrity_alert_m,
+      3.0 * std::sqrt(var + options.gnss_bias_stddev_m * options.gnss_bias_stddev_m +
+                      position_sd * position_sd));
   // A lock the GNSS has agreed with (half the alert limit over a whole window) is confirmed:
   // a later disagreement is the GNSS's (a jump, a datum shift), and the map keeps the estimate.
   if (mean.norm() <= 0.5 * options.integrity_alert_m) s.lock_confirmed = true;
@@ -149,9 +154,9 @@ void RobotEkf::Impl::ApplyGnss(FilterState& s, const GnssSample& g,
   if (!s.position_initialised) {
     // Position = fix - bias, the bias at its prior (zero, gnss_bias_stddev_m): the two are
     // correlated from the start, so a later map match corrects the bias as well.
-    const double c = std::cos(s.x(kYaw)), sn = std::sin(s.x(kYaw));
-    s.x(kX) = e - (c * options.gnss_antenna_x_m - sn * options.gnss_antenna_y_m) - s.x(kGe);
-    s.x(kY) = n - (sn * options.gnss_antenna_x_m + c * options.gnss_antenna_y_m) - s.x(kGn);
+    const Eigen::Vector2d antenna = AntennaOffset(s);
+    s.x(kX) = e - antenna.x() - s.x(kGe);
+    s.x(kY) = n - antenna.y() - s.x(kGn);
     for (int i : {kX, kY}) {
       s.p.row(i).setZero();
       s.p.col(i).setZero();

@@ -267,6 +267,7 @@ struct RobotEkf::Impl {
   Outcome Correct(FilterState& s, Update& u, EkfSource source);
   bool GnssQualityOk(const GnssSample& g) const;
   void ApplyGnss(FilterState& s, const GnssSample& g, std::array<Result, 2>& results);
+  Eigen::Vector2d AntennaOffset(const FilterState& s) const;
   bool IntegrityAlarm(FilterState& s, const GnssSample& g, const Eigen::Vector2d& z,
                       double fix_var, bool map_in_use) const;
   void TryInitHeading(FilterState& s, const GnssSample& g, const Eigen::Vector2d& z, double sd);

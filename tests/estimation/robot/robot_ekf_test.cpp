@@ -891,7 +891,8 @@ LockRun RunWrongLock(double check_s, double start_off_m, double gnss_off_m, doub
   LockRun out;
   for (Input in : run.inputs) {
     if (auto* g = std::get_if<GnssSample>(&in.sample);
-        g && g->t_us >= 10'000'000 && g->t_us < 10'000'000 + static_cast<int64_t>(gnss_off_for_s * 1e6)) {
+        g && g->t_us >= 10'000'000 &&
+        g->t_us < 10'000'000 + static_cast<int64_t>(gnss_off_for_s * 1e6)) {
       Eigen::Vector2d p = conv->ToEnu(g->lat_deg, g->lon_deg);
       p.y() += gnss_off_m;
       EnuToGeodetic(*conv, p, g->lat_deg, g->lon_deg);
@@ -939,7 +940,8 @@ TEST(RobotEkf, AWrongMapLockIsFlaggedAndReLocalisedOnTheGnss) {
   const LockRun on = RunWrongLock(10.0, 15.0, 0.0, 0.0);
   std::printf("[ integrity ] wrong lock 15 m: end error %.2f m without the check, %.2f m with it "
               "(alarm at %.1f s: %s)\n",
-              off.end_error_m, on.end_error_m, static_cast<double>(on.first_alarm_us) * 1e-6, on.alarm_reason.c_str());
+              off.end_error_m, on.end_error_m, static_cast<double>(on.first_alarm_us) * 1e-6,
+              on.alarm_reason.c_str());
   EXPECT_GT(off.end_error_m, 10.0);  // the map holds the filter on the wrong walls
   EXPECT_EQ(off.alarms, 0);
   EXPECT_EQ(on.alarms, 1);
