@@ -1,5 +1,5 @@
 autopilot_add_module(estimation
-  SOURCES icp_matcher.cpp
+  SOURCES icp_matcher.cpp scan_to_map.cpp
   PUBLIC_DEPS autopilot::core Eigen3::Eigen
   PRIVATE_DEPS mrpt::slam)
 

@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <exception>
+#include <numbers>
 #include <string>
 #include <utility>
 
@@ -57,6 +58,23 @@ IcpResult Invalid(std::string reason) {
 }
 
 }  // namespace
+
+double WrapAngle(double a_rad) {
+  a_rad = std::remainder(a_rad, 2.0 * std::numbers::pi);
+  return a_rad <= -std::numbers::pi ? a_rad + 2.0 * std::numbers::pi : a_rad;
+}
+
+Pose2d Compose(const Pose2d& a, const Pose2d& b) {
+  const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
+  return {a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m,
+          WrapAngle(a.yaw_rad + b.yaw_rad)};
+}
+
+Pose2d Between(const Pose2d& a, const Pose2d& b) {
+  const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
+  const double dx = b.x_m - a.x_m, dy = b.y_m - a.y_m;
+  return {c * dx + s * dy, -s * dx + c * dy, WrapAngle(b.yaw_rad - a.yaw_rad)};
+}
 
 core::Status IcpMatcher::Options::Validate() const {
   if (max_iterations < 1 || max_iterations > 1000) {

@@ -1,5 +1,5 @@
 autopilot_add_test(estimation_test
-  SOURCES icp_matcher_test.cpp
+  SOURCES icp_matcher_test.cpp scan_to_map_test.cpp
   LABELS unit
   DEPS autopilot::estimation)
 

@@ -76,11 +76,6 @@ std::vector<Eigen::Vector2d> Scan(const Pose2d& world_from_sensor, double range_
   return points;
 }
 
-Pose2d Compose(const Pose2d& a, const Pose2d& b) {
-  const double c = std::cos(a.yaw_rad);
-  const double s = std::sin(a.yaw_rad);
-  return {a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m, a.yaw_rad + b.yaw_rad};
-}
 
 double WrapAngle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 

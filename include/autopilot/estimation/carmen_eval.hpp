@@ -5,7 +5,10 @@
 // Units and frames: ranges and positions in metres, angles in radians (degrees only in printed
 // rotational errors), times in seconds as written in the log (ipc_timestamp). Poses are 2D poses
 // of the laser in the log's odometry frame; a relation is pose(t2) in the frame of pose(t1).
-// FLASER beams span `fov_rad` centred on the laser's x axis, first beam on the right.
+// FLASER beams span `fov_rad` centred on the laser's x axis, first beam on the right: an odd
+// count end to end (361 at 0.5 deg), an even count at fov / n a beam (180 at 1 deg, -90 to +89).
+// The raw odometry is the odom_x odom_y odom_theta fields (some logs write corrected poses in
+// x y theta).
 // Thread-safety: free functions are reentrant; an IcpOdometry instance is not shared by threads.
 // Edges: malformed lines (wrong field count, non-numbers, non-finite values, too many readings,
 // over-long lines) are counted and skipped; an empty log gives no poses; a scan with too few
@@ -73,10 +76,6 @@ struct RelationSet {
 
 // Reads a .relations file; blank and '#' lines are skipped, bad lines counted.
 RelationSet ParseRelations(std::istream& in);
-
-// Pose algebra: a * b, and a^-1 * b.
-Pose2d Compose(const Pose2d& a, const Pose2d& b);
-Pose2d Between(const Pose2d& a, const Pose2d& b);
 
 struct ScanGeometry {
   // Angle covered from first to last beam, rad, (0, 2 pi]. 180 deg for the MIT log's SICK.
@@ -159,11 +158,19 @@ RelationError ComputeRelationError(const std::vector<double>& times_s,
                                    const std::vector<Relation>& relations,
                                    double tolerance_s = 1e-3);
 
-// Reads `clf` and `relations`, runs ICP odometry over the first `max_scans` scans (0 = all) and
-// prints the relation error of ICP and of raw odometry, counters and ICP time per scan; the last
-// line is `icp_trans_m=<mean> icp_rot_deg=<mean> odom_trans_m=<mean> odom_rot_deg=<mean>`.
+struct EvalIcpOptions {
+  // "odometry": scan-to-map odometry (ScanToMapOdometry); "scan-to-scan": each scan matched to
+  // the previous one (IcpOdometry), the baseline.
+  std::string mode = "odometry";
+  int max_scans = 0;               // Use the first N scans; 0 = all.
+  std::string trajectory_out;      // When set, write "t x y yaw" per scan there.
+};
+
+// Reads `clf` and `relations`, runs the lidar odometry of `options.mode` over the log and prints
+// the relation error of the estimate and of raw odometry, counters and the time per scan; the
+// last line is `icp_trans_m=<mean> icp_rot_deg=<mean> odom_trans_m=<mean> odom_rot_deg=<mean>`.
 // Returns 0, or 1 with a message on `out` when a file cannot be read or nothing can be evaluated.
 int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ostream& out,
-                  int max_scans = 0);
+                  const EvalIcpOptions& options = {});
 
 }  // namespace autopilot::estimation

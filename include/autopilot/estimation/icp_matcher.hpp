@@ -24,6 +24,11 @@ struct Pose2d {
   double yaw_rad = 0.0;
 };
 
+// Pose algebra: a * b, and a^-1 * b; yaw wrapped to (-pi, pi].
+Pose2d Compose(const Pose2d& a, const Pose2d& b);
+Pose2d Between(const Pose2d& a, const Pose2d& b);
+double WrapAngle(double a_rad);
+
 struct IcpResult {
   bool valid = false;
   std::string reason;             // Why the match is unusable; empty when valid.

@@ -30,7 +30,7 @@ void AddEvalEstimationCommands(const CommandContext& ctx) {
   struct IcpArgs {
     std::string log;
     std::string relations;
-    int max_scans = 0;
+    estimation::EvalIcpOptions options;
   };
   auto icp_args = std::make_shared<IcpArgs>();
   CLI::App* icp = ctx.eval->add_subcommand(
@@ -41,11 +41,16 @@ void AddEvalEstimationCommands(const CommandContext& ctx) {
   icp->add_option("--relations", icp_args->relations, "Relations file (t1 t2 x y z roll pitch yaw)")
       ->required()
       ->check(CLI::ExistingFile);
-  icp->add_option("--max-scans", icp_args->max_scans, "Use only the first N scans; 0 = all")
+  icp->add_option("--max-scans", icp_args->options.max_scans, "Use only the first N scans; 0 = all")
       ->check(CLI::NonNegativeNumber);
+  icp->add_option("--mode", icp_args->options.mode,
+                  "odometry: scan-to-map; scan-to-scan: each scan to the previous (baseline)")
+      ->check(CLI::IsMember({"odometry", "scan-to-scan"}));
+  icp->add_option("--trajectory", icp_args->options.trajectory_out,
+                  "Write the estimated laser poses here (t x y yaw per line)");
   OnRun(icp, ctx, [icp_args] {
     return estimation::EvalIcpCarmen(icp_args->log, icp_args->relations, std::cout,
-                                     icp_args->max_scans);
+                                     icp_args->options);
   });
 }
 

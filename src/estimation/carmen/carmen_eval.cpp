@@ -1,5 +1,7 @@
 #include "autopilot/estimation/carmen_eval.hpp"
 
+#include "autopilot/estimation/scan_to_map.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,8 +19,6 @@ namespace autopilot::estimation {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-double WrapAngle(double a_rad) { return std::atan2(std::sin(a_rad), std::cos(a_rad)); }
 
 // Reads one line of at most `max_chars` characters into `line`. Returns false at end of input;
 // sets `too_long` (and discards the rest of the line) when the line is longer.
@@ -216,21 +216,6 @@ RelationSet ParseRelations(std::istream& in) {
   return set;
 }
 
-Pose2d Compose(const Pose2d& a, const Pose2d& b) {
-  const double c = std::cos(a.yaw_rad);
-  const double s = std::sin(a.yaw_rad);
-  return {a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m,
-          WrapAngle(a.yaw_rad + b.yaw_rad)};
-}
-
-Pose2d Between(const Pose2d& a, const Pose2d& b) {
-  const double c = std::cos(a.yaw_rad);
-  const double s = std::sin(a.yaw_rad);
-  const double dx = b.x_m - a.x_m;
-  const double dy = b.y_m - a.y_m;
-  return {c * dx + s * dy, -s * dx + c * dy, WrapAngle(b.yaw_rad - a.yaw_rad)};
-}
-
 core::Status ScanGeometry::Validate() const {
   if (!(fov_rad > 0.0 && fov_rad <= 2.0 * kPi)) {
     return core::InvalidArgumentError("fov_rad must be in (0, 2 pi]");
@@ -247,7 +232,11 @@ std::vector<Eigen::Vector2d> ScanToPoints(const CarmenScan& scan, const ScanGeom
   const std::size_t n = scan.ranges_m.size();
   if (n == 0) return points;
   points.reserve(n);
-  const double step_rad = n > 1 ? geometry.fov_rad / static_cast<double>(n - 1) : 0.0;
+  // An odd count spans the field of view end to end (361 beams at 0.5 deg over 180 deg); an even
+  // count is the field of view at fov / n a beam, the last one short of the left edge (the
+  // Freiburg logs' 180 beams at 1 deg, -90 to +89 deg).
+  const double intervals = static_cast<double>(n % 2 == 1 ? n - 1 : n);
+  const double step_rad = n > 1 ? geometry.fov_rad / intervals : 0.0;
   const double start_rad = n > 1 ? -0.5 * geometry.fov_rad : 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const double r = scan.ranges_m[i];
@@ -370,7 +359,11 @@ RelationError ComputeRelationError(const std::vector<double>& times_s,
 }
 
 int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ostream& out,
-                  int max_scans) {
+                  const EvalIcpOptions& options) {
+  if (options.mode != "odometry" && options.mode != "scan-to-scan") {
+    out << "error: unknown mode '" << options.mode << "' (odometry, scan-to-scan)\n";
+    return 1;
+  }
   std::ifstream clf_in(clf);
   if (!clf_in) {
     out << "error: cannot open CARMEN log " << clf << "\n";
@@ -382,7 +375,7 @@ int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ost
     return 1;
   }
   CarmenParseOptions parse_options;
-  parse_options.max_scans = std::max(0, max_scans);
+  parse_options.max_scans = std::max(0, options.max_scans);
   const CarmenLog log = ParseCarmenLog(clf_in, parse_options);
   const RelationSet rel = ParseRelations(rel_in);
   out << "log: " << log.scans.size() << " scans, " << log.odom.size() << " odom, "
@@ -394,28 +387,75 @@ int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ost
     return 1;
   }
 
-  core::StatusOr<IcpOdometry> odometry = IcpOdometry::Create(IcpOdometry::Options{});
-  if (!odometry.ok()) {
-    out << "error: " << odometry.status().ToString() << "\n";
-    return 1;
-  }
   std::vector<double> times_s;
   std::vector<Pose2d> icp_poses;
   std::vector<Pose2d> odom_poses;
   std::vector<double> step_ms;
-  for (const CarmenScan& scan : log.scans) {
-    // Wall time per scan is a figure of this tool, not an input of the core.
+  int fallbacks = 0;
+  int scans = 0;
+  // Wall time per scan is a figure of this tool, not an input of the core.
+  auto timed = [&step_ms](auto&& step) {
     const auto start = std::chrono::steady_clock::now();
-    const IcpOdometry::Step step = odometry->Add(scan);
+    auto pose = step();
     const auto stop = std::chrono::steady_clock::now();
     step_ms.push_back(std::chrono::duration<double, std::milli>(stop - start).count());
+    return pose;
+  };
+  if (options.mode == "scan-to-scan") {
+    core::StatusOr<IcpOdometry> odometry = IcpOdometry::Create(IcpOdometry::Options{});
+    if (!odometry.ok()) {
+      out << "error: " << odometry.status().ToString() << "\n";
+      return 1;
+    }
+    for (const CarmenScan& scan : log.scans) {
+      icp_poses.push_back(timed([&] { return odometry->Add(scan).pose; }));
+    }
+    fallbacks = odometry->fallbacks();
+    scans = odometry->scans();
+  } else {
+    const ScanGeometry geometry;
+    ScanToMapOdometry::Options so;
+    // The map holds what the sensor can see from where it is (KISS-ICP's local map radius).
+    so.map_radius_m = geometry.max_range_m;
+    auto odometry = ScanToMapOdometry::Create(so);
+    if (!odometry.ok()) {
+      out << "error: " << odometry.status().ToString() << "\n";
+      return 1;
+    }
+    Pose2d last_odom = log.scans.front().odom_pose;
+    for (const CarmenScan& scan : log.scans) {
+      const std::vector<Eigen::Vector2d> points = ScanToPoints(scan, geometry);
+      const Pose2d prediction = Between(last_odom, scan.odom_pose);
+      last_odom = scan.odom_pose;
+      icp_poses.push_back(timed([&] {
+        const ScanToMapOdometry::Result r =
+            (*odometry)->Add(points, scan.ipc_time_s, prediction, log.scans.front().odom_pose);
+        if (!r.valid) ++fallbacks;
+        return r.pose;
+      }));
+    }
+    scans = (*odometry)->scans();
+  }
+  for (const CarmenScan& scan : log.scans) {
     times_s.push_back(scan.ipc_time_s);
-    icp_poses.push_back(step.pose);
-    odom_poses.push_back(scan.laser_pose);
+    odom_poses.push_back(scan.odom_pose);  // Raw odometry; x y theta may be corrected poses.
+  }
+  if (!options.trajectory_out.empty()) {
+    std::ofstream traj(options.trajectory_out);
+    char line[160];
+    for (std::size_t i = 0; i < icp_poses.size() && traj; ++i) {
+      std::snprintf(line, sizeof line, "%.5f %.6f %.6f %.7f\n", times_s[i], icp_poses[i].x_m,
+                    icp_poses[i].y_m, icp_poses[i].yaw_rad);
+      traj << line;
+    }
+    if (!traj) {
+      out << "error: cannot write trajectory " << options.trajectory_out << "\n";
+      return 1;
+    }
   }
   const RelationError icp = ComputeRelationError(times_s, icp_poses, rel.relations);
   const RelationError odo = ComputeRelationError(times_s, odom_poses, rel.relations);
-  out << "icp: " << odometry->scans() << " scans, " << odometry->fallbacks()
+  out << "icp (" << options.mode << "): " << scans << " scans, " << fallbacks
       << " fell back to odometry\n";
   char buf[512];
   std::snprintf(buf, sizeof buf, "icp time per scan: p50=%.3f ms p99=%.3f ms max=%.3f ms\n",

@@ -16,20 +16,9 @@ namespace {
 
 bool InRange(double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; }
 
-double Wrap(double a) {
-  a = std::remainder(a, 2.0 * std::numbers::pi);
-  return a <= -std::numbers::pi ? a + 2.0 * std::numbers::pi : a;
-}
-
-Pose2d Compose(const Pose2d& a, const Pose2d& b) {
-  const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
-  return {a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m,
-          Wrap(a.yaw_rad + b.yaw_rad)};
-}
-
 Pose2d Inverse(const Pose2d& a) {
   const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
-  return {-c * a.x_m - s * a.y_m, s * a.x_m - c * a.y_m, Wrap(-a.yaw_rad)};
+  return {-c * a.x_m - s * a.y_m, s * a.x_m - c * a.y_m, WrapAngle(-a.yaw_rad)};
 }
 
 Eigen::Vector2d Apply(const Pose2d& a, const Eigen::Vector2d& p) {

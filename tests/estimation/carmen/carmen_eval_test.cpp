@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "../synthetic_world.hpp"
+
 namespace autopilot::estimation {
 namespace {
 
@@ -20,43 +22,12 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kBeams = 361;
 constexpr double kNoReturnM = 81.91;
 
-struct Segment {
-  Eigen::Vector2d a;
-  Eigen::Vector2d b;
-};
+using testing::AddBox;
+using testing::RayCast;
+using testing::Segment;
 
-// A 16 m x 9 m room with a corridor stub and boxes; no symmetry that would alias a scan.
-std::vector<Segment> World() {
-  std::vector<Segment> s;
-  auto add_box = [&s](double x0, double y0, double x1, double y1) {
-    s.push_back({{x0, y0}, {x1, y0}});
-    s.push_back({{x1, y0}, {x1, y1}});
-    s.push_back({{x1, y1}, {x0, y1}});
-    s.push_back({{x0, y1}, {x0, y0}});
-  };
-  add_box(-8.0, -4.0, 8.0, 5.0);
-  add_box(-1.0, -0.8, 0.6, 0.9);
-  add_box(4.5, 2.5, 5.3, 3.6);
-  add_box(-5.5, -3.0, -4.6, -2.2);
-  add_box(2.0, -3.2, 2.4, -2.5);
-  s.push_back({{-8.0, 1.0}, {-6.5, 1.8}});
-  return s;
-}
+std::vector<Segment> World() { return testing::Room(); }
 
-double RayCast(const std::vector<Segment>& world, const Eigen::Vector2d& o, double angle_rad) {
-  const Eigen::Vector2d d(std::cos(angle_rad), std::sin(angle_rad));
-  double best = std::numeric_limits<double>::infinity();
-  for (const Segment& seg : world) {
-    const Eigen::Vector2d e = seg.b - seg.a;
-    const double den = d.x() * e.y() - d.y() * e.x();
-    if (std::abs(den) < 1e-12) continue;
-    const Eigen::Vector2d w = seg.a - o;
-    const double t = (w.x() * e.y() - w.y() * e.x()) / den;
-    const double u = (w.x() * d.y() - w.y() * d.x()) / den;
-    if (t > 0.0 && u >= 0.0 && u <= 1.0) best = std::min(best, t);
-  }
-  return best;
-}
 
 struct Synthetic {
   std::string clf;
@@ -68,7 +39,9 @@ struct Synthetic {
 // A 2.9 m radius arc at 0.5 m/s, 10 Hz scans with 1 cm range noise, odometry with
 // a 10 % scale error, 4 mm/step side slip and 0.4 deg/step yaw drift. Relations from ground truth:
 // steps of 1 and 5. `blind_scan` (if >= 0) is written with no returns at all.
-Synthetic MakeSynthetic(int scans, int blind_scan) {
+// `beams` even: 1 deg beams from -90 to +89 deg as the Freiburg logs write them, and every
+// tenth beam a max-range reading. `corrected` writes the true pose in the x y theta fields.
+Synthetic MakeSynthetic(int scans, int blind_scan, int beams = kBeams, bool corrected = false) {
   const std::vector<Segment> world = World();
   std::mt19937 rng(7);
   std::normal_distribution<double> range_noise(0.0, 0.01);
@@ -88,17 +61,20 @@ Synthetic MakeSynthetic(int scans, int blind_scan) {
     }
     syn.truth.push_back(truth);
     syn.times_s.push_back(t_s);
-    clf << "FLASER " << kBeams;
+    clf << "FLASER " << beams;
     char buf[128];
-    for (int i = 0; i < kBeams; ++i) {
-      const double a = truth.yaw_rad - kPi / 2 + kPi * i / (kBeams - 1);
+    const int intervals = beams % 2 == 1 ? beams - 1 : beams;
+    for (int i = 0; i < beams; ++i) {
+      const double a = truth.yaw_rad - kPi / 2 + kPi * i / intervals;
       double r = RayCast(world, {truth.x_m, truth.y_m}, a);
       r = (k == blind_scan || !(r < 30.0)) ? kNoReturnM : r + range_noise(rng);
+      if (beams % 2 == 0 && i % 10 == 0) r = 80.0;  // Max range: no return either.
       std::snprintf(buf, sizeof buf, " %.3f", r);
       clf << buf;
     }
-    std::snprintf(buf, sizeof buf, " %.6f %.6f %.6f %.6f %.6f %.6f %.6f nohost %.6f\n", odom.x_m,
-                  odom.y_m, odom.yaw_rad, odom.x_m, odom.y_m, odom.yaw_rad, t_s, t_s - 1e9);
+    const Pose2d& fields = corrected ? truth : odom;
+    std::snprintf(buf, sizeof buf, " %.6f %.6f %.6f %.6f %.6f %.6f %.6f nohost %.6f\n", fields.x_m,
+                  fields.y_m, fields.yaw_rad, odom.x_m, odom.y_m, odom.yaw_rad, t_s, t_s - 1e9);
     clf << buf;
   }
   std::ostringstream rel;
@@ -250,6 +226,49 @@ TEST(EvalIcpCarmen, IcpBeatsBiasedOdometryOnSyntheticLog) {
   EXPECT_LT(Figure(text, "icp_trans_m"), 0.5 * Figure(text, "odom_trans_m"));
 }
 
+// A log as the Freiburg ones are written: 180 beams at 1 deg, max-range readings, the corrected
+// pose in the pose fields and the raw odometry in the odom fields.
+TEST(EvalIcpCarmen, ScoresA180BeamLogWithCorrectedPoseFields) {
+  const Synthetic syn = MakeSynthetic(120, -1, 180, /*corrected=*/true);
+  const std::string clf = WriteTemp("carmen_180.clf", syn.clf);
+  const std::string rel = WriteTemp("carmen_180.relations", syn.relations);
+  for (const char* mode : {"odometry", "scan-to-scan"}) {
+    EvalIcpOptions options;
+    options.mode = mode;
+    std::ostringstream out;
+    ASSERT_EQ(EvalIcpCarmen(clf, rel, out, options), 0) << out.str();
+    const std::string text = out.str();
+    std::printf("%s", text.c_str());
+    EXPECT_NE(text.find("log: 120 scans, 0 odom, 0 malformed lines"), std::string::npos) << text;
+    EXPECT_NE(text.find("relations used: 142, unmatched: 0"), std::string::npos) << text;
+    // The baseline is the raw odometry (its 0.4 deg a step drift), not the corrected fields.
+    EXPECT_GT(Figure(text, "odom_rot_deg"), 0.5) << mode;
+    EXPECT_TRUE(std::isfinite(Figure(text, "icp_trans_m"))) << mode;
+    if (std::string(mode) == "odometry") {
+      EXPECT_LT(Figure(text, "icp_rot_deg"), 0.1);
+      EXPECT_LT(Figure(text, "icp_trans_m"), 0.5 * Figure(text, "odom_trans_m"));
+    }
+  }
+}
+
+TEST(EvalIcpCarmen, UnknownModeFails) {
+  EvalIcpOptions options;
+  options.mode = "slam-please";
+  std::ostringstream out;
+  EXPECT_EQ(EvalIcpCarmen("/nonexistent.clf", "/nonexistent.relations", out, options), 1);
+  EXPECT_NE(out.str().find("unknown mode"), std::string::npos) << out.str();
+}
+
+TEST(ScanToPoints, EvenBeamCountsAreOneStepShortOfTheLeftEdge) {
+  CarmenScan scan;
+  scan.ranges_m.assign(180, 2.0);
+  const std::vector<Eigen::Vector2d> p = ScanToPoints(scan, ScanGeometry{});
+  ASSERT_EQ(p.size(), 180u);
+  EXPECT_NEAR(std::atan2(p[0].y(), p[0].x()), -kPi / 2, 1e-12);
+  EXPECT_NEAR(std::atan2(p[90].y(), p[90].x()), 0.0, 1e-12);
+  EXPECT_NEAR(std::atan2(p[179].y(), p[179].x()), 89.0 * kPi / 180.0, 1e-12);
+}
+
 TEST(IcpOdometry, BlindScanFallsBackToOdometryOnce) {
   const Synthetic syn = MakeSynthetic(40, 20);
   std::istringstream in(syn.clf);
@@ -301,7 +320,9 @@ TEST(EvalIcpCarmen, MitCsailFirst300Scans) {
     GTEST_SKIP() << "no " << dir << "mit-csail.clf (shared data not present)";
   }
   std::ostringstream out;
-  ASSERT_EQ(EvalIcpCarmen(dir + "mit-csail.clf", dir + "mit-csail.relations", out, 300), 0)
+  EvalIcpOptions options;
+  options.max_scans = 300;
+  ASSERT_EQ(EvalIcpCarmen(dir + "mit-csail.clf", dir + "mit-csail.relations", out, options), 0)
       << out.str();
   std::printf("%s", out.str().c_str());
   EXPECT_LT(Figure(out.str(), "icp_rot_deg"), Figure(out.str(), "odom_rot_deg"));

@@ -55,16 +55,7 @@ std::optional<double> Cast(const std::vector<Wall>& world, const Eigen::Vector2d
   return best;
 }
 
-Pose2d Compose(const Pose2d& a, const Pose2d& b) {
-  const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
-  return {a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m, a.yaw_rad + b.yaw_rad};
-}
 
-Pose2d Between(const Pose2d& a, const Pose2d& b) {  // a^-1 * b
-  const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
-  const double dx = b.x_m - a.x_m, dy = b.y_m - a.y_m;
-  return {c * dx + s * dy, -s * dx + c * dy, std::remainder(b.yaw_rad - a.yaw_rad, 2 * kPi)};
-}
 
 // A constant-velocity robot; scans like the X4 (360 samples over 140 ms, each with its time).
 struct Robot {
