@@ -1,4 +1,5 @@
-// ICP time per scan for 360- and 720-point scans (MRPT CICP through IcpMatcher), the lidar
+// ICP time per scan for 360- and 720-point scans (MRPT CICP through IcpMatcher), scan-to-map
+// odometry against it on the same drive, the lidar
 // odometry's time per scan (deskew + ICP + degeneracy check), the landmark EKF's predict and update
 // cost, and the robot EKF's (MRPT CKalmanFilterCapable) cost per input: IMU predict, each update,
 // and late inputs that re-propagate the history. Prints p50/p99/max; not a test: usage
@@ -17,6 +18,7 @@
 #include "autopilot/estimation/lidar_odometry.hpp"
 #include "autopilot/estimation/map_matcher.hpp"
 #include "autopilot/estimation/robot_ekf.hpp"
+#include "autopilot/estimation/scan_to_map.hpp"
 #include "bench_geometry.hpp"
 
 namespace {
@@ -243,6 +245,52 @@ void BenchMapMatcher(int runs, std::mt19937_64* rng) {
   std::printf("map match 12 m window / 6 m: %.2fx (p50)\n", Median(us[2]) / Median(us[0]));
 }
 
+// Scan-to-map odometry against scan-to-scan ICP on the same drive: `runs` scans of n beams
+// along the room and back at 5 cm and up to 1.7 deg a scan, each scan timed after the map's
+// first second.
+void BenchScanToMap(int runs, std::mt19937_64* rng) {
+  auto s2s = IcpMatcher::Create(IcpMatcher::Options{});
+  if (!s2s.ok()) return;
+  for (const int n : {360, 720}) {
+    auto odo = ScanToMapOdometry::Create(ScanToMapOdometry::Options{});
+    if (!odo.ok()) return;
+    std::vector<double> map_us, s2s_us;
+    int invalid = 0;
+    double worst_m = 0.0;
+    Pose2d truth{-3.0, 0.0, 0.0};
+    std::vector<Eigen::Vector2d> previous;
+    for (int i = 0; i < runs + 10; ++i) {
+      const Pose2d before = truth;
+      const double dir = (i / 120) % 2 == 0 ? 1.0 : -1.0;
+      truth.x_m += dir * 0.05;
+      truth.yaw_rad = 0.3 * std::sin(0.1 * i);
+      const auto scan = RoomScan(n, truth.x_m, truth.y_m, truth.yaw_rad, rng);
+      const Pose2d prior = Between(before, truth);
+      auto t0 = Clock::now();
+      const ScanToMapOdometry::Result r = (*odo)->Add(scan, 0.1 * i, prior, truth);
+      const double map_dt = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+      if (i >= 10) {
+        map_us.push_back(map_dt);
+        invalid += r.valid ? 0 : 1;
+        worst_m = std::max(worst_m, std::hypot(r.pose.x_m - truth.x_m, r.pose.y_m - truth.y_m));
+        t0 = Clock::now();
+        const IcpResult m = s2s->Match(previous, scan, prior);
+        s2s_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+        (void)m;
+      }
+      previous = scan;
+    }
+    char name[120];
+    std::snprintf(name, sizeof(name), "scan-to-map %d-point scans (%d invalid, err %.3f m)", n,
+                  invalid, worst_m);
+    Print(name, map_us);
+    std::snprintf(name, sizeof(name), "scan-to-scan icp %d-point scans, same drive", n);
+    Print(name, s2s_us);
+    std::printf("scan-to-map / scan-to-scan %d points: %.2fx (p50)\n", n,
+                Median(map_us) / Median(s2s_us));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -290,6 +338,7 @@ int main(int argc, char** argv) {
   Print("landmark ekf predict", predict_us);
   Print("landmark ekf range/bearing update", update_us);
   BenchLidarOdometry(runs, &rng);
+  BenchScanToMap(runs, &rng);
   BenchMapMatcher(runs, &rng);
   BenchRobotEkf(runs);
   return 0;

@@ -67,6 +67,9 @@ core::Status ScanToMapOdometry::Options::Validate() const {
   if (!InRange(min_point_spacing_m, 0.0, 1.0)) {
     return bad("min_point_spacing_m", min_point_spacing_m, "[0, 1]");
   }
+  if (search_reach_voxels < 1 || search_reach_voxels > 5) {
+    return bad("search_reach_voxels", search_reach_voxels, "[1, 5]");
+  }
   if (!InRange(map_radius_m, 1.0, 1000.0)) return bad("map_radius_m", map_radius_m, "[1, 1000]");
   if (!InRange(initial_threshold_m, 1e-9, 10.0)) {
     return bad("initial_threshold_m", initial_threshold_m, "(0, 10]");
@@ -171,7 +174,8 @@ struct ScanToMapOdometry::Impl {
 
   // The map point nearest to `q` within `max_dist_m`, among the matching voxels.
   const MapPoint* Nearest(const Eigen::Vector2d& q, double max_dist_m, bool all_voxels) const {
-    const int reach = std::max(1, static_cast<int>(std::ceil(max_dist_m * inv_voxel - 0.5)));
+    const int reach = std::clamp(static_cast<int>(std::ceil(max_dist_m * inv_voxel - 0.5)), 1,
+                                 options.search_reach_voxels);
     const std::int32_t cx = Cell(q.x()), cy = Cell(q.y());
     double best_d2 = max_dist_m * max_dist_m;
     const MapPoint* best = nullptr;

@@ -49,8 +49,11 @@ class ScanToMapOdometry {
  public:
   struct Options {
     // Map voxel edge, m, [0.02, 5]. Correspondences are searched in the voxels within the
-    // threshold of a point.
+    // threshold of a point, at most `search_reach_voxels` each way, [1, 5] (2: at least
+    // 0.5 m; wider prediction errors are the start hypotheses' job, and a 720-point scan's
+    // p99 stays a few milliseconds).
     double voxel_size_m = 0.25;
+    int search_reach_voxels = 2;
     // Most points one voxel keeps, [1, 100].
     int max_points_per_voxel = 8;
     // A new point closer than this to one already in its voxel is not stored, m, [0, 1].
