@@ -45,6 +45,7 @@ struct Registration {
   int lines = 0;
   int iterations = 0;
   double cost = 0.0;  // Geman-McClure cost, an unmatched point costing 1.
+  std::vector<double> point_cost;  // Each scan point's cost; negative: no correspondence.
 };
 
 // A point of the scan being registered, with its normal in the sensor frame.
@@ -120,7 +121,8 @@ struct ScanToMapOdometry::Impl {
   double last_t_s = 0.0;
   Pose2d last_increment;  // Previous scan -> last scan, for the constant-velocity hypothesis.
   double last_dt_s = 0.0;
-  bool matching = false;  // The map has had confirmed voxels: scans are registered.
+  bool matching = false;  // The first second is over: scans add their points to the map.
+  double start_t_s = 0.0;  // Time of the scan that started the map.
   double correction_sse = 0.0;  // Sum of squared prediction corrections (as displacements).
   int corrections = 0;
 
@@ -201,14 +203,22 @@ struct ScanToMapOdometry::Impl {
     Registration r;
     double yaw = start.yaw_rad;
     Eigen::Vector2d t(start.x_m, start.y_m);
+    // Graduated kernel: the first iterations weigh with a scale as wide as the threshold,
+    // halving down to the final one, so a start off by more than the final scale still moves
+    // (Geman-McClure flattens beyond its scale, and Gauss-Newton would stop where it started).
+    double scale2 = std::max(kappa2, 0.25 * tau * tau);
     for (int iter = 0; iter < max_iterations; ++iter) {
       const double c = std::cos(yaw), s = std::sin(yaw);
+      const double k2 = scale2;
+      scale2 = std::max(kappa2, 0.25 * scale2);
       r = Registration{};
       r.pose = {t.x(), t.y(), yaw};
       r.iterations = iter + 1;
       Eigen::Vector3d g = Eigen::Vector3d::Zero();
       double cost = 0.0;
-      for (const ScanPoint& sp : scan) {
+      r.point_cost.assign(scan.size(), -1.0);
+      for (size_t i = 0; i < scan.size(); ++i) {
+        const ScanPoint& sp = scan[i];
         const Eigen::Vector2d arm(c * sp.p.x() - s * sp.p.y(), s * sp.p.x() + c * sp.p.y());
         const Eigen::Vector2d w = t + arm;
         const MapPoint* q = Nearest(w, tau, all_voxels);
@@ -222,13 +232,14 @@ struct ScanToMapOdometry::Impl {
         auto add_row = [&](const Eigen::Vector2d& dir, double share) {
           const double res = dir.dot(e);
           const Eigen::Vector3d j(dir.x(), dir.y(), dir.dot(perp));
-          const double k = kappa2 / (kappa2 + res * res);
+          const double k = k2 / (k2 + res * res);
           const double wgt = k * k;
           r.h += wgt * j * j.transpose();
           g += wgt * res * j;
           r.weighted_sq += wgt * res * res;
           r.weight_sum += wgt;
           cost += share * (1.0 - k);
+          r.point_cost[i] = std::max(r.point_cost[i], 0.0) + share * (1.0 - k);
           ++r.rows;
         };
         if (q->n.squaredNorm() > 0.5) {
@@ -246,7 +257,8 @@ struct ScanToMapOdometry::Impl {
       if (!dx.allFinite()) break;
       t += dx.head<2>();
       yaw = WrapAngle(yaw + dx.z());
-      if (dx.head<2>().norm() < options.convergence_m && std::abs(dx.z()) < options.convergence_rad) {
+      if (k2 <= kappa2 && dx.head<2>().norm() < options.convergence_m &&
+          std::abs(dx.z()) < options.convergence_rad) {
         break;
       }
     }
@@ -338,6 +350,7 @@ ScanToMapOdometry::Result ScanToMapOdometry::Add(const std::vector<Eigen::Vector
     ++m.scans;
     m.last_pose = start;
     m.last_t_s = t_s;
+    m.start_t_s = t_s;
     m.Insert(scan, start, t_s);
     result.valid = true;
     result.map_voxels = static_cast<int>(m.voxels.size());
@@ -364,7 +377,7 @@ ScanToMapOdometry::Result ScanToMapOdometry::Add(const std::vector<Eigen::Vector
   // Until the map's first voxels are confirmed, the scans that follow the first one are
   // registered against it alone and only mark its voxels as seen again: a person walking along
   // would otherwise read as still in their own points and become part of the map.
-  const bool bootstrap = !m.matching && m.confirmed < std::max(1, o.min_confirmed_voxels);
+  const bool bootstrap = !m.matching && t_s - m.start_t_s < o.static_min_span_s;
   if (!bootstrap) m.matching = true;
   const double sigma = m.Sigma();
   const double tau = 3.0 * sigma;
@@ -383,12 +396,24 @@ ScanToMapOdometry::Result ScanToMapOdometry::Add(const std::vector<Eigen::Vector
                                            m.last_increment.yaw_rad * f}));
   }
   starts.push_back(m.last_pose);
-  Registration best;
+  std::vector<Registration> tried;
   for (const Pose2d& from : starts) {
-    Registration r = m.Register(scan, from, tau, kappa2, all_voxels, o.candidate_iterations);
-    if (best.iterations == 0 || r.cost < best.cost) best = r;
+    tried.push_back(m.Register(scan, from, tau, kappa2, all_voxels, o.candidate_iterations));
   }
-  best = m.Register(scan, best.pose, tau, kappa2, all_voxels, o.max_iterations);
+  size_t pick = 0;
+  for (size_t k = 1; k < tried.size(); ++k) {
+    if (tried[k].cost < tried[pick].cost) pick = k;
+  }
+  Registration best = tried[pick];
+  const Pose2d chosen = best.pose;
+  best = m.Register(scan, chosen, tau, kappa2, all_voxels, o.max_iterations);
+  // A scan that finds confirmed voxels for fewer than half its points looks mostly at new
+  // ground (a corner turned, a door passed), not at moving things, which are few: it is
+  // matched against every voxel as well and keeps the match that explains more of it.
+  if (!all_voxels && best.matched < static_cast<int>(scan.size()) / 2) {
+    Registration wide = m.Register(scan, chosen, tau, kappa2, true, o.max_iterations);
+    if (wide.matched > best.matched) best = wide;
+  }
   result.iterations = best.iterations;
   const int matched = best.matched;
   result.correspondences = matched;
@@ -418,6 +443,8 @@ ScanToMapOdometry::Result ScanToMapOdometry::Add(const std::vector<Eigen::Vector
   }
 
   // The correction to the prediction, as the RMS displacement it causes at the scan's points.
+  // (Measured from the start the registration was refined from instead, sigma shrinks below
+  // the prediction's real errors and MIT CSAIL's drift grows tenfold.)
   const Pose2d correction = Between(predicted, estimate);
   if (std::hypot(prediction.x_m, prediction.y_m) >= o.min_motion_m) {
     const double cc = std::cos(correction.yaw_rad), cs = std::sin(correction.yaw_rad);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "autopilot/estimation/icp_matcher.hpp"
+#include "autopilot/estimation/lidar_slam.hpp"
 
 #include "synthetic_world.hpp"
 
@@ -193,6 +194,63 @@ TEST(ScanToMapOdometry, TooFewPointsKeepThePredictionWithAReason) {
       odo->Add(Scan(world, start, 30.0, rng), 0.3, {}, Pose2d{1.0, 2.0, 0.5});
   EXPECT_TRUE(again.valid);
   EXPECT_DOUBLE_EQ(again.pose.x_m, 1.0);
+}
+
+// Two laps of a 2.9 m circle round the room's centre box, with wheel odometry whose yaw drifts
+// 0.4 deg a scan: the second lap's keyframes close loops onto the first's, and the optimised
+// graph stays as close to the truth as the odometry (a false closure would bend it).
+TEST(LidarSlam, ClosesTheLoopOnASecondLap) {
+  const std::vector<Segment> world = Room();
+  std::mt19937 rng(9);
+  LidarSlam::Options o;
+  o.loop_min_age_s = 10.0;
+  auto slam_made = LidarSlam::Create(o);
+  ASSERT_TRUE(slam_made.ok()) << slam_made.status().ToString();
+  LidarSlam& slam = **slam_made;
+  auto odo = Make();
+  Pose2d truth{-4.0, -1.36, 0.0};
+  std::vector<Pose2d> truths;
+  std::vector<Pose2d> odo_poses;
+  const int scans = 720;  // 72 s at 0.5 m/s: two laps of 18.2 m.
+  for (int k = 0; k < scans; ++k) {
+    const Pose2d before = truth;
+    if (k > 0) truth = Compose(truth, {0.05, 0.0, 0.0175});
+    const Pose2d step = Between(before, truth);
+    const Pose2d prior{step.x_m * 1.05, step.y_m, step.yaw_rad + (k > 0 ? 0.4 * kPi / 180.0 : 0.0)};
+    const std::vector<Eigen::Vector2d> points = Scan(world, truth, 30.0, rng);
+    slam.Add(points, 0.1 * k, prior, truth);
+    odo_poses.push_back(odo->Add(points, 0.1 * k, prior, truth).pose);
+    truths.push_back(truth);
+  }
+  const std::vector<Pose2d> poses = slam.Finish();
+  ASSERT_EQ(poses.size(), truths.size());
+  const LidarSlam::Stats st = slam.stats();
+  std::printf("slam: %d keyframes, %d closures of %d tried\n", st.keyframes, st.loop_closures,
+              st.loop_candidates);
+  EXPECT_GT(st.loop_closures, 0);
+  double slam_worst = 0.0, odo_worst = 0.0;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    slam_worst = std::max(slam_worst, std::hypot(poses[i].x_m - truths[i].x_m,
+                                                 poses[i].y_m - truths[i].y_m));
+    odo_worst = std::max(odo_worst, std::hypot(odo_poses[i].x_m - truths[i].x_m,
+                                               odo_poses[i].y_m - truths[i].y_m));
+  }
+  std::printf("worst position error: slam %.3f m, odometry %.3f m\n", slam_worst, odo_worst);
+  EXPECT_LT(slam_worst, 0.05);
+  EXPECT_LE(slam_worst, odo_worst + 0.01);
+}
+
+TEST(LidarSlam, RejectsBadOptions) {
+  LidarSlam::Options o;
+  o.keyframe_distance_m = 0.0;
+  EXPECT_FALSE(LidarSlam::Create(o).ok());
+  o = {};
+  o.loop_min_goodness = 2.0;
+  EXPECT_FALSE(LidarSlam::Create(o).ok());
+  o = {};
+  o.odometry.voxel_size_m = -1.0;
+  EXPECT_FALSE(LidarSlam::Create(o).ok());
+  EXPECT_TRUE(LidarSlam::Create({}).ok());
 }
 
 TEST(ScanToMapOdometry, RejectsBadOptions) {

@@ -9,9 +9,8 @@
 // dropped. A voxel takes part in matching once its points have been seen for at least
 // `static_min_span_s` (first to last hit): a wall is seen scan after scan in the same voxels, a
 // person or a car walking past leaves each voxel within a fraction of that, so moving things
-// neither enter the match nor hold the odometry still. Until a new map has
-// `min_confirmed_voxels` confirmed voxels (about `static_min_span_s` after the start) the scans
-// are registered against the first scan alone and only mark its voxels as seen again: their own
+// neither enter the match nor hold the odometry still. For `static_min_span_s` after a new map's
+// first scan the scans are registered against the first scan alone and only mark its voxels as seen again: their own
 // points, a person walking along among them, would otherwise be confirmed by the very scans
 // they were matched with. Later, when fewer than that are confirmed (new ground all round),
 // every voxel matches.

@@ -44,8 +44,9 @@ void AddEvalEstimationCommands(const CommandContext& ctx) {
   icp->add_option("--max-scans", icp_args->options.max_scans, "Use only the first N scans; 0 = all")
       ->check(CLI::NonNegativeNumber);
   icp->add_option("--mode", icp_args->options.mode,
-                  "odometry: scan-to-map; scan-to-scan: each scan to the previous (baseline)")
-      ->check(CLI::IsMember({"odometry", "scan-to-scan"}));
+                  "odometry: scan-to-map; slam: that with loop closures and a pose graph; "
+                  "scan-to-scan: each scan to the previous (baseline)")
+      ->check(CLI::IsMember({"odometry", "slam", "scan-to-scan"}));
   icp->add_option("--trajectory", icp_args->options.trajectory_out,
                   "Write the estimated laser poses here (t x y yaw per line)");
   OnRun(icp, ctx, [icp_args] {

@@ -1,5 +1,6 @@
 #include "autopilot/estimation/carmen_eval.hpp"
 
+#include "autopilot/estimation/lidar_slam.hpp"
 #include "autopilot/estimation/scan_to_map.hpp"
 
 #include <algorithm>
@@ -360,8 +361,8 @@ RelationError ComputeRelationError(const std::vector<double>& times_s,
 
 int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ostream& out,
                   const EvalIcpOptions& options) {
-  if (options.mode != "odometry" && options.mode != "scan-to-scan") {
-    out << "error: unknown mode '" << options.mode << "' (odometry, scan-to-scan)\n";
+  if (options.mode != "odometry" && options.mode != "slam" && options.mode != "scan-to-scan") {
+    out << "error: unknown mode '" << options.mode << "' (odometry, slam, scan-to-scan)\n";
     return 1;
   }
   std::ifstream clf_in(clf);
@@ -412,6 +413,36 @@ int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ost
     }
     fallbacks = odometry->fallbacks();
     scans = odometry->scans();
+  } else if (options.mode == "slam") {
+    const ScanGeometry geometry;
+    LidarSlam::Options so;
+    so.odometry.map_radius_m = geometry.max_range_m;
+    auto slam = LidarSlam::Create(so);
+    if (!slam.ok()) {
+      out << "error: " << slam.status().ToString() << "\n";
+      return 1;
+    }
+    Pose2d last_odom = log.scans.front().odom_pose;
+    const auto start = std::chrono::steady_clock::now();
+    for (const CarmenScan& scan : log.scans) {
+      const std::vector<Eigen::Vector2d> points = ScanToPoints(scan, geometry);
+      const Pose2d prediction = Between(last_odom, scan.odom_pose);
+      last_odom = scan.odom_pose;
+      timed([&] {
+        return (*slam)->Add(points, scan.ipc_time_s, prediction, log.scans.front().odom_pose);
+      });
+    }
+    icp_poses = (*slam)->Finish();
+    const double whole_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const LidarSlam::Stats st = (*slam)->stats();
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "slam: %d keyframes, %d loop closures of %d tried, %d optimisations, %.2f s "
+                  "for the whole log\n",
+                  st.keyframes, st.loop_closures, st.loop_candidates, st.optimisations, whole_s);
+    out << line;
+    scans = st.scans;
   } else {
     const ScanGeometry geometry;
     ScanToMapOdometry::Options so;

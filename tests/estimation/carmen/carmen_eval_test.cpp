@@ -232,7 +232,7 @@ TEST(EvalIcpCarmen, ScoresA180BeamLogWithCorrectedPoseFields) {
   const Synthetic syn = MakeSynthetic(120, -1, 180, /*corrected=*/true);
   const std::string clf = WriteTemp("carmen_180.clf", syn.clf);
   const std::string rel = WriteTemp("carmen_180.relations", syn.relations);
-  for (const char* mode : {"odometry", "scan-to-scan"}) {
+  for (const char* mode : {"odometry", "slam", "scan-to-scan"}) {
     EvalIcpOptions options;
     options.mode = mode;
     std::ostringstream out;
@@ -244,7 +244,7 @@ TEST(EvalIcpCarmen, ScoresA180BeamLogWithCorrectedPoseFields) {
     // The baseline is the raw odometry (its 0.4 deg a step drift), not the corrected fields.
     EXPECT_GT(Figure(text, "odom_rot_deg"), 0.5) << mode;
     EXPECT_TRUE(std::isfinite(Figure(text, "icp_trans_m"))) << mode;
-    if (std::string(mode) == "odometry") {
+    if (std::string(mode) != "scan-to-scan") {
       EXPECT_LT(Figure(text, "icp_rot_deg"), 0.1);
       EXPECT_LT(Figure(text, "icp_trans_m"), 0.5 * Figure(text, "odom_trans_m"));
     }
