@@ -246,6 +246,10 @@ const std::vector<KeyDecl>& Declarations() {
              "the motor as a first-order lag: speed through changes of duty too; 0 = off"),
       Number("estimation.motor_max_accel_mps2", "m/s^2", 0.01, 20.0,
              CONFIG_FIELD(estimation.motor_max_accel_mps2), "the lag model's acceleration cap"),
+      Choice("estimation.lidar_odometry_matcher", {"keyscan", "scan-to-map"},
+             CONFIG_FIELD(estimation.lidar_odometry_matcher),
+             "lidar odometry against a keyscan, or against a local map of recent scans that "
+             "keeps moving things out"),
       Number("estimation.map_match_interval_s", "s", 0.0, 60.0,
              CONFIG_FIELD(estimation.map_match_interval_s),
              "a scan against the site map's walls this often, fused as a pose; 0 = off"),

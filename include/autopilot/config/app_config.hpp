@@ -112,6 +112,9 @@ struct EstimationConfig {
   // Map matching: a scan against the site map's building walls every map_match_interval_s
   // (0 = off), fused by the EKF as an absolute pose; the lidar's mount ahead of base_link.
   double map_match_interval_s = 0.5;
+  // Lidar odometry's matcher: "keyscan" (MRPT ICP against a keyscan) or "scan-to-map" (a local
+  // voxel map of recent scans, moving things kept out; estimation::ScanToMapOdometry).
+  std::string lidar_odometry_matcher = "keyscan";
 };
 
 // [navigation]: the delivery mission (routing, costmap, local planner, path follower).

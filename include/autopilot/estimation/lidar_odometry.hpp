@@ -24,6 +24,9 @@
 //
 // Keyscan policy: a new keyscan is taken when the current scan is more than `keyscan_distance_m`
 // or `keyscan_angle_rad` from it, its overlap falls below `keyscan_min_overlap`, or a match fails.
+// With `matcher` = kScanToMap the scan is registered against ScanToMapOdometry's local map
+// instead (a person walking beside the car stays out of it); deskew, the degeneracy handling,
+// the covariance floor and the uncertainty limit are the same, the keyscan fields unused.
 // Thread-safety: not thread-safe (keeps the keyscan); one instance per thread.
 // Edges: an empty scan, non-finite points or times, a scan older than the previous one, or a gap
 // above `max_gap_s` give valid = false with a reason (and restart on the next scan); never throws.
@@ -37,6 +40,7 @@
 #include "autopilot/core/status.hpp"
 #include "autopilot/estimation/icp_matcher.hpp"
 #include "autopilot/estimation/robot_ekf.hpp"
+#include "autopilot/estimation/scan_to_map.hpp"
 
 namespace autopilot::estimation {
 
@@ -72,7 +76,14 @@ struct LidarOdometryResult {
 
 class LidarOdometry {
  public:
+  enum class Matcher {
+    kKeyscan,    // MRPT CICP against the keyscan (the policy below).
+    kScanToMap,  // ScanToMapOdometry: a local voxel map of recent scans; moving things kept out.
+  };
+
   struct Options {
+    Matcher matcher = Matcher::kKeyscan;
+    ScanToMapOdometry::Options scan_to_map;  // Its options, for Matcher::kScanToMap.
     IcpMatcher::Options icp;  // The matcher's own options.
     // Keyscan policy.
     double keyscan_distance_m = 0.5;    // (0, 10].
@@ -124,6 +135,8 @@ class LidarOdometry {
  private:
   struct Impl;
   explicit LidarOdometry(std::unique_ptr<Impl> impl);
+  LidarOdometryResult ProcessAgainstMap(std::vector<Eigen::Vector2d> points, int64_t t_us,
+                                        const MotionPrior& prior);
   std::unique_ptr<Impl> impl_;
 };
 

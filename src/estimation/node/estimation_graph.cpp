@@ -578,7 +578,13 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
   g->mega = registry->FindLatest<autopilot::mega_state_t>(kMegaState);
   if (!g->imu || !g->gnss || !g->scan)
     return core::InternalError("estimation needs the IMU, GNSS_FIX and SCAN channels");
-  auto lidar = estimation::LidarOdometry::Create({});
+  estimation::LidarOdometry::Options lidar_options;
+  if (g->config.lidar_odometry_matcher == "scan-to-map") {
+    lidar_options.matcher = estimation::LidarOdometry::Matcher::kScanToMap;
+    // The map holds what the lidar can see from where it is (KISS-ICP's local map radius).
+    lidar_options.scan_to_map.map_radius_m = lidar_options.max_range_m;
+  }
+  auto lidar = estimation::LidarOdometry::Create(lidar_options);
   if (!lidar.ok()) return lidar.status();
   g->lidar = std::move(lidar).value();
   g->odometry = Logged<autopilot::lidar_odometry_t>(registry, kLidarOdometry);

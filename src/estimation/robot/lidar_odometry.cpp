@@ -37,6 +37,7 @@ LidarOdometryResult Invalid(std::string reason) {
 
 core::Status LidarOdometry::Options::Validate() const {
   AUTOPILOT_RETURN_IF_ERROR(icp.Validate());
+  AUTOPILOT_RETURN_IF_ERROR(scan_to_map.Validate());
   auto bad = [](const std::string& name, double v, const char* range) {
     return core::InvalidArgumentError(name + " must be in " + range + ", got " + std::to_string(v));
   };
@@ -79,6 +80,9 @@ struct LidarOdometry::Impl {
 
   Options options;
   IcpMatcher matcher;
+  std::unique_ptr<ScanToMapOdometry> map_odometry;  // Matcher::kScanToMap.
+  bool map_started = false;
+  Pose2d map_prev_pose;  // Its pose at the previous scan.
   bool has_key = false;
   std::vector<Eigen::Vector2d> key_points;
   std::vector<std::optional<Eigen::Vector2d>> key_normals;
@@ -156,14 +160,23 @@ core::StatusOr<std::unique_ptr<LidarOdometry>> LidarOdometry::Create(const Optio
   AUTOPILOT_RETURN_IF_ERROR(options.Validate());
   auto matcher = IcpMatcher::Create(options.icp);
   if (!matcher.ok()) return matcher.status();
-  return std::unique_ptr<LidarOdometry>(
-      new LidarOdometry(std::make_unique<Impl>(options, std::move(matcher).value())));
+  auto impl = std::make_unique<Impl>(options, std::move(matcher).value());
+  if (options.matcher == Matcher::kScanToMap) {
+    auto map_odometry = ScanToMapOdometry::Create(options.scan_to_map);
+    if (!map_odometry.ok()) return map_odometry.status();
+    impl->map_odometry = std::move(map_odometry).value();
+  }
+  return std::unique_ptr<LidarOdometry>(new LidarOdometry(std::move(impl)));
 }
 
 LidarOdometry::LidarOdometry(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 LidarOdometry::~LidarOdometry() = default;
 const LidarOdometry::Options& LidarOdometry::options() const { return impl_->options; }
-void LidarOdometry::Restart() { impl_->has_key = false; }
+void LidarOdometry::Restart() {
+  impl_->has_key = false;
+  impl_->map_started = false;
+  if (impl_->map_odometry) impl_->map_odometry->Reset();
+}
 
 Pose2d LidarOdometry::Arc(double v, double r, double dt) {
   const double a = r * dt;
@@ -232,6 +245,7 @@ LidarOdometryResult LidarOdometry::Process(const LidarScan& scan, const MotionPr
   if (clean.points.empty()) return Invalid("empty scan");
   std::vector<Eigen::Vector2d> points = Deskew(clean, prior);
 
+  if (m.map_odometry) return ProcessAgainstMap(std::move(points), scan.t_us, prior);
   try {
     if (m.has_key) {
       const double gap_s = static_cast<double>(scan.t_us - m.prev_t_us) * 1e-6;
@@ -338,6 +352,97 @@ LidarOdometryResult LidarOdometry::Process(const LidarScan& scan, const MotionPr
     m.has_key = false;
     return Invalid(std::string("lidar odometry failed: ") + e.what());
   }
+}
+
+LidarOdometryResult LidarOdometry::ProcessAgainstMap(std::vector<Eigen::Vector2d> points,
+                                                     int64_t t_us, const MotionPrior& prior) {
+  Impl& m = *impl_;
+  const Options& o = m.options;
+  if (m.map_started) {
+    const double gap_s = static_cast<double>(t_us - m.prev_t_us) * 1e-6;
+    if (!(gap_s > 0.0)) return Invalid("scan not newer than the previous one");
+    if (gap_s > o.max_gap_s) {
+      m.map_started = false;
+      m.map_odometry->Reset();
+    }
+  }
+  const double t_s = static_cast<double>(t_us) * 1e-6;
+  if (!m.map_started) {
+    const ScanToMapOdometry::Result first = m.map_odometry->Add(points, t_s, {}, {});
+    if (!first.valid) return Invalid("local map not started: " + first.reason);
+    m.map_started = true;
+    m.map_prev_pose = first.pose;
+    m.prev_t_us = t_us;
+    LidarOdometryResult r = Invalid("local map started (first scan or restart)");
+    r.new_keyscan = true;
+    return r;
+  }
+  const int64_t t0 = m.prev_t_us;
+  const double dt = static_cast<double>(t_us - t0) * 1e-6;
+  const Pose2d motion = prior.valid ? Arc(prior.speed_mps, prior.yaw_rate_radps, dt) : Pose2d{};
+  const ScanToMapOdometry::Result reg = m.map_odometry->Add(points, t_s, motion);
+  const Pose2d prev = m.map_prev_pose;
+  m.map_prev_pose = reg.pose;
+  m.prev_t_us = t_us;
+  if (!reg.valid) return Invalid("scan to map: " + reg.reason);
+
+  LidarOdometryResult r;
+  r.overlap = reg.overlap;
+  r.icp_iterations = reg.iterations;
+  r.min_eigen_ratio = reg.min_eigen_ratio;
+  // The registration's covariance is of the new pose in the map's axes; the previous pose was
+  // registered against the same map, so it stands for the increment's too.
+  Eigen::Matrix3d cov = reg.covariance;
+  const double worst_var_m2 =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov.topLeftCorner<2, 2>())
+          .eigenvalues()
+          .maxCoeff();
+  // Into the previous pose's frame, with the floor.
+  Eigen::Matrix3d a = Eigen::Matrix3d::Identity();
+  const double c = std::cos(prev.yaw_rad), s = std::sin(prev.yaw_rad);
+  a.topLeftCorner<2, 2>() << c, s, -s, c;
+  cov = a * cov * a.transpose();
+  cov(0, 0) += o.min_stddev_m * o.min_stddev_m;
+  cov(1, 1) += o.min_stddev_m * o.min_stddev_m;
+  cov(2, 2) += o.min_stddev_rad * o.min_stddev_rad;
+  Pose2d inc = Between(prev, reg.pose);
+  // The weak direction in the previous frame: it is reported in the current base_link.
+  const double ci = std::cos(inc.yaw_rad), si = std::sin(inc.yaw_rad);
+  const Eigen::Vector2d weak_prev(ci * reg.weak_direction.x() - si * reg.weak_direction.y(),
+                                  si * reg.weak_direction.x() + ci * reg.weak_direction.y());
+  if (r.min_eigen_ratio < o.degenerate_eigen_ratio) {
+    if (o.reject_degenerate) {
+      LidarOdometryResult bad = Invalid("degenerate geometry (min eigen ratio " +
+                                        std::to_string(r.min_eigen_ratio) + ")");
+      bad.degenerate = true;
+      bad.min_eigen_ratio = r.min_eigen_ratio;
+      return bad;
+    }
+    r.degenerate = true;
+    const Eigen::Vector2d t(inc.x_m, inc.y_m);
+    const Eigen::Vector2d tg(motion.x_m, motion.y_m);
+    const Eigen::Vector2d tn = t + weak_prev * weak_prev.dot(tg - t);
+    inc.x_m = tn.x();
+    inc.y_m = tn.y();
+    cov.topLeftCorner<2, 2>() +=
+        o.degenerate_stddev_m * o.degenerate_stddev_m * weak_prev * weak_prev.transpose();
+  } else if (worst_var_m2 > o.max_stddev_m * o.max_stddev_m) {
+    char why[96];
+    std::snprintf(why, sizeof(why), "too uncertain (translation std %.2f m > %.2f m)",
+                  std::sqrt(worst_var_m2), o.max_stddev_m);
+    LidarOdometryResult bad = Invalid(why);
+    bad.min_eigen_ratio = r.min_eigen_ratio;
+    return bad;
+  }
+  r.weak_direction = reg.weak_direction;
+  r.increment.t0_us = t0;
+  r.increment.t1_us = t_us;
+  r.increment.dx_m = inc.x_m;
+  r.increment.dy_m = inc.y_m;
+  r.increment.dyaw_rad = inc.yaw_rad;
+  r.increment.covariance = 0.5 * (cov + cov.transpose());
+  r.valid = true;
+  return r;
 }
 
 }  // namespace autopilot::estimation

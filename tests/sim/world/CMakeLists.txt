@@ -8,3 +8,9 @@ autopilot_add_test(sim_campus_map_test
   SOURCES campus_map_test.cpp
   LABELS unit
   DEPS autopilot::sim_world autopilot::dep_osmium ${GeographicLib_LIBRARIES})
+
+# The robot's lidar odometry on scans rendered by sim::World, a person walking beside the car.
+autopilot_add_test(sim_lidar_odometry_walker_test
+  SOURCES lidar_odometry_walker_test.cpp
+  LABELS unit
+  DEPS autopilot::sim_world autopilot::estimation_robot ${GeographicLib_LIBRARIES})

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "osm_writer.hpp"
+
 namespace autopilot::sim {
 namespace {
 
@@ -18,43 +20,8 @@ constexpr double kLon0 = 4.3;
 constexpr double kAlt0 = 10.0;
 constexpr double kTolM = 0.02;  // OSM stores 1e-7 degrees: about 1 cm
 
-// A tiny OSM file drawn in ENU metres around (kLat0, kLon0).
-class OsmWriter {
- public:
-  int Node(double x, double y, const std::string& tags = "", const std::string& extra = "") {
-    double lat, lon, h;
-    frame_.Reverse(x, y, 0.0, lat, lon, h);
-    char buf[200];
-    std::snprintf(buf, sizeof(buf), "  <node id='%d' %s lat='%.9f' lon='%.9f'>", ++id_,
-                  extra.c_str(), lat, lon);
-    out_ << buf << tags << "</node>\n";
-    return id_;
-  }
-  void Way(const std::vector<int>& refs, const std::string& tags, const std::string& extra = "") {
-    out_ << "  <way id='" << ++id_ << "' " << extra << ">";
-    for (int r : refs) out_ << "<nd ref='" << r << "'/>";
-    out_ << tags << "</way>\n";
-  }
-  // Counter-clockwise rectangle as a closed way.
-  void Box(double x0, double y0, double x1, double y1, const std::string& tags,
-           const std::string& extra = "") {
-    const int a = Node(x0, y0), b = Node(x1, y0), c = Node(x1, y1), d = Node(x0, y1);
-    Way({a, b, c, d, a}, tags, extra);
-  }
-  std::string Xml() const {
-    return "<?xml version='1.0' encoding='UTF-8'?>\n<osm version='0.6' generator='test'>\n" +
-           out_.str() + "</osm>\n";
-  }
-
- private:
-  GeographicLib::LocalCartesian frame_{kLat0, kLon0, kAlt0};
-  std::ostringstream out_;
-  int id_ = 0;
-};
-
-std::string Tag(const std::string& k, const std::string& v) {
-  return "<tag k='" + k + "' v='" + v + "'/>";
-}
+using OsmWriter = testing::OsmWriter;
+using testing::Tag;
 
 // A service road along y = 0 from x = -50 to 50, a footway south from (0, 0), a 10 m square
 // building (3 levels) at x, y in [10, 20] with an entrance at (15, 10), a deleted building.
