@@ -118,7 +118,8 @@ struct LidarSlam::Impl {
     if (keyframes.size() < 2) return;
     ceres::Problem problem;
     for (const Edge& e : edges) {
-      auto* cost = new ceres::AutoDiffCostFunction<EdgeCost, 3, 3, 3>(new EdgeCost{e.z, e.inv_sigma});
+      auto* cost =
+          new ceres::AutoDiffCostFunction<EdgeCost, 3, 3, 3>(new EdgeCost{e.z, e.inv_sigma});
       problem.AddResidualBlock(cost, e.loop ? new ceres::CauchyLoss(1.0) : nullptr,
                                keyframes[static_cast<size_t>(e.from)].pose.data(),
                                keyframes[static_cast<size_t>(e.to)].pose.data());

@@ -155,7 +155,9 @@ struct ScanToMapOdometry::Impl {
       const int lo = std::max(0, i - options.normal_half_window);
       const int hi = std::min(n - 1, i + options.normal_half_window);
       for (int j = lo; j <= hi; ++j) {
-        if ((pts[static_cast<size_t>(j)] - pts[static_cast<size_t>(i)]).squaredNorm() > r2) continue;
+        if ((pts[static_cast<size_t>(j)] - pts[static_cast<size_t>(i)]).squaredNorm() > r2) {
+          continue;
+        }
         mean += pts[static_cast<size_t>(j)];
         ++m;
       }
@@ -164,7 +166,9 @@ struct ScanToMapOdometry::Impl {
       Eigen::Matrix2d c = Eigen::Matrix2d::Zero();
       for (int j = lo; j <= hi; ++j) {
         const Eigen::Vector2d d = pts[static_cast<size_t>(j)] - mean;
-        if ((pts[static_cast<size_t>(j)] - pts[static_cast<size_t>(i)]).squaredNorm() > r2) continue;
+        if ((pts[static_cast<size_t>(j)] - pts[static_cast<size_t>(i)]).squaredNorm() > r2) {
+          continue;
+        }
         c += d * d.transpose();
       }
       const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(c);

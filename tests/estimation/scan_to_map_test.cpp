@@ -113,9 +113,9 @@ TEST(ScanToMapOdometry, KeepsTrackWhenTheWheelOdometryStallsAndCatchesUp) {
 }
 
 // A path between two facades with lamp posts and bollards every few metres, and a person who
-// joins the driving robot and walks 0.6 m beside it at its speed for 20 s: scan to scan the person looks still and is the
-// nearest, biggest thing in view; against the map, whose voxels the person never stays in, the
-// robot keeps its true speed.
+// joins the driving robot and walks 0.6 m beside it at its speed for 20 s: scan to scan the
+// person looks still and is the nearest, biggest thing in view; against the map, whose voxels
+// the person never stays in, the robot keeps its true speed.
 TEST(ScanToMapOdometry, AWalkerBesideTheRobotDoesNotHoldTheOdometryStill) {
   std::vector<Segment> corridor;
   corridor.push_back({{-5.0, -3.0}, {-5.0, 3.0}});

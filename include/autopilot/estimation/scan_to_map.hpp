@@ -9,16 +9,18 @@
 // dropped. A voxel takes part in matching once its points have been seen for at least
 // `static_min_span_s` (first to last hit): a wall is seen scan after scan in the same voxels, a
 // person or a car walking past leaves each voxel within a fraction of that, so moving things
-// neither enter the match nor hold the odometry still. For `static_min_span_s` after a new map's
-// first scan the scans are registered against the first scan alone and only mark its voxels as seen again: their own
-// points, a person walking along among them, would otherwise be confirmed by the very scans
-// they were matched with. Later, when fewer than that are confirmed (new ground all round),
-// every voxel matches.
+// neither enter the match nor hold the odometry still. For `static_min_span_s` after a new
+// map's first scan the scans are registered against the first scan alone and only mark its
+// voxels as seen again: their own points, a person walking along among them, would otherwise
+// be confirmed by the very scans they were matched with. Later, when fewer than
+// `min_confirmed_voxels` are confirmed, every voxel matches.
 //
 // Registration: Gauss-Newton on point-to-line residuals n . (T p - q) (point-to-point where the
-// map point has no line-like neighbourhood), Geman-McClure weights at a scale of sigma / 3 and
-// correspondences within 3 sigma, sigma being the RMS of past prediction corrections (the
-// displacement a correction causes at the scan's points), starting at `initial_threshold_m`.
+// map point has no line-like neighbourhood), Geman-McClure weights whose scale starts at the
+// threshold and halves each iteration down to sigma / 3, correspondences within 3 sigma, sigma
+// being the RMS of past prediction corrections (the displacement a correction causes at the
+// scan's points), starting at `initial_threshold_m`. It starts from the prediction, from
+// constant velocity and from standing still, and refines the start of lowest robust cost.
 //
 // Units and frames: points in metres in the sensor frame of each scan (x forward, y left),
 // already deskewed; poses are the sensor's pose in the odometry frame of the first scan, yaw in

@@ -33,6 +33,44 @@ LidarOdometryResult Invalid(std::string reason) {
   return r;
 }
 
+// The checks every match passes, with `pose` the matched pose (its translation in the frame of
+// `weak`, a unit vector) and `guess` the prior's. Degenerate geometry: the match is refused
+// (reject_degenerate), or along the weak direction, where ICP slides freely, the prior's
+// translation is taken and said not to be known. Otherwise a match ICP itself is unsure of is
+// refused. Returns the refusal, or nothing with `pose` and `cov` adjusted.
+std::optional<LidarOdometryResult> CheckMatch(const LidarOdometry::Options& o, double ratio,
+                                              const Eigen::Vector2d& weak, const Pose2d& guess,
+                                              double worst_var_m2, Pose2d& pose,
+                                              Eigen::Matrix3d& cov, bool& degenerate) {
+  if (ratio < o.degenerate_eigen_ratio) {
+    if (o.reject_degenerate) {
+      LidarOdometryResult bad =
+          Invalid("degenerate geometry (min eigen ratio " + std::to_string(ratio) + ")");
+      bad.degenerate = true;
+      bad.min_eigen_ratio = ratio;
+      return bad;
+    }
+    degenerate = true;
+    const Eigen::Vector2d t(pose.x_m, pose.y_m);
+    const Eigen::Vector2d tg(guess.x_m, guess.y_m);
+    const Eigen::Vector2d tn = t + weak * weak.dot(tg - t);
+    pose.x_m = tn.x();
+    pose.y_m = tn.y();
+    cov.topLeftCorner<2, 2>() +=
+        o.degenerate_stddev_m * o.degenerate_stddev_m * weak * weak.transpose();
+    return std::nullopt;
+  }
+  if (worst_var_m2 > o.max_stddev_m * o.max_stddev_m) {
+    char why[96];
+    std::snprintf(why, sizeof(why), "too uncertain (translation std %.2f m > %.2f m)",
+                  std::sqrt(worst_var_m2), o.max_stddev_m);
+    LidarOdometryResult bad = Invalid(why);
+    bad.min_eigen_ratio = ratio;
+    return bad;
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 core::Status LidarOdometry::Options::Validate() const {
@@ -287,37 +325,12 @@ LidarOdometryResult LidarOdometry::Process(const LidarScan& scan, const MotionPr
     Eigen::Vector2d weak_key;
     m.Degeneracy(points, key_from_cur, std::max(3.0 * o.icp.min_correspondence_distance_m, 0.1),
                  r.min_eigen_ratio, weak_key);
-    if (r.min_eigen_ratio < o.degenerate_eigen_ratio) {
-      if (o.reject_degenerate) {
-        // Dead-reckon through it: the keyscan stays, the prior carries the pose.
-        m.key_from_prev = guess;
-        m.prev_t_us = scan.t_us;
-        LidarOdometryResult bad = Invalid("degenerate geometry (min eigen ratio " +
-                                          std::to_string(r.min_eigen_ratio) + ")");
-        bad.degenerate = true;
-        bad.min_eigen_ratio = r.min_eigen_ratio;
-        return bad;
-      }
-      // Along the weak direction ICP slides freely: take the prior's translation there and say
-      // that it is not known.
-      r.degenerate = true;
-      const Eigen::Vector2d t(key_from_cur.x_m, key_from_cur.y_m);
-      const Eigen::Vector2d tg(guess.x_m, guess.y_m);
-      const Eigen::Vector2d tn = t + weak_key * weak_key.dot(tg - t);
-      key_from_cur.x_m = tn.x();
-      key_from_cur.y_m = tn.y();
-      cov.topLeftCorner<2, 2>() +=
-          o.degenerate_stddev_m * o.degenerate_stddev_m * weak_key * weak_key.transpose();
-    } else if (worst_var_m2 > o.max_stddev_m * o.max_stddev_m) {
-      // Dead-reckon through it, as through a rejected degenerate match.
+    if (auto bad = CheckMatch(o, r.min_eigen_ratio, weak_key, guess, worst_var_m2, key_from_cur,
+                              cov, r.degenerate)) {
+      // Dead-reckon through it: the keyscan stays, the prior carries the pose.
       m.key_from_prev = guess;
       m.prev_t_us = scan.t_us;
-      char why[96];
-      std::snprintf(why, sizeof(why), "too uncertain (translation std %.2f m > %.2f m)",
-                    std::sqrt(worst_var_m2), o.max_stddev_m);
-      LidarOdometryResult bad = Invalid(why);
-      bad.min_eigen_ratio = r.min_eigen_ratio;
-      return bad;
+      return *bad;
     }
     // Increment prev -> current, covariance rotated into prev's frame (the error the two matches
     // share through the keyscan is neglected).
@@ -410,29 +423,9 @@ LidarOdometryResult LidarOdometry::ProcessAgainstMap(std::vector<Eigen::Vector2d
   const double ci = std::cos(inc.yaw_rad), si = std::sin(inc.yaw_rad);
   const Eigen::Vector2d weak_prev(ci * reg.weak_direction.x() - si * reg.weak_direction.y(),
                                   si * reg.weak_direction.x() + ci * reg.weak_direction.y());
-  if (r.min_eigen_ratio < o.degenerate_eigen_ratio) {
-    if (o.reject_degenerate) {
-      LidarOdometryResult bad = Invalid("degenerate geometry (min eigen ratio " +
-                                        std::to_string(r.min_eigen_ratio) + ")");
-      bad.degenerate = true;
-      bad.min_eigen_ratio = r.min_eigen_ratio;
-      return bad;
-    }
-    r.degenerate = true;
-    const Eigen::Vector2d t(inc.x_m, inc.y_m);
-    const Eigen::Vector2d tg(motion.x_m, motion.y_m);
-    const Eigen::Vector2d tn = t + weak_prev * weak_prev.dot(tg - t);
-    inc.x_m = tn.x();
-    inc.y_m = tn.y();
-    cov.topLeftCorner<2, 2>() +=
-        o.degenerate_stddev_m * o.degenerate_stddev_m * weak_prev * weak_prev.transpose();
-  } else if (worst_var_m2 > o.max_stddev_m * o.max_stddev_m) {
-    char why[96];
-    std::snprintf(why, sizeof(why), "too uncertain (translation std %.2f m > %.2f m)",
-                  std::sqrt(worst_var_m2), o.max_stddev_m);
-    LidarOdometryResult bad = Invalid(why);
-    bad.min_eigen_ratio = r.min_eigen_ratio;
-    return bad;
+  if (auto bad = CheckMatch(o, r.min_eigen_ratio, weak_prev, motion, worst_var_m2, inc, cov,
+                            r.degenerate)) {
+    return *bad;
   }
   r.weak_direction = reg.weak_direction;
   r.increment.t0_us = t0;
