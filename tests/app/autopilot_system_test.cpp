@@ -948,6 +948,28 @@ TEST(AutopilotEvalTest, IcpOnTheCommittedSyntheticCarmenLog) {
   EXPECT_LT(f.at("icp_trans_m"), 0.5 * f.at("odom_trans_m"));
 }
 
+// `map build` on the committed synthetic log: a map_server map and the trajectory it was
+// drawn from, one pose per scan.
+TEST(AutopilotEvalTest, MapBuildWritesAMapServerMapOfTheSyntheticRoom) {
+  const std::string dir = std::string(AUTOPILOT_SOURCE_DIR) + "/tests/data/carmen_synthetic_room";
+  const std::string out = Temp("room_map");
+  const auto r =
+      RunProgram({kBin, "map", "build", "--carmen", dir + "/room.clf", "--out", out}, 120.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  EXPECT_NE(r.out.find("wrote " + out + "/map.pgm"), std::string::npos) << r.out;
+  const std::string yaml = ReadBytes(out + "/map.yaml");
+  EXPECT_NE(yaml.find("image: map.pgm"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("resolution: 0.050000"), std::string::npos) << yaml;
+  const std::string pgm = ReadBytes(out + "/map.pgm");
+  ASSERT_GT(pgm.size(), 100u);
+  EXPECT_EQ(pgm.substr(0, 2), "P5");
+  const auto log_lines = Lines(ReadBytes(dir + "/room.clf"));
+  const auto scans = std::count_if(log_lines.begin(), log_lines.end(),
+                                   [](const std::string& l) { return l.rfind("FLASER", 0) == 0; });
+  EXPECT_EQ(static_cast<std::ptrdiff_t>(Lines(ReadBytes(out + "/trajectory.txt")).size()), scans);
+  EXPECT_NE(RunProgram({kBin, "map", "build", "--carmen", dir + "/room.clf"}).exit_code, 0);
+}
+
 // The real MIT CSAIL log (Kuemmerle et al. 2009), when ../shared/data is there: the first 300
 // scans, to keep the test fast; the README quotes the whole log.
 TEST(AutopilotEvalTest, IcpOnTheMitCsailLogWhenPresent) {

@@ -4,3 +4,8 @@ autopilot_add_test(mapping_local_costmap_test
   DEPS autopilot::mapping)
 
 add_subdirectory(route)
+
+autopilot_add_test(mapping_occupancy_grid_test
+  SOURCES occupancy_grid_test.cpp
+  LABELS unit
+  DEPS autopilot::mapping autopilot::dep_opencv)

@@ -173,4 +173,16 @@ struct EvalIcpOptions {
 int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ostream& out,
                   const EvalIcpOptions& options = {});
 
+struct CarmenMapOptions {
+  double resolution_m = 0.05;  // The grid's cell edge.
+  std::string mode = "slam";   // "slam" or "odometry": which poses the grid is drawn from.
+};
+
+// `autopilot map build --carmen`: runs lidar SLAM (or odometry alone) over the log and writes
+// DIR/map.pgm + DIR/map.yaml (map_server layout) and DIR/trajectory.txt ("t x y yaw" per scan,
+// the poses the grid was drawn from); prints the counts and times. Returns 0, or 1 with a
+// message on `out`.
+int BuildCarmenMap(const std::string& clf, const std::string& out_dir, std::ostream& out,
+                   const CarmenMapOptions& options = {});
+
 }  // namespace autopilot::estimation

@@ -1,5 +1,8 @@
-// `autopilot eval landmarks` and `autopilot eval icp`: estimators on datasets, error figures.
+// `autopilot eval landmarks` and `autopilot eval icp`: estimators on datasets, error figures;
+// `autopilot map build`: a lidar map from a logged drive.
 
+#include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -52,6 +55,38 @@ void AddEvalEstimationCommands(const CommandContext& ctx) {
   OnRun(icp, ctx, [icp_args] {
     return estimation::EvalIcpCarmen(icp_args->log, icp_args->relations, std::cout,
                                      icp_args->options);
+  });
+
+  struct MapArgs {
+    std::string log;
+    std::string out;
+    estimation::CarmenMapOptions options;
+  };
+  auto map_args = std::make_shared<MapArgs>();
+  CLI::App* map = ctx.app->add_subcommand("map", "Build a site's lidar map from a logged drive");
+  map->require_subcommand(1);
+  CLI::App* build = map->add_subcommand(
+      "build",
+      "Lidar SLAM over a log; write an occupancy grid (map.pgm + map.yaml, map_server layout) "
+      "and the trajectory");
+  build->add_option("--carmen", map_args->log, "CARMEN log (FLASER lines)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  build->add_option("--out", map_args->out, "Folder to write (made if missing)")->required();
+  build->add_option("--resolution", map_args->options.resolution_m, "Cell edge, m")
+      ->check(CLI::Range(0.005, 10.0));
+  build->add_option("--mode", map_args->options.mode,
+                    "slam: optimised poses; odometry: the odometry's own (no loop closure)")
+      ->check(CLI::IsMember({"slam", "odometry"}));
+  OnRun(build, ctx, [map_args] {
+    std::error_code ec;
+    std::filesystem::create_directories(map_args->out, ec);
+    if (ec) {
+      std::fprintf(stderr, "autopilot: map build: cannot make %s: %s\n", map_args->out.c_str(),
+                   ec.message().c_str());
+      return 1;
+    }
+    return estimation::BuildCarmenMap(map_args->log, map_args->out, std::cout, map_args->options);
   });
 }
 

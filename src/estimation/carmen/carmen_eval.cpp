@@ -1,6 +1,7 @@
 #include "autopilot/estimation/carmen_eval.hpp"
 
 #include "autopilot/estimation/lidar_slam.hpp"
+#include "autopilot/mapping/occupancy_grid.hpp"
 #include "autopilot/estimation/scan_to_map.hpp"
 
 #include <algorithm>
@@ -143,6 +144,93 @@ std::vector<Eigen::Vector2d> Resample(const std::vector<Eigen::Vector2d>& points
   }
   out.push_back(points.back());
   return out;
+}
+
+// Lidar odometry or SLAM over a whole log with its odometry as the prior: every scan's pose.
+struct LogRun {
+  std::vector<Pose2d> poses;
+  int fallbacks = 0;       // Scans the odometry kept the prediction for.
+  LidarSlam::Stats stats;  // SLAM only.
+  double seconds = 0.0;
+};
+
+// Feeds each scan with its odometry increment to `add(points, t_s, prediction, start)`, which
+// returns the scan's pose; times each call into `step_ms` and keeps the points in `scans_out`.
+template <typename Add>
+double FeedLog(const CarmenLog& log, const ScanGeometry& geometry, Add&& add,
+               std::vector<std::vector<Eigen::Vector2d>>* scans_out, std::vector<double>* step_ms,
+               std::vector<Pose2d>& poses) {
+  const auto start = std::chrono::steady_clock::now();
+  Pose2d last_odom = log.scans.front().odom_pose;
+  for (const CarmenScan& scan : log.scans) {
+    std::vector<Eigen::Vector2d> points = ScanToPoints(scan, geometry);
+    const Pose2d prediction = Between(last_odom, scan.odom_pose);
+    last_odom = scan.odom_pose;
+    // Wall time per scan is a figure of the tools, not an input of the core.
+    const auto t0 = std::chrono::steady_clock::now();
+    poses.push_back(add(points, scan.ipc_time_s, prediction, log.scans.front().odom_pose));
+    if (step_ms != nullptr) {
+      step_ms->push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+              .count());
+    }
+    if (scans_out != nullptr) scans_out->push_back(std::move(points));
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+core::StatusOr<LogRun> RunOdometry(const CarmenLog& log, const ScanGeometry& geometry,
+                                   std::vector<std::vector<Eigen::Vector2d>>* scans_out,
+                                   std::vector<double>* step_ms) {
+  ScanToMapOdometry::Options o;
+  // The map holds what the laser can see from where it is (KISS-ICP's local map radius).
+  o.map_radius_m = geometry.max_range_m;
+  auto odometry = ScanToMapOdometry::Create(o);
+  if (!odometry.ok()) return odometry.status();
+  LogRun run;
+  run.seconds = FeedLog(
+      log, geometry,
+      [&](const std::vector<Eigen::Vector2d>& p, double t, const Pose2d& pred, const Pose2d& s) {
+        const ScanToMapOdometry::Result r = (*odometry)->Add(p, t, pred, s);
+        if (!r.valid) ++run.fallbacks;
+        return r.pose;
+      },
+      scans_out, step_ms, run.poses);
+  return run;
+}
+
+core::StatusOr<LogRun> RunSlam(const CarmenLog& log, const ScanGeometry& geometry,
+                               std::vector<std::vector<Eigen::Vector2d>>* scans_out,
+                               std::vector<double>* step_ms) {
+  LidarSlam::Options o;
+  o.odometry.map_radius_m = geometry.max_range_m;
+  auto slam = LidarSlam::Create(o);
+  if (!slam.ok()) return slam.status();
+  LogRun run;
+  std::vector<Pose2d> online;
+  run.seconds = FeedLog(
+      log, geometry,
+      [&](const std::vector<Eigen::Vector2d>& p, double t, const Pose2d& pred, const Pose2d& s) {
+        return (*slam)->Add(p, t, pred, s);
+      },
+      scans_out, step_ms, online);
+  const auto t0 = std::chrono::steady_clock::now();
+  run.poses = (*slam)->Finish();
+  run.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  run.stats = (*slam)->stats();
+  return run;
+}
+
+// Opens and reads a CARMEN log; false with the message on `out` when it cannot be used.
+bool ReadCarmen(const std::string& clf, const CarmenParseOptions& parse, std::ostream& out,
+                CarmenLog& log) {
+  std::ifstream in(clf);
+  if (!in) {
+    out << "error: cannot open CARMEN log " << clf << "\n";
+    return false;
+  }
+  log = ParseCarmenLog(in, parse);
+  return true;
 }
 
 }  // namespace
@@ -365,11 +453,6 @@ int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ost
     out << "error: unknown mode '" << options.mode << "' (odometry, slam, scan-to-scan)\n";
     return 1;
   }
-  std::ifstream clf_in(clf);
-  if (!clf_in) {
-    out << "error: cannot open CARMEN log " << clf << "\n";
-    return 1;
-  }
   std::ifstream rel_in(relations);
   if (!rel_in) {
     out << "error: cannot open relations file " << relations << "\n";
@@ -377,7 +460,8 @@ int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ost
   }
   CarmenParseOptions parse_options;
   parse_options.max_scans = std::max(0, options.max_scans);
-  const CarmenLog log = ParseCarmenLog(clf_in, parse_options);
+  CarmenLog log;
+  if (!ReadCarmen(clf, parse_options, out, log)) return 1;
   const RelationSet rel = ParseRelations(rel_in);
   out << "log: " << log.scans.size() << " scans, " << log.odom.size() << " odom, "
       << log.malformed_lines << " malformed lines\n";
@@ -414,58 +498,29 @@ int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ost
     fallbacks = odometry->fallbacks();
     scans = odometry->scans();
   } else if (options.mode == "slam") {
-    const ScanGeometry geometry;
-    LidarSlam::Options so;
-    so.odometry.map_radius_m = geometry.max_range_m;
-    auto slam = LidarSlam::Create(so);
-    if (!slam.ok()) {
-      out << "error: " << slam.status().ToString() << "\n";
+    auto run = RunSlam(log, ScanGeometry{}, nullptr, &step_ms);
+    if (!run.ok()) {
+      out << "error: " << run.status().ToString() << "\n";
       return 1;
     }
-    Pose2d last_odom = log.scans.front().odom_pose;
-    const auto start = std::chrono::steady_clock::now();
-    for (const CarmenScan& scan : log.scans) {
-      const std::vector<Eigen::Vector2d> points = ScanToPoints(scan, geometry);
-      const Pose2d prediction = Between(last_odom, scan.odom_pose);
-      last_odom = scan.odom_pose;
-      timed([&] {
-        return (*slam)->Add(points, scan.ipc_time_s, prediction, log.scans.front().odom_pose);
-      });
-    }
-    icp_poses = (*slam)->Finish();
-    const double whole_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const LidarSlam::Stats st = (*slam)->stats();
+    icp_poses = run->poses;
     char line[256];
     std::snprintf(line, sizeof line,
                   "slam: %d keyframes, %d loop closures of %d tried, %d optimisations, %.2f s "
                   "for the whole log\n",
-                  st.keyframes, st.loop_closures, st.loop_candidates, st.optimisations, whole_s);
+                  run->stats.keyframes, run->stats.loop_closures, run->stats.loop_candidates,
+                  run->stats.optimisations, run->seconds);
     out << line;
-    scans = st.scans;
+    scans = run->stats.scans;
   } else {
-    const ScanGeometry geometry;
-    ScanToMapOdometry::Options so;
-    // The map holds what the sensor can see from where it is (KISS-ICP's local map radius).
-    so.map_radius_m = geometry.max_range_m;
-    auto odometry = ScanToMapOdometry::Create(so);
-    if (!odometry.ok()) {
-      out << "error: " << odometry.status().ToString() << "\n";
+    auto run = RunOdometry(log, ScanGeometry{}, nullptr, &step_ms);
+    if (!run.ok()) {
+      out << "error: " << run.status().ToString() << "\n";
       return 1;
     }
-    Pose2d last_odom = log.scans.front().odom_pose;
-    for (const CarmenScan& scan : log.scans) {
-      const std::vector<Eigen::Vector2d> points = ScanToPoints(scan, geometry);
-      const Pose2d prediction = Between(last_odom, scan.odom_pose);
-      last_odom = scan.odom_pose;
-      icp_poses.push_back(timed([&] {
-        const ScanToMapOdometry::Result r =
-            (*odometry)->Add(points, scan.ipc_time_s, prediction, log.scans.front().odom_pose);
-        if (!r.valid) ++fallbacks;
-        return r.pose;
-      }));
-    }
-    scans = (*odometry)->scans();
+    icp_poses = run->poses;
+    fallbacks = run->fallbacks;
+    scans = static_cast<int>(run->poses.size());
   }
   for (const CarmenScan& scan : log.scans) {
     times_s.push_back(scan.ipc_time_s);
@@ -508,6 +563,65 @@ int EvalIcpCarmen(const std::string& clf, const std::string& relations, std::ost
                 "icp_trans_m=%.4f icp_rot_deg=%.4f odom_trans_m=%.4f odom_rot_deg=%.4f\n",
                 icp.trans_mean_m, icp.rot_mean_deg, odo.trans_mean_m, odo.rot_mean_deg);
   out << buf;
+  return 0;
+}
+
+int BuildCarmenMap(const std::string& clf, const std::string& out_dir, std::ostream& out,
+                   const CarmenMapOptions& options) {
+  if (options.mode != "slam" && options.mode != "odometry") {
+    out << "error: unknown mode '" << options.mode << "' (slam, odometry)\n";
+    return 1;
+  }
+  CarmenLog log;
+  if (!ReadCarmen(clf, {}, out, log)) return 1;
+  out << "log: " << log.scans.size() << " scans, " << log.malformed_lines << " malformed lines\n";
+  if (log.scans.empty()) {
+    out << "error: no FLASER scans in " << clf << "\n";
+    return 1;
+  }
+  const ScanGeometry geometry;
+  std::vector<std::vector<Eigen::Vector2d>> scans;
+  auto run = options.mode == "slam" ? RunSlam(log, geometry, &scans, nullptr)
+                                     : RunOdometry(log, geometry, &scans, nullptr);
+  if (!run.ok()) {
+    out << "error: " << run.status().ToString() << "\n";
+    return 1;
+  }
+  const std::vector<Pose2d>& poses = run->poses;
+  const LidarSlam::Stats& st = run->stats;
+  std::vector<Eigen::Vector3d> grid_poses;
+  for (const Pose2d& p : poses) grid_poses.emplace_back(p.x_m, p.y_m, p.yaw_rad);
+  mapping::OccupancyGrid::Options go;
+  go.resolution_m = options.resolution_m;
+  go.max_range_m = geometry.max_range_m;
+  auto grid = mapping::OccupancyGrid::Build(grid_poses, scans, go);
+  if (!grid.ok()) {
+    out << "error: " << grid.status().ToString() << "\n";
+    return 1;
+  }
+  if (const core::Status w = grid->Write(out_dir); !w.ok()) {
+    out << "error: " << w.ToString() << "\n";
+    return 1;
+  }
+  std::ofstream traj(out_dir + "/trajectory.txt");
+  char line[200];
+  for (std::size_t i = 0; i < poses.size() && traj; ++i) {
+    std::snprintf(line, sizeof line, "%.5f %.6f %.6f %.7f\n", log.scans[i].ipc_time_s,
+                  poses[i].x_m, poses[i].y_m, poses[i].yaw_rad);
+    traj << line;
+  }
+  if (!traj) {
+    out << "error: cannot write " << out_dir << "/trajectory.txt\n";
+    return 1;
+  }
+  const double whole_s = run->seconds;
+  std::snprintf(line, sizeof line,
+                "map (%s): %d keyframes, %d loop closures, %dx%d cells of %.3f m, %zu occupied, "
+                "%.2f s\n",
+                options.mode.c_str(), st.keyframes, st.loop_closures, grid->width(),
+                grid->height(), grid->resolution_m(), grid->OccupiedCentres().size(), whole_s);
+  out << line;
+  out << "wrote " << out_dir << "/map.pgm, map.yaml, trajectory.txt\n";
   return 0;
 }
 
