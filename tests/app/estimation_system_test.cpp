@@ -291,6 +291,7 @@ TEST(EstimationSimTest, VisualOdometryOnRenderedFramesIsFusedAndMatchesTheTruth)
   int frames = 0, valid = 0;
   lcm::LogFile f(Temp("ekf_vo.lcm"), "r");
   std::vector<autopilot::lidar_odometry_t> vo;
+  double bias_x = 0.0, bias_y = 0.0, bias_yaw = 0.0, truth_x = 0.0;  // Sums over the frames.
   while (const lcm::LogEvent* e = f.readNextEvent()) {
     if (e->channel == "SIM_TRUTH") {
       autopilot::sim_truth_t t;
@@ -310,7 +311,12 @@ TEST(EstimationSimTest, VisualOdometryOnRenderedFramesIsFusedAndMatchesTheTruth)
     if (a == truth.end() || b == truth.end()) continue;
     const double c = std::cos(a->second.yaw_rad), sn = std::sin(a->second.yaw_rad);
     const double dx = b->second.x_m - a->second.x_m, dy = b->second.y_m - a->second.y_m;
-    err_m.push_back(std::hypot(m.dx_m - (c * dx + sn * dy), m.dy_m - (-sn * dx + c * dy)));
+    const double tx = c * dx + sn * dy, ty = -sn * dx + c * dy;
+    err_m.push_back(std::hypot(m.dx_m - tx, m.dy_m - ty));
+    bias_x += m.dx_m - tx;
+    bias_y += m.dy_m - ty;
+    bias_yaw += std::remainder(m.dyaw_rad - (b->second.yaw_rad - a->second.yaw_rad), 2.0 * M_PI);
+    truth_x += tx;
   }
   ASSERT_GT(err_m.size(), 100u);
   std::sort(err_m.begin(), err_m.end());
@@ -322,8 +328,8 @@ TEST(EstimationSimTest, VisualOdometryOnRenderedFramesIsFusedAndMatchesTheTruth)
   Print("visual odometry on", m, gnss);
   std::printf(
       "[ figures  ] visual odometry: %d of %d frames valid, increment error median %.4f m, "
-      "p95 %.4f m\n",
-      valid, frames, median, p95);
+      "p95 %.4f m; summed over them: forward %+.3f m of %.1f m, sideways %+.3f m, yaw %+.4f rad\n",
+      valid, frames, median, p95, bias_x, truth_x, bias_y, bias_yaw);
   EXPECT_GT(valid, frames * 8 / 10);
   EXPECT_LT(median, 0.01);
   EXPECT_LT(p95, 0.03);
@@ -334,6 +340,30 @@ TEST(EstimationSimTest, VisualOdometryOnRenderedFramesIsFusedAndMatchesTheTruth)
   EXPECT_GT(s->accepted, valid * 9 / 10);
   EXPECT_LT(s->gated, valid / 50 + 1);
   EXPECT_LT(m.ate_m.rmse, gnss.rmse);
+}
+
+// Every odometry source helps or stays out: the same circle, camera at 10 Hz, with and without
+// visual odometry fused. (The circle's 0.91 m with VO once quoted against 0.040 m without came
+// from two different runs: the VO test also turns the road edges off, and without them the
+// circle's ATE is that with or without VO.) Threshold: no worse than 10 % + 1 cm.
+TEST(EstimationSimTest, VisualOdometryOnDoesNotWorsenTheCircle) {
+  const std::vector<std::pair<std::string, std::string>> camera = {
+      {"depth = false", "depth = true"}, {"depth_rate_hz = 1.0", "depth_rate_hz = 10.0"}};
+  auto with_vo = camera;
+  with_vo[0].second = "depth = true\nvisual_odometry = true";
+  const SimRun off = SimCircle("ekf_vo_off", camera);
+  const SimRun on = SimCircle("ekf_vo_on", with_vo);
+  const auto w = Window(kFromS, kRunS);
+  const TrajectoryMetrics m_off = CompareTrajectories(off.log.estimate, off.log.truth, w);
+  const TrajectoryMetrics m_on = CompareTrajectories(on.log.estimate, on.log.truth, w);
+  const ErrorStats gnss = CompareFixes(on.log.fixes, on.log.truth, w);
+  Print("camera on, visual odometry off", m_off, gnss);
+  Print("camera on, visual odometry on", m_on, gnss);
+  ASSERT_FALSE(on.poses.empty());
+  const auto* s = Source(on.poses.back(), "visual_odometry");
+  ASSERT_NE(s, nullptr);
+  EXPECT_TRUE(s->in_use);
+  EXPECT_LE(m_on.ate_m.rmse, 1.1 * m_off.ate_m.rmse + 0.01);
 }
 
 }  // namespace
