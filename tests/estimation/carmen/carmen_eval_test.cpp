@@ -329,5 +329,23 @@ TEST(EvalIcpCarmen, MitCsailFirst300Scans) {
   EXPECT_LT(Figure(out.str(), "icp_trans_m"), 0.1);
 }
 
+// The whole MIT CSAIL log through lidar SLAM, when ../shared/data is present: at or below
+// Cartographer's 0.035 m a relation, the bar (measured 0.0322 m, 0.45 deg).
+TEST(EvalIcpCarmen, MitCsailSlamReachesCartographersFigure) {
+  const std::string dir = std::string(AUTOPILOT_SOURCE_DIR) + "/../shared/data/carmen/mit-csail/";
+  if (!std::filesystem::exists(dir + "mit-csail.clf")) {
+    GTEST_SKIP() << "no " << dir << "mit-csail.clf (shared data not present)";
+  }
+  EvalIcpOptions options;
+  options.mode = "slam";
+  std::ostringstream out;
+  ASSERT_EQ(EvalIcpCarmen(dir + "mit-csail.clf", dir + "mit-csail.relations", out, options), 0)
+      << out.str();
+  std::printf("%s", out.str().c_str());
+  EXPECT_NE(out.str().find("relations used: 1172, unmatched: 0"), std::string::npos);
+  EXPECT_LE(Figure(out.str(), "icp_trans_m"), 0.035);
+  EXPECT_LE(Figure(out.str(), "icp_rot_deg"), 1.4);
+}
+
 }  // namespace
 }  // namespace autopilot::estimation
