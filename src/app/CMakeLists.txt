@@ -41,7 +41,7 @@ endfunction()
 autopilot_add_command(commands/decode_command.cpp
   autopilot::drivers_link autopilot::drivers_nmea autopilot::drivers_ydlidar)
 autopilot_add_command(commands/eval_estimation_command.cpp
-  autopilot::estimation_landmarks autopilot::estimation_carmen)
+  autopilot::estimation_landmarks autopilot::estimation_carmen autopilot::estimation_node)
 autopilot_add_command(commands/estop_command.cpp)
 autopilot_add_command(commands/operator_command.cpp autopilot::safety)
 autopilot_add_command(commands/eval_trajectory_command.cpp)

@@ -185,4 +185,26 @@ core::Status OccupancyGrid::Write(const std::string& dir, const std::string& nam
   return core::Status::Ok();
 }
 
+core::StatusOr<OccupancyGrid> WriteMapFolder(
+    const std::string& dir, const std::vector<double>& times_s,
+    const std::vector<Eigen::Vector3d>& poses,
+    const std::vector<std::vector<Eigen::Vector2d>>& scans, const OccupancyGrid::Options& options) {
+  if (times_s.size() != poses.size()) {
+    return core::InvalidArgumentError("times and poses differ in number");
+  }
+  auto grid = OccupancyGrid::Build(poses, scans, options);
+  if (!grid.ok()) return grid.status();
+  AUTOPILOT_RETURN_IF_ERROR(grid->Write(dir));
+  const std::string path = dir + "/trajectory.txt";
+  std::ofstream traj(path);
+  char line[200];
+  for (std::size_t i = 0; i < poses.size() && traj; ++i) {
+    std::snprintf(line, sizeof line, "%.6f %.6f %.6f %.7f\n", times_s[i], poses[i].x(),
+                  poses[i].y(), poses[i].z());
+    traj << line;
+  }
+  if (!traj) return core::InternalError("cannot write " + path);
+  return grid;
+}
+
 }  // namespace autopilot::mapping

@@ -27,7 +27,7 @@ endif()
 autopilot_add_test(estimation_system_test
   SOURCES estimation_system_test.cpp subprocess.cpp
   LABELS system
-  DEPS autopilot::app
+  DEPS autopilot::app autopilot::dep_opencv
   TIMEOUT 600)
 add_dependencies(estimation_system_test autopilot)
 target_include_directories(estimation_system_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)

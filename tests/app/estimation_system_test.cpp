@@ -12,12 +12,16 @@
 #include <cstdio>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
+#include <limits>
+#include <opencv2/imgcodecs.hpp>
 #include <map>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "autopilot/estimation/trajectory_metrics.hpp"
+#include "autopilot/sim/site.hpp"
+#include "autopilot/sim/world.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/pose_estimate_t.hpp"
 #include "autopilot/sim_truth_t.hpp"
@@ -364,6 +368,65 @@ TEST(EstimationSimTest, VisualOdometryOnDoesNotWorsenTheCircle) {
   ASSERT_NE(s, nullptr);
   EXPECT_TRUE(s->in_use);
   EXPECT_LE(m_on.ate_m.rmse, 1.1 * m_off.ate_m.rmse + 0.01);
+}
+
+// `map build --log` on a logged delivery of the bundled campus (seed 5, mission 3): the grid's
+// occupied cells near a building (within 1 m of one) lie a median under 0.1 m from its walls.
+TEST(EstimationSimTest, MapBuildFromADeliveryLogPutsTheWallsOnTheBuildings) {
+  const std::string log_path = Temp("map_drive.lcm");
+  const auto sim = RunProgram({kBin, "sim", "--campaign", "6", "--campaign-only", "3", "--seed",
+                               "5", "--speed", "0", "--log", log_path, "--lcm-url", ""},
+                              kHangGuardS);
+  ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  const std::string out = Temp("map_drive");
+  const auto r = RunProgram({kBin, "map", "build", "--log", log_path + ".3", "--out", out}, 120.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  std::printf("%s", r.out.c_str());
+  // The map back from its files: resolution and origin from the YAML, cells from the PGM.
+  const std::string yaml = ReadText(out + "/map.yaml");
+  double res = 0.0, ox = 0.0, oy = 0.0;
+  ASSERT_EQ(std::sscanf(yaml.c_str() + yaml.find("resolution:"), "resolution: %lf", &res), 1);
+  ASSERT_EQ(std::sscanf(yaml.c_str() + yaml.find("origin:"), "origin: [%lf, %lf", &ox, &oy), 2);
+  const cv::Mat image = cv::imread(out + "/map.pgm", cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(image.empty());
+  auto site = sim::LoadSite(std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml");
+  ASSERT_TRUE(site.ok()) << site.status().ToString();
+  auto world = sim::World::FromOsmFile(site->map_path, sim::WorldOptionsFromSite(*site, 5));
+  ASSERT_TRUE(world.ok()) << world.status().ToString();
+  auto to_building = [&](double x, double y) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const sim::Solid& solid : world->solids()) {
+      if (solid.kind != sim::HitKind::kBuilding) continue;
+      for (size_t i = 0; i < solid.ring.size(); ++i) {
+        const sim::Point2& a = solid.ring[i];
+        const sim::Point2& b = solid.ring[(i + 1) % solid.ring.size()];
+        const double ex = b.x_m - a.x_m, ey = b.y_m - a.y_m;
+        const double l2 = ex * ex + ey * ey;
+        const double u =
+            l2 > 0 ? std::clamp(((x - a.x_m) * ex + (y - a.y_m) * ey) / l2, 0.0, 1.0) : 0.0;
+        best = std::min(best, std::hypot(a.x_m + u * ex - x, a.y_m + u * ey - y));
+      }
+    }
+    return best;
+  };
+  std::vector<double> near;
+  int occupied = 0;
+  for (int row = 0; row < image.rows; ++row) {
+    for (int col = 0; col < image.cols; ++col) {
+      if (image.at<std::uint8_t>(row, col) != 0) continue;
+      ++occupied;
+      const double x = ox + (col + 0.5) * res, y = oy + (image.rows - row - 0.5) * res;
+      const double d = to_building(x, y);
+      if (d < 1.0) near.push_back(d);
+    }
+  }
+  ASSERT_GT(near.size(), 200u);
+  std::sort(near.begin(), near.end());
+  const double median = near[near.size() / 2], p90 = near[near.size() * 9 / 10];
+  std::printf("[ figures  ] map build: %d occupied cells, %zu within 1 m of a building: median "
+              "%.3f m, p90 %.3f m from its walls\n",
+              occupied, near.size(), median, p90);
+  EXPECT_LT(median, 0.1);
 }
 
 }  // namespace

@@ -64,4 +64,13 @@ class OccupancyGrid {
   std::vector<std::uint8_t> seen_;
 };
 
+// A map folder: the grid drawn from `scans` at `poses` (see Build) written as DIR/map.pgm and
+// DIR/map.yaml, and the poses as DIR/trajectory.txt ("t_s x y yaw" a line, `times_s` parallel).
+// Returns the grid, or the error.
+core::StatusOr<OccupancyGrid> WriteMapFolder(const std::string& dir,
+                                             const std::vector<double>& times_s,
+                                             const std::vector<Eigen::Vector3d>& poses,
+                                             const std::vector<std::vector<Eigen::Vector2d>>& scans,
+                                             const OccupancyGrid::Options& options);
+
 }  // namespace autopilot::mapping

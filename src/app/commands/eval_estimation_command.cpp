@@ -7,9 +7,12 @@
 #include <memory>
 #include <string>
 
+#include "autopilot/config/app_config.hpp"
 #include "autopilot/estimation/carmen_eval.hpp"
 #include "autopilot/estimation/landmark_eval.hpp"
+#include "autopilot/estimation/log_map.hpp"
 #include "commands.hpp"
+#include "task_table.hpp"
 
 namespace autopilot::app {
 
@@ -59,6 +62,8 @@ void AddEvalEstimationCommands(const CommandContext& ctx) {
 
   struct MapArgs {
     std::string log;
+    std::string lcm_log;
+    std::string config = std::string(AUTOPILOT_CONFIG_DIR) + "/robot.toml";
     std::string out;
     estimation::CarmenMapOptions options;
   };
@@ -69,10 +74,18 @@ void AddEvalEstimationCommands(const CommandContext& ctx) {
       "build",
       "Lidar SLAM over a log; write an occupancy grid (map.pgm + map.yaml, map_server layout) "
       "and the trajectory");
-  build->add_option("--carmen", map_args->log, "CARMEN log (FLASER lines)")
-      ->required()
-      ->check(CLI::ExistingFile);
+  CLI::Option* carmen = build->add_option("--carmen", map_args->log, "CARMEN log (FLASER lines)")
+                            ->check(CLI::ExistingFile);
+  CLI::Option* lcm_log =
+      build->add_option("--log", map_args->lcm_log,
+                        "The robot's LCM log (SCAN, POSE_ESTIMATE): a map in the site's ENU frame")
+          ->check(CLI::ExistingFile);
+  carmen->excludes(lcm_log);
+  lcm_log->excludes(carmen);
   build->add_option("--out", map_args->out, "Folder to write (made if missing)")->required();
+  build->add_option("--config", map_args->config,
+                    "With --log: the robot's config, for its [vehicle] lidar_x_m")
+      ->capture_default_str();
   build->add_option("--resolution", map_args->options.resolution_m, "Cell edge, m")
       ->check(CLI::Range(0.005, 10.0));
   build->add_option("--mode", map_args->options.mode,
@@ -85,6 +98,21 @@ void AddEvalEstimationCommands(const CommandContext& ctx) {
       std::fprintf(stderr, "autopilot: map build: cannot make %s: %s\n", map_args->out.c_str(),
                    ec.message().c_str());
       return 1;
+    }
+    if (!map_args->lcm_log.empty()) {
+      auto config = config::LoadAppConfig(map_args->config, TaskSpecs());
+      if (!config.ok()) {
+        std::fprintf(stderr, "autopilot: map build: %s\n", config.status().ToString().c_str());
+        return 2;
+      }
+      estimation::LogMapOptions o;
+      o.resolution_m = map_args->options.resolution_m;
+      o.lidar_x_m = config->vehicle.lidar_x_m;
+      return estimation::BuildLogMap(map_args->lcm_log, map_args->out, std::cout, o);
+    }
+    if (map_args->log.empty()) {
+      std::fprintf(stderr, "autopilot: map build: give --carmen LOG.clf or --log LOG.lcm\n");
+      return 2;
     }
     return estimation::BuildCarmenMap(map_args->log, map_args->out, std::cout, map_args->options);
   });

@@ -590,30 +590,20 @@ int BuildCarmenMap(const std::string& clf, const std::string& out_dir, std::ostr
   const std::vector<Pose2d>& poses = run->poses;
   const LidarSlam::Stats& st = run->stats;
   std::vector<Eigen::Vector3d> grid_poses;
-  for (const Pose2d& p : poses) grid_poses.emplace_back(p.x_m, p.y_m, p.yaw_rad);
+  std::vector<double> times_s;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    grid_poses.emplace_back(poses[i].x_m, poses[i].y_m, poses[i].yaw_rad);
+    times_s.push_back(log.scans[i].ipc_time_s);
+  }
   mapping::OccupancyGrid::Options go;
   go.resolution_m = options.resolution_m;
   go.max_range_m = geometry.max_range_m;
-  auto grid = mapping::OccupancyGrid::Build(grid_poses, scans, go);
+  auto grid = mapping::WriteMapFolder(out_dir, times_s, grid_poses, scans, go);
   if (!grid.ok()) {
     out << "error: " << grid.status().ToString() << "\n";
     return 1;
   }
-  if (const core::Status w = grid->Write(out_dir); !w.ok()) {
-    out << "error: " << w.ToString() << "\n";
-    return 1;
-  }
-  std::ofstream traj(out_dir + "/trajectory.txt");
-  char line[200];
-  for (std::size_t i = 0; i < poses.size() && traj; ++i) {
-    std::snprintf(line, sizeof line, "%.5f %.6f %.6f %.7f\n", log.scans[i].ipc_time_s,
-                  poses[i].x_m, poses[i].y_m, poses[i].yaw_rad);
-    traj << line;
-  }
-  if (!traj) {
-    out << "error: cannot write " << out_dir << "/trajectory.txt\n";
-    return 1;
-  }
+  char line[256];
   const double whole_s = run->seconds;
   std::snprintf(line, sizeof line,
                 "map (%s): %d keyframes, %d loop closures, %dx%d cells of %.3f m, %zu occupied, "

@@ -3,9 +3,11 @@
 autopilot_add_module(estimation_node
   SOURCES
     estimation_graph.cpp
+    log_map.cpp
     trajectory_metrics.cpp
   PUBLIC_DEPS autopilot::config autopilot::estimation_robot autopilot::estimation
               autopilot::mapping_route autopilot::perception autopilot::perception_enet
-              autopilot::sim_world autopilot::msgs)
+              autopilot::sim_world autopilot::msgs
+  PRIVATE_DEPS autopilot::mapping)
 target_link_libraries(autopilot_estimation_node PRIVATE ${GeographicLib_LIBRARIES})
 target_include_directories(autopilot_estimation_node SYSTEM PRIVATE ${GeographicLib_INCLUDE_DIRS})
