@@ -71,6 +71,7 @@ core::Status ScanToMapOdometry::Options::Validate() const {
   if (search_reach_voxels < 1 || search_reach_voxels > 5) {
     return bad("search_reach_voxels", search_reach_voxels, "[1, 5]");
   }
+  if (!InRange(max_slide_m, 1e-9, 10.0)) return bad("max_slide_m", max_slide_m, "(0, 10]");
   if (!InRange(map_radius_m, 1.0, 1000.0)) return bad("map_radius_m", map_radius_m, "[1, 1000]");
   if (!InRange(initial_threshold_m, 1e-9, 10.0)) {
     return bad("initial_threshold_m", initial_threshold_m, "(0, 10]");
@@ -246,6 +247,14 @@ struct ScanToMapOdometry::Impl {
           r.point_cost[i] = std::max(r.point_cost[i], 0.0) + share * (1.0 - k);
           ++r.rows;
         };
+        // A point slid along the map's line past `max_slide_m` lies beyond where the map has
+        // seen that line (its edge, as a start lagging behind the robot puts the newest points):
+        // a free match there would pull every start back onto the old view.
+        if (q->n.squaredNorm() > 0.5 && (e - q->n * q->n.dot(e)).norm() > options.max_slide_m) {
+          --r.matched;
+          cost += 1.0;
+          continue;
+        }
         if (q->n.squaredNorm() > 0.5) {
           add_row(q->n, 1.0);
           r.line_info += q->n * q->n.transpose();

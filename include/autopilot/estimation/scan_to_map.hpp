@@ -16,7 +16,8 @@
 // `min_confirmed_voxels` are confirmed, every voxel matches.
 //
 // Registration: Gauss-Newton on point-to-line residuals n . (T p - q) (point-to-point where the
-// map point has no line-like neighbourhood), Geman-McClure weights whose scale starts at the
+// map point has no line-like neighbourhood; a point slid along the line past `max_slide_m` has
+// no correspondence), Geman-McClure weights whose scale starts at the
 // threshold and halves each iteration down to sigma / 3, correspondences within 3 sigma, sigma
 // being the RMS of past prediction corrections (the displacement a correction causes at the
 // scan's points), starting at `initial_threshold_m`. It starts from the prediction, from
@@ -59,6 +60,10 @@ class ScanToMapOdometry {
     int max_points_per_voxel = 8;
     // A new point closer than this to one already in its voxel is not stored, m, [0, 1].
     double min_point_spacing_m = 0.05;
+    // A point-to-line correspondence whose point lies farther than this along the line from
+    // its map point does not count (the line ends before it), m, (0, 10]: half a voxel, as
+    // the points a voxel keeps along a line are at most that far apart.
+    double max_slide_m = 0.125;
     // Voxels farther than this from the sensor are dropped, m, [1, 1000].
     double map_radius_m = 40.0;
     // Sigma before any correction has been observed, m, (0, 10].
