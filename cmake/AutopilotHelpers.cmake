@@ -37,10 +37,11 @@ endfunction()
 #   SOURCES <files...>
 #   LABELS <unit|replay|system|hil>   one label: gtest_discover_tests flattens a list
 #   [DEPS <targets...>]
-#   [TIMEOUT <seconds>])
+#   [TIMEOUT <seconds>]
+#   [RUN_SERIAL])  the cases run alone: byte timing on ptys that parallel tests starve
 # Builds a GoogleTest executable and registers its cases with ctest under the given labels.
 function(autopilot_add_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LABELS;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "RUN_SERIAL" "TIMEOUT" "SOURCES;LABELS;DEPS" ${ARGN})
   list(LENGTH ARG_LABELS n_labels)
   if(NOT n_labels EQUAL 1)
     message(FATAL_ERROR "autopilot_add_test(${name}): give exactly one label")
@@ -54,7 +55,11 @@ function(autopilot_add_test name)
     AUTOPILOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     AUTOPILOT_BINARY_DIR="${PROJECT_BINARY_DIR}")
   autopilot_set_warnings(${name})
+  set(serial FALSE)
+  if(ARG_RUN_SERIAL)
+    set(serial TRUE)
+  endif()
   gtest_discover_tests(${name}
-    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${serial}
     DISCOVERY_TIMEOUT 60)
 endfunction()

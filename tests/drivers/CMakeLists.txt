@@ -15,4 +15,5 @@ autopilot_add_test(driver_nodes_test
 autopilot_add_test(lidar_pty_test
   SOURCES lidar_pty_test.cpp
   LABELS unit
-  DEPS autopilot::drivers_node)
+  DEPS autopilot::drivers_node
+  RUN_SERIAL)

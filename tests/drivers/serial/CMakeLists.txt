@@ -7,4 +7,5 @@ autopilot_add_test(drivers_serial_test
     termios2_readback.cpp
     test_util.cpp
   LABELS unit
-  DEPS autopilot::drivers_serial)
+  DEPS autopilot::drivers_serial
+  RUN_SERIAL)
