@@ -230,6 +230,9 @@ struct EkfHealth {
   // Windows in which the GNSS disagreed as much with a lock it had confirmed before: the GNSS is
   // taken to be wrong (a jump), the map keeps the estimate.
   int64_t integrity_gnss_distrusted = 0;
+  // Persistent map-match jumps refused because the GNSS's recent fixes lie nearer the estimate
+  // than the pose the matcher jumps to (a parallel road, a facade like another).
+  int64_t map_jumps_refused = 0;
   int64_t internal_errors = 0;
   // "gnss_position(lag 10.2 s), ..." for lagging sources; empty when none.
   std::string lagging_sources;
@@ -325,7 +328,9 @@ class RobotEkf {
     // Map matching. A match that disagrees with the filter is gated; map_jump_persist_matches
     // consecutive gated matches spanning map_jump_persist_s are taken as above (the filter was
     // off: a GNSS bias, a start beside a building). While a match was accepted within
-    // map_in_use_s, GNSS jumps are not re-accepted (the map is the better reference).
+    // map_in_use_s, GNSS jumps are not re-accepted (the map is the better reference). A jump
+    // the GNSS can resolve and contradicts (the integrity window's fixes nearer the estimate
+    // than the jumped-to pose) is refused and counted (EkfHealth::map_jumps_refused).
     int map_jump_persist_matches = 3;    // [1, 1000].
     double map_jump_persist_s = 1.0;     // [0, 600].
     double map_jump_noise_factor = 4.0;  // [1, 1e6] (variance factor).

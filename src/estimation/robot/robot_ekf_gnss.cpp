@@ -47,6 +47,28 @@ Eigen::Vector2d RobotEkf::Impl::AntennaOffset(const FilterState& s) const {
           sn * options.gnss_antenna_x_m + c * options.gnss_antenna_y_m};
 }
 
+std::optional<IntegrityMean> ekf_internal::WindowMean(const IntegrityWindow& w, int64_t now_us,
+                                                      double window_s) {
+  const int64_t from_us = now_us - static_cast<int64_t>(std::llround(window_s * 1e6));
+  IntegrityMean m;
+  m.first_us = now_us;
+  for (int i = 0; i < w.count; ++i) {
+    const IntegrityWindow::Fix& f = w.At(i);
+    if (f.t_us < from_us || f.t_us > now_us) continue;
+    m.offset_m += f.offset_m;
+    m.var_m2 += f.var_m2;
+    m.first_us = std::min(m.first_us, f.t_us);
+    ++m.n;
+  }
+  if (m.n < kIntegrityMinFixes ||
+      static_cast<double>(now_us - m.first_us) * 1e-6 < kIntegrityMinSpan * window_s) {
+    return std::nullopt;
+  }
+  m.offset_m /= m.n;
+  m.var_m2 /= m.n;
+  return m;
+}
+
 // The integrity check (Options::integrity_window_s): each good fix's disagreement with the
 // estimate (the fix against the antenna at the estimated pose, the bias estimate not taken off:
 // a wrong lock hides in it) joins a window; while the map is in use, a window whose mean is off
@@ -65,26 +87,12 @@ bool RobotEkf::Impl::IntegrityAlarm(FilterState& s, const GnssSample& g, const E
     s.lock_confirmed = false;  // the next lock is a new one
     return false;
   }
-  const int64_t from_us =
-      g.t_us - static_cast<int64_t>(std::llround(options.integrity_window_s * 1e6));
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-  double var = 0.0;
-  int n = 0;
-  int64_t first_us = g.t_us;
-  for (int i = 0; i < w.count; ++i) {
-    const IntegrityWindow::Fix& f = w.At(i);
-    if (f.t_us < from_us) continue;
-    mean += f.offset_m;
-    var += f.var_m2;
-    first_us = std::min(first_us, f.t_us);
-    ++n;
-  }
-  if (n < kIntegrityMinFixes ||
-      ToSeconds(g.t_us - first_us) < kIntegrityMinSpan * options.integrity_window_s) {
-    return false;
-  }
-  mean /= n;
-  var /= n;
+  const std::optional<IntegrityMean> window = WindowMean(w, g.t_us, options.integrity_window_s);
+  if (!window) return false;
+  const Eigen::Vector2d mean = window->offset_m;
+  const double var = window->var_m2;
+  const int n = window->n;
+  const int64_t first_us = window->first_us;
   const double position_sd = LargerAxisStddevM(s.p.block<2, 2>(kX, kX));
   const double allowed_m = std::max(
       options.integrity_alert_m,

@@ -85,6 +85,7 @@ EkfHealth RobotEkf::Health() const {
   h.heading_initialised = m.started && s.heading_initialised;
   h.integrity_alarms = s.integrity_alarms;
   h.integrity_gnss_distrusted = s.integrity_gnss_distrusted;
+  h.map_jumps_refused = s.map_jumps_refused;
   h.position_stddev_m = LargerAxisStddevM(s.p.block<2, 2>(kX, kX));
   h.heading_stddev_rad = std::sqrt(std::max(0.0, s.p(kYaw, kYaw)));
   const int64_t timeout_us = static_cast<int64_t>(std::llround(o.source_timeout_s * 1e6));

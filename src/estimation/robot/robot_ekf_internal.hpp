@@ -14,6 +14,7 @@
 #include <functional>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <variant>
 #include <vector>
 
@@ -142,6 +143,17 @@ struct IntegrityWindow {
 // A window's mean needs this many fixes over this fraction of integrity_window_s.
 constexpr int kIntegrityMinFixes = 10;
 constexpr double kIntegrityMinSpan = 0.8;
+// The mean of a window's fixes since from_us (offset from the estimate, variance), how many and
+// the first one's time.
+struct IntegrityMean {
+  Eigen::Vector2d offset_m = Eigen::Vector2d::Zero();
+  double var_m2 = 0.0;
+  int n = 0;
+  int64_t first_us = 0;
+};
+// The mean over the window_s before now_us; nullopt with fewer than kIntegrityMinFixes fixes
+// or spanning less than kIntegrityMinSpan of it.
+std::optional<IntegrityMean> WindowMean(const IntegrityWindow& w, int64_t now_us, double window_s);
 
 // Everything that re-propagation must restore: the filter and the logic around it.
 struct FilterState {
@@ -174,6 +186,7 @@ struct FilterState {
   int64_t integrity_alarms = 0;
   bool lock_confirmed = false;           // the GNSS agreed with the map lock over a window
   int64_t integrity_gnss_distrusted = 0;  // windows where a confirmed lock outvoted the GNSS
+  int64_t map_jumps_refused = 0;          // persistent map jumps the GNSS contradicted
   // Per relative source (lidar, visual odometry): the NIS of its last samples and their
   // whitened innovations, with the covariance each reported (robot_ekf_relative.cpp).
   struct NisWindow {
@@ -273,6 +286,8 @@ struct RobotEkf::Impl {
   void TryInitHeading(FilterState& s, const GnssSample& g, const Eigen::Vector2d& z, double sd);
   Outcome ApplyMag(FilterState& s, const ImuSample& m);
   Outcome ApplyMapPose(FilterState& s, const MapPoseSample& m);
+  bool GnssContradictsJump(const FilterState& s, const Eigen::Vector2d& jump_m,
+                           int64_t t_us) const;
   Outcome ApplyPosePrior(FilterState& s, const PosePriorSample& m) const;
   // A relative pose, its covariance scaled by the source's recent consistency.
   Outcome ApplyRelative(FilterState& s, const ekf_internal::RelativeInput& rel);

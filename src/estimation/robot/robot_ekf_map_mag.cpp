@@ -70,8 +70,13 @@ Outcome RobotEkf::Impl::ApplyMapPose(FilterState& s, const MapPoseSample& m) {
   if (o == Outcome::kGated) {
     if (s.map_jump_count == 0) s.map_jump_first_t_us = m.t_us;
     ++s.map_jump_count;
-    if (s.map_jump_count >= options.map_jump_persist_matches &&
-        ToSeconds(m.t_us - s.map_jump_first_t_us) >= options.map_jump_persist_s) {
+    const bool persistent =
+        s.map_jump_count >= options.map_jump_persist_matches &&
+        ToSeconds(m.t_us - s.map_jump_first_t_us) >= options.map_jump_persist_s;
+    if (persistent && GnssContradictsJump(before, u.innovation.head<2>(), m.t_us)) {
+      ++s.map_jumps_refused;
+      s.map_jump_count = 0;  // the next try needs as many matches again, and asks again
+    } else if (persistent) {
       s = before;
       const Eigen::Vector3d nu = u.innovation;
       s.p.block<3, 3>(kX, kX) += nu * nu.transpose();
@@ -79,6 +84,9 @@ Outcome RobotEkf::Impl::ApplyMapPose(FilterState& s, const MapPoseSample& m) {
       u2.r *= options.map_jump_noise_factor;
       u2.gate = 0.0;
       Correct(s, u2, EkfSource::kMapMatch);
+      // The window's fixes are offsets from the estimate: from the one it jumped to now.
+      const Eigen::Vector2d moved = s.x.segment<2>(kX) - before.x.segment<2>(kX);
+      for (IntegrityWindow::Fix& f : s.integrity.fixes) f.offset_m -= moved;
       EkfSourceHealth& h = health[static_cast<size_t>(Index(EkfSource::kMapMatch))];
       h.last_nis = u.nis;
       h.last_nis_ratio = u.nis / u.gate;
@@ -91,6 +99,24 @@ Outcome RobotEkf::Impl::ApplyMapPose(FilterState& s, const MapPoseSample& m) {
     s.map_accepted_t_us = m.t_us;
   }
   return o;
+}
+
+// The GNSS as a second witness of a map jump: the integrity window's good fixes (offsets from
+// the antenna at the estimate) against the jump. A jump the fixes can resolve (longer than
+// kJumpWitnessSigmas of their mean's std, the bias included) that takes the car farther from
+// their mean than the estimate is is contradicted: the matcher has taken a parallel road, a
+// facade like another. A shorter jump, or no window of fixes (an outage), is the map's alone.
+bool RobotEkf::Impl::GnssContradictsJump(const FilterState& s, const Eigen::Vector2d& jump_m,
+                                         int64_t t_us) const {
+  constexpr double kJumpWitnessSigmas = 2.0;
+  if (!(options.integrity_window_s > 0.0)) return false;
+  const std::optional<IntegrityMean> w = WindowMean(s.integrity, t_us, options.integrity_window_s);
+  if (!w) return false;
+  const double sd = std::sqrt(w->var_m2 / w->n +
+                              options.gnss_bias_stddev_m * options.gnss_bias_stddev_m +
+                              s.p(kX, kX) + s.p(kY, kY));
+  if (jump_m.norm() <= kJumpWitnessSigmas * sd) return false;
+  return (w->offset_m - jump_m).norm() > w->offset_m.norm();
 }
 
 // The told pose replaces the position (and heading): its rows and columns are cleared, so

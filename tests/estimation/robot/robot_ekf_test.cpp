@@ -873,19 +873,35 @@ struct LockRun {
   std::string alarm_reason;
   bool converged_at_end = false;
 };
-LockRun RunWrongLock(double check_s, double start_off_m, double gnss_off_m, double gnss_off_for_s) {
+// A 40 s drive (seed), and a filter started start_off_m north of where the run's filter
+// converged, 1 m std (a first fix from multipath).
+struct OffStart {
+  std::unique_ptr<RobotEkf> conv;  // the run's filter (its ENU frame)
+  SimRun run;
+  std::unique_ptr<RobotEkf> ekf;
+};
+OffStart StartOff(const RobotEkf::Options& o, uint32_t seed, double start_off_m) {
   Scenario sc;
   sc.duration_s = 40.0;
-  RobotEkf::Options o = OptionsFor(sc);
-  o.integrity_window_s = check_s;
-  auto conv = MakeEkf(o);
-  SimRun run = Simulate(sc, *conv, 31);
-  auto ekf = MakeEkf(o);
-  Vector6 x0 = run.x0_est;
+  OffStart r;
+  r.conv = MakeEkf(o);
+  r.run = Simulate(sc, *r.conv, seed);
+  r.ekf = MakeEkf(o);
+  Vector6 x0 = r.run.x0_est;
   x0(1) += start_off_m;
-  Matrix6 p0 = run.p0;
+  Matrix6 p0 = r.run.p0;
   p0(0, 0) = p0(1, 1) = 1.0;
-  EXPECT_TRUE(ekf->Reset(0, x0, p0));
+  EXPECT_TRUE(r.ekf->Reset(0, x0, p0));
+  return r;
+}
+
+LockRun RunWrongLock(double check_s, double start_off_m, double gnss_off_m, double gnss_off_for_s) {
+  RobotEkf::Options o = OptionsFor(Scenario{});
+  o.integrity_window_s = check_s;
+  OffStart start = StartOff(o, 31, start_off_m);
+  RobotEkf* conv = start.conv.get();
+  const SimRun& run = start.run;
+  RobotEkf* ekf = start.ekf.get();
   std::size_t ti = 0;
   int64_t next_map_us = 500'000;
   LockRun out;
@@ -963,6 +979,79 @@ TEST(RobotEkf, AWrongMapLockIsFlaggedAndReLocalisedOnTheGnss) {
   EXPECT_EQ(jump.alarms, 0);
   EXPECT_GE(jump.gnss_distrusted, 1);
   EXPECT_LT(jump.end_error_m, 0.5);
+}
+
+// The GNSS as a second witness of a map jump. The matcher's poses are right but for a spell
+// when it takes a parallel road 7 m north with a confident covariance (road edges fit any
+// parallel edge): three such poses over a second are a persistent jump, which the filter takes
+// when nothing contradicts it. The truthful GNSS lies nearer the estimate: the jump is refused
+// and counted, the estimate stays on the truth. A filter that starts 7 m off (a first fix from
+// multipath) still jumps onto the true walls: there the GNSS is nearer the jump.
+struct JumpRun {
+  double max_error_m = 0.0;  // after the first 5 s
+  double end_error_m = 0.0;
+  int64_t refused = 0;
+  int64_t jumps = 0;
+};
+JumpRun RunMapJump(double window_s, double start_off_m, double wrong_off_m) {
+  RobotEkf::Options o = OptionsFor(Scenario{});
+  o.integrity_window_s = window_s;
+  OffStart start = StartOff(o, 37, start_off_m);
+  const SimRun& run = start.run;
+  RobotEkf* ekf = start.ekf.get();
+  std::size_t ti = 0;
+  int64_t next_map_us = 500'000;
+  JumpRun out;
+  for (Input in : run.inputs) {
+    Deliver(*ekf, in);
+    const auto* imu = std::get_if<ImuSample>(&in.sample);
+    if (imu == nullptr) continue;
+    while (ti + 1 < run.truth.size() && run.truth[ti].t_us < imu->t_us) ++ti;
+    if (run.truth[ti].t_us != imu->t_us) continue;
+    const Vector6& x = run.truth[ti].x;
+    const EkfEstimate e = ekf->Latest();
+    if (imu->t_us >= 5'000'000) {
+      out.max_error_m = std::max(out.max_error_m, std::hypot(e.x_m - x(0), e.y_m - x(1)));
+    }
+    if (imu->t_us < next_map_us) continue;
+    next_map_us += 500'000;
+    const bool wrong = imu->t_us >= 15'000'000 && imu->t_us < 25'000'000;
+    MapPoseSample m;
+    m.t_us = run.truth[ti].t_us;
+    m.x_m = x(0);
+    m.y_m = x(1) + (wrong ? wrong_off_m : 0.0);
+    m.yaw_rad = x(2);
+    m.covariance = Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.01 * 0.01).asDiagonal();
+    ekf->AddMapPose(m);
+  }
+  const EkfEstimate e = ekf->Latest();
+  out.end_error_m = std::hypot(e.x_m - run.truth.back().x(0), e.y_m - run.truth.back().x(1));
+  const EkfHealth h = ekf->Health();
+  out.refused = h.map_jumps_refused;
+  out.jumps = h.sources[static_cast<size_t>(EkfSource::kMapMatch)].counters.jump_reaccepted;
+  return out;
+}
+
+TEST(RobotEkf, AMapJumpTheGnssContradictsIsRefused) {
+  const JumpRun blind = RunMapJump(0.0, 0.0, 7.0);  // no window of fixes: the map's word alone
+  const JumpRun witnessed = RunMapJump(10.0, 0.0, 7.0);
+  std::printf("[ witness ] a 7 m jump to a parallel road: max error %.2f m without the GNSS "
+              "witness (%lld jumps), %.2f m with it (%lld refused)\n",
+              blind.max_error_m, static_cast<long long>(blind.jumps), witnessed.max_error_m,
+              static_cast<long long>(witnessed.refused));
+  EXPECT_GT(blind.max_error_m, 5.0);
+  EXPECT_GE(blind.jumps, 1);
+  EXPECT_EQ(blind.refused, 0);
+  EXPECT_LT(witnessed.max_error_m, 0.5);
+  EXPECT_GE(witnessed.refused, 1);
+  EXPECT_EQ(witnessed.jumps, 0);
+  EXPECT_LT(witnessed.end_error_m, 0.5);
+
+  // Wrong from the start, the matcher right: the GNSS is nearer the jump, which is taken.
+  const JumpRun recover = RunMapJump(10.0, 7.0, 0.0);
+  EXPECT_GE(recover.jumps, 1);
+  EXPECT_EQ(recover.refused, 0);
+  EXPECT_LT(recover.end_error_m, 0.5);
 }
 
 TEST(RobotEkf, BadMapPosesAreRejectedAndCounted) {
