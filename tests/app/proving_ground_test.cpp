@@ -83,12 +83,9 @@ TEST(ProvingGroundTest, EveryFaultEndsInItsExpectedOutcome) {
   EXPECT_EQ(report["missions"].asInt(), 22);
   EXPECT_EQ(report["collisions"].asInt(), 0);
   // Open: after 5 s without the Mega's telemetry (the gyro, the magnetometer, the motor) the
-  // estimate re-locks, but one of these two deliveries then arrives 1.5 m from its goal. And
-  // seed 31's parked car sends the car round the campus's perimeter (900 m for a 57 m route):
-  // along its wall-less roads the estimate drifts along the way (docs/proving-ground.md, "a
-  // parked car's detour"), 0.1-7 m at the goal depending on where the GNSS bias wanders.
-  // Until those are fixed they are held to what they do (arrive, no collision) and printed.
-  const std::set<std::string> open = {"link_silent_5s", "parked_car_on_way"};
+  // estimate re-locks, but one of these two deliveries then arrives 1.5 m from its goal. Until
+  // that is fixed it is held to what it does (arrives, no collision) and printed.
+  const std::set<std::string> open = {"link_silent_5s"};
   std::set<std::string> seen;
   for (const Json::Value& row : report["table"]) {
     const std::string fault = row["fault"].asString();

@@ -91,6 +91,10 @@ struct SimulationOptions {
   drivers::NmeaEncoderOptions nmea;
   double gnss_rate_hz = 5.0;       // [1, 10]
   int gnss_baud = 38400;           // the receiver's UART, [4800, 921600]
+  // The receiver's transmit buffer, bytes [256, 1 MiB]: an epoch's sentences queue behind the
+  // UART, and one that does not fit is lost (a u-blox receiver reports it in MON-TXBUF). More
+  // sentences a second than the baud carries lag the fixes by at most this many bytes' time.
+  int gnss_tx_buffer_bytes = 4096;
   double lidar_ahead_m = 0.12;     // lidar centre ahead of the rear axle
   double antenna_height_m = 0.35;  // GNSS antenna above ground
   double antenna_x_m = 0.0;        // ... and its lever arm in base_link
@@ -136,6 +140,9 @@ class Simulation {
   const VehicleState& vehicle() const { return vehicle_.state(); }
   const World& world() const { return world_; }
   const CollisionReport& collision() const { return collision_; }
+  // NMEA sentences the receiver's full transmit buffer lost (SimulationOptions::
+  // gnss_tx_buffer_bytes).
+  std::int64_t gnss_sentences_lost() const { return gnss_sentences_lost_; }
   bool on_drivable() const { return on_drivable_; }
   std::uint8_t firmware_state() const { return mega_->state(); }
 
@@ -161,6 +168,7 @@ class Simulation {
   core::TimeUs last_us_ = -1;
   core::TimeUs next_gnss_us_ = 0;
   core::TimeUs gnss_line_free_us_ = 0;
+  std::int64_t gnss_sentences_lost_ = 0;
   std::vector<drivers::X4Chunk> lidar_pending_;
   std::vector<BytesAt> gnss_pending_;
 };

@@ -39,6 +39,8 @@ core::Status SimulationOptions::Validate() const {
         "walkers into the circle they wait at)");
   if (gnss_baud < 4800 || gnss_baud > 921600)
     return core::InvalidArgumentError("gnss_baud must be in [4800, 921600]");
+  if (gnss_tx_buffer_bytes < 256 || gnss_tx_buffer_bytes > (1 << 20))
+    return core::InvalidArgumentError("gnss_tx_buffer_bytes must be in [256, 1048576]");
   for (double rate : {faults.lidar_garbage_bytes_per_s, faults.link_garbage_bytes_per_s,
                       faults.gnss_garbage_bytes_per_s}) {
     if (!(rate >= 0 && rate <= 1e5))
@@ -243,13 +245,20 @@ void Simulation::StepGnss(core::TimeUs now_us, DeviceBytes* out) {
     if (!sample.silent) {
       std::string text;
       drivers::EncodeNmeaEpoch(sample.fix, options_.nmea, &text);
-      // The UART: 10 bits a byte at the receiver's baud, one chunk per sentence line.
+      // The UART: 10 bits a byte at the receiver's baud, one chunk per sentence line, behind
+      // what the transmit buffer still holds; a sentence that does not fit in it is lost.
       const double byte_us = 1e7 / options_.gnss_baud;
       double t = static_cast<double>(std::max(now_us, gnss_line_free_us_));
       std::size_t start = 0;
       while (start < text.size()) {
         std::size_t end = text.find('\n', start);
         end = end == std::string::npos ? text.size() : end + 1;
+        const double held = (t - static_cast<double>(now_us)) / byte_us;
+        if (held + static_cast<double>(end - start) > options_.gnss_tx_buffer_bytes) {
+          ++gnss_sentences_lost_;
+          start = end;
+          continue;
+        }
         t += byte_us * static_cast<double>(end - start);
         gnss_pending_.push_back(BytesAt{static_cast<core::TimeUs>(std::ceil(t)),
                                         {text.begin() + static_cast<std::ptrdiff_t>(start),

@@ -101,6 +101,47 @@ TEST(SimulationTest, GnssBytesParseIntoFixesNearTheTruth) {
   EXPECT_LT(max_err, 15.0);  // a receiver with ~2.5 m CEP, multipath included
 }
 
+// More NMEA a second than the UART carries (5 Hz of GGA, RMC, GSA and GSV at 9600 baud): the
+// epochs queue in the receiver's transmit buffer, so a fix's last byte lags its measurement by
+// at most the buffer's time on the line, and the sentences that do not fit are lost and
+// counted. Without the bound the lag would grow for as long as the receiver runs.
+TEST(SimulationTest, AnOverfullGnssLineLagsByAtMostItsBufferAndLosesTheRest) {
+  SimulationOptions o = CampusOptions();
+  o.start_place.clear();
+  o.gnss_baud = 9600;
+  o.gnss_tx_buffer_bytes = 2048;
+  auto sim = Simulation::Create(o);
+  ASSERT_TRUE(sim.ok()) << sim.status().ToString();
+  Simulation& s = **sim;
+  drivers::NmeaParser parser;
+  std::vector<drivers::GnssFix> fixes;
+  std::size_t bytes = 0;
+  for (core::TimeUs t = 0; t <= 60'000'000; t += 10'000) {
+    DeviceBytes out;
+    s.Step(t, &out);
+    for (const auto& c : out.gnss) {
+      bytes += c.bytes.size();
+      parser.Feed(std::string_view(reinterpret_cast<const char*>(c.bytes.data()), c.bytes.size()),
+                  c.time_us, &fixes);
+    }
+  }
+  ASSERT_GT(fixes.size(), 20u);
+  const double buffer_s = 2048.0 * 10.0 / 9600.0;
+  double max_lag_s = 0.0;
+  for (const auto& f : fixes) {
+    if (!f.unix_time_us) continue;
+    const double measured_s = static_cast<double>(*f.unix_time_us - o.gnss.utc_at_zero_us) * 1e-6;
+    max_lag_s = std::max(max_lag_s, static_cast<double>(f.receive_time_us) * 1e-6 - measured_s);
+  }
+  std::printf("[ uart ] 9600 baud, 5 Hz: %zu B in 60 s (%.0f %% of the line), %lld sentences "
+              "lost, lag at most %.2f s\n",
+              bytes, 100.0 * static_cast<double>(bytes) * 10.0 / (9600.0 * 60.0),
+              static_cast<long long>(s.gnss_sentences_lost()), max_lag_s);
+  EXPECT_GT(s.gnss_sentences_lost(), 100);
+  EXPECT_LT(max_lag_s, buffer_s + 0.3);  // the buffer, the last sentence and the step
+  EXPECT_GT(static_cast<double>(bytes), 0.95 * 9600.0 / 10.0 * 60.0);  // the line stays busy
+}
+
 TEST(SimulationTest, TheMegaDrivesTheVehicleAndTheSameSeedGivesTheSameBytes) {
   std::vector<std::uint8_t> first;
   SimulationOptions o = CampusOptions();
