@@ -299,6 +299,25 @@ TEST_F(NavigationNodesTest, ReturnToStartRoutesBackToWhereTheGoalWentIn) {
   EXPECT_GT(r.length_m, 15.0f);
 }
 
+// The supervisor's return to the start in the very step the controller arrives at the goal:
+// that arrival belongs to the route it was reached on, and the return drives back rather than
+// ending at once 15 m from the start (Montgomery College, seed 53 #3 under battery_low).
+TEST_F(NavigationNodesTest, AnArrivalOnTheOldRouteDoesNotEndTheReturnToStart) {
+  Tick(true);
+  ASSERT_EQ(MissionState(), "driving");
+  const autopilot::route_t& r = route_->Latest()->payload;
+  at_.x_m = r.x_m.back();  // stopped at the goal
+  at_.y_m = r.y_m.back();
+  Tick(true, /*return_to_start=*/true);
+  for (int i = 0; i < 5; ++i) Tick(true, true);
+  const auto m = mission_->Latest();
+  ASSERT_TRUE(m);
+  EXPECT_TRUE(m->payload.returning);
+  EXPECT_EQ(m->payload.state, "driving");
+  EXPECT_EQ(route_->Latest()->payload.goal, "start");
+  EXPECT_EQ(finished_, 0);
+}
+
 // A start where GNSS gives no position: the mission node tells the EKF the known start place
 // (on the way nearest it) once navigation.start_pose_after_s has passed without a converged
 // estimate, once; the operator's pose command is told at once, a lat,lon as given.

@@ -85,6 +85,7 @@ bool NavigationGraph::Impl::Route(core::TimeUs now_us, std::string* why) {
   trace.routes.push_back(route);
   blocked_since_us = -1;
   blocked_pending = false;
+  arrived_pending = false;  // an arrival belongs to the route it was reached on
   plan.clear();
   new_plan = true;
   plan_free_m = 0.0;
