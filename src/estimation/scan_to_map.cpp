@@ -107,6 +107,9 @@ core::Status ScanToMapOdometry::Options::Validate() const {
   if (min_correspondences < 3 || min_correspondences > 100000) {
     return bad("min_correspondences", min_correspondences, "[3, 100000]");
   }
+  if (!(degenerate_eigen_ratio >= 0.0 && degenerate_eigen_ratio <= 0.5)) {
+    return bad("degenerate_eigen_ratio", degenerate_eigen_ratio, "[0, 0.5]");
+  }
   return core::Status::Ok();
 }
 
@@ -435,7 +438,7 @@ ScanToMapOdometry::Result ScanToMapOdometry::Add(const std::vector<Eigen::Vector
     return keep_prediction("too few correspondences: " + std::to_string(matched) + " of " +
                            std::to_string(scan.size()));
   }
-  const Pose2d estimate = best.pose;
+  Pose2d estimate = best.pose;
   if (!std::isfinite(estimate.x_m) || !std::isfinite(estimate.y_m) ||
       !std::isfinite(estimate.yaw_rad)) {
     return keep_prediction("registration diverged");
@@ -453,6 +456,13 @@ ScanToMapOdometry::Result ScanToMapOdometry::Add(const std::vector<Eigen::Vector
     const Eigen::Vector2d wd = es.eigenvectors().col(0);
     const double c = std::cos(estimate.yaw_rad), s = std::sin(estimate.yaw_rad);
     result.weak_direction = Eigen::Vector2d(c * wd.x() + s * wd.y(), -s * wd.x() + c * wd.y());
+    if (result.min_eigen_ratio < o.degenerate_eigen_ratio) {
+      const double along = wd.dot(Eigen::Vector2d(predicted.x_m - estimate.x_m,
+                                                  predicted.y_m - estimate.y_m));
+      estimate.x_m += along * wd.x();
+      estimate.y_m += along * wd.y();
+      result.degenerate = true;
+    }
   }
 
   // The correction to the prediction, as the RMS displacement it causes at the scan's points.

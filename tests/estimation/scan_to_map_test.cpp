@@ -170,6 +170,41 @@ TEST(ScanToMapOdometry, AWalkerBesideTheRobotDoesNotHoldTheOdometryStill) {
   EXPECT_LT(s2s_mps, 0.9 * truth_mps);
 }
 
+// A lone 60 m wall 3 m to the left, driven along at 0.8 m/s for 20 m, scans of 10 m range:
+// point-to-line costs the same at every offset along it, so standing still scores as well as
+// moving on. Below the degeneracy ratio the translation along the wall is the prediction's;
+// with the check off the registration is free to slide there.
+TEST(ScanToMapOdometry, AlongALoneWallThePredictionHoldsTheWeakDirection) {
+  std::vector<Segment> world = {{{-30.0, 3.0}, {30.0, 3.0}}};
+  const auto drive = [&](double ratio, int* degenerate) {
+    std::mt19937 rng(11);
+    ScanToMapOdometry::Options o;
+    o.degenerate_eigen_ratio = ratio;
+    auto odo = Make(o);
+    Pose2d truth{-10.0, 0.0, 0.0};
+    ScanToMapOdometry::Result r =
+        odo->Add(Scan(world, truth, 10.0, rng, 361, 2.0 * kPi), 0.0, {}, truth);
+    *degenerate = 0;
+    for (int k = 1; k <= 200; ++k) {
+      truth = Compose(truth, {0.1, 0.0, 0.0});
+      r = odo->Add(Scan(world, truth, 10.0, rng, 361, 2.0 * kPi), 0.125 * k, {0.1, 0.0, 0.0});
+      *degenerate += r.degenerate ? 1 : 0;
+    }
+    return Between(truth, r.pose);
+  };
+  int remapped = 0, free_slides = 0;
+  const Pose2d held = drive(0.03, &remapped);
+  const Pose2d free = drive(0.0, &free_slides);
+  std::printf("along a lone wall: end error %.3f m with the prediction along it (%d of 200 scans "
+              "degenerate), %.3f m without\n",
+              std::hypot(held.x_m, held.y_m), remapped, std::hypot(free.x_m, free.y_m));
+  EXPECT_GT(remapped, 180);
+  EXPECT_EQ(free_slides, 0);
+  EXPECT_GT(std::hypot(free.x_m, free.y_m), 1.0);  // what the check is for
+  EXPECT_LT(std::hypot(held.x_m, held.y_m), 0.05);
+  EXPECT_LT(std::abs(held.y_m), 0.02);  // across the wall the match still holds
+}
+
 TEST(ScanToMapOdometry, TooFewPointsKeepThePredictionWithAReason) {
   const std::vector<Segment> world = Room();
   std::mt19937 rng(1);

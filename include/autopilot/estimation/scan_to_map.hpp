@@ -93,6 +93,12 @@ class ScanToMapOdometry {
     // Fewest scan points, and fewest correspondences of a valid match, [3, 100000].
     int min_points = 30;
     int min_correspondences = 20;
+    // Degeneracy, [0, 0.5]: below this smallest eigen ratio (a lone wall, a bare corridor) the
+    // match pins nothing along the weak direction, where point-to-line costs the same at every
+    // offset; the translation there is the prediction's (solution remapping, Zhang et al.,
+    // ICRA 2016), so the map, the pose and the next prediction follow the motion there
+    // instead of wherever the match slid. 0: off. (LidarOdometry's degenerate_eigen_ratio.)
+    double degenerate_eigen_ratio = 0.03;
 
     core::Status Validate() const;
   };
@@ -108,6 +114,7 @@ class ScanToMapOdometry {
     double sigma_m = 0.0;  // Threshold scale used for this scan.
     double min_eigen_ratio = 0.0;
     Eigen::Vector2d weak_direction = Eigen::Vector2d::UnitX();
+    bool degenerate = false;  // Below degenerate_eigen_ratio: along weak_direction, the prediction.
     int map_voxels = 0;
     int confirmed_voxels = 0;
   };
