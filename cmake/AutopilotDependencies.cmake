@@ -7,6 +7,8 @@ find_package(Threads REQUIRED)
 # Runtime core: strict config and the command line.
 find_package(tomlplusplus 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
+# map_server's YAML (a lidar map's map.yaml).
+find_package(yaml-cpp 0.7 REQUIRED)
 
 # LCM has no CMake config in Debian: pkg-config (it needs glib's headers too).
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)

@@ -29,8 +29,8 @@ packages=(
   libssl-dev
   # libFuzzer targets of the parsers
   clang libclang-rt-14-dev
-  # strict config (TOML) and the command line
-  libtomlplusplus-dev libcli11-dev
+  # strict config (TOML) and the command line; map_server's YAML (lidar maps)
+  libtomlplusplus-dev libcli11-dev libyaml-cpp-dev
   # systemd notify for the robot service
   libsystemd-dev
   # the proving ground: missions fanned out by GNU parallel, the report's picture

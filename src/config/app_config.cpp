@@ -197,6 +197,11 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   c.camera.folder = resolve("camera.folder", c.camera.folder);
   c.operator_key_file = resolve("safety.operator_key_file", c.operator_key_file);
   c.calibration_path = resolve("calibration.file", c.calibration_path);
+  c.estimation.lidar_map = resolve("estimation.lidar_map", c.estimation.lidar_map);
+  if (c.estimation.map_source != "outlines" && c.estimation.lidar_map.empty()) {
+    r.AddError("estimation.map_source",
+               "\"" + c.estimation.map_source + "\" needs estimation.lidar_map (a map.yaml)");
+  }
 
   sim::SimulationOptions& so = c.sim;
   so.site_path = c.site_path;

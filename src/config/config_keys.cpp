@@ -253,6 +253,12 @@ const std::vector<KeyDecl>& Declarations() {
       Number("estimation.map_match_interval_s", "s", 0.0, 60.0,
              CONFIG_FIELD(estimation.map_match_interval_s),
              "a scan against the site map's walls this often, fused as a pose; 0 = off"),
+      Choice("estimation.map_source", {"outlines", "lidar-map", "both"},
+             CONFIG_FIELD(estimation.map_source),
+             "the walls map matching uses: the OSM outlines, a lidar map of the site, or the "
+             "lidar map where it has seen and the outlines beyond"),
+      Text("estimation.lidar_map", CONFIG_FIELD(estimation.lidar_map),
+           "the lidar map's map.yaml (`autopilot map build`), relative to this file"),
       Number("estimation.zero_velocity_stddev_mps", "m/s", 0.001, 1.0,
              CONFIG_FIELD(estimation.zero_velocity_stddev_mps),
              "the standing speed's standard deviation"),

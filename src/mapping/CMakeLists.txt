@@ -4,7 +4,7 @@ autopilot_add_module(mapping
     costmap_message.cpp
     occupancy_grid.cpp
   PUBLIC_DEPS autopilot::core autopilot::msgs Eigen3::Eigen
-  PRIVATE_DEPS autopilot::dep_octomap autopilot::dep_opencv)
+  PRIVATE_DEPS autopilot::dep_octomap autopilot::dep_opencv yaml-cpp)
 
 # The OSM map and router.
 add_subdirectory(route)

@@ -1,10 +1,13 @@
 #include "autopilot/mapping/occupancy_grid.hpp"
 
+#include <yaml-cpp/yaml.h>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 
@@ -155,6 +158,15 @@ std::vector<Eigen::Vector2d> OccupancyGrid::OccupiedCentres() const {
   return out;
 }
 
+std::vector<std::uint8_t> OccupancyGrid::CellClasses() const {
+  std::vector<std::uint8_t> out;
+  out.reserve(log_odds_.size());
+  for (int iy = 0; iy < height_; ++iy) {
+    for (int ix = 0; ix < width_; ++ix) out.push_back(static_cast<std::uint8_t>(At(ix, iy)));
+  }
+  return out;
+}
+
 core::Status OccupancyGrid::Write(const std::string& dir, const std::string& name) const {
   cv::Mat image(height_, width_, CV_8UC1);
   for (int row = 0; row < height_; ++row) {
@@ -183,6 +195,92 @@ core::Status OccupancyGrid::Write(const std::string& dir, const std::string& nam
   out << buf;
   if (!out) return core::InternalError("cannot write " + yaml);
   return core::Status::Ok();
+}
+
+core::StatusOr<OccupancyGrid> OccupancyGrid::Read(const std::string& yaml_path) {
+  if (!std::filesystem::is_regular_file(yaml_path)) {
+    return core::NotFoundError("map " + yaml_path + ": no such file");
+  }
+  const auto bad = [&](const std::string& what) {
+    return core::InvalidArgumentError("map " + yaml_path + ": " + what);
+  };
+  YAML::Node doc;
+  try {
+    doc = YAML::LoadFile(yaml_path);
+  } catch (const YAML::Exception& e) {
+    return bad(std::string("not YAML: ") + e.what());
+  }
+  if (!doc.IsMap()) return bad("not a map_server YAML (no keys)");
+  std::string image_name, mode = "trinary";
+  double resolution = 0.0, occupied = 0.65, free = 0.196;
+  std::vector<double> origin;
+  int negate = 0;
+  try {
+    if (!doc["image"] || !doc["resolution"] || !doc["origin"]) {
+      return bad("needs image, resolution and origin");
+    }
+    image_name = doc["image"].as<std::string>();
+    resolution = doc["resolution"].as<double>();
+    origin = doc["origin"].as<std::vector<double>>();
+    if (doc["negate"]) negate = doc["negate"].as<int>();
+    if (doc["occupied_thresh"]) occupied = doc["occupied_thresh"].as<double>();
+    if (doc["free_thresh"]) free = doc["free_thresh"].as<double>();
+    if (doc["mode"]) mode = doc["mode"].as<std::string>();
+  } catch (const YAML::Exception& e) {
+    return bad(std::string("a key of the wrong type: ") + e.what());
+  }
+  if (origin.size() != 3 || !std::isfinite(origin[0]) || !std::isfinite(origin[1])) {
+    return bad("origin must be [x, y, yaw]");
+  }
+  if (origin[2] != 0.0) return bad("origin yaw must be 0 (a rotated map is not supported)");
+  if (negate != 0 && negate != 1) return bad("negate must be 0 or 1");
+  if (mode != "trinary" && mode != "scale") {
+    return bad("mode must be trinary or scale, got " + mode);
+  }
+  OccupancyGrid g;
+  g.options_.resolution_m = resolution;
+  g.options_.occupied_thresh = occupied;
+  g.options_.free_thresh = free;
+  if (const core::Status st = g.options_.Validate(); !st.ok()) return bad(st.message());
+  std::filesystem::path image_path(image_name);
+  if (image_path.is_relative()) {
+    image_path = std::filesystem::path(yaml_path).parent_path() / image_path;
+  }
+  cv::Mat image;
+  try {
+    image = cv::imread(image_path.string(), cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {
+    return bad("cannot read its image " + image_path.string() + ": " + e.what());
+  }
+  if (image.empty()) return bad("cannot read its image " + image_path.string());
+  if (static_cast<double>(image.rows) * image.cols > static_cast<double>(g.options_.max_cells)) {
+    return bad("its image has over max_cells cells");
+  }
+  g.width_ = image.cols;
+  g.height_ = image.rows;
+  g.origin_ = Eigen::Vector2d(origin[0], origin[1]);
+  const std::size_t n = static_cast<std::size_t>(g.width_) * static_cast<std::size_t>(g.height_);
+  g.log_odds_.assign(n, 0.0f);
+  g.seen_.assign(n, 0);
+  // Far beyond any threshold in (0, 1 - 1e-9): At() gives back the class read.
+  constexpr float kSure = 30.0f;
+  for (int row = 0; row < g.height_; ++row) {
+    const int iy = g.height_ - 1 - row;  // The first row is the top.
+    for (int ix = 0; ix < g.width_; ++ix) {
+      const double v = image.at<std::uint8_t>(row, ix);
+      const double p = negate ? v / 255.0 : (255.0 - v) / 255.0;
+      const std::size_t k =
+          static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width_) + static_cast<std::size_t>(ix);
+      if (p > occupied) {
+        g.log_odds_[k] = kSure;
+        g.seen_[k] = 1;
+      } else if (p < free) {
+        g.log_odds_[k] = -kSure;
+        g.seen_[k] = 1;
+      }
+    }
+  }
+  return g;
 }
 
 core::StatusOr<OccupancyGrid> WriteMapFolder(

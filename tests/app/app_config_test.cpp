@@ -82,6 +82,28 @@ TEST(AppConfigTest, CameraSourceKeys) {
       << c.status().message();
 }
 
+TEST(AppConfigTest, ALidarMapSourceNeedsItsMap) {
+  const std::string dir = ::testing::TempDir() + "/lidar_map_config";
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/robot.toml";
+  std::ofstream(path) << "[estimation]\nmap_source = \"both\"\nlidar_map = \"site/map.yaml\"\n";
+  auto c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->estimation.map_source, "both");
+  EXPECT_EQ(c->estimation.lidar_map,
+            std::filesystem::path(dir + "/site/map.yaml").lexically_normal().string());
+  std::ofstream(path) << "[estimation]\nmap_source = \"lidar-map\"\n";
+  c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("needs estimation.lidar_map"), std::string::npos)
+      << c.status().message();
+  std::ofstream(path) << "[estimation]\nmap_source = \"grid\"\n";
+  c = LoadAppConfig(path, TaskSpecs());
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("estimation.map_source"), std::string::npos)
+      << c.status().message();
+}
+
 TEST(AppConfigTest, TableRowsAreValid) {
   for (const auto& row : TaskTable()) EXPECT_TRUE(row.spec.Validate().ok()) << row.spec.name;
   for (const auto& ch : ChannelTable()) EXPECT_FALSE(ch.type.empty()) << ch.name;

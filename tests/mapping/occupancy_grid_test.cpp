@@ -126,6 +126,103 @@ TEST(OccupancyGrid, WritesTheMapServerLayout) {
   EXPECT_NE(text.str().find("occupied_thresh: 0.650"), std::string::npos);
 }
 
+TEST(OccupancyGrid, ReadsBackWhatItWrote) {
+  std::vector<Eigen::Vector3d> poses;
+  std::vector<std::vector<Eigen::Vector2d>> scans;
+  Drive(poses, scans);
+  auto grid = OccupancyGrid::Build(poses, scans, {});
+  ASSERT_TRUE(grid.ok());
+  const std::string dir = ::testing::TempDir() + "grid_read";
+  std::filesystem::create_directories(dir);
+  ASSERT_TRUE(grid->Write(dir).ok());
+  auto back = OccupancyGrid::Read(dir + "/map.yaml");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  ASSERT_EQ(back->width(), grid->width());
+  ASSERT_EQ(back->height(), grid->height());
+  EXPECT_NEAR(back->resolution_m(), grid->resolution_m(), 1e-9);
+  EXPECT_NEAR((back->origin() - grid->origin()).norm(), 0.0, 1e-5);
+  int differ = 0;
+  for (int iy = 0; iy < grid->height(); ++iy) {
+    for (int ix = 0; ix < grid->width(); ++ix) differ += back->At(ix, iy) != grid->At(ix, iy);
+  }
+  EXPECT_EQ(differ, 0);
+  EXPECT_EQ(back->OccupiedCentres().size(), grid->OccupiedCentres().size());
+}
+
+// map_server's other spellings: scale mode, negate, an image elsewhere, thresholds of its own.
+TEST(OccupancyGrid, ReadsMapServerYamlAsMapServerDoes) {
+  const std::string dir = ::testing::TempDir() + "grid_read_ms";
+  std::filesystem::create_directories(dir + "/img");
+  cv::Mat image(2, 3, CV_8UC1);
+  // Top row: 0 (black), 128, 255 (white); bottom row: 30, 200, 250.
+  const std::uint8_t values[6] = {0, 128, 255, 30, 200, 250};
+  for (int k = 0; k < 6; ++k) image.at<std::uint8_t>(k / 3, k % 3) = values[k];
+  ASSERT_TRUE(cv::imwrite(dir + "/img/m.png", image));
+  {
+    std::ofstream y(dir + "/m.yaml");
+    y << "image: img/m.png\nresolution: 0.5\norigin: [-1.0, 2.0, 0.0]\nnegate: 0\n"
+         "occupied_thresh: 0.6\nfree_thresh: 0.3\nmode: scale\n";
+  }
+  auto g = OccupancyGrid::Read(dir + "/m.yaml");
+  ASSERT_TRUE(g.ok()) << g.status().ToString();
+  using C = OccupancyGrid::Cell;
+  // Row 0 of the image is iy = 1. p = (255 - v) / 255.
+  EXPECT_EQ(g->At(0, 1), C::kOccupied);  // p 1.0
+  EXPECT_EQ(g->At(1, 1), C::kUnknown);   // p 0.50
+  EXPECT_EQ(g->At(2, 1), C::kFree);      // p 0.0
+  EXPECT_EQ(g->At(0, 0), C::kOccupied);  // p 0.88
+  EXPECT_EQ(g->At(1, 0), C::kFree);      // p 0.22
+  EXPECT_EQ(g->At(2, 0), C::kFree);
+  ASSERT_EQ(g->OccupiedCentres().size(), 2u);
+  EXPECT_NEAR(g->OccupiedCentres()[0].x(), -0.75, 1e-9);  // cell (0, 0)'s centre
+  EXPECT_NEAR(g->OccupiedCentres()[0].y(), 2.25, 1e-9);
+  {
+    std::ofstream y(dir + "/n.yaml");
+    y << "image: " << dir << "/img/m.png\nresolution: 0.5\norigin: [0, 0, 0]\nnegate: 1\n";
+  }
+  auto n = OccupancyGrid::Read(dir + "/n.yaml");  // absolute image path, default thresholds
+  ASSERT_TRUE(n.ok()) << n.status().ToString();
+  EXPECT_EQ(n->At(0, 1), C::kFree);      // p 0.0 negated
+  EXPECT_EQ(n->At(2, 1), C::kOccupied);  // p 1.0
+}
+
+TEST(OccupancyGrid, ReadRefusesMalformedMapsByName) {
+  const std::string dir = ::testing::TempDir() + "grid_read_bad";
+  std::filesystem::create_directories(dir);
+  cv::Mat image(2, 2, CV_8UC1, cv::Scalar(0));
+  ASSERT_TRUE(cv::imwrite(dir + "/m.pgm", image));
+  const auto read = [&](const std::string& text) {
+    {
+      std::ofstream y(dir + "/bad.yaml");
+      y << text;
+    }
+    return OccupancyGrid::Read(dir + "/bad.yaml").status();
+  };
+  EXPECT_EQ(OccupancyGrid::Read(dir + "/none.yaml").status().code(), core::StatusCode::kNotFound);
+  const std::string ok = "image: m.pgm\nresolution: 0.05\n";
+  const struct {
+    std::string text, says;
+  } cases[] = {
+      {"image: [m.pgm\n", "not YAML"},
+      {"just text\n", "no keys"},
+      {"image: m.pgm\nresolution: 0.05\n", "needs image, resolution and origin"},
+      {ok + "origin: [0, 0]\n", "origin must be"},
+      {ok + "origin: [0, 0, 0.5]\n", "yaw must be 0"},
+      {ok + "origin: [a, 0, 0]\n", "wrong type"},
+      {ok + "origin: [0, 0, 0]\nmode: raw\n", "mode must be"},
+      {ok + "origin: [0, 0, 0]\nnegate: 2\n", "negate must be"},
+      {ok + "origin: [0, 0, 0]\nfree_thresh: 0.9\n", "free_thresh"},
+      {"image: m.pgm\nresolution: 0\norigin: [0, 0, 0]\n", "resolution_m"},
+      {"image: gone.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n", "cannot read its image"},
+  };
+  for (const auto& c : cases) {
+    const core::Status st = read(c.text);
+    EXPECT_EQ(st.code(), core::StatusCode::kInvalidArgument) << c.text;
+    EXPECT_NE(st.message().find(c.says), std::string::npos) << c.text << " -> " << st.message();
+    EXPECT_NE(st.message().find("bad.yaml"), std::string::npos) << st.message();
+  }
+}
+
 TEST(OccupancyGrid, RefusesBadInput) {
   EXPECT_FALSE(OccupancyGrid::Build({}, {}, {}).ok());  // Nothing to draw.
   EXPECT_FALSE(OccupancyGrid::Build({{0, 0, 0}}, {}, {}).ok());  // Counts differ.

@@ -112,6 +112,11 @@ struct EstimationConfig {
   // Map matching: a scan against the site map's building walls every map_match_interval_s
   // (0 = off), fused by the EKF as an absolute pose; the lidar's mount ahead of base_link.
   double map_match_interval_s = 0.5;
+  // What the scan is matched against: the site map's building outlines, a lidar map of the
+  // site (`autopilot map build`: map_server's map.yaml + map.pgm, in the site's ENU frame), or
+  // both (the lidar map where it has seen, the outlines beyond it).
+  std::string map_source = "outlines";  // "outlines", "lidar-map" or "both"
+  std::string lidar_map;                // the lidar map's YAML, relative to the config file
   // Lidar odometry's matcher: "keyscan" (MRPT ICP against a keyscan) or "scan-to-map" (a local
   // voxel map of recent scans, moving things kept out; estimation::ScanToMapOdometry).
   std::string lidar_odometry_matcher = "keyscan";

@@ -20,6 +20,9 @@
 // front of it (`max_seen_through_fraction`: something the map lacks, fitted to a wall) is no
 // match, with the reason.
 //
+// The walls are the map's outlines, or the occupied cells of a lidar map of the site, or the
+// lidar map where it has seen and the outlines beyond it (see Create's lidar_map).
+//
 // Units and frames: metres, radians; walls in the site's ENU map frame, scan points in
 // base_link (x forward, y left) at one time, the prior and the result base_link in map.
 // Thread-safety: Match() is const; one instance may serve several threads. Cost: one distance
@@ -29,6 +32,7 @@
 // points are dropped, a non-finite prior is an invalid match; never throws.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -46,6 +50,18 @@ struct MapMatch {
   int points = 0;         // scan points used
   int inliers = 0;        // of them, within inlier_distance_m of a wall at the pose
   double offset_m = 0.0;  // distance of the pose from the prior
+};
+
+// A lidar map as the matcher reads it: each cell unknown, free or occupied, row-major from the
+// bottom row (mapping::OccupancyGrid::CellClasses, the same values; map_server's PGM has the
+// top row first).
+struct LidarWallMap {
+  enum Cell : std::uint8_t { kUnknown = 0, kFree = 1, kOccupied = 2 };
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // lower-left corner of cell (0, 0), map frame
+  double cell_m = 0.05;
+  int width = 0;  // 0: no map
+  int height = 0;
+  std::vector<std::uint8_t> cells;  // width x height
 };
 
 class MapMatcher {
@@ -104,9 +120,20 @@ class MapMatcher {
   // `walls`: closed rings (building outlines), map frame. `area_depth` empty, or one nesting
   // depth per ring (mapping::DrivableEdges::depth: even, the area is inside the ring; odd, a
   // hole): the rings then bound areas, and Match() can tell their sides apart.
+  // `lidar_map` (without areas; `walls` may then be empty): a lidar map of the site
+  // (`autopilot map build`). Where it has seen, free or occupied, its occupied cells are the
+  // walls and the outlines there count for nothing (neither their walls nor their solid
+  // insides); beyond what it saw the outlines hold. So a site whose outlines are off or lack
+  // what stands there is matched against what the lidar saw, and a map of part of a site
+  // leaves the rest to the outlines. An occupied cell is a wall only where it faces a free one
+  // (among its 8 neighbours): a wall the grid drew two or three cells thick (range noise, poses
+  // a little off) matches at the face the lidar saw, not anywhere across its thickness, which
+  // would leave the pose loose by that much and biased to whichever side the search meets
+  // first. A cell coarser than resolution_m draws its centre alone.
   static core::StatusOr<MapMatcher> Create(std::vector<std::vector<Eigen::Vector2d>> walls,
                                            const Options& options,
-                                           std::vector<int> area_depth = {});
+                                           std::vector<int> area_depth = {},
+                                           LidarWallMap lidar_map = {});
 
   // `outward` (optional, with areas): per point, the unit direction in base_link in which the
   // area ends there (perception::FindRoadEdges). A point then scores only where the probe
@@ -121,21 +148,24 @@ class MapMatcher {
   double SearchRadius(double prior_stddev_m) const;
 
   std::size_t wall_count() const { return segments_.size(); }
+  bool has_lidar_map() const { return lidar_.width > 0; }
   const Options& options() const { return options_; }
 
  private:
   struct Segment {
     Eigen::Vector2d a, b;
   };
-  MapMatcher(std::vector<Segment> segments, const Options& options,
-             std::vector<std::vector<Eigen::Vector2d>> areas, std::vector<int> area_depth,
-             std::vector<std::vector<Eigen::Vector2d>> solids)
+  MapMatcher(std::vector<Segment> segments, LidarWallMap lidar,
+             const Options& options, std::vector<std::vector<Eigen::Vector2d>> areas,
+             std::vector<int> area_depth, std::vector<std::vector<Eigen::Vector2d>> solids)
       : segments_(std::move(segments)),
+        lidar_(std::move(lidar)),
         options_(options),
         areas_(std::move(areas)),
         area_depth_(std::move(area_depth)),
         solids_(std::move(solids)) {}
   std::vector<Segment> segments_;
+  LidarWallMap lidar_;
   Options options_;
   std::vector<std::vector<Eigen::Vector2d>> areas_;  // the rings again, when they bound areas
   std::vector<int> area_depth_;

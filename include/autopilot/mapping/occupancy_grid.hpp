@@ -50,9 +50,21 @@ class OccupancyGrid {
   Cell At(int ix, int iy) const;                      // kUnknown outside the grid.
   // Centres of the occupied cells, map frame.
   std::vector<Eigen::Vector2d> OccupiedCentres() const;
+  // Every cell's class (static_cast<std::uint8_t>(Cell): 0 unknown, 1 free, 2 occupied),
+  // row-major from the bottom row: width() x height().
+  std::vector<std::uint8_t> CellClasses() const;
 
   // Writes DIR/NAME.pgm and DIR/NAME.yaml (the directory must exist).
   core::Status Write(const std::string& dir, const std::string& name = "map") const;
+
+  // Reads a map in map_server's layout: the YAML (`image` relative to the YAML's folder,
+  // `resolution`, `origin` [x, y, yaw], `negate`, `occupied_thresh`, `free_thresh`, `mode`
+  // trinary or scale) and its image (PGM, PNG, ...; colour averaged to grey). A pixel's
+  // occupancy is (255 - value) / 255 (value / 255 with `negate`): occupied above
+  // occupied_thresh, free below free_thresh, unknown between. NotFound for a missing file;
+  // InvalidArgument, naming the file and the key, for a malformed one, a non-zero origin yaw
+  // (a rotated map) or mode raw.
+  static core::StatusOr<OccupancyGrid> Read(const std::string& yaml_path);
 
  private:
   OccupancyGrid() = default;

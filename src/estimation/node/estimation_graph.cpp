@@ -22,6 +22,7 @@
 #include "autopilot/map_match_t.hpp"
 #include "autopilot/mapping/building_outlines.hpp"
 #include "autopilot/mapping/drivable_edges.hpp"
+#include "autopilot/mapping/occupancy_grid.hpp"
 #include "autopilot/mapping/osm_map.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/perception/camera_frames.hpp"
@@ -113,6 +114,14 @@ double RoadAhead(const std::vector<std::uint8_t>& mask, int width, int height) {
     }
   }
   return all > 0 ? static_cast<double>(road) / all : 0.0;
+}
+
+// A lidar map's YAML (map_server's layout) as the map matcher reads it.
+core::StatusOr<estimation::LidarWallMap> LidarWallMapOf(const std::string& yaml_path) {
+  auto grid = mapping::OccupancyGrid::Read(yaml_path);
+  if (!grid.ok()) return grid.status();
+  return estimation::LidarWallMap{grid->origin(), grid->resolution_m(), grid->width(),
+                                  grid->height(), grid->CellClasses()};
 }
 
 }  // namespace
@@ -621,9 +630,19 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
     map.emplace(std::move(loaded).value());
   }
   if (g->config.map_match_interval_s > 0.0) {
-    const mapping::BuildingOutlines walls = mapping::ExtractBuildingOutlines(*map, origin);
-    if (!walls.rings.empty()) {
-      auto matcher = estimation::MapMatcher::Create(walls.rings, {});
+    mapping::BuildingOutlines walls;
+    if (g->config.map_source != "lidar-map") walls = mapping::ExtractBuildingOutlines(*map, origin);
+    estimation::LidarWallMap lidar_map;
+    if (g->config.map_source != "outlines") {
+      auto read = LidarWallMapOf(g->config.lidar_map);
+      if (!read.ok()) {
+        return core::InvalidArgumentError(config.path + ": [estimation] lidar_map: " +
+                                          read.status().message());
+      }
+      lidar_map = std::move(read).value();
+    }
+    if (!walls.rings.empty() || lidar_map.width > 0) {
+      auto matcher = estimation::MapMatcher::Create(walls.rings, {}, {}, std::move(lidar_map));
       if (!matcher.ok()) return matcher.status();
       g->matcher.emplace(std::move(matcher).value());
       g->map_match = Logged<autopilot::map_match_t>(registry, kMapMatch);

@@ -19,6 +19,10 @@ constexpr double kLooseStddevM = 1.0;
 // judged by it.
 constexpr int kBeams = 360;
 constexpr int kMinCheckedBeams = 20;
+// A lidar map's occupied cells as the matcher keeps them: a face the lidar saw from free space
+// (a wall), or a cell behind one (seen, no wall).
+constexpr std::uint8_t kFace = LidarWallMap::kOccupied;
+constexpr std::uint8_t kBehind = 3;
 
 struct SeenThrough {
   int beams = 0;    // beams with a mapped wall in reach, not hidden by a nearer return alone
@@ -124,10 +128,53 @@ MapMatcher::Options MapMatcher::RoadEdgeOptions() {
 }
 
 core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vector2d>> walls,
-                                              const Options& options, std::vector<int> area_depth) {
+                                              const Options& options, std::vector<int> area_depth,
+                                              LidarWallMap lidar_map) {
   AUTOPILOT_RETURN_IF_ERROR(options.Validate());
   if (!area_depth.empty() && area_depth.size() != walls.size()) {
     return core::InvalidArgumentError("map matcher: one area depth per ring, or none");
+  }
+  if (lidar_map.width > 0) {
+    if (!area_depth.empty()) {
+      return core::InvalidArgumentError("map matcher: a lidar map has no sides; not with areas");
+    }
+    if (lidar_map.height <= 0 || !lidar_map.origin.allFinite() || !(lidar_map.cell_m > 0.0) ||
+        lidar_map.cells.size() != static_cast<std::size_t>(lidar_map.width) *
+                                      static_cast<std::size_t>(lidar_map.height)) {
+      return core::InvalidArgumentError(
+          "map matcher: a lidar map needs width x height cells, a finite origin and a cell size");
+    }
+  }
+  // An occupied cell is a wall where it faces free space (a free cell among its 8 neighbours):
+  // the lidar saw that face. The cells behind it stay seen, but match nothing.
+  if (lidar_map.width > 0) {
+    const LidarWallMap& m = lidar_map;
+    std::vector<std::uint8_t> cells = m.cells;
+    const auto at = [&](int ix, int iy) -> std::uint8_t {
+      if (ix < 0 || iy < 0 || ix >= m.width || iy >= m.height) return LidarWallMap::kUnknown;
+      return m.cells[static_cast<std::size_t>(iy) * static_cast<std::size_t>(m.width) +
+                     static_cast<std::size_t>(ix)];
+    };
+    for (int iy = 0; iy < m.height; ++iy) {
+      for (int ix = 0; ix < m.width; ++ix) {
+        const std::uint8_t c = at(ix, iy);
+        if (c != LidarWallMap::kOccupied && c != LidarWallMap::kFree) {
+          cells[static_cast<std::size_t>(iy) * static_cast<std::size_t>(m.width) +
+                static_cast<std::size_t>(ix)] = LidarWallMap::kUnknown;
+          continue;
+        }
+        if (c != LidarWallMap::kOccupied) continue;
+        bool faces = false;
+        for (int dy = -1; dy <= 1 && !faces; ++dy) {
+          for (int dx = -1; dx <= 1 && !faces; ++dx) {
+            faces = at(ix + dx, iy + dy) == LidarWallMap::kFree;
+          }
+        }
+        cells[static_cast<std::size_t>(iy) * static_cast<std::size_t>(m.width) +
+              static_cast<std::size_t>(ix)] = faces ? kFace : kBehind;
+      }
+    }
+    lidar_map.cells = std::move(cells);
   }
   std::vector<Segment> segments;
   for (const auto& ring : walls) {
@@ -148,8 +195,8 @@ core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vec
       if (ring.size() >= 3) solids.push_back(std::move(ring));  // fewer: a wall, no inside
     }
   }
-  return MapMatcher(std::move(segments), options, std::move(areas), std::move(area_depth),
-                    std::move(solids));
+  return MapMatcher(std::move(segments), std::move(lidar_map), options, std::move(areas),
+                    std::move(area_depth), std::move(solids));
 }
 
 double MapMatcher::SearchRadius(double prior_stddev_m) const {
@@ -215,6 +262,43 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
     cv::line(walls, px(s.a), px(s.b), cv::Scalar(0), 1, cv::LINE_8);
     any = true;
   }
+  // The lidar map over the outlines: what it saw replaces them; `seen` marks it for the solids.
+  cv::Mat seen;
+  if (lidar_.width > 0) {
+    seen = cv::Mat(n, n, CV_8U, cv::Scalar(0));
+    const LidarWallMap& m = lidar_;
+    const auto cell_of = [&](double v, double from) {
+      return static_cast<int>(std::floor((v - from) / m.cell_m));
+    };
+    const int ix0 = std::max(0, cell_of(x0, m.origin.x()));
+    const int ix1 = std::min(m.width - 1, cell_of(x0 + 2 * half, m.origin.x()));
+    const int iy0 = std::max(0, cell_of(y0, m.origin.y()));
+    const int iy1 = std::min(m.height - 1, cell_of(y0 + 2 * half, m.origin.y()));
+    const auto pixel = [&](double v, double from) {
+      return std::clamp(static_cast<int>(std::floor((v - from) / res)), 0, n);
+    };
+    for (int iy = iy0; iy <= iy1; ++iy) {
+      const std::uint8_t* row =
+          m.cells.data() + static_cast<std::size_t>(iy) * static_cast<std::size_t>(m.width);
+      const double cy0 = m.origin.y() + iy * m.cell_m;
+      const int r0 = pixel(cy0, y0), r1 = std::max(r0 + 1, pixel(cy0 + m.cell_m, y0));
+      for (int ix = ix0; ix <= ix1; ++ix) {
+        if (row[ix] == LidarWallMap::kUnknown) continue;
+        const double cx0 = m.origin.x() + ix * m.cell_m;
+        const int c0 = pixel(cx0, x0), c1 = std::max(c0 + 1, pixel(cx0 + m.cell_m, x0));
+        if (c0 >= n || r0 >= n) continue;
+        const cv::Rect cell(c0, r0, std::min(c1, n) - c0, std::min(r1, n) - r0);
+        walls(cell).setTo(cv::Scalar(255));
+        seen(cell).setTo(cv::Scalar(255));
+        if (row[ix] == kFace) {  // the pixel of the cell's centre
+          const int c = std::clamp(pixel(cx0 + 0.5 * m.cell_m, x0), cell.x, cell.x + cell.width - 1);
+          const int r = std::clamp(pixel(cy0 + 0.5 * m.cell_m, y0), cell.y, cell.y + cell.height - 1);
+          walls.at<std::uint8_t>(r, c) = 0;
+        }
+      }
+    }
+    any = cv::countNonZero(walls == 0) > 0;  // the outlines' walls it erased count no more
+  }
   if (!any) {
     std::snprintf(why, sizeof(why), "no mapped wall within %.0f m", half);
     out.reason = why;
@@ -267,6 +351,7 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
       for (const Eigen::Vector2d& p : ring) poly.push_back(px(p));
       cv::fillPoly(building, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(255));
     }
+    if (!seen.empty()) building.setTo(cv::Scalar(0), seen);  // the lidar saw it: no outline
   }
 
   // Score of a pose: the points rotated by yaw, at (x, y) in cells from the prior's cell; with

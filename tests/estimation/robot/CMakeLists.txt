@@ -22,7 +22,7 @@ autopilot_add_test(estimation_odom_frame_test
 autopilot_add_test(estimation_map_matcher_test
   SOURCES map_matcher_test.cpp
   LABELS unit
-  DEPS autopilot::estimation_robot)
+  DEPS autopilot::estimation_robot autopilot::mapping)
 
 autopilot_add_test(estimation_motor_speed_test
   SOURCES motor_speed_test.cpp

@@ -6,6 +6,8 @@
 #include <limits>
 #include <random>
 
+#include "autopilot/mapping/occupancy_grid.hpp"
+
 namespace autopilot::estimation {
 namespace {
 
@@ -55,18 +57,23 @@ MapMatcher Make(const std::vector<Ring>& rings) {
   return std::move(m).value();
 }
 
-TEST(MapMatcherTest, ACornerPinsThePoseFromAPriorMetresOff) {
-  // Two buildings: the robot at a corner between them, the prior 3.4 m off and 0.03 rad turned.
-  const std::vector<Ring> rings = {Box(2.0, 2.0, 20.0, 15.0), Box(-15.0, -12.0, -3.0, 1.0)};
-  const Pose2d truth{0.5, -1.0, 0.3};
-  const MapMatcher matcher = Make(rings);
-  const MapMatch m = matcher.Match(Scan(rings, truth, 1), {3.5, -2.6, 0.33});
+// A match that pins x, y and yaw at `truth`.
+void ExpectPinnedAt(const MapMatch& m, const Pose2d& truth) {
   ASSERT_TRUE(m.valid) << m.reason;
   EXPECT_NEAR(m.pose.x_m, truth.x_m, 0.08);
   EXPECT_NEAR(m.pose.y_m, truth.y_m, 0.08);
   EXPECT_NEAR(m.pose.yaw_rad, truth.yaw_rad, 0.01);
   EXPECT_LT(m.covariance(0, 0), 0.1);
   EXPECT_LT(m.covariance(1, 1), 0.1);
+}
+
+TEST(MapMatcherTest, ACornerPinsThePoseFromAPriorMetresOff) {
+  // Two buildings: the robot at a corner between them, the prior 3.4 m off and 0.03 rad turned.
+  const std::vector<Ring> rings = {Box(2.0, 2.0, 20.0, 15.0), Box(-15.0, -12.0, -3.0, 1.0)};
+  const Pose2d truth{0.5, -1.0, 0.3};
+  const MapMatcher matcher = Make(rings);
+  const MapMatch m = matcher.Match(Scan(rings, truth, 1), {3.5, -2.6, 0.33});
+  ExpectPinnedAt(m, truth);
   EXPECT_LT(m.covariance(2, 2), 0.01);
   EXPECT_GT(m.inliers, 100);
   EXPECT_NEAR(m.offset_m, std::hypot(3.0, 1.6), 0.1);
@@ -165,6 +172,70 @@ TEST(MapMatcherTest, NoWallsTooFewPointsOrABadPriorAreNoMatchWithTheReason) {
 // looking at it, so the scan is one wall 0.5 m ahead. Inside the building, 0.5 m west of its
 // east face, the same line fits as well; the first fixes put the prior there. Buildings are
 // solid, so that pose is never a match, and with the prior close enough the true one is found.
+// A site whose outlines were traced 1.2 m too far east: matched against them the pose is off by
+// that much; against the lidar map a drive through the true site drew (mapping::OccupancyGrid
+// from scans at their true poses, map_server's 5 cm cells) it is right, alone or with the
+// outlines beside it.
+TEST(MapMatcherTest, ALidarMapOfTheSiteHoldsWhereItsOutlinesAreOff) {
+  const std::vector<Ring> world = {Box(2.0, 2.0, 20.0, 15.0), Box(-15.0, -12.0, -3.0, 1.0),
+                                   Box(4.0, -14.0, 9.0, -4.0)};
+  std::vector<Ring> outlines = world;
+  for (Ring& r : outlines) {
+    for (Eigen::Vector2d& p : r) p.x() += 1.2;
+  }
+  std::vector<Eigen::Vector3d> poses;
+  std::vector<std::vector<Eigen::Vector2d>> scans;
+  for (int k = 0; k < 30; ++k) {
+    const Pose2d at{-2.0 + 0.2 * k, -2.5 + 0.05 * k, 0.1 * k};
+    poses.emplace_back(at.x_m, at.y_m, at.yaw_rad);
+    scans.push_back(Scan(world, at, static_cast<std::uint32_t>(100 + k)));
+  }
+  auto grid = mapping::OccupancyGrid::Build(poses, scans, {});
+  ASSERT_TRUE(grid.ok()) << grid.status().ToString();
+  const LidarWallMap lidar_map{grid->origin(), grid->resolution_m(), grid->width(),
+                               grid->height(), grid->CellClasses()};
+
+  const Pose2d truth{0.8, -1.5, -0.4};
+  const Pose2d prior{1.6, -0.9, -0.42};
+  const std::vector<Eigen::Vector2d> scan = Scan(world, truth, 7);
+  const MapMatch off = Make(outlines).Match(scan, prior);
+  auto lidar = MapMatcher::Create({}, MapMatcher::Options{}, {}, lidar_map);
+  ASSERT_TRUE(lidar.ok()) << lidar.status().ToString();
+  EXPECT_EQ(lidar->wall_count(), 0u);
+  EXPECT_TRUE(lidar->has_lidar_map());
+  const MapMatch m = lidar->Match(scan, prior);
+  ExpectPinnedAt(m, truth);
+  if (off.valid) {
+    EXPECT_GT(std::abs(off.pose.x_m - truth.x_m), 1.0);
+  }
+  // Both: where the lidar saw, its walls alone; the outlines' 1.2 m shift does not drag it.
+  auto both = MapMatcher::Create(outlines, MapMatcher::Options{}, {}, lidar_map);
+  ASSERT_TRUE(both.ok());
+  const MapMatch b = both->Match(scan, prior);
+  ASSERT_TRUE(b.valid) << b.reason;
+  EXPECT_NEAR(b.pose.x_m, truth.x_m, 0.15);
+  EXPECT_NEAR(b.pose.y_m, truth.y_m, 0.1);
+  std::printf("outlines 1.2 m off: %s x %+.3f m; lidar map: x %+.3f y %+.3f m; both: x %+.3f m\n",
+              off.valid ? "match" : off.reason.c_str(), off.pose.x_m - truth.x_m,
+              m.pose.x_m - truth.x_m, m.pose.y_m - truth.y_m, b.pose.x_m - truth.x_m);
+  // Beyond the lidar map the outlines hold: a prior far from where it saw matches them.
+  const Pose2d away{30.0, 8.5, 0.0};
+  const std::vector<Ring> far_world = {Box(24.0, 10.0, 40.0, 20.0), Box(24.0, -5.0, 29.0, 7.0)};
+  std::vector<Ring> with_far = outlines;
+  with_far.insert(with_far.end(), far_world.begin(), far_world.end());
+  auto mixed = MapMatcher::Create(with_far, MapMatcher::Options{}, {}, lidar_map);
+  ASSERT_TRUE(mixed.ok());
+  const MapMatch f = mixed->Match(Scan(far_world, away, 8), {30.4, 8.2, 0.02});
+  ASSERT_TRUE(f.valid) << f.reason;
+  EXPECT_NEAR(f.pose.x_m, away.x_m, 0.08);
+  EXPECT_NEAR(f.pose.y_m, away.y_m, 0.08);
+  // A malformed lidar map is refused, and it has no sides.
+  LidarWallMap short_map = lidar_map;
+  short_map.cells.pop_back();
+  EXPECT_FALSE(MapMatcher::Create({}, {}, {}, short_map).ok());
+  EXPECT_FALSE(MapMatcher::Create({Box(0, 0, 1, 1)}, {}, {0}, lidar_map).ok());
+}
+
 TEST(MapMatcherTest, AWallNeverMatchesItsBuildingsFarFaceSeenFromInside) {
   const std::vector<Ring> rings = {Box(8.0, -4.0, 16.0, 4.0)};
   const Pose2d truth{7.5, 0.0, 0.0};
