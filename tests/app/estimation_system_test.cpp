@@ -86,12 +86,14 @@ struct SimRun {
 };
 
 SimRun SimCircle(const std::string& name,
-                 const std::vector<std::pair<std::string, std::string>>& edits = {}) {
+                 const std::vector<std::pair<std::string, std::string>>& edits = {},
+                 int seed = 1) {
   SimRun run;
   const std::string config = CircleConfig(name, edits);
   const std::string log_path = Temp(name + ".lcm");
   const auto r = RunProgram({kBin, "sim", "--config", config, "--duration", std::to_string(kRunS),
-                             "--speed", "0", "--log", log_path, "--lcm-url", ""},
+                             "--speed", "0", "--seed", std::to_string(seed), "--log", log_path,
+                             "--lcm-url", ""},
                             kHangGuardS);
   EXPECT_EQ(r.exit_code, 0) << r.err;
   auto logged = estimation::ReadLoggedTrajectories(log_path);
@@ -121,6 +123,12 @@ void Print(const char* what, const TrajectoryMetrics& m, const ErrorStats& gnss)
       m.rpe_trans_m.rmse, m.rpe_yaw_rad.rmse * 180.0 / M_PI, gnss.rmse, gnss.p95,
       static_cast<long long>(m.invalid_estimates), static_cast<long long>(m.truth_samples));
 }
+
+// Two runs of the circle scored over the same window, printed under their names.
+struct Paired {
+  TrajectoryMetrics a, b;
+};
+Paired ScorePair(const SimRun& a, const char* a_name, const SimRun& b, const char* b_name);
 
 const autopilot::estimator_source_t* Source(const autopilot::pose_estimate_t& p,
                                             const std::string& name) {
@@ -153,6 +161,16 @@ double PositionStdAt(const SimRun& run, double t_s) {
 
 // Scored from 30 s: the first seconds are the warm start, arming and the first metres.
 constexpr double kFromS = 30.0;
+
+Paired ScorePair(const SimRun& a, const char* a_name, const SimRun& b, const char* b_name) {
+  const auto w = Window(kFromS, kRunS);
+  Paired out{CompareTrajectories(a.log.estimate, a.log.truth, w),
+             CompareTrajectories(b.log.estimate, b.log.truth, w)};
+  const ErrorStats gnss = CompareFixes(b.log.fixes, b.log.truth, w);
+  Print(a_name, out.a, gnss);
+  Print(b_name, out.b, gnss);
+  return out;
+}
 
 TEST(EstimationSimTest, EkfBeatsRawGnssWithTheDefaultReceiver) {
   // The default receiver's error is mostly a bias that wanders over minutes: fusion cannot
@@ -357,42 +375,40 @@ TEST(EstimationSimTest, VisualOdometryOnDoesNotWorsenTheCircle) {
   with_vo[0].second = "depth = true\nvisual_odometry = true";
   const SimRun off = SimCircle("ekf_vo_off", camera);
   const SimRun on = SimCircle("ekf_vo_on", with_vo);
-  const auto w = Window(kFromS, kRunS);
-  const TrajectoryMetrics m_off = CompareTrajectories(off.log.estimate, off.log.truth, w);
-  const TrajectoryMetrics m_on = CompareTrajectories(on.log.estimate, on.log.truth, w);
-  const ErrorStats gnss = CompareFixes(on.log.fixes, on.log.truth, w);
-  Print("camera on, visual odometry off", m_off, gnss);
-  Print("camera on, visual odometry on", m_on, gnss);
+  const Paired m =
+      ScorePair(off, "camera on, visual odometry off", on, "camera on, visual odometry on");
   ASSERT_FALSE(on.poses.empty());
   const auto* s = Source(on.poses.back(), "visual_odometry");
   ASSERT_NE(s, nullptr);
   EXPECT_TRUE(s->in_use);
-  EXPECT_LE(m_on.ate_m.rmse, 1.1 * m_off.ate_m.rmse + 0.01);
+  EXPECT_LE(m.b.ate_m.rmse, 1.1 * m.a.ate_m.rmse + 0.01);
 }
 
-// `map build --log` on a logged delivery of the bundled campus (seed 5, mission 3): the grid's
-// occupied cells near a building (within 1 m of one) lie a median under 0.1 m from its walls.
-TEST(EstimationSimTest, MapBuildFromADeliveryLogPutsTheWallsOnTheBuildings) {
-  const std::string log_path = Temp("map_drive.lcm");
-  const auto sim = RunProgram({kBin, "sim", "--campaign", "6", "--campaign-only", "3", "--seed",
-                               "5", "--speed", "0", "--log", log_path, "--lcm-url", ""},
-                              kHangGuardS);
-  ASSERT_EQ(sim.exit_code, 0) << sim.err;
-  const std::string out = Temp("map_drive");
-  const auto r = RunProgram({kBin, "map", "build", "--log", log_path + ".3", "--out", out}, 120.0);
-  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
-  std::printf("%s", r.out.c_str());
+// A map folder written by `map build` against the bundled campus's buildings (the world of
+// `seed`): its occupied cells, and the distances to the nearest building wall of those within
+// 1 m of one, sorted.
+struct MapWalls {
+  int occupied = 0;
+  std::vector<double> near;
+  double median() const { return near.empty() ? std::nan("") : near[near.size() / 2]; }
+  double p90() const { return near.empty() ? std::nan("") : near[near.size() * 9 / 10]; }
+};
+
+MapWalls WallsAgainstBuildings(const std::string& map_dir, std::uint64_t seed) {
+  MapWalls out;
   // The map back from its files: resolution and origin from the YAML, cells from the PGM.
-  const std::string yaml = ReadText(out + "/map.yaml");
+  const std::string yaml = ReadText(map_dir + "/map.yaml");
   double res = 0.0, ox = 0.0, oy = 0.0;
-  ASSERT_EQ(std::sscanf(yaml.c_str() + yaml.find("resolution:"), "resolution: %lf", &res), 1);
-  ASSERT_EQ(std::sscanf(yaml.c_str() + yaml.find("origin:"), "origin: [%lf, %lf", &ox, &oy), 2);
-  const cv::Mat image = cv::imread(out + "/map.pgm", cv::IMREAD_UNCHANGED);
-  ASSERT_FALSE(image.empty());
+  EXPECT_EQ(std::sscanf(yaml.c_str() + yaml.find("resolution:"), "resolution: %lf", &res), 1);
+  EXPECT_EQ(std::sscanf(yaml.c_str() + yaml.find("origin:"), "origin: [%lf, %lf", &ox, &oy), 2);
+  const cv::Mat image = cv::imread(map_dir + "/map.pgm", cv::IMREAD_UNCHANGED);
+  EXPECT_FALSE(image.empty());
   auto site = sim::LoadSite(std::string(AUTOPILOT_SOURCE_DIR) + "/maps/campus/site.toml");
-  ASSERT_TRUE(site.ok()) << site.status().ToString();
-  auto world = sim::World::FromOsmFile(site->map_path, sim::WorldOptionsFromSite(*site, 5));
-  ASSERT_TRUE(world.ok()) << world.status().ToString();
+  EXPECT_TRUE(site.ok()) << site.status().ToString();
+  if (!site.ok() || image.empty()) return out;
+  auto world = sim::World::FromOsmFile(site->map_path, sim::WorldOptionsFromSite(*site, seed));
+  EXPECT_TRUE(world.ok()) << world.status().ToString();
+  if (!world.ok()) return out;
   auto to_building = [&](double x, double y) {
     double best = std::numeric_limits<double>::infinity();
     for (const sim::Solid& solid : world->solids()) {
@@ -409,24 +425,87 @@ TEST(EstimationSimTest, MapBuildFromADeliveryLogPutsTheWallsOnTheBuildings) {
     }
     return best;
   };
-  std::vector<double> near;
-  int occupied = 0;
   for (int row = 0; row < image.rows; ++row) {
     for (int col = 0; col < image.cols; ++col) {
       if (image.at<std::uint8_t>(row, col) != 0) continue;
-      ++occupied;
+      ++out.occupied;
       const double x = ox + (col + 0.5) * res, y = oy + (image.rows - row - 0.5) * res;
       const double d = to_building(x, y);
-      if (d < 1.0) near.push_back(d);
+      if (d < 1.0) out.near.push_back(d);
     }
   }
-  ASSERT_GT(near.size(), 200u);
-  std::sort(near.begin(), near.end());
-  const double median = near[near.size() / 2], p90 = near[near.size() * 9 / 10];
+  std::sort(out.near.begin(), out.near.end());
+  return out;
+}
+
+// `map build --log` on a logged delivery of the bundled campus (seed 5, mission 3): the grid's
+// occupied cells near a building (within 1 m of one) lie a median under 0.1 m from its walls.
+TEST(EstimationSimTest, MapBuildFromADeliveryLogPutsTheWallsOnTheBuildings) {
+  const std::string log_path = Temp("map_drive.lcm");
+  const auto sim = RunProgram({kBin, "sim", "--campaign", "6", "--campaign-only", "3", "--seed",
+                               "5", "--speed", "0", "--log", log_path, "--lcm-url", ""},
+                              kHangGuardS);
+  ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  const std::string out = Temp("map_drive");
+  const auto r = RunProgram({kBin, "map", "build", "--log", log_path + ".3", "--out", out}, 120.0);
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  std::printf("%s", r.out.c_str());
+  const MapWalls walls = WallsAgainstBuildings(out, 5);
+  ASSERT_GT(walls.near.size(), std::size_t{200});
   std::printf("[ figures  ] map build: %d occupied cells, %zu within 1 m of a building: median "
               "%.3f m, p90 %.3f m from its walls\n",
-              occupied, near.size(), median, p90);
-  EXPECT_LT(median, 0.1);
+              walls.occupied, walls.near.size(), walls.median(), walls.p90());
+  EXPECT_LT(walls.median(), 0.1);
+}
+
+// A site mapped by driving it once, then localised against what the lidar saw: a 10-minute
+// logged drive (the circle for 600 s, a lap every ~25 s) through `map build --log` closes its
+// loops and puts the walls a median under 0.1 m from the buildings; a second drive on another
+// seed (other GNSS errors, other walkers) matched against that map alone
+// (estimation.map_source = "lidar-map") reaches the ATE it reaches against the outlines:
+// within 10 % + 1 cm, the map matcher accepted as often within 10 %.
+TEST(EstimationSimTest, ALidarMapOfATenMinuteDriveLocalisesTheNextDrive) {
+  const std::string config = CircleConfig(
+      "lidar_map_drive", {{"script = [\"4 0 0\", \"10 0.8 0\", \"170 0.8 -0.08\"]",
+                           "script = [\"4 0 0\", \"10 0.8 0\", \"590 0.8 -0.08\"]"}});
+  const std::string log_path = Temp("lidar_map_drive.lcm");
+  const auto drive = RunProgram({kBin, "sim", "--config", config, "--duration", "600", "--speed",
+                                 "0", "--log", log_path, "--lcm-url", ""},
+                                kHangGuardS);
+  ASSERT_EQ(drive.exit_code, 0) << drive.err;
+  const std::string map_dir = Temp("lidar_map");
+  const auto built = RunProgram({kBin, "map", "build", "--log", log_path, "--out", map_dir}, 300.0);
+  ASSERT_EQ(built.exit_code, 0) << built.err << built.out;
+  std::printf("%s", built.out.c_str());
+  int closures = -1;
+  const auto at = built.out.find(" keyframes, ");
+  ASSERT_NE(at, std::string::npos) << built.out;
+  ASSERT_EQ(std::sscanf(built.out.c_str() + at, " keyframes, %d loop closures", &closures), 1);
+  EXPECT_GT(closures, 20);
+  const MapWalls walls = WallsAgainstBuildings(map_dir, 1);
+  ASSERT_GT(walls.near.size(), std::size_t{200});
+  EXPECT_LT(walls.median(), 0.1);
+
+  const SimRun outlines = SimCircle("lidar_map_outlines", {}, 2);
+  const SimRun lidar = SimCircle(
+      "lidar_map_localised",
+      {{"[estimation]", "[estimation]\nmap_source = \"lidar-map\"\nlidar_map = \"" + map_dir +
+                            "/map.yaml\""}},
+      2);
+  const Paired m =
+      ScorePair(outlines, "seed 2 against the outlines", lidar, "seed 2 against the lidar map");
+  ASSERT_FALSE(outlines.poses.empty());
+  ASSERT_FALSE(lidar.poses.empty());
+  const auto* s_out = Source(outlines.poses.back(), "map_match");
+  const auto* s_lid = Source(lidar.poses.back(), "map_match");
+  ASSERT_NE(s_out, nullptr);
+  ASSERT_NE(s_lid, nullptr);
+  std::printf("[ figures  ] lidar map: %d closures, %d occupied cells, walls median %.3f m, p90 "
+              "%.3f m from the buildings; map matches accepted: %lld outlines, %lld lidar map\n",
+              closures, walls.occupied, walls.median(), walls.p90(),
+              static_cast<long long>(s_out->accepted), static_cast<long long>(s_lid->accepted));
+  EXPECT_GT(s_lid->accepted, 9 * s_out->accepted / 10);
+  EXPECT_LE(m.b.ate_m.rmse, 1.1 * m.a.ate_m.rmse + 0.01);
 }
 
 }  // namespace

@@ -4,8 +4,10 @@
 // nearest one at or before the revolution's end), registered by lidar SLAM (LidarSlam) with the
 // estimate's motion since the previous revolution as the prior, and the grid drawn from the
 // optimised poses. The SLAM starts at the first converged estimate; the finished trajectory is
-// then moved rigidly onto the estimate's over the whole drive (least squares), so the map lies
-// in the site's ENU frame where the EKF (GNSS, map matching) put the robot on average.
+// then moved rigidly onto the estimate's over the whole drive (its rotation from the headings,
+// its translation from the positions, each revolution weighted by the inverse of the
+// estimate's variance then), so the map lies in the site's ENU frame where the EKF (GNSS,
+// magnetometer, map matching) was surest of the robot.
 //
 // Units and frames: metres; SCAN ranges from the lidar's centre, angles in base_link's axes;
 // poses base_link in the site's ENU frame.
@@ -21,6 +23,10 @@ struct LogMapOptions {
   double resolution_m = 0.05;  // The grid's cell edge.
   double max_range_m = 10.0;   // Returns beyond this are dropped (the X4's range).
   double lidar_x_m = 0.12;     // The lidar's centre ahead of base_link ([vehicle] lidar_x_m).
+  // The anchor's weights: an estimate surer than this counts as this sure (a filter's std
+  // beside a wall is not its error).
+  double min_anchor_std_m = 0.05;
+  double min_anchor_yaw_std_rad = 0.005;
 };
 
 // Writes DIR/map.pgm, DIR/map.yaml and DIR/trajectory.txt ("t_s x y yaw" per revolution used);
