@@ -198,7 +198,8 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   c.operator_key_file = resolve("safety.operator_key_file", c.operator_key_file);
   c.calibration_path = resolve("calibration.file", c.calibration_path);
   c.estimation.lidar_map = resolve("estimation.lidar_map", c.estimation.lidar_map);
-  if (c.estimation.map_source != "outlines" && c.estimation.lidar_map.empty()) {
+  if ((c.estimation.map_source == "lidar-map" || c.estimation.map_source == "both") &&
+      c.estimation.lidar_map.empty()) {
     r.AddError("estimation.map_source",
                "\"" + c.estimation.map_source + "\" needs estimation.lidar_map (a map.yaml)");
   }

@@ -198,7 +198,8 @@ core::Status OccupancyGrid::Write(const std::string& dir, const std::string& nam
 }
 
 core::StatusOr<OccupancyGrid> OccupancyGrid::Read(const std::string& yaml_path) {
-  if (!std::filesystem::is_regular_file(yaml_path)) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(yaml_path, ec)) {
     return core::NotFoundError("map " + yaml_path + ": no such file");
   }
   const auto bad = [&](const std::string& what) {

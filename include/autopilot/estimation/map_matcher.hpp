@@ -126,10 +126,10 @@ class MapMatcher {
   // insides); beyond what it saw the outlines hold. So a site whose outlines are off or lack
   // what stands there is matched against what the lidar saw, and a map of part of a site
   // leaves the rest to the outlines. An occupied cell is a wall only where it faces a free one
-  // (among its 8 neighbours): a wall the grid drew two or three cells thick (range noise, poses
-  // a little off) matches at the face the lidar saw, not anywhere across its thickness, which
-  // would leave the pose loose by that much and biased to whichever side the search meets
-  // first. A cell coarser than resolution_m draws its centre alone.
+  // (among its 8 neighbours), at its centre, or at its back edge where the wall goes on behind
+  // it: a wall the grid drew two or three cells thick (range noise, poses a little off) then
+  // matches on one line at about its surface, not anywhere across its thickness, which would
+  // leave the pose loose by that much and biased to whichever side the search meets first.
   static core::StatusOr<MapMatcher> Create(std::vector<std::vector<Eigen::Vector2d>> walls,
                                            const Options& options,
                                            std::vector<int> area_depth = {},
@@ -156,16 +156,19 @@ class MapMatcher {
     Eigen::Vector2d a, b;
   };
   MapMatcher(std::vector<Segment> segments, LidarWallMap lidar,
-             const Options& options, std::vector<std::vector<Eigen::Vector2d>> areas,
-             std::vector<int> area_depth, std::vector<std::vector<Eigen::Vector2d>> solids)
+             std::vector<Eigen::Vector2d> faces, const Options& options,
+             std::vector<std::vector<Eigen::Vector2d>> areas, std::vector<int> area_depth,
+             std::vector<std::vector<Eigen::Vector2d>> solids)
       : segments_(std::move(segments)),
         lidar_(std::move(lidar)),
+        faces_(std::move(faces)),
         options_(options),
         areas_(std::move(areas)),
         area_depth_(std::move(area_depth)),
         solids_(std::move(solids)) {}
   std::vector<Segment> segments_;
-  LidarWallMap lidar_;
+  LidarWallMap lidar_;                 // what it saw: unknown or not
+  std::vector<Eigen::Vector2d> faces_;  // its wall points, sorted by x
   Options options_;
   std::vector<std::vector<Eigen::Vector2d>> areas_;  // the rings again, when they bound areas
   std::vector<int> area_depth_;

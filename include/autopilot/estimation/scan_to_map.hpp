@@ -113,7 +113,7 @@ class ScanToMapOdometry {
     int iterations = 0;
     double sigma_m = 0.0;  // Threshold scale used for this scan.
     double min_eigen_ratio = 0.0;
-    Eigen::Vector2d weak_direction = Eigen::Vector2d::UnitX();
+    Eigen::Vector2d weak_direction = Eigen::Vector2d::UnitX();  // In the new pose's sensor frame.
     bool degenerate = false;  // Below degenerate_eigen_ratio: along weak_direction, the prediction.
     int map_voxels = 0;
     int confirmed_voxels = 0;

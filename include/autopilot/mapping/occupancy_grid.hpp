@@ -59,11 +59,11 @@ class OccupancyGrid {
 
   // Reads a map in map_server's layout: the YAML (`image` relative to the YAML's folder,
   // `resolution`, `origin` [x, y, yaw], `negate`, `occupied_thresh`, `free_thresh`, `mode`
-  // trinary or scale) and its image (PGM, PNG, ...; colour averaged to grey). A pixel's
-  // occupancy is (255 - value) / 255 (value / 255 with `negate`): occupied above
-  // occupied_thresh, free below free_thresh, unknown between. NotFound for a missing file;
-  // InvalidArgument, naming the file and the key, for a malformed one, a non-zero origin yaw
-  // (a rotated map) or mode raw.
+  // trinary or scale) and its image (PGM, PNG, ...; colour read as OpenCV's grey, alpha
+  // ignored). A pixel's occupancy is (255 - value) / 255 (value / 255 with `negate`): occupied
+  // above occupied_thresh, free below free_thresh, unknown between. NotFound for a missing
+  // YAML; InvalidArgument, naming the YAML and the key, for a malformed one, an image that
+  // cannot be read, a non-zero origin yaw (a rotated map) or mode raw.
   static core::StatusOr<OccupancyGrid> Read(const std::string& yaml_path);
 
  private:

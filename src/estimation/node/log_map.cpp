@@ -186,7 +186,12 @@ int BuildLogMap(const std::string& log_path, const std::string& out_dir, std::os
   // laid rigidly on the whole drive's estimates, each weighted by the inverse of its variance,
   // the map sits where the estimate was surest (beside the walls it matched), and stretches of
   // GNSS-only drift count little.
-  for (std::size_t i = 0; i < poses.size() && i < anchors.size(); ++i) anchors[i].slam = poses[i];
+  if (poses.size() != anchors.size()) {
+    out << "error: the SLAM returned " << poses.size() << " poses for " << anchors.size()
+        << " revolutions\n";
+    return 1;
+  }
+  for (std::size_t i = 0; i < poses.size(); ++i) anchors[i].slam = poses[i];
   const Pose2d anchor = RigidFit(anchors);
   double moved_m = 0.0;
   for (const Pose2d& p : poses) {

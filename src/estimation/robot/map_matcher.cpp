@@ -19,10 +19,6 @@ constexpr double kLooseStddevM = 1.0;
 // judged by it.
 constexpr int kBeams = 360;
 constexpr int kMinCheckedBeams = 20;
-// A lidar map's occupied cells as the matcher keeps them: a face the lidar saw from free space
-// (a wall), or a cell behind one (seen, no wall).
-constexpr std::uint8_t kFace = LidarWallMap::kOccupied;
-constexpr std::uint8_t kBehind = 3;
 
 struct SeenThrough {
   int beams = 0;    // beams with a mapped wall in reach, not hidden by a nearer return alone
@@ -144,12 +140,22 @@ core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vec
       return core::InvalidArgumentError(
           "map matcher: a lidar map needs width x height cells, a finite origin and a cell size");
     }
+    for (const std::uint8_t c : lidar_map.cells) {
+      if (c > LidarWallMap::kOccupied) {
+        return core::InvalidArgumentError("map matcher: a lidar map cell is not unknown, free or "
+                                          "occupied");
+      }
+    }
   }
   // An occupied cell is a wall where it faces free space (a free cell among its 8 neighbours):
-  // the lidar saw that face. The cells behind it stay seen, but match nothing.
+  // the lidar saw that face. Where the wall is thicker than the face (occupied behind it, away
+  // from the free side) its point is the face cell's back edge: in front of the surface the
+  // passing beams clear the cells, behind it nothing clears the endpoints that range noise and
+  // pose errors put there, so the grid draws a wall from about its surface backwards. The
+  // cells behind a face stay seen, but match nothing.
+  std::vector<Eigen::Vector2d> faces;
   if (lidar_map.width > 0) {
     const LidarWallMap& m = lidar_map;
-    std::vector<std::uint8_t> cells = m.cells;
     const auto at = [&](int ix, int iy) -> std::uint8_t {
       if (ix < 0 || iy < 0 || ix >= m.width || iy >= m.height) return LidarWallMap::kUnknown;
       return m.cells[static_cast<std::size_t>(iy) * static_cast<std::size_t>(m.width) +
@@ -157,24 +163,31 @@ core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vec
     };
     for (int iy = 0; iy < m.height; ++iy) {
       for (int ix = 0; ix < m.width; ++ix) {
-        const std::uint8_t c = at(ix, iy);
-        if (c != LidarWallMap::kOccupied && c != LidarWallMap::kFree) {
-          cells[static_cast<std::size_t>(iy) * static_cast<std::size_t>(m.width) +
-                static_cast<std::size_t>(ix)] = LidarWallMap::kUnknown;
-          continue;
-        }
-        if (c != LidarWallMap::kOccupied) continue;
-        bool faces = false;
-        for (int dy = -1; dy <= 1 && !faces; ++dy) {
-          for (int dx = -1; dx <= 1 && !faces; ++dx) {
-            faces = at(ix + dx, iy + dy) == LidarWallMap::kFree;
+        if (at(ix, iy) != LidarWallMap::kOccupied) continue;
+        int fx = 0, fy = 0, free_neighbours = 0;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            if (at(ix + dx, iy + dy) != LidarWallMap::kFree) continue;
+            fx += dx;
+            fy += dy;
+            ++free_neighbours;
           }
         }
-        cells[static_cast<std::size_t>(iy) * static_cast<std::size_t>(m.width) +
-              static_cast<std::size_t>(ix)] = faces ? kFace : kBehind;
+        if (free_neighbours == 0) continue;
+        // Into the wall: away from the free side, one cell a step (diagonal too).
+        const int longest = std::max(std::abs(fx), std::abs(fy));
+        const auto step = [longest](int f) {
+          return longest == 0 ? 0 : -static_cast<int>(std::lround(static_cast<double>(f) / longest));
+        };
+        const int sx = step(fx), sy = step(fy);
+        const bool thick = (sx != 0 || sy != 0) && at(ix + sx, iy + sy) == LidarWallMap::kOccupied;
+        const double half_run = thick ? 0.5 : 0.0;
+        faces.push_back(m.origin + m.cell_m * Eigen::Vector2d(ix + 0.5 + half_run * sx,
+                                                              iy + 0.5 + half_run * sy));
       }
     }
-    lidar_map.cells = std::move(cells);
+    std::sort(faces.begin(), faces.end(),
+              [](const Eigen::Vector2d& l, const Eigen::Vector2d& r) { return l.x() < r.x(); });
   }
   std::vector<Segment> segments;
   for (const auto& ring : walls) {
@@ -195,7 +208,8 @@ core::StatusOr<MapMatcher> MapMatcher::Create(std::vector<std::vector<Eigen::Vec
       if (ring.size() >= 3) solids.push_back(std::move(ring));  // fewer: a wall, no inside
     }
   }
-  return MapMatcher(std::move(segments), std::move(lidar_map), options, std::move(areas),
+  return MapMatcher(std::move(segments), std::move(lidar_map), std::move(faces), options,
+                    std::move(areas),
                     std::move(area_depth), std::move(solids));
 }
 
@@ -267,35 +281,47 @@ MapMatch MapMatcher::Match(const std::vector<Eigen::Vector2d>& scan, const Pose2
   if (lidar_.width > 0) {
     seen = cv::Mat(n, n, CV_8U, cv::Scalar(0));
     const LidarWallMap& m = lidar_;
-    const auto cell_of = [&](double v, double from) {
-      return static_cast<int>(std::floor((v - from) / m.cell_m));
+    // Cell indices clamped as doubles first: a prior far off the map stays an int.
+    const auto cell_of = [&](double v, double from, int cells) {
+      const double i = std::floor((v - from) / m.cell_m);
+      return static_cast<int>(std::clamp(i, -1.0, static_cast<double>(cells)));
     };
-    const int ix0 = std::max(0, cell_of(x0, m.origin.x()));
-    const int ix1 = std::min(m.width - 1, cell_of(x0 + 2 * half, m.origin.x()));
-    const int iy0 = std::max(0, cell_of(y0, m.origin.y()));
-    const int iy1 = std::min(m.height - 1, cell_of(y0 + 2 * half, m.origin.y()));
+    const int ix0 = std::max(0, cell_of(x0, m.origin.x(), m.width));
+    const int ix1 = std::min(m.width - 1, cell_of(x0 + 2 * half, m.origin.x(), m.width));
+    const int iy0 = std::max(0, cell_of(y0, m.origin.y(), m.height));
+    const int iy1 = std::min(m.height - 1, cell_of(y0 + 2 * half, m.origin.y(), m.height));
     const auto pixel = [&](double v, double from) {
-      return std::clamp(static_cast<int>(std::floor((v - from) / res)), 0, n);
+      return static_cast<int>(std::clamp(std::floor((v - from) / res), -1.0, static_cast<double>(n)));
     };
+    const auto cell_at = [&](int ix, int iy) {
+      return m.cells[static_cast<std::size_t>(iy) * static_cast<std::size_t>(m.width) +
+                     static_cast<std::size_t>(ix)];
+    };
+    // First every seen cell erases what the outlines drew there; then the wall points go in (in
+    // that order: a map finer than the window's pixels would have a later free cell erase a
+    // wall drawn in a pixel they share).
     for (int iy = iy0; iy <= iy1; ++iy) {
-      const std::uint8_t* row =
-          m.cells.data() + static_cast<std::size_t>(iy) * static_cast<std::size_t>(m.width);
       const double cy0 = m.origin.y() + iy * m.cell_m;
-      const int r0 = pixel(cy0, y0), r1 = std::max(r0 + 1, pixel(cy0 + m.cell_m, y0));
+      const int r0 = std::max(0, pixel(cy0, y0));
+      const int r1 = std::min(n, std::max(r0 + 1, pixel(cy0 + m.cell_m, y0)));
+      if (r0 >= n) continue;
       for (int ix = ix0; ix <= ix1; ++ix) {
-        if (row[ix] == LidarWallMap::kUnknown) continue;
+        if (cell_at(ix, iy) == LidarWallMap::kUnknown) continue;
         const double cx0 = m.origin.x() + ix * m.cell_m;
-        const int c0 = pixel(cx0, x0), c1 = std::max(c0 + 1, pixel(cx0 + m.cell_m, x0));
-        if (c0 >= n || r0 >= n) continue;
-        const cv::Rect cell(c0, r0, std::min(c1, n) - c0, std::min(r1, n) - r0);
+        const int c0 = std::max(0, pixel(cx0, x0));
+        const int c1 = std::min(n, std::max(c0 + 1, pixel(cx0 + m.cell_m, x0)));
+        if (c0 >= n) continue;
+        const cv::Rect cell(c0, r0, c1 - c0, r1 - r0);
         walls(cell).setTo(cv::Scalar(255));
         seen(cell).setTo(cv::Scalar(255));
-        if (row[ix] == kFace) {  // the pixel of the cell's centre
-          const int c = std::clamp(pixel(cx0 + 0.5 * m.cell_m, x0), cell.x, cell.x + cell.width - 1);
-          const int r = std::clamp(pixel(cy0 + 0.5 * m.cell_m, y0), cell.y, cell.y + cell.height - 1);
-          walls.at<std::uint8_t>(r, c) = 0;
-        }
       }
+    }
+    const auto first = std::lower_bound(
+        faces_.begin(), faces_.end(), x0,
+        [](const Eigen::Vector2d& p, double x) { return p.x() < x; });
+    for (auto it = first; it != faces_.end() && it->x() < x0 + n * res; ++it) {
+      const int c = pixel(it->x(), x0), r = pixel(it->y(), y0);
+      if (c >= 0 && c < n && r >= 0 && r < n) walls.at<std::uint8_t>(r, c) = 0;
     }
     any = cv::countNonZero(walls == 0) > 0;  // the outlines' walls it erased count no more
   }

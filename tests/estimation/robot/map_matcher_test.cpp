@@ -168,10 +168,6 @@ TEST(MapMatcherTest, NoWallsTooFewPointsOrABadPriorAreNoMatchWithTheReason) {
   EXPECT_FALSE(MapMatcher::Create(rings, bad).ok());
 }
 
-// The campaign's Gatehouse start: an 8 m square building, the robot 0.5 m west of its west face
-// looking at it, so the scan is one wall 0.5 m ahead. Inside the building, 0.5 m west of its
-// east face, the same line fits as well; the first fixes put the prior there. Buildings are
-// solid, so that pose is never a match, and with the prior close enough the true one is found.
 // A site whose outlines were traced 1.2 m too far east: matched against them the pose is off by
 // that much; against the lidar map a drive through the true site drew (mapping::OccupancyGrid
 // from scans at their true poses, map_server's 5 cm cells) it is right, alone or with the
@@ -236,6 +232,10 @@ TEST(MapMatcherTest, ALidarMapOfTheSiteHoldsWhereItsOutlinesAreOff) {
   EXPECT_FALSE(MapMatcher::Create({Box(0, 0, 1, 1)}, {}, {0}, lidar_map).ok());
 }
 
+// The campaign's Gatehouse start: an 8 m square building, the robot 0.5 m west of its west face
+// looking at it, so the scan is one wall 0.5 m ahead. Inside the building, 0.5 m west of its
+// east face, the same line fits as well; the first fixes put the prior there. Buildings are
+// solid, so that pose is never a match, and with the prior close enough the true one is found.
 TEST(MapMatcherTest, AWallNeverMatchesItsBuildingsFarFaceSeenFromInside) {
   const std::vector<Ring> rings = {Box(8.0, -4.0, 16.0, 4.0)};
   const Pose2d truth{7.5, 0.0, 0.0};
