@@ -137,6 +137,8 @@ class LidarOdometry {
   explicit LidarOdometry(std::unique_ptr<Impl> impl);
   LidarOdometryResult ProcessAgainstMap(std::vector<Eigen::Vector2d> points, int64_t t_us,
                                         const MotionPrior& prior);
+  // A new local map from this scan (invalid result; new_keyscan when it started).
+  LidarOdometryResult StartMap(const std::vector<Eigen::Vector2d>& points, int64_t t_us);
   std::unique_ptr<Impl> impl_;
 };
 

@@ -367,6 +367,20 @@ LidarOdometryResult LidarOdometry::Process(const LidarScan& scan, const MotionPr
   }
 }
 
+LidarOdometryResult LidarOdometry::StartMap(const std::vector<Eigen::Vector2d>& points,
+                                            int64_t t_us) {
+  Impl& m = *impl_;
+  const ScanToMapOdometry::Result first =
+      m.map_odometry->Add(points, static_cast<double>(t_us) * 1e-6, {}, {});
+  if (!first.valid) return Invalid("local map not started: " + first.reason);
+  m.map_started = true;
+  m.map_prev_pose = first.pose;
+  m.prev_t_us = t_us;
+  LidarOdometryResult r = Invalid("local map started (first scan or restart)");
+  r.new_keyscan = true;
+  return r;
+}
+
 LidarOdometryResult LidarOdometry::ProcessAgainstMap(std::vector<Eigen::Vector2d> points,
                                                      int64_t t_us, const MotionPrior& prior) {
   Impl& m = *impl_;
@@ -380,16 +394,7 @@ LidarOdometryResult LidarOdometry::ProcessAgainstMap(std::vector<Eigen::Vector2d
     }
   }
   const double t_s = static_cast<double>(t_us) * 1e-6;
-  if (!m.map_started) {
-    const ScanToMapOdometry::Result first = m.map_odometry->Add(points, t_s, {}, {});
-    if (!first.valid) return Invalid("local map not started: " + first.reason);
-    m.map_started = true;
-    m.map_prev_pose = first.pose;
-    m.prev_t_us = t_us;
-    LidarOdometryResult r = Invalid("local map started (first scan or restart)");
-    r.new_keyscan = true;
-    return r;
-  }
+  if (!m.map_started) return StartMap(points, t_us);
   const int64_t t0 = m.prev_t_us;
   const double dt = static_cast<double>(t_us - t0) * 1e-6;
   const Pose2d motion = prior.valid ? Arc(prior.speed_mps, prior.yaw_rate_radps, dt) : Pose2d{};
@@ -397,7 +402,17 @@ LidarOdometryResult LidarOdometry::ProcessAgainstMap(std::vector<Eigen::Vector2d
   const Pose2d prev = m.map_prev_pose;
   m.map_prev_pose = reg.pose;
   m.prev_t_us = t_us;
-  if (!reg.valid) return Invalid("scan to map: " + reg.reason);
+  if (!reg.valid) {
+    // The local map no longer explains the scan (driven out of its reach across open ground, a
+    // new view round a corner): a failed match adds nothing to the map, so it would fail for
+    // ever. As the keyscan after a failed ICP, the map starts again from this scan.
+    m.map_started = false;
+    m.map_odometry->Reset();
+    LidarOdometryResult r = Invalid("scan to map: " + reg.reason);
+    if (StartMap(points, t_us).new_keyscan) r.new_keyscan = true;
+    return r;
+  }
+
 
   LidarOdometryResult r;
   r.overlap = reg.overlap;

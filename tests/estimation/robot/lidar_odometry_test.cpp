@@ -216,6 +216,48 @@ TEST(LidarOdometry, CorridorIsDegenerateAlongTheCorridor) {
   EXPECT_NE(r2.reason.find("degenerate"), std::string::npos) << r2.reason;
 }
 
+// Scan-to-map: a failed match adds nothing to the local map, so a map the robot has left
+// behind would fail every scan after it. A drive at 1 m/s out of a walled yard, across 30 m
+// of open ground (a few returns a scan within the X4's 10 m), into a hall: the first scans in the hall
+// find nothing of the old map, start a new one, and after its first second match again.
+TEST(LidarOdometry, ScanToMapStartsAgainWhereItsMapNoLongerExplainsTheScan) {
+  std::mt19937 rng(9);
+  LidarOdometry::Options o;
+  o.matcher = LidarOdometry::Matcher::kScanToMap;
+  auto lo = Make(o);
+  const std::vector<Wall> world = {
+      // The yard: a back wall and two side walls open to +x, a post inside.
+      {{-3.0, -2.0}, {-3.0, 2.0}}, {{-3.0, -2.0}, {3.0, -2.0}}, {{-3.0, 2.0}, {3.0, 2.0}},
+      {{1.0, 1.0}, {1.4, 1.0}}, {{1.4, 1.0}, {1.4, 1.4}},
+      // The hall, from x = 45 m: side walls 2.5 m off the path and a pillar off its axis.
+      {{45.0, -2.5}, {60.0, -2.5}}, {{45.0, 2.5}, {60.0, 2.5}}, {{52.0, 0.9}, {52.6, 0.9}},
+      {{52.6, 0.9}, {52.6, 1.5}}, {{52.6, 1.5}, {52.0, 1.5}}, {{52.0, 1.5}, {52.0, 0.9}}};
+  // Across the open ground a row of thin posts 6 m off the path: a few returns a scan, too few
+  // to match, so the scans keep coming (no gap that would restart the map anyway).
+  std::vector<Wall> with_posts = world;
+  for (double px = 6.0; px < 44.0; px += 4.0) with_posts.push_back({{px, -6.0}, {px + 0.15, -6.0}});
+  Robot robot{{0.0, 0.0, 0.0}, 1.0, 0.0};
+  int valid_yard = 0, valid_hall = 0, restarts_hall = 0, hall = 0;
+  for (int k = 1; k <= 350; ++k) {  // 50 s
+    const int64_t t = 143000 * k;
+    const double x = robot.At(static_cast<double>(t) * 1e-6).x_m;
+    const LidarOdometryResult r =
+        lo->Process(MakeScan(with_posts, robot, t, 0.01, rng), {true, 1.0, 0.0});
+    if (x < 8.0) valid_yard += r.valid ? 1 : 0;
+    if (x > 40.0) {
+      ++hall;
+      valid_hall += r.valid ? 1 : 0;
+      restarts_hall += r.new_keyscan ? 1 : 0;
+    }
+  }
+  std::printf("scan-to-map: %d valid in the yard, %d of the %d scans past x = 40 m in the hall's "
+              "view, %d new maps there\n",
+              valid_yard, valid_hall, hall, restarts_hall);
+  EXPECT_GE(valid_yard, 40);
+  EXPECT_GE(restarts_hall, 1);
+  EXPECT_GE(valid_hall, 50);
+}
+
 TEST(LidarOdometry, OpenSpaceAndBadScansAreRejected) {
   std::mt19937 rng(4);
   auto lo = Make();
