@@ -4,6 +4,7 @@ autopilot_add_module(estimation_node
   SOURCES
     estimation_graph.cpp
     log_map.cpp
+    site_matchers.cpp
     trajectory_metrics.cpp
   PUBLIC_DEPS autopilot::config autopilot::estimation_robot autopilot::estimation
               autopilot::mapping_route autopilot::perception autopilot::perception_enet

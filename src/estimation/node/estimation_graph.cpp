@@ -20,10 +20,6 @@
 #include "autopilot/initial_pose_t.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/map_match_t.hpp"
-#include "autopilot/mapping/building_outlines.hpp"
-#include "autopilot/mapping/drivable_edges.hpp"
-#include "autopilot/mapping/occupancy_grid.hpp"
-#include "autopilot/mapping/osm_map.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/perception/camera_frames.hpp"
 #include "autopilot/perception/road_edges.hpp"
@@ -32,6 +28,7 @@
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/site.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
+#include "site_matchers.hpp"
 
 namespace autopilot::estimation {
 
@@ -114,14 +111,6 @@ double RoadAhead(const std::vector<std::uint8_t>& mask, int width, int height) {
     }
   }
   return all > 0 ? static_cast<double>(road) / all : 0.0;
-}
-
-// A lidar map's YAML (map_server's layout) as the map matcher reads it.
-core::StatusOr<estimation::LidarWallMap> LidarWallMapOf(const std::string& yaml_path) {
-  auto grid = mapping::OccupancyGrid::Read(yaml_path);
-  if (!grid.ok()) return grid.status();
-  return estimation::LidarWallMap{grid->origin(), grid->resolution_m(), grid->width(),
-                                  grid->height(), grid->CellClasses()};
 }
 
 }  // namespace
@@ -621,32 +610,17 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
   if (config.camera.segmentation()) {
     g->road_camera = registry->FindLatest<perception::DepthFrame>(kDepthImage);
   }
-  // The site's map, read once for both matchers (walls, drivable surface).
-  std::optional<mapping::OsmMap> map;
-  const mapping::GeoOrigin origin{site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m};
-  if (g->config.map_match_interval_s > 0.0 || (g->road_camera && config.camera.road_edges)) {
-    auto loaded = mapping::LoadOsmFile(site->map_path);
-    if (!loaded.ok()) return loaded.status();
-    map.emplace(std::move(loaded).value());
+  const bool road_edges = g->road_camera != nullptr && config.camera.road_edges;
+  auto matchers =
+      MakeSiteMatchers(config, *site, g->config.map_match_interval_s > 0.0, road_edges);
+  if (!matchers.ok()) return matchers.status();
+  if (matchers->walls) {
+    g->matcher = std::move(matchers->walls);
+    g->map_match = Logged<autopilot::map_match_t>(registry, kMapMatch);
   }
-  if (g->config.map_match_interval_s > 0.0) {
-    mapping::BuildingOutlines walls;
-    if (g->config.map_source != "lidar-map") walls = mapping::ExtractBuildingOutlines(*map, origin);
-    estimation::LidarWallMap lidar_map;
-    if (g->config.map_source != "outlines") {
-      auto read = LidarWallMapOf(g->config.lidar_map);
-      if (!read.ok()) {
-        return core::InvalidArgumentError(config.path + ": [estimation] lidar_map: " +
-                                          read.status().message());
-      }
-      lidar_map = std::move(read).value();
-    }
-    if (!walls.rings.empty() || lidar_map.width > 0) {
-      auto matcher = estimation::MapMatcher::Create(walls.rings, {}, {}, std::move(lidar_map));
-      if (!matcher.ok()) return matcher.status();
-      g->matcher.emplace(std::move(matcher).value());
-      g->map_match = Logged<autopilot::map_match_t>(registry, kMapMatch);
-    }
+  if (matchers->road_edges) {
+    g->road_matcher = std::move(matchers->road_edges);
+    g->road_match = Logged<autopilot::map_match_t>(registry, kRoadMatch);
   }
   if (g->road_camera != nullptr) {
     perception::RoadSegmenter::Options so;
@@ -669,19 +643,6 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
       g->boundary_options.min_confidence =
           static_cast<float>(config.camera.road_obstacle_min_confidence);
     }
-  }
-  if (g->road_camera != nullptr && config.camera.road_edges) {
-    const mapping::DrivableEdges edges =
-        mapping::ExtractDrivableEdges(*map, origin, site->way_width_m);
-    if (edges.rings.empty()) {
-      return core::InvalidArgumentError(config.path + ": [camera] road_edges: the site map " +
-                                        site->map_path + " has no drivable surface to match");
-    }
-    auto matcher = estimation::MapMatcher::Create(
-        edges.rings, estimation::MapMatcher::RoadEdgeOptions(), edges.depth);
-    if (!matcher.ok()) return matcher.status();
-    g->road_matcher.emplace(std::move(matcher).value());
-    g->road_match = Logged<autopilot::map_match_t>(registry, kRoadMatch);
   }
   // Replay has no camera frames: it plays the camera nodes' logged results into these channels.
   if (g->vo_out == nullptr)
