@@ -135,6 +135,24 @@ TEST_F(SegmentationEvalTest, ScoresAgainstLabelsAndSkipsBadPairs) {
   EXPECT_GT(result.value().fps, 0.0);
   const std::string last = LastLine(out.str());
   EXPECT_EQ(last.rfind("road_iou=1.0000 fps=", 0), 0U) << last;
+  // Each frame is a drive of its own here (no '_' in the names), scored on its own too.
+  ASSERT_EQ(result.value().drives.size(), 2U);
+  for (const auto& [name, drive] : result.value().drives) {
+    EXPECT_EQ(drive.frames, 1) << name;
+    EXPECT_DOUBLE_EQ(drive.score.Iou(), 1.0) << name;
+  }
+  EXPECT_NE(out.str().find("drive frame1: frames 1 iou 1.0000"), std::string::npos) << out.str();
+
+  // Only the drives asked for.
+  options.drives = {"frame1"};
+  auto one = EvalRoadSegmentation(options, out);
+  ASSERT_TRUE(one.ok());
+  EXPECT_EQ(one.value().frames, 1);
+  ASSERT_EQ(one.value().drives.size(), 1U);
+  EXPECT_EQ(one.value().drives.begin()->first, "frame1");
+  options.drives = {"no such drive"};
+  EXPECT_EQ(EvalRoadSegmentation(options, out).status().code(), core::StatusCode::kNotFound);
+  options.drives.clear();
 
   // Calling the other class road: every road pixel is missed, every other one is a false alarm.
   options.road_class = 0;
@@ -143,6 +161,14 @@ TEST_F(SegmentationEvalTest, ScoresAgainstLabelsAndSkipsBadPairs) {
   EXPECT_EQ(inverted.value().score.true_positive, 0);
   EXPECT_EQ(inverted.value().score.false_positive, road_pixels);
   EXPECT_DOUBLE_EQ(inverted.value().score.Iou(), 0.0);
+}
+
+TEST(DriveOfTest, IsTheFileNameUpToTheFirstUnderscore) {
+  EXPECT_EQ(DriveOf("0001TP_006690.png"), "0001TP");
+  EXPECT_EQ(DriveOf("../shared/data/camvid/val/0016E5_07959.png"), "0016E5");
+  EXPECT_EQ(DriveOf("campus_000123_left.png"), "campus");
+  EXPECT_EQ(DriveOf("frame0.png"), "frame0");
+  EXPECT_EQ(DriveOf("noext"), "noext");
 }
 
 TEST_F(SegmentationEvalTest, RefusesMissingFoldersAndModels) {

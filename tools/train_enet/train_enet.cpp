@@ -1,9 +1,14 @@
 // train_enet: trains ENet (road / not road) on CamVid, with checkpoints every epoch and --resume.
 //
 //   train_enet --data ../shared/data/camvid --work train/enet --epochs 200 --export
-//   models/enet_road.pt train_enet --work train/enet --resume     (continues from the last finished
-//   epoch) train_enet --init models/enet_road.pt --extra train/rendered --work train/enet_mixed
+//     models/enet_road.pt
+//   train_enet --work train/enet --resume     (continues from the last finished epoch)
+//   train_enet --init models/enet_road.pt --extra train/rendered --work train/enet_mixed
 //     (fine-tunes on CamVid plus frames rendered by tools/render_frames)
+//   train_enet --val-drives 0006R0 --work train/enet_unseen_0006R0
+//     (validates on a drive it never trains on: CamVid's train and val frames are pooled and
+//     split by drive, the file-name prefix before '_'; each validation drive is scored on its
+//     own, and the best epoch is the best mean of their IoUs)
 //
 // Deterministic for a given seed and thread count: every epoch reseeds the data-order and
 // augmentation RNG and libtorch's generator from (seed, epoch), so an interrupted run resumed
@@ -29,6 +34,7 @@
 #include <utility>
 #include <vector>
 
+#include "autopilot/perception/segmentation_eval.hpp"
 #include "enet_model.hpp"
 #include "enet_training.hpp"
 
@@ -57,6 +63,7 @@ struct Args {
   std::string init_path;  // start from these weights (fine-tuning); ignored with --resume
   std::string extra_dir;  // a second folder in CamVid's layout (render_frames), mixed in
   int extra_road_class = 3;
+  std::vector<std::string> val_drives;  // validate on these drives, train on the others
 };
 
 struct Dataset {
@@ -102,6 +109,38 @@ struct State {
   std::vector<std::pair<std::string, std::string>> settings;  // as written by WriteState
 };
 
+std::string Joined(const std::vector<std::string>& v) {
+  std::string out;
+  for (const std::string& x : v) out += (out.empty() ? "" : ",") + x;
+  return out;
+}
+
+void PushFrame(const Dataset& from, std::size_t i, Dataset* to) {
+  to->rgb.push_back(from.rgb[i]);
+  to->labels.push_back(from.labels[i]);
+  to->names.push_back(from.names[i]);
+}
+
+// Moves the frames of `drives` (autopilot::perception::DriveOf) from `from` to the end of `to`.
+void MoveDrives(const std::vector<std::string>& drives, Dataset* from, Dataset* to) {
+  Dataset keep;
+  for (std::size_t i = 0; i < from->rgb.size(); ++i) {
+    const bool moved = std::find(drives.begin(), drives.end(),
+                                 autopilot::perception::DriveOf(from->names[i])) != drives.end();
+    PushFrame(*from, i, moved ? to : &keep);
+  }
+  *from = std::move(keep);
+}
+
+// The frames of one drive.
+Dataset DriveFrames(const Dataset& d, const std::string& drive) {
+  Dataset out;
+  for (std::size_t i = 0; i < d.rgb.size(); ++i) {
+    if (autopilot::perception::DriveOf(d.names[i]) == drive) PushFrame(d, i, &out);
+  }
+  return out;
+}
+
 // The settings a resumed run must share with the run it continues (determinism, shapes).
 std::vector<std::pair<std::string, std::string>> Settings(const Args& a) {
   auto str = [](auto v) {
@@ -116,7 +155,8 @@ std::vector<std::pair<std::string, std::string>> Settings(const Args& a) {
           {"lr", str(a.lr)},
           {"weight_decay", str(a.weight_decay)},
           {"init", a.init_path.empty() ? "-" : a.init_path},
-          {"extra", a.extra_dir.empty() ? "-" : a.extra_dir}};
+          {"extra", a.extra_dir.empty() ? "-" : a.extra_dir},
+          {"val_drives", a.val_drives.empty() ? "-" : Joined(a.val_drives)}};
 }
 
 bool ReadState(const fs::path& path, State* s) {
@@ -241,7 +281,26 @@ int Run(const Args& args) {
             << at::get_num_threads() << " threads\n";
 
   Dataset train = LoadSplit(data / "train", data / "trainannot", args, args.road_class);
-  const Dataset val = LoadSplit(data / "val", data / "valannot", args, args.road_class);
+  Dataset val = LoadSplit(data / "val", data / "valannot", args, args.road_class);
+  // Validation by drive: both splits pooled, the named drives validate, the others train.
+  std::vector<Dataset> val_by_drive;
+  if (!args.val_drives.empty()) {
+    Dataset pooled;
+    MoveDrives(args.val_drives, &val, &pooled);
+    MoveDrives(args.val_drives, &train, &pooled);
+    for (std::size_t i = 0; i < val.rgb.size(); ++i) PushFrame(val, i, &train);  // the rest trains
+    val = std::move(pooled);
+    for (const std::string& drive : args.val_drives) {
+      val_by_drive.push_back(DriveFrames(val, drive));
+      if (val_by_drive.back().rgb.empty()) {
+        std::cerr << "--val-drives: no frame of drive " << drive << " under " << data << "\n";
+        return 2;
+      }
+      std::cerr << "validation drive " << drive << ": " << val_by_drive.back().rgb.size()
+                << " frames\n";
+    }
+    std::cerr << "training on " << train.rgb.size() << " frames of the other drives\n";
+  }
   if (train.rgb.empty() || val.rgb.empty()) {
     std::cerr << "no training or validation pairs under " << data << "\n";
     return 2;
@@ -258,11 +317,7 @@ int Run(const Args& args) {
       std::cerr << "no training pairs under " << extra << "\n";
       return 2;
     }
-    for (std::size_t i = 0; i < extra_train.rgb.size(); ++i) {
-      train.rgb.push_back(extra_train.rgb[i]);
-      train.labels.push_back(extra_train.labels[i]);
-      train.names.push_back(extra_train.names[i]);
-    }
+    for (std::size_t i = 0; i < extra_train.rgb.size(); ++i) PushFrame(extra_train, i, &train);
   }
   enet::AugmentOptions aug;
   aug.out_width_px = args.width_px;
@@ -271,8 +326,12 @@ int Run(const Args& args) {
   std::ofstream log(work / "log.csv", std::ios::app);
   if (state.next_epoch == 0) {
     log << "epoch,train_loss,train_ce,train_dice,val_road_iou,val_precision,val_recall,seconds"
-        << (extra_val.rgb.empty() ? "" : ",extra_val_road_iou,extra_val_precision,extra_val_recall")
-        << "\n";
+        << (extra_val.rgb.empty() ? "" : ",extra_val_road_iou,extra_val_precision,extra_val_recall");
+    for (const std::string& drive : args.val_drives) {
+      log << ",val_" << drive << "_road_iou,val_" << drive << "_precision,val_" << drive
+          << "_recall";
+    }
+    log << "\n";
   }
   const bool tty = isatty(fileno(stderr)) != 0;
   const int steps_per_epoch = static_cast<int>(train.rgb.size()) / args.batch;
@@ -327,6 +386,19 @@ int Run(const Args& args) {
           << extra_counts.Recall();
       iou = 0.5 * (iou + extra_counts.Iou());
     }
+    if (!val_by_drive.empty()) {
+      // Each unseen drive weighs the same, however many frames it has.
+      double drive_iou_sum = 0.0;
+      for (std::size_t k = 0; k < val_by_drive.size(); ++k) {
+        const enet::RoadCounts c = Validate(model, val_by_drive[k], args);
+        std::fprintf(stderr, "          drive %s road IoU %.4f precision %.4f recall %.4f\n",
+                     args.val_drives[k].c_str(), c.Iou(), c.Precision(), c.Recall());
+        log << ',' << c.Iou() << ',' << c.Precision() << ',' << c.Recall();
+        drive_iou_sum += c.Iou();
+      }
+      iou = drive_iou_sum / static_cast<double>(val_by_drive.size());
+      if (!extra_val.rgb.empty()) iou = 0.5 * (iou + extra_counts.Iou());
+    }
     log << std::endl;
 
     enet::SaveEnet(model, model_ckpt.string());
@@ -376,6 +448,10 @@ int main(int argc, char** argv) {
                  "Second folder in CamVid's layout (tools/render_frames) mixed into training; its "
                  "val/ is scored on its own and the best epoch is the best mean IoU");
   app.add_option("--extra-road-class", args.extra_road_class, "Label index of road in --extra");
+  app.add_option("--val-drives", args.val_drives,
+                 "Validate on these drives (file-name prefix before '_', CamVid: 0001TP, 0006R0, "
+                 "0016E5) and train on the others, train/ and val/ pooled")
+      ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   try {
     return Run(args);

@@ -7,13 +7,21 @@
 // fps is frames per second of RoadSegmenter::Segment alone (resize, network, mask), measured with
 // the steady clock; file reading is not counted.
 //
+// Drives: a frame's drive is its file name up to the first '_' (CamVid's 0001TP_006690.png is
+// drive 0001TP). Every drive is scored on its own as well (a network scored on frames of a drive
+// it trained on measures memory of that drive, not what it does on a new street), and
+// `drives` keeps only the frames of the drives named.
+//
 // Thread safety: runs on the calling thread; libtorch uses Options::segmenter.intra_op_threads.
 //
 // Edges: a missing folder or model, or no image with a label, is an error (exit code 2 and a
 // message). An unreadable image, a missing or mismatched label is counted, reported and skipped.
 
+#include <map>
 #include <ostream>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "autopilot/perception/road_segmenter.hpp"
 
@@ -33,18 +41,29 @@ struct EvalSegmentationOptions {
   std::string labels_dir;
   int road_class = 3;   // label value of road
   int void_class = 11;  // label value not scored; -1: none
-  int max_images = 0;   // first N images (sorted by name), 0 = all
+  int max_images = 0;   // first N images (sorted by name, after `drives`), 0 = all
+  std::vector<std::string> drives;  // only these drives' frames; empty = all
   RoadSegmenter::Options segmenter;
+};
+
+struct DriveScore {
+  RoadScore score;
+  int frames = 0;
 };
 
 struct EvalSegmentationResult {
   RoadScore score;
+  std::map<std::string, DriveScore> drives;  // by drive name
   int frames = 0;
   int skipped = 0;
   double fps = 0.0;
 };
 
-// Runs the evaluation; writes per-run figures to `out`, the last line `road_iou=<v> fps=<v>`.
+// The drive a frame belongs to: its file name up to the first '_', or its stem without one.
+std::string DriveOf(std::string_view file_name);
+
+// Runs the evaluation; writes per-run and per-drive figures to `out`, the last line
+// `road_iou=<v> fps=<v>` (all frames).
 core::StatusOr<EvalSegmentationResult> EvalRoadSegmentation(const EvalSegmentationOptions& options,
                                                             std::ostream& out);
 

@@ -44,6 +44,10 @@ void AddSegmentCommands(const CommandContext& ctx) {
       ->capture_default_str();
   eval->add_option("--max-images", eval_args->max_images, "First N images; 0 = all")
       ->check(CLI::NonNegativeNumber);
+  eval->add_option("--drives", eval_args->drives,
+                   "Only these drives' frames (file-name prefix before '_', CamVid: 0001TP, "
+                   "0006R0, 0016E5)")
+      ->delimiter(',');
   AddSegmenterOptions(eval, &eval_args->segmenter);
   OnRun(eval, ctx, [eval_args] {
     auto result = perception::EvalRoadSegmentation(*eval_args, std::cout);

@@ -41,6 +41,14 @@ RgbImageView View(const cv::Mat& rgb, int64_t sample_time_us) {
 
 }  // namespace
 
+std::string DriveOf(std::string_view file_name) {
+  const std::size_t slash = file_name.find_last_of('/');
+  if (slash != std::string_view::npos) file_name.remove_prefix(slash + 1);
+  const std::size_t cut = file_name.find('_');
+  if (cut != std::string_view::npos) return std::string(file_name.substr(0, cut));
+  return std::string(file_name.substr(0, file_name.rfind('.')));
+}
+
 double RoadScore::Iou() const {
   const long long u = true_positive + false_positive + false_negative;
   return u == 0 ? 0.0 : static_cast<double>(true_positive) / static_cast<double>(u);
@@ -77,6 +85,12 @@ core::StatusOr<EvalSegmentationResult> EvalRoadSegmentation(const EvalSegmentati
     if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") images.push_back(e.path());
   }
   std::sort(images.begin(), images.end());
+  if (!options.drives.empty()) {
+    std::erase_if(images, [&](const fs::path& p) {
+      return std::find(options.drives.begin(), options.drives.end(),
+                       DriveOf(p.filename().string())) == options.drives.end();
+    });
+  }
   if (options.max_images > 0 && images.size() > static_cast<std::size_t>(options.max_images)) {
     images.resize(static_cast<std::size_t>(options.max_images));
   }
@@ -110,6 +124,8 @@ core::StatusOr<EvalSegmentationResult> EvalRoadSegmentation(const EvalSegmentati
       cv::resize(mask, resized, label.size(), 0, 0, cv::INTER_NEAREST_EXACT);
       mask = resized;
     }
+    DriveScore& drive = result.drives[DriveOf(image_path.filename().string())];
+    RoadScore frame;
     for (int r = 0; r < label.rows; ++r) {
       const uint8_t* l = label.ptr<uint8_t>(r);
       const uint8_t* m = mask.ptr<uint8_t>(r);
@@ -117,22 +133,35 @@ core::StatusOr<EvalSegmentationResult> EvalRoadSegmentation(const EvalSegmentati
         if (l[c] == options.void_class) continue;
         const bool truth = l[c] == options.road_class;
         const bool pred = m[c] != 0;
-        result.score.true_positive += truth && pred;
-        result.score.false_positive += !truth && pred;
-        result.score.false_negative += truth && !pred;
+        frame.true_positive += truth && pred;
+        frame.false_positive += !truth && pred;
+        frame.false_negative += truth && !pred;
       }
     }
+    for (RoadScore* sum : {&result.score, &drive.score}) {
+      sum->true_positive += frame.true_positive;
+      sum->false_positive += frame.false_positive;
+      sum->false_negative += frame.false_negative;
+    }
+    ++drive.frames;
     ++result.frames;
   }
   if (result.frames == 0) {
     return core::NotFoundError("no image in '" + options.images_dir +
-                               "' with a readable label in '" + options.labels_dir + "'");
+                               "' with a readable label in '" + options.labels_dir + "'" +
+                               (options.drives.empty() ? "" : " of the drives asked for"));
   }
   result.fps = segment_s > 0.0 ? result.frames / segment_s : 0.0;
   const auto& s = options.segmenter;
   out << "model " << s.model_path << ", input " << s.input_width_px << "x" << s.input_height_px
       << ", " << s.intra_op_threads << " threads\n"
-      << "frames " << result.frames << " (skipped " << result.skipped << ")\n"
+      << "frames " << result.frames << " (skipped " << result.skipped << ")\n";
+  for (const auto& [name, d] : result.drives) {
+    out << "drive " << name << ": frames " << d.frames << " iou " << Fixed(d.score.Iou(), 4)
+        << " precision " << Fixed(d.score.Precision(), 4) << " recall "
+        << Fixed(d.score.Recall(), 4) << "\n";
+  }
+  out
       << "road_precision=" << Fixed(result.score.Precision(), 4)
       << " road_recall=" << Fixed(result.score.Recall(), 4) << "\n"
       << "ms_per_frame=" << Fixed(1000.0 * segment_s / result.frames, 1) << "\n"
