@@ -5,6 +5,7 @@
 #include <ATen/Parallel.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
@@ -152,6 +153,50 @@ TEST(EnetTest, RemapsCamvidLabels) {
   const std::vector<uint8_t> want = {0, 1, 0, kIgnoreLabel, 1, 0};
   for (int c = 0; c < 6; ++c)
     EXPECT_EQ(labels.at<uint8_t>(0, c), want[static_cast<std::size_t>(c)]);
+}
+
+TEST(EnetTest, RemapsCamvidLabelsToTheirOwnClasses) {
+  cv::Mat labels = (cv::Mat_<uint8_t>(1, 6) << 0, 3, 10, 11, 12, 8);
+  RemapClassLabels(&labels, 11, 11);
+  const std::vector<uint8_t> want = {0, 3, 10, kIgnoreLabel, kIgnoreLabel, 8};
+  for (int c = 0; c < 6; ++c)
+    EXPECT_EQ(labels.at<uint8_t>(0, c), want[static_cast<std::size_t>(c)]);
+}
+
+TEST(EnetTest, ClassWeightsAreEnetsInverseLogShare) {
+  // 6 of 8 labelled pixels class 0, 2 class 1, none class 2; the void pixel does not count.
+  const cv::Mat labels = (cv::Mat_<uint8_t>(1, 9) << 0, 0, 0, 0, 0, 0, 1, 1, kIgnoreLabel);
+  const torch::Tensor w = EnetClassWeights({labels}, 3);
+  ASSERT_EQ(w.numel(), 3);
+  EXPECT_NEAR(w[0].item<double>(), 1.0 / std::log(1.02 + 0.75), 1e-5);
+  EXPECT_NEAR(w[1].item<double>(), 1.0 / std::log(1.02 + 0.25), 1e-5);
+  EXPECT_NEAR(w[2].item<double>(), 1.0 / std::log(1.02), 1e-4);  // unseen: the largest
+  EXPECT_GT(w[2].item<double>(), w[1].item<double>());
+  EXPECT_GT(w[1].item<double>(), w[0].item<double>());
+}
+
+TEST(EnetTest, TheRoadClassOfAManyClassModelIsScored) {
+  // Three classes, road = 2: confident correct logits give ~0 loss and a perfect road count;
+  // the road mask scored against class 1 instead matches none of it.
+  const torch::Tensor target = torch::tensor({{{2, 0}, {1, 2}}}, torch::kLong);
+  torch::Tensor logits = torch::zeros({1, 3, 2, 2});
+  logits.index_put_({0, 2, 0, 0}, 20.0);
+  logits.index_put_({0, 0, 0, 1}, 20.0);
+  logits.index_put_({0, 1, 1, 0}, 20.0);
+  logits.index_put_({0, 2, 1, 1}, 20.0);
+  const torch::Tensor weights = torch::tensor({1.0F, 5.0F, 2.0F});
+  const LossParts loss = DiceCrossEntropyLoss(logits, target, 2, weights);
+  EXPECT_LT(loss.cross_entropy.item<double>(), 1e-6);
+  EXPECT_LT(loss.dice.item<double>(), 1e-6);
+  const RoadCounts road = CountRoad(logits.argmax(1).eq(2), target, 2);
+  EXPECT_EQ(road.true_positive, 2);
+  EXPECT_DOUBLE_EQ(road.Iou(), 1.0);
+  EXPECT_DOUBLE_EQ(CountRoad(logits.argmax(1).eq(2), target, 1).Iou(), 0.0);
+  // Weights change a wrong pixel's cost: all-equal logits cost ln 3 unweighted, and weighting
+  // keeps that (a weighted mean of equal terms).
+  const torch::Tensor flat = torch::zeros({1, 3, 2, 2});
+  EXPECT_NEAR(DiceCrossEntropyLoss(flat, target, 2, weights).cross_entropy.item<double>(),
+              std::log(3.0), 1e-5);
 }
 
 TEST(EnetTest, LossIgnoresVoidAndCountsRoad) {

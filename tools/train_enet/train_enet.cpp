@@ -21,6 +21,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -64,7 +65,15 @@ struct Args {
   std::string extra_dir;  // a second folder in CamVid's layout (render_frames), mixed in
   int extra_road_class = 3;
   std::vector<std::string> val_drives;  // validate on these drives, train on the others
+  // 2: road / not road; more: CamVid's first `classes` labels each a class of its own (the
+  // ENet paper's supervision), road = road_class.
+  int classes = 2;
+  bool class_weighting = false;        // ENet's 1 / ln(1.02 + p_class) on the cross-entropy
+  std::string lr_schedule = "constant";  // or "poly": lr (1 - epoch / epochs)^0.9
 };
+
+// The training target of road.
+int64_t RoadIndex(const Args& a) { return a.classes > 2 ? a.road_class : 1; }
 
 struct Dataset {
   std::vector<cv::Mat> rgb;
@@ -93,7 +102,11 @@ Dataset LoadSplit(const fs::path& image_dir, const fs::path& label_dir, const Ar
     }
     cv::Mat rgb;
     cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    enet::RemapRoadLabels(&lab, road_class, args.void_class);
+    if (args.classes > 2) {
+      enet::RemapClassLabels(&lab, args.classes, args.void_class);
+    } else {
+      enet::RemapRoadLabels(&lab, road_class, args.void_class);
+    }
     d.rgb.push_back(rgb);
     d.labels.push_back(lab);
     d.names.push_back(f.filename().string());
@@ -156,7 +169,10 @@ std::vector<std::pair<std::string, std::string>> Settings(const Args& a) {
           {"weight_decay", str(a.weight_decay)},
           {"init", a.init_path.empty() ? "-" : a.init_path},
           {"extra", a.extra_dir.empty() ? "-" : a.extra_dir},
-          {"val_drives", a.val_drives.empty() ? "-" : Joined(a.val_drives)}};
+          {"val_drives", a.val_drives.empty() ? "-" : Joined(a.val_drives)},
+          {"classes", str(a.classes)},
+          {"class_weighting", a.class_weighting ? "on" : "off"},
+          {"lr_schedule", a.lr_schedule}};
 }
 
 bool ReadState(const fs::path& path, State* s) {
@@ -216,8 +232,8 @@ enet::RoadCounts Validate(enet::Enet& model, const Dataset& val, const Args& arg
     cv::resize(val.rgb[i], rgb, {args.width_px, args.height_px}, 0, 0, cv::INTER_AREA);
     cv::resize(val.labels[i], lab, {args.width_px, args.height_px}, 0, 0, cv::INTER_NEAREST_EXACT);
     const enet::Batch b = enet::MakeBatch({rgb}, {lab});
-    const torch::Tensor road = model->forward(b.input).argmax(1).eq(1);
-    counts.Add(enet::CountRoad(road, b.target));
+    const torch::Tensor road = model->forward(b.input).argmax(1).eq(RoadIndex(args));
+    counts.Add(enet::CountRoad(road, b.target, RoadIndex(args)));
   }
   return counts;
 }
@@ -237,8 +253,16 @@ int Run(const Args& args) {
   const fs::path state_file = work / "state.txt";
   const fs::path best_path = work / "best_model.pt";
 
+  if (args.classes > 2 && (args.road_class < 0 || args.road_class >= args.classes)) {
+    std::cerr << "--road-class must be one of the " << args.classes << " classes\n";
+    return 2;
+  }
+  if (args.lr_schedule != "constant" && args.lr_schedule != "poly") {
+    std::cerr << "--lr-schedule must be constant or poly\n";
+    return 2;
+  }
   torch::manual_seed(args.seed);
-  enet::Enet model(enet::EnetOptions{});
+  enet::Enet model(enet::EnetOptions{args.classes});
   State state;
   if (args.resume) {
     if (!ReadState(state_file, &state)) {
@@ -319,6 +343,13 @@ int Run(const Args& args) {
     }
     for (std::size_t i = 0; i < extra_train.rgb.size(); ++i) PushFrame(extra_train, i, &train);
   }
+  torch::Tensor class_weights;
+  if (args.class_weighting) {
+    class_weights = enet::EnetClassWeights(train.labels, args.classes);
+    std::cerr << "class weights";
+    for (int k = 0; k < args.classes; ++k) std::cerr << ' ' << class_weights[k].item<float>();
+    std::cerr << "\n";
+  }
   enet::AugmentOptions aug;
   aug.out_width_px = args.width_px;
   aug.out_height_px = args.height_px;
@@ -347,6 +378,13 @@ int Run(const Args& args) {
     std::vector<std::size_t> order(train.rgb.size());
     std::iota(order.begin(), order.end(), std::size_t{0});
     std::shuffle(order.begin(), order.end(), rng);
+    const double lr =
+        args.lr_schedule == "poly"
+            ? args.lr * std::pow(1.0 - static_cast<double>(epoch) / args.epochs, 0.9)
+            : args.lr;
+    for (auto& group : optimizer.param_groups()) {
+      static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+    }
 
     double loss_sum = 0.0;
     double ce_sum = 0.0;
@@ -360,7 +398,8 @@ int Run(const Args& args) {
         const auto bi = static_cast<std::size_t>(b);
         enet::Augment(train.rgb[i], train.labels[i], aug, rng, &imgs[bi], &labs[bi]);
       }
-      const enet::LossParts loss = enet::TrainStep(model, optimizer, enet::MakeBatch(imgs, labs));
+      const enet::LossParts loss = enet::TrainStep(model, optimizer, enet::MakeBatch(imgs, labs),
+                                                   RoadIndex(args), class_weights);
       loss_sum += loss.total.item<double>();
       ce_sum += loss.cross_entropy.item<double>();
       dice_sum += loss.dice.item<double>();
@@ -452,6 +491,15 @@ int main(int argc, char** argv) {
                  "Validate on these drives (file-name prefix before '_', CamVid: 0001TP, 0006R0, "
                  "0016E5) and train on the others, train/ and val/ pooled")
       ->delimiter(',');
+  app.add_option("--classes", args.classes,
+                 "2: road / not road; more: the labels below it each a class (CamVid: 11), road "
+                 "= --road-class")
+      ->check(CLI::Range(2, 254));
+  app.add_flag("--class-weighting", args.class_weighting,
+               "Weigh the cross-entropy by ENet's 1 / ln(1.02 + class share)");
+  app.add_option("--lr-schedule", args.lr_schedule,
+                 "constant, or poly: lr (1 - epoch / epochs)^0.9")
+      ->check(CLI::IsMember({"constant", "poly"}));
   CLI11_PARSE(app, argc, argv);
   try {
     return Run(args);

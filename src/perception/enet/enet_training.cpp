@@ -20,6 +20,40 @@ void RemapRoadLabels(cv::Mat* labels, int road_class, int void_class) {
   }
 }
 
+void RemapClassLabels(cv::Mat* labels, int classes, int void_class) {
+  CV_Assert(labels != nullptr && labels->type() == CV_8UC1 && classes >= 2 && classes < 255);
+  for (int r = 0; r < labels->rows; ++r) {
+    uint8_t* row = labels->ptr<uint8_t>(r);
+    for (int c = 0; c < labels->cols; ++c) {
+      const int v = row[c];
+      if (v == void_class || v >= classes) row[c] = kIgnoreLabel;
+    }
+  }
+}
+
+torch::Tensor EnetClassWeights(const std::vector<cv::Mat>& labels, int classes, double c) {
+  if (classes < 1 || !(c > 1.0)) throw std::invalid_argument("EnetClassWeights: bad arguments");
+  std::vector<double> count(static_cast<std::size_t>(classes), 0.0);
+  double total = 0.0;
+  for (const cv::Mat& l : labels) {
+    CV_Assert(l.type() == CV_8UC1);
+    for (int r = 0; r < l.rows; ++r) {
+      const uint8_t* row = l.ptr<uint8_t>(r);
+      for (int k = 0; k < l.cols; ++k) {
+        if (row[k] >= classes) continue;  // kIgnoreLabel
+        count[row[k]] += 1.0;
+        total += 1.0;
+      }
+    }
+  }
+  torch::Tensor w = torch::empty({classes}, torch::kFloat);
+  for (int k = 0; k < classes; ++k) {
+    const double p = total > 0.0 ? count[static_cast<std::size_t>(k)] / total : 0.0;
+    w[k] = static_cast<float>(1.0 / std::log(c + p));
+  }
+  return w;
+}
+
 void Augment(const cv::Mat& rgb, const cv::Mat& labels, const AugmentOptions& options,
              std::mt19937_64& rng, cv::Mat* out_rgb, cv::Mat* out_labels) {
   CV_Assert(rgb.type() == CV_8UC3 && labels.type() == CV_8UC1 && rgb.size() == labels.size());
@@ -85,14 +119,16 @@ Batch MakeBatch(const std::vector<cv::Mat>& rgb, const std::vector<cv::Mat>& lab
   return {NormalizeRgbBatch(images), targets.to(torch::kLong)};
 }
 
-LossParts DiceCrossEntropyLoss(const torch::Tensor& logits, const torch::Tensor& target) {
+LossParts DiceCrossEntropyLoss(const torch::Tensor& logits, const torch::Tensor& target,
+                               int64_t road_index, const torch::Tensor& class_weights) {
   namespace F = torch::nn::functional;
   LossParts parts;
-  parts.cross_entropy =
-      F::cross_entropy(logits, target, F::CrossEntropyFuncOptions().ignore_index(kIgnoreLabel));
+  auto ce = F::CrossEntropyFuncOptions().ignore_index(kIgnoreLabel);
+  if (class_weights.defined()) ce.weight(class_weights.to(logits.scalar_type()));
+  parts.cross_entropy = F::cross_entropy(logits, target, ce);
   const torch::Tensor valid = target.ne(kIgnoreLabel).to(logits.scalar_type());
-  const torch::Tensor road_p = torch::softmax(logits, 1).select(1, 1) * valid;
-  const torch::Tensor road_g = target.eq(1).to(logits.scalar_type());
+  const torch::Tensor road_p = torch::softmax(logits, 1).select(1, road_index) * valid;
+  const torch::Tensor road_g = target.eq(road_index).to(logits.scalar_type());
   // Soft Dice (Milletari et al. 2016) with a smoothing of 1 pixel.
   const torch::Tensor inter = (road_p * road_g).sum();
   parts.dice = 1.0 - (2.0 * inter + 1.0) / (road_p.sum() + road_g.sum() + 1.0);
@@ -100,11 +136,12 @@ LossParts DiceCrossEntropyLoss(const torch::Tensor& logits, const torch::Tensor&
   return parts;
 }
 
-LossParts TrainStep(Enet& model, torch::optim::Optimizer& optimizer, const Batch& batch) {
+LossParts TrainStep(Enet& model, torch::optim::Optimizer& optimizer, const Batch& batch,
+                    int64_t road_index, const torch::Tensor& class_weights) {
   model->train();
   optimizer.zero_grad();
   const torch::Tensor logits = model->forward(batch.input);
-  LossParts parts = DiceCrossEntropyLoss(logits, batch.target);
+  LossParts parts = DiceCrossEntropyLoss(logits, batch.target, road_index, class_weights);
   parts.total.backward();
   optimizer.step();
   return {parts.total.detach(), parts.cross_entropy.detach(), parts.dice.detach()};
@@ -132,10 +169,11 @@ double RoadCounts::Recall() const {
   return g == 0 ? 0.0 : static_cast<double>(true_positive) / static_cast<double>(g);
 }
 
-RoadCounts CountRoad(const torch::Tensor& predicted_road, const torch::Tensor& target) {
+RoadCounts CountRoad(const torch::Tensor& predicted_road, const torch::Tensor& target,
+                     int64_t road_index) {
   const torch::Tensor valid = target.ne(kIgnoreLabel);
   const torch::Tensor pred = predicted_road.to(torch::kBool) & valid;
-  const torch::Tensor truth = target.eq(1) & valid;
+  const torch::Tensor truth = target.eq(road_index) & valid;
   RoadCounts c;
   c.true_positive = (pred & truth).sum().item<int64_t>();
   c.false_positive = (pred & ~truth).sum().item<int64_t>();

@@ -29,6 +29,15 @@ inline constexpr uint8_t kIgnoreLabel = 255;
 // value -> 0. void_class < 0 disables the ignore class. In place.
 void RemapRoadLabels(cv::Mat* labels, int road_class, int void_class);
 
+// All classes as supervision (the ENet paper's training): a label below `classes` stays its own
+// target, void_class and anything at or above `classes` -> kIgnoreLabel. In place.
+void RemapClassLabels(cv::Mat* labels, int classes, int void_class);
+
+// ENet's class weighting (Paszke et al. 2016, section 5.2): w_c = 1 / ln(c + p_c), p_c the
+// class's share of the labelled (not ignored) pixels of `labels`, c = 1.02; a float tensor of
+// `classes` weights (1 / ln(c) for a class never seen: the most weight, as for the rarest).
+torch::Tensor EnetClassWeights(const std::vector<cv::Mat>& labels, int classes, double c = 1.02);
+
 struct AugmentOptions {
   int out_width_px = 240;   // crop size, divisible by 8
   int out_height_px = 176;  // crop size, divisible by 8
@@ -60,11 +69,17 @@ struct LossParts {
   torch::Tensor cross_entropy;
   torch::Tensor dice;  // 1 - soft Dice of the road class (1) over the non-ignored pixels
 };
-// logits N x C x H x W (C >= 2, class 1 = road), target N x H x W int64 in {0..C-1, ignore}.
-LossParts DiceCrossEntropyLoss(const torch::Tensor& logits, const torch::Tensor& target);
+// logits N x C x H x W (C >= 2), target N x H x W int64 in {0..C-1, ignore}; the Dice term is
+// the road class's (`road_index`); `class_weights` (C floats, or undefined: all 1) weigh the
+// cross-entropy.
+LossParts DiceCrossEntropyLoss(const torch::Tensor& logits, const torch::Tensor& target,
+                               int64_t road_index = 1,
+                               const torch::Tensor& class_weights = torch::Tensor());
 
 // One Adam (or any optimiser) step on a batch; returns the loss parts (detached).
-LossParts TrainStep(Enet& model, torch::optim::Optimizer& optimizer, const Batch& batch);
+LossParts TrainStep(Enet& model, torch::optim::Optimizer& optimizer, const Batch& batch,
+                    int64_t road_index = 1,
+                    const torch::Tensor& class_weights = torch::Tensor());
 
 struct RoadCounts {
   int64_t true_positive = 0;
@@ -76,8 +91,10 @@ struct RoadCounts {
   double Precision() const;  // tp / (tp + fp); 0 when nothing is predicted
   double Recall() const;     // tp / (tp + fn); 0 when there is no road
 };
-// predicted_road and target: same shape; target pixels equal to kIgnoreLabel are skipped.
-RoadCounts CountRoad(const torch::Tensor& predicted_road, const torch::Tensor& target);
+// predicted_road and target: same shape; target pixels equal to kIgnoreLabel are skipped; road
+// is the target value `road_index`.
+RoadCounts CountRoad(const torch::Tensor& predicted_road, const torch::Tensor& target,
+                     int64_t road_index = 1);
 
 // Weights file: the module's parameters and buffers plus the class count ("enet_classes").
 void SaveEnet(Enet& model, const std::string& path);
