@@ -5,6 +5,7 @@
 #include <c10/core/InferenceMode.h>
 
 #include <algorithm>
+#include <cmath>
 #include <exception>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -100,11 +101,17 @@ core::StatusOr<RoadMaskResult> RoadMask::Compute(std::span<const float> logits,
                                       options_.road_class_indices.end());
     const at::Tensor road_index = at::tensor(road_classes, at::kLong);
     // softmax subtracts the per-pixel max, so large logits do not overflow; an inf logit gives
-    // NaN, mapped to 0. The clamp removes rounding above 1 from summing classes.
-    const at::Tensor road =
-        at::nan_to_num(at::softmax(x, 0).index_select(0, road_index).sum(0), 0.0, 0.0, 0.0)
-            .clamp(0.0, 1.0)
-            .contiguous();
+    // NaN, mapped to 0. The clamp below removes rounding above 1 from summing classes.
+    const at::Tensor p = at::nan_to_num(at::softmax(x, 0), 0.0, 0.0, 0.0);
+    if (shape.classes > 1) {
+      const at::Tensor lower = p.narrow(1, shape.height / 2, shape.height - shape.height / 2);
+      const at::Tensor entropy = -at::xlogy(lower, lower).sum(0);
+      result.certainty =
+          1.0F - entropy.mean().item<float>() / static_cast<float>(std::log(shape.classes));
+    } else {
+      result.certainty = 1.0F;
+    }
+    const at::Tensor road = p.index_select(0, road_index).sum(0).clamp(0.0, 1.0).contiguous();
     const at::Tensor is_road = road.ge(options_.road_probability_threshold);
     const at::Tensor road_values = road.masked_select(is_road);
     if (road_values.numel() > 0) result.mean_road_confidence = road_values.mean().item<float>();

@@ -46,6 +46,16 @@ class RoadSegmenterTest : public ::testing::Test {
     return rgb;
   }
 
+  // The test weights at a 64x48 input on one thread.
+  RoadSegmenter::Options SmallOptions() const {
+    RoadSegmenter::Options options;
+    options.model_path = path_;
+    options.input_width_px = 64;
+    options.input_height_px = 48;
+    options.intra_op_threads = 1;
+    return options;
+  }
+
   enet::Enet model_{nullptr};
   std::string path_;
 };
@@ -92,11 +102,7 @@ TEST_F(RoadSegmenterTest, MaskMatchesThePlainNetworkAndKeepsTheTimestamp) {
 }
 
 TEST_F(RoadSegmenterTest, ResizesToAndFromTheNetworkSize) {
-  RoadSegmenter::Options options;
-  options.model_path = path_;
-  options.input_width_px = 64;
-  options.input_height_px = 48;
-  options.intra_op_threads = 1;
+  RoadSegmenter::Options options = SmallOptions();
   auto segmenter = RoadSegmenter::Create(options);
   ASSERT_TRUE(segmenter.ok());
   const std::vector<uint8_t> rgb = Frame(101, 67);
@@ -108,12 +114,43 @@ TEST_F(RoadSegmenterTest, ResizesToAndFromTheNetworkSize) {
   EXPECT_EQ(seg.value().sample_time_us, -5);
 }
 
+// What the frame itself shows: a textured frame is usable; a flat one (a covered lens, the sky)
+// has no texture, a white one (the sensor saturated) is all clipped, and neither is usable. The
+// network's certainty is in [0, 1] either way.
+TEST_F(RoadSegmenterTest, FlagsFramesItCannotRead) {
+  RoadSegmenter::Options options = SmallOptions();
+  auto segmenter = RoadSegmenter::Create(options);
+  ASSERT_TRUE(segmenter.ok());
+  const std::vector<uint8_t> textured = Frame(64, 48);
+  const std::vector<uint8_t> flat(64 * 48 * 3, 90);
+  const std::vector<uint8_t> white(64 * 48 * 3, 255);
+  auto a = segmenter.value().Segment({64, 48, textured, 0});
+  auto b = segmenter.value().Segment({64, 48, flat, 0});
+  auto c = segmenter.value().Segment({64, 48, white, 0});
+  ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+  EXPECT_TRUE(a.value().usable) << "texture " << a.value().texture;
+  EXPECT_GT(a.value().texture, 10.0F);
+  EXPECT_LT(a.value().clipped_fraction, 0.2F);
+  EXPECT_FALSE(b.value().usable);
+  EXPECT_FLOAT_EQ(b.value().texture, 0.0F);
+  EXPECT_FLOAT_EQ(b.value().clipped_fraction, 0.0F);
+  EXPECT_FALSE(c.value().usable);
+  EXPECT_FLOAT_EQ(c.value().clipped_fraction, 1.0F);
+  for (const auto* seg : {&a.value(), &b.value(), &c.value()}) {
+    EXPECT_GE(seg->certainty, 0.0F);
+    EXPECT_LE(seg->certainty, 1.0F);
+  }
+  // Both checks off: everything is usable.
+  options.min_texture = 0.0F;
+  options.max_clipped_fraction = 1.0F;
+  auto all = RoadSegmenter::Create(options);
+  ASSERT_TRUE(all.ok());
+  EXPECT_TRUE(all.value().Segment({64, 48, flat, 0}).value().usable);
+  EXPECT_TRUE(all.value().Segment({64, 48, white, 0}).value().usable);
+}
+
 TEST_F(RoadSegmenterTest, RefusesBadInput) {
-  RoadSegmenter::Options options;
-  options.model_path = path_;
-  options.input_width_px = 64;
-  options.input_height_px = 48;
-  options.intra_op_threads = 1;
+  RoadSegmenter::Options options = SmallOptions();
   auto segmenter = RoadSegmenter::Create(options);
   ASSERT_TRUE(segmenter.ok());
   const std::vector<uint8_t> rgb = Frame(10, 10);
@@ -127,6 +164,9 @@ TEST_F(RoadSegmenterTest, RefusesBadInput) {
   EXPECT_EQ(RoadSegmenter::Create(bad).status().code(), core::StatusCode::kInvalidArgument);
   bad = options;
   bad.road_class_index = 2;  // the weights have 2 classes
+  EXPECT_EQ(RoadSegmenter::Create(bad).status().code(), core::StatusCode::kInvalidArgument);
+  bad = options;
+  bad.max_clipped_fraction = 1.5F;
   EXPECT_EQ(RoadSegmenter::Create(bad).status().code(), core::StatusCode::kInvalidArgument);
   bad = options;
   bad.model_path = "/nonexistent/enet_road.pt";

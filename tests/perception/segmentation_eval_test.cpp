@@ -154,6 +154,22 @@ TEST_F(SegmentationEvalTest, ScoresAgainstLabelsAndSkipsBadPairs) {
   EXPECT_EQ(EvalRoadSegmentation(options, out).status().code(), core::StatusCode::kNotFound);
   options.drives.clear();
 
+  // The random frames are all texture, so none is flagged; each is degraded five ways, and the
+  // covered lens leaves nothing to read. (Noise is no street: the other ways are checked on
+  // CamVid's frames below.)
+  options.degradations = true;
+  auto degraded = EvalRoadSegmentation(options, out);
+  ASSERT_TRUE(degraded.ok()) << degraded.status().ToString();
+  EXPECT_EQ(degraded.value().clean.flagged, 0);
+  ASSERT_EQ(degraded.value().degraded.size(), 5U);
+  for (const auto& [way, stats] : degraded.value().degraded) {
+    EXPECT_EQ(stats.values.size(), 2U) << way;
+  }
+  EXPECT_EQ(degraded.value().degraded.at("lens_covered").flagged, 2);
+  EXPECT_NE(out.str().find("unusable lens_covered: 2 of 2 (100.0 %)"), std::string::npos)
+      << out.str();
+  options.degradations = false;
+
   // Calling the other class road: every road pixel is missed, every other one is a false alarm.
   options.road_class = 0;
   auto inverted = EvalRoadSegmentation(options, out);
@@ -221,6 +237,34 @@ TEST(ShippedModelTest, CamvidValRoadIouAboveFloor) {
   // Floor: see models/README.md (road IoU of these 6 frames with the shipped weights, less a
   // margin for libtorch/oneDNN rounding on other CPUs). Predicting all road scores ~0.3 here.
   EXPECT_GT(result.value().score.Iou(), kShippedIouFloor) << out.str();
+}
+
+// The unusable-frame flag on a drive the thresholds were not chosen on (CamVid 0006R0; they
+// were set between the clean and degraded frames of 0001TP, 0016E5 and rendered campus frames,
+// models/README.md): at most 5 % of its clean frames flagged, at least 95 % of each degraded way.
+TEST(ShippedModelTest, FlagsUnreadableFramesOfAnotherDrive) {
+  const fs::path data = fs::path(AUTOPILOT_SOURCE_DIR) / ".." / "shared" / "data" / "camvid";
+  const fs::path model = fs::path(AUTOPILOT_SOURCE_DIR) / "models" / "enet_road.pt";
+  if (!fs::is_directory(data / "train") || !fs::is_directory(data / "trainannot")) {
+    GTEST_SKIP() << "CamVid not found under " << data << " (../shared/data is optional)";
+  }
+  EvalSegmentationOptions options;
+  options.images_dir = (data / "train").string();
+  options.labels_dir = (data / "trainannot").string();
+  options.drives = {"0006R0"};
+  options.max_images = 20;
+  options.degradations = true;
+  options.segmenter.model_path = model.string();
+  options.segmenter.intra_op_threads = 1;
+  std::ostringstream out;
+  auto result = EvalRoadSegmentation(options, out);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  ASSERT_EQ(result.value().frames, 20);
+  EXPECT_LE(result.value().clean.flagged, 1) << out.str();
+  ASSERT_EQ(result.value().degraded.size(), 5U);
+  for (const auto& [way, stats] : result.value().degraded) {
+    EXPECT_GE(stats.flagged, 19) << way << "\n" << out.str();
+  }
 }
 
 }  // namespace

@@ -191,6 +191,10 @@ struct CameraConfig {
   // with 2 threads, two sims side by side on this 2-core machine took 2.5-4x the wall time of
   // 1 thread. More than 1 only where cores are spare, or with OMP_WAIT_POLICY=PASSIVE set.
   int segmentation_threads = 1;
+  // A frame whose ground is flatter (grey levels per pixel) or more clipped than this is not
+  // read: a covered lens, the sky, a blur, an exposure far off (RoadSegmentation::usable).
+  double segmentation_min_texture = 1.3;
+  double segmentation_max_clipped = 0.25;
 
   // The robot's camera (`autopilot run`; the simulator renders its own): "astra" = colour from
   // V4L2 (colour_device, "" = none) and depth from OpenNI2 (depth_uri, "" = the first device,

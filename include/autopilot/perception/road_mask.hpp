@@ -39,6 +39,10 @@ struct RoadMaskResult {
   // Mean road probability of the road pixels at the logits' resolution; 0 when there are none.
   float mean_road_confidence = 0.0F;
   int road_pixel_count = 0;  // mask pixels set, at the output size
+  // How sure the network is of the ground in front: over the lower half of the logits, the mean
+  // of 1 - H(p) / ln(classes), H the entropy of a pixel's class probabilities. 1 when every
+  // pixel is one class for certain; 0 when every one is a toss-up (1 for a 1-class network).
+  float certainty = 0.0F;
 };
 
 class RoadMask {

@@ -49,6 +49,21 @@ struct RoadSegmentation {
   // Mean road probability over the road pixels (network resolution); 0 when there are none.
   float mean_road_confidence = 0.0F;
   int road_pixel_count = 0;  // mask pixels set, at the frame's size
+  // How sure the network is of the ground in front, [0, 1] (RoadMaskResult::certainty): low on
+  // a frame it cannot read (dark, overexposed, blurred, covered, the sky).
+  float certainty = 0.0F;
+  // What the frame's lower half (the ground in front) itself shows, at the network's input
+  // size: the share of its pixels clipped dark or bright (the brightest channel <= 8 or
+  // >= 250), and its
+  // texture, the smaller of the mean absolute horizontal and vertical grey differences between
+  // neighbours (grey levels per pixel: near 0 for a covered lens, the sky, or a blur along
+  // either axis).
+  float clipped_fraction = 0.0F;
+  float texture = 0.0F;
+  // Whether the frame can be read at all: texture >= Options::min_texture and clipped_fraction
+  // <= Options::max_clipped_fraction. Its mask is still filled in; the road edges and the
+  // not-road boundary leave an unusable frame alone.
+  bool usable = true;
 };
 
 class RoadSegmenter {
@@ -64,6 +79,12 @@ class RoadSegmenter {
     int intra_op_threads = 2;                 // libtorch intra-op threads, [1, 64]
     bool fold_batch_norm = true;  // fold BN into the convolutions at load (inference only)
     bool channels_last = true;    // NHWC tensors and weights: faster here (bench/enet_bench)
+    // A frame whose ground is flatter or more clipped than this is unusable (a covered lens,
+    // the sky, a blur, an exposure far off). Texture is in grey levels per pixel at the input
+    // size: both figures lie between clean frames (CamVid's training drives, rendered campus
+    // frames) and the same frames degraded, at 320x240 (models/README.md); 0 and 1 turn them off.
+    float min_texture = 1.3F;           // [0, 255]
+    float max_clipped_fraction = 0.25F;  // [0, 1]
 
     core::Status Validate() const;
   };

@@ -43,7 +43,23 @@ struct EvalSegmentationOptions {
   int void_class = 11;  // label value not scored; -1: none
   int max_images = 0;   // first N images (sorted by name, after `drives`), 0 = all
   std::vector<std::string> drives;  // only these drives' frames; empty = all
+  // Also segment each frame made unusable on purpose, five ways, and report for the clean and
+  // the degraded frames the share RoadSegmentation::usable flags, with the quantiles of its
+  // measures (certainty, clipped fraction, texture). The ways: overexposed (the exposure that
+  // takes the ground's median grey to white), dark (the frame's 99th-percentile grey to 10),
+  // lens covered (the frame shrunk 32x, blurred and darkened to a warm tone: a fingertip),
+  // motion blur (a horizontal streak an eighth of the width long), the sky (a blue gradient
+  // with soft clouds, nothing of the frame).
+  bool degradations = false;
   RoadSegmenter::Options segmenter;
+};
+
+// The usability measures of one kind of frame, and how many were flagged unusable.
+struct CertaintyStats {
+  std::vector<float> values;  // certainty
+  std::vector<float> clipped;  // clipped_fraction
+  std::vector<float> texture;
+  int flagged = 0;
 };
 
 struct DriveScore {
@@ -54,6 +70,9 @@ struct DriveScore {
 struct EvalSegmentationResult {
   RoadScore score;
   std::map<std::string, DriveScore> drives;  // by drive name
+  CertaintyStats clean;                         // the frames as they are
+  // By way: "overexposed", "dark", "lens_covered", "motion_blur", "sky" (with degradations).
+  std::map<std::string, CertaintyStats> degraded;
   int frames = 0;
   int skipped = 0;
   double fps = 0.0;

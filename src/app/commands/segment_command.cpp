@@ -23,6 +23,12 @@ void AddSegmenterOptions(CLI::App* cmd, perception::RoadSegmenter::Options* s) {
       ->capture_default_str();
   cmd->add_option("--threshold", s->road_probability_threshold, "Road probability threshold")
       ->capture_default_str();
+  cmd->add_option("--min-texture", s->min_texture,
+                  "A frame's ground flatter than this (grey levels per pixel) is unusable")
+      ->capture_default_str();
+  cmd->add_option("--max-clipped", s->max_clipped_fraction,
+                  "A frame's ground more clipped than this share is unusable")
+      ->capture_default_str();
 }
 
 }  // namespace
@@ -48,6 +54,9 @@ void AddSegmentCommands(const CommandContext& ctx) {
                    "Only these drives' frames (file-name prefix before '_', CamVid: 0001TP, "
                    "0006R0, 0016E5)")
       ->delimiter(',');
+  eval->add_flag("--degraded", eval_args->degradations,
+                 "Also segment every frame made unusable five ways (overexposed, dark, lens "
+                 "covered, motion blur, sky) and report how many of each are flagged unusable");
   AddSegmenterOptions(eval, &eval_args->segmenter);
   OnRun(eval, ctx, [eval_args] {
     auto result = perception::EvalRoadSegmentation(*eval_args, std::cout);

@@ -3,6 +3,7 @@
 #include <GeographicLib/LocalCartesian.hpp>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <limits>
 #include <optional>
@@ -518,7 +519,7 @@ void EstimationGraph::Impl::SegmentationStep(core::TaskContext& ctx) {
   const perception::DepthFrame& frame = f->payload;
   auto seg = segmenter->Segment({frame.width, frame.height, frame.rgb, t});
   const bool sized = frame.width == camera_model.width && frame.height == camera_model.height;
-  if (road_boundary != nullptr && seg.ok() && sized) {
+  if (road_boundary != nullptr && seg.ok() && sized && seg->usable) {
     const perception::RoadBoundaryPoints b = perception::FindRoadBoundary(
         camera_model, seg->mask, seg->road_probability, frame.depth_m, boundary_options);
     perception::RoadBoundary out;
@@ -536,6 +537,12 @@ void EstimationGraph::Impl::SegmentationStep(core::TaskContext& ctx) {
     m.reason = "segmentation: " + seg.status().message();
   } else if (!sized) {
     m.reason = "the frame is not the configured camera's size";
+  } else if (!seg->usable) {
+    char why[128];
+    std::snprintf(why, sizeof(why), "frame not readable: ground texture %.2f, %.0f %% clipped",
+                  static_cast<double>(seg->texture),
+                  100.0 * static_cast<double>(seg->clipped_fraction));
+    m.reason = why;
   } else if (RoadAhead(seg->mask, frame.width, frame.height) < 0.5) {
     // Off the road (a lawn, a car park's edge): the edges in view are some other way's, and one
     // straight edge fits any parallel one nearby. Only a car on a road localises by its edges.
@@ -628,6 +635,8 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
     so.input_width_px = config.camera.depth_width;
     so.input_height_px = config.camera.depth_height;
     so.intra_op_threads = config.camera.segmentation_threads;
+    so.min_texture = static_cast<float>(config.camera.segmentation_min_texture);
+    so.max_clipped_fraction = static_cast<float>(config.camera.segmentation_max_clipped);
     auto segmenter = perception::RoadSegmenter::Create(so);
     if (!segmenter.ok()) {
       return core::InvalidArgumentError(

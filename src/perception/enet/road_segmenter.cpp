@@ -3,10 +3,12 @@
 #include <ATen/Parallel.h>
 #include <c10/core/InferenceMode.h>
 
+#include <algorithm>
 #include <exception>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <utility>
+#include <vector>
 
 #include "autopilot/perception/road_mask.hpp"
 #include "enet_model.hpp"
@@ -36,6 +38,10 @@ core::Status RoadSegmenter::Options::Validate() const {
   }
   if (intra_op_threads < 1 || intra_op_threads > 64) {
     return bad("intra_op_threads must be in [1, 64]");
+  }
+  if (!(min_texture >= 0.0F && min_texture <= 255.0F)) return bad("min_texture must be in [0, 255]");
+  if (!(max_clipped_fraction >= 0.0F && max_clipped_fraction <= 1.0F)) {
+    return bad("max_clipped_fraction must be in [0, 1]");
   }
   return core::Status::Ok();
 }
@@ -75,6 +81,37 @@ RoadSegmenter::~RoadSegmenter() = default;
 
 int RoadSegmenter::classes() const { return static_cast<int>(impl_->model->classes()); }
 
+namespace {
+
+struct FrameLook {
+  float clipped_fraction = 0.0F;
+  float texture = 0.0F;
+};
+
+// RoadSegmentation::clipped_fraction and texture of an RGB frame.
+FrameLook Look(const cv::Mat& rgb) {
+  cv::Mat grey;
+  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+  FrameLook look;
+  const cv::Mat lower = grey.rowRange(grey.rows / 2, grey.rows);
+  // A pixel is clipped when its brightest channel is at either end of the sensor's range.
+  std::vector<cv::Mat> channels;
+  cv::split(rgb.rowRange(rgb.rows / 2, rgb.rows), channels);
+  cv::Mat brightest = cv::max(channels[0], cv::max(channels[1], channels[2]));
+  const cv::Mat clipped = (brightest <= 8) | (brightest >= 250);
+  look.clipped_fraction = static_cast<float>(cv::countNonZero(clipped)) /
+                          static_cast<float>(std::max<int>(1, static_cast<int>(lower.total())));
+  if (lower.rows < 2 || lower.cols < 2) return look;
+  cv::Mat f;
+  lower.convertTo(f, CV_32F);
+  const double dx = cv::mean(cv::abs(f.colRange(1, f.cols) - f.colRange(0, f.cols - 1)))[0];
+  const double dy = cv::mean(cv::abs(f.rowRange(1, f.rows) - f.rowRange(0, f.rows - 1)))[0];
+  look.texture = static_cast<float>(std::min(dx, dy));
+  return look;
+}
+
+}  // namespace
+
 core::StatusOr<RoadSegmentation> RoadSegmenter::Segment(const RgbImageView& frame) {
   if (frame.width < 1 || frame.height < 1 || frame.width > 16384 || frame.height > 16384) {
     return core::InvalidArgumentError("RoadSegmenter: frame size " + std::to_string(frame.width) +
@@ -102,6 +139,7 @@ core::StatusOr<RoadSegmentation> RoadSegmenter::Segment(const RgbImageView& fram
       const bool shrink = net_size.width < in.cols && net_size.height < in.rows;
       cv::resize(in, resized, net_size, 0, 0, shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
     }
+    const FrameLook look = Look(resized);
     torch::Tensor x = enet::NormalizeRgb(resized.ptr<uint8_t>(), resized.rows, resized.cols);
     if (options_.channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
     const torch::Tensor logits = impl_->model->forward(x).contiguous();
@@ -119,6 +157,11 @@ core::StatusOr<RoadSegmentation> RoadSegmenter::Segment(const RgbImageView& fram
     out.road_probability = std::move(mask.value().road_probability);
     out.mean_road_confidence = mask.value().mean_road_confidence;
     out.road_pixel_count = mask.value().road_pixel_count;
+    out.certainty = mask.value().certainty;
+    out.clipped_fraction = look.clipped_fraction;
+    out.texture = look.texture;
+    out.usable = look.texture >= options_.min_texture &&
+                 look.clipped_fraction <= options_.max_clipped_fraction;
     return out;
   } catch (const std::exception& e) {
     return core::InternalError(std::string("RoadSegmenter: inference failed: ") + e.what());

@@ -8,6 +8,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
+#include <string>
 #include <vector>
 
 namespace autopilot::perception {
@@ -37,6 +39,91 @@ RgbImageView View(const cv::Mat& rgb, int64_t sample_time_us) {
   v.rgb = std::span<const uint8_t>(rgb.ptr<uint8_t>(), rgb.total() * 3);
   v.sample_time_us = sample_time_us;
   return v;
+}
+
+// The q-quantile of an 8-bit grey image.
+double GreyQuantile(const cv::Mat& grey, double q) {
+  int histogram[256] = {};
+  for (int r = 0; r < grey.rows; ++r) {
+    const uint8_t* row = grey.ptr<uint8_t>(r);
+    for (int c = 0; c < grey.cols; ++c) ++histogram[row[c]];
+  }
+  const double want = q * static_cast<double>(grey.total());
+  double seen = 0.0;
+  for (int v = 0; v < 256; ++v) {
+    seen += histogram[v];
+    if (seen >= want) return v;
+  }
+  return 255.0;
+}
+
+// A frame made unusable on purpose (EvalSegmentationOptions::degradations).
+cv::Mat Degrade(const cv::Mat& rgb, const std::string& way, uint64_t seed) {
+  cv::Mat out;
+  cv::Mat grey;
+  cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+  if (way == "overexposed") {
+    // The sensor saturated: the exposure that takes the ground's median grey to white.
+    const double median = std::max(1.0, GreyQuantile(grey.rowRange(grey.rows / 2, grey.rows), 0.5));
+    rgb.convertTo(out, CV_8UC3, 255.0 / median);
+  } else if (way == "dark") {
+    // Underexposed: the exposure that takes the frame's 99th-percentile grey to 10.
+    rgb.convertTo(out, CV_8UC3, 10.0 / std::max(1.0, GreyQuantile(grey, 0.99)));
+  } else if (way == "lens_covered") {
+    cv::Mat small;
+    cv::resize(rgb, small, {std::max(1, rgb.cols / 32), std::max(1, rgb.rows / 32)}, 0, 0,
+               cv::INTER_AREA);
+    cv::resize(small, out, rgb.size(), 0, 0, cv::INTER_LINEAR);
+    cv::GaussianBlur(out, out, {0, 0}, std::max(2.0, rgb.cols / 20.0));
+    // Light through a fingertip: dim and red-orange.
+    out.convertTo(out, CV_32FC3, 0.15);
+    out = out + cv::Scalar(70, 30, 20);
+    out.convertTo(out, CV_8UC3);
+  } else if (way == "motion_blur") {
+    const int len = std::max(3, rgb.cols / 8);
+    const cv::Mat kernel(1, len, CV_32F, cv::Scalar(1.0 / len));
+    cv::filter2D(rgb, out, -1, kernel);
+  } else {  // sky
+    std::mt19937_64 rng(seed);
+    cv::Mat clouds(std::max(1, rgb.rows / 16), std::max(1, rgb.cols / 16), CV_32F);
+    cv::randu(clouds, 0.0, 1.0);
+    cv::resize(clouds, clouds, rgb.size(), 0, 0, cv::INTER_CUBIC);
+    cv::GaussianBlur(clouds, clouds, {0, 0}, rgb.cols / 30.0 + 1.0);
+    const double shift = std::uniform_real_distribution<double>(-20.0, 20.0)(rng);
+    out.create(rgb.size(), CV_8UC3);
+    for (int r = 0; r < out.rows; ++r) {
+      const double t = static_cast<double>(r) / std::max(1, out.rows - 1);
+      const double sky[3] = {60 + 90 * t + shift, 120 + 70 * t + shift, 220 + 25 * t};
+      for (int c = 0; c < out.cols; ++c) {
+        const double w = std::clamp(clouds.at<float>(r, c) * 1.6 - 0.5, 0.0, 1.0);
+        cv::Vec3b& px = out.at<cv::Vec3b>(r, c);
+        for (int k = 0; k < 3; ++k) px[k] = cv::saturate_cast<uint8_t>(sky[k] + w * (235 - sky[k]));
+      }
+    }
+  }
+  return out;
+}
+
+constexpr const char* kDegradations[] = {"overexposed", "dark", "lens_covered", "motion_blur",
+                                         "sky"};
+
+void AddCertainty(const RoadSegmentation& seg, CertaintyStats* stats) {
+  stats->values.push_back(seg.certainty);
+  stats->clipped.push_back(seg.clipped_fraction);
+  stats->texture.push_back(seg.texture);
+  if (!seg.usable) ++stats->flagged;
+}
+
+// "p5 0.710 p50 0.880 p95 0.950" of the values.
+std::string Quantiles(std::vector<float> v) {
+  if (v.empty()) return "none";
+  std::sort(v.begin(), v.end());
+  auto q = [&](double f) {
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(f * static_cast<double>(v.size())))];
+  };
+  return "min " + Fixed(v.front(), 3) + " p1 " + Fixed(q(0.01), 3) + " p5 " + Fixed(q(0.05), 3) +
+         " p50 " + Fixed(q(0.5), 3) + " p95 " + Fixed(q(0.95), 3) + " p99 " + Fixed(q(0.99), 3) +
+         " max " + Fixed(v.back(), 3);
 }
 
 }  // namespace
@@ -145,6 +232,15 @@ core::StatusOr<EvalSegmentationResult> EvalRoadSegmentation(const EvalSegmentati
     }
     ++drive.frames;
     ++result.frames;
+    AddCertainty(seg.value(), &result.clean);
+    if (options.degradations) {
+      for (const char* way : kDegradations) {
+        const cv::Mat bad = Degrade(rgb, way, static_cast<uint64_t>(result.frames));
+        auto bad_seg = segmenter.value().Segment(View(bad, result.frames));
+        if (!bad_seg.ok()) return bad_seg.status();
+        AddCertainty(bad_seg.value(), &result.degraded[way]);
+      }
+    }
   }
   if (result.frames == 0) {
     return core::NotFoundError("no image in '" + options.images_dir +
@@ -161,8 +257,15 @@ core::StatusOr<EvalSegmentationResult> EvalRoadSegmentation(const EvalSegmentati
         << " precision " << Fixed(d.score.Precision(), 4) << " recall "
         << Fixed(d.score.Recall(), 4) << "\n";
   }
-  out
-      << "road_precision=" << Fixed(result.score.Precision(), 4)
+  auto usable_line = [&](const std::string& name, const CertaintyStats& c) {
+    const double n = static_cast<double>(std::max<std::size_t>(1, c.values.size()));
+    out << "unusable " << name << ": " << c.flagged << " of " << c.values.size() << " ("
+        << Fixed(100.0 * c.flagged / n, 1) << " %); certainty " << Quantiles(c.values)
+        << "; clipped " << Quantiles(c.clipped) << "; texture " << Quantiles(c.texture) << "\n";
+  };
+  usable_line("clean", result.clean);
+  for (const auto& [way, c] : result.degraded) usable_line(way, c);
+  out << "road_precision=" << Fixed(result.score.Precision(), 4)
       << " road_recall=" << Fixed(result.score.Recall(), 4) << "\n"
       << "ms_per_frame=" << Fixed(1000.0 * segment_s / result.frames, 1) << "\n"
       << "road_iou=" << Fixed(result.score.Iou(), 4) << " fps=" << Fixed(result.fps, 2) << "\n";
