@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -147,6 +148,29 @@ TEST_F(RoadSegmenterTest, FlagsFramesItCannotRead) {
   ASSERT_TRUE(all.ok());
   EXPECT_TRUE(all.value().Segment({64, 48, flat, 0}).value().usable);
   EXPECT_TRUE(all.value().Segment({64, 48, white, 0}).value().usable);
+}
+
+// The weights file names its road class: a 3-class network saved with road = 2 segments road
+// from channel 2 unless told otherwise; a file that does not say (an older road / not-road
+// one) is road = 1.
+TEST_F(RoadSegmenterTest, TakesTheRoadClassTheWeightsName) {
+  RoadSegmenter::Options options = SmallOptions();
+  auto two = RoadSegmenter::Create(options);
+  ASSERT_TRUE(two.ok());
+  EXPECT_EQ(two.value().options().road_class_index, 1);
+  enet::Enet three(enet::EnetOptions{3});
+  const std::string path = path_ + ".three.pt";
+  enet::SaveEnet(three, path, 2);
+  options.model_path = path;
+  auto named = RoadSegmenter::Create(options);
+  ASSERT_TRUE(named.ok()) << named.status().ToString();
+  EXPECT_EQ(named.value().options().road_class_index, 2);
+  options.road_class_index = 0;
+  auto told = RoadSegmenter::Create(options);
+  ASSERT_TRUE(told.ok());
+  EXPECT_EQ(told.value().options().road_class_index, 0);
+  EXPECT_THROW(enet::SaveEnet(three, path, 3), std::invalid_argument);
+  std::filesystem::remove(path);
 }
 
 TEST_F(RoadSegmenterTest, RefusesBadInput) {

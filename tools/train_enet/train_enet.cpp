@@ -440,7 +440,7 @@ int Run(const Args& args) {
     }
     log << std::endl;
 
-    enet::SaveEnet(model, model_ckpt.string());
+    enet::SaveEnet(model, model_ckpt.string(), RoadIndex(args));
     {
       const fs::path tmp = optim_ckpt.string() + ".tmp";
       torch::save(optimizer, tmp.string());
@@ -449,8 +449,8 @@ int Run(const Args& args) {
     if (iou > state.best_iou) {
       state.best_iou = iou;
       state.best_epoch = epoch;
-      enet::SaveEnet(model, best_path.string());
-      if (!args.export_path.empty()) enet::SaveEnet(model, args.export_path);
+      enet::SaveEnet(model, best_path.string(), RoadIndex(args));
+      if (!args.export_path.empty()) enet::SaveEnet(model, args.export_path, RoadIndex(args));
       std::fprintf(stderr, "new best val road IoU %.4f at epoch %d%s\n", iou, epoch,
                    extra_val.rgb.empty() ? "" : " (mean of the two val sets)");
     }

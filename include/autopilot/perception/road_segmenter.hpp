@@ -74,7 +74,9 @@ class RoadSegmenter {
     // 0.5-1.0 of CamVid's 480x360 scale: 320x240 sits mid-range (models/README.md).
     int input_width_px = 320;
     int input_height_px = 240;
-    int road_class_index = 1;                 // output channel of "road" in the weights' classes
+    // Output channel of "road"; -1: the one the weights file names (tools/train_enet writes
+    // it; 1 for a road / not-road file that does not say).
+    int road_class_index = -1;
     float road_probability_threshold = 0.5F;  // [0, 1]
     int intra_op_threads = 2;                 // libtorch intra-op threads, [1, 64]
     bool fold_batch_norm = true;  // fold BN into the convolutions at load (inference only)

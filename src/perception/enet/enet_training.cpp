@@ -182,39 +182,75 @@ RoadCounts CountRoad(const torch::Tensor& predicted_road, const torch::Tensor& t
   return c;
 }
 
-void SaveEnet(Enet& model, const std::string& path) {
+void SaveEnet(Enet& model, const std::string& path, int64_t road_index) {
+  if (road_index < 0 || road_index >= model->classes()) {
+    throw std::invalid_argument("SaveEnet: road index " + std::to_string(road_index) +
+                                " is not one of the " + std::to_string(model->classes()) +
+                                " classes");
+  }
   torch::serialize::OutputArchive archive;
   model->save(archive);
   archive.write("enet_classes", torch::tensor({model->classes()}, torch::kLong), true);
+  archive.write("enet_road_index", torch::tensor({road_index}, torch::kLong), true);
   // Write then rename, so a reader (or a crash) never sees half a file.
   const std::string tmp = path + ".tmp";
   archive.save_to(tmp);
   std::filesystem::rename(tmp, path);
 }
 
-core::StatusOr<Enet> LoadEnet(const std::string& path) {
+namespace {
+
+// Opens a weights file into `archive` and reads its class count (2..256): NotFound for a missing
+// file, InvalidArgument for one that is not ENet weights.
+core::StatusOr<int64_t> OpenWeights(const std::string& path,
+                                    torch::serialize::InputArchive* archive) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     return core::NotFoundError("ENet weights '" + path + "' not found");
   }
+  archive->load_from(path);
+  torch::Tensor classes;
+  if (!archive->try_read("enet_classes", classes, true) || classes.numel() != 1) {
+    return core::InvalidArgumentError("'" + path +
+                                      "' is not an ENet weights file (no class count)");
+  }
+  const int64_t n = classes.item<int64_t>();
+  if (n < 2 || n > 256) {
+    return core::InvalidArgumentError("'" + path + "' has " + std::to_string(n) +
+                                      " classes; need 2..256");
+  }
+  return n;
+}
+
+}  // namespace
+
+core::StatusOr<Enet> LoadEnet(const std::string& path) {
   try {
     torch::serialize::InputArchive archive;
-    archive.load_from(path);
-    torch::Tensor classes;
-    if (!archive.try_read("enet_classes", classes, true) || classes.numel() != 1) {
-      return core::InvalidArgumentError("'" + path +
-                                        "' is not an ENet weights file (no class count)");
-    }
+    auto classes = OpenWeights(path, &archive);
+    if (!classes.ok()) return classes.status();
     EnetOptions options;
-    options.classes = classes.item<int64_t>();
-    if (options.classes < 2 || options.classes > 256) {
-      return core::InvalidArgumentError("'" + path + "' has " + std::to_string(options.classes) +
-                                        " classes; need 2..256");
-    }
+    options.classes = classes.value();
     Enet model(options);
     model->load(archive);
     model->eval();
     return model;
+  } catch (const std::exception& e) {
+    return core::InvalidArgumentError("cannot read ENet weights '" + path + "': " + e.what());
+  }
+}
+
+core::StatusOr<int64_t> LoadEnetRoadIndex(const std::string& path) {
+  try {
+    torch::serialize::InputArchive archive;
+    auto classes = OpenWeights(path, &archive);
+    if (!classes.ok()) return classes.status();
+    torch::Tensor road;
+    if (!archive.try_read("enet_road_index", road, true)) return int64_t{1};
+    if (road.numel() != 1 || road.item<int64_t>() < 0 || road.item<int64_t>() >= classes.value()) {
+      return core::InvalidArgumentError("'" + path + "' names a road class it does not have");
+    }
+    return road.item<int64_t>();
   } catch (const std::exception& e) {
     return core::InvalidArgumentError("cannot read ENet weights '" + path + "': " + e.what());
   }

@@ -96,8 +96,11 @@ struct RoadCounts {
 RoadCounts CountRoad(const torch::Tensor& predicted_road, const torch::Tensor& target,
                      int64_t road_index = 1);
 
-// Weights file: the module's parameters and buffers plus the class count ("enet_classes").
-void SaveEnet(Enet& model, const std::string& path);
+// Weights file: the module's parameters and buffers plus the class count ("enet_classes") and
+// which output is road ("enet_road_index"; a file without it is a road / not-road network,
+// road = 1).
+void SaveEnet(Enet& model, const std::string& path, int64_t road_index = 1);
 core::StatusOr<Enet> LoadEnet(const std::string& path);
+core::StatusOr<int64_t> LoadEnetRoadIndex(const std::string& path);
 
 }  // namespace autopilot::perception::enet

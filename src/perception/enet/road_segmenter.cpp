@@ -32,7 +32,7 @@ core::Status RoadSegmenter::Options::Validate() const {
                  std::to_string(input_height_px) + " must be in [8, 4096] and divisible by 8");
     }
   }
-  if (road_class_index < 0) return bad("road_class_index is negative");
+  if (road_class_index < -1) return bad("road_class_index must be -1 (the file's) or a class");
   if (!(road_probability_threshold >= 0.0F && road_probability_threshold <= 1.0F)) {
     return bad("road_probability_threshold must be in [0, 1]");
   }
@@ -50,13 +50,19 @@ core::StatusOr<RoadSegmenter> RoadSegmenter::Create(const Options& options) {
   AUTOPILOT_RETURN_IF_ERROR(options.Validate());
   auto model = enet::LoadEnet(options.model_path);
   if (!model.ok()) return model.status();
-  if (options.road_class_index >= model.value()->classes()) {
+  int road_class_index = options.road_class_index;
+  if (road_class_index < 0) {
+    auto from_file = enet::LoadEnetRoadIndex(options.model_path);
+    if (!from_file.ok()) return from_file.status();
+    road_class_index = static_cast<int>(from_file.value());
+  }
+  if (road_class_index >= model.value()->classes()) {
     return core::InvalidArgumentError(
-        "road_class_index " + std::to_string(options.road_class_index) + " but '" +
+        "road_class_index " + std::to_string(road_class_index) + " but '" +
         options.model_path + "' has " + std::to_string(model.value()->classes()) + " classes");
   }
   RoadMask::Options mask_options;
-  mask_options.road_class_indices = {options.road_class_index};
+  mask_options.road_class_indices = {road_class_index};
   mask_options.road_probability_threshold = options.road_probability_threshold;
   mask_options.intra_op_threads = options.intra_op_threads;
   auto road_mask = RoadMask::Create(mask_options);
@@ -67,7 +73,9 @@ core::StatusOr<RoadSegmenter> RoadSegmenter::Create(const Options& options) {
     if (options.fold_batch_norm) net->FoldBatchNorm();
     if (options.channels_last) net->ToMemoryFormat(torch::MemoryFormat::ChannelsLast);
     auto impl = std::make_unique<Impl>(Impl{net, std::move(road_mask).value()});
-    return RoadSegmenter(options, std::move(impl));
+    Options resolved = options;
+    resolved.road_class_index = road_class_index;
+    return RoadSegmenter(resolved, std::move(impl));
   } catch (const std::exception& e) {
     return core::InternalError(std::string("RoadSegmenter: preparing the model: ") + e.what());
   }
