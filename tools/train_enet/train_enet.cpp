@@ -1,4 +1,5 @@
-// train_enet: trains ENet (road / not road) on CamVid, with checkpoints every epoch and --resume.
+// train_enet: trains ENet on CamVid (road / not road, or every class with --classes), with
+// checkpoints every epoch and --resume.
 //
 //   train_enet --data ../shared/data/camvid --work train/enet --epochs 200 --export
 //     models/enet_road.pt
@@ -172,7 +173,8 @@ std::vector<std::pair<std::string, std::string>> Settings(const Args& a) {
           {"val_drives", a.val_drives.empty() ? "-" : Joined(a.val_drives)},
           {"classes", str(a.classes)},
           {"class_weighting", a.class_weighting ? "on" : "off"},
-          {"lr_schedule", a.lr_schedule}};
+          {"lr_schedule", a.lr_schedule},
+          {"epochs", a.lr_schedule == "poly" ? str(a.epochs) : "-"}};  // poly's lr depends on it
 }
 
 bool ReadState(const fs::path& path, State* s) {
@@ -257,6 +259,11 @@ int Run(const Args& args) {
     std::cerr << "--road-class must be one of the " << args.classes << " classes\n";
     return 2;
   }
+  if (args.classes > 2 && !args.extra_dir.empty() && args.extra_road_class != args.road_class) {
+    std::cerr << "--classes " << args.classes << " keeps every label as it is: --extra's road "
+              << "class must be --road-class\n";
+    return 2;
+  }
   if (args.lr_schedule != "constant" && args.lr_schedule != "poly") {
     std::cerr << "--lr-schedule must be constant or poly\n";
     return 2;
@@ -288,6 +295,11 @@ int Run(const Args& args) {
     auto loaded = enet::LoadEnet(args.init_path);
     if (!loaded.ok()) {
       std::cerr << "--init: " << loaded.status().ToString() << "\n";
+      return 2;
+    }
+    if (loaded.value()->classes() != args.classes) {
+      std::cerr << "--init: '" << args.init_path << "' has " << loaded.value()->classes()
+                << " classes, --classes is " << args.classes << "\n";
       return 2;
     }
     model = loaded.value();
@@ -407,7 +419,17 @@ int Run(const Args& args) {
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       Progress(tty, epoch, s + 1, steps, loss_sum / (s + 1), secs);
     }
-    const enet::RoadCounts val_counts = Validate(model, val, args);
+    // By drive, the pooled figures their sum (validating the pooled set too would double it).
+    std::vector<enet::RoadCounts> drive_counts;
+    enet::RoadCounts val_counts;
+    if (val_by_drive.empty()) {
+      val_counts = Validate(model, val, args);
+    } else {
+      for (const Dataset& d : val_by_drive) {
+        drive_counts.push_back(Validate(model, d, args));
+        val_counts.Add(drive_counts.back());
+      }
+    }
     const enet::RoadCounts extra_counts = Validate(model, extra_val, args);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -429,7 +451,7 @@ int Run(const Args& args) {
       // Each unseen drive weighs the same, however many frames it has.
       double drive_iou_sum = 0.0;
       for (std::size_t k = 0; k < val_by_drive.size(); ++k) {
-        const enet::RoadCounts c = Validate(model, val_by_drive[k], args);
+        const enet::RoadCounts& c = drive_counts[k];
         std::fprintf(stderr, "          drive %s road IoU %.4f precision %.4f recall %.4f\n",
                      args.val_drives[k].c_str(), c.Iou(), c.Precision(), c.Recall());
         log << ',' << c.Iou() << ',' << c.Precision() << ',' << c.Recall();
@@ -451,8 +473,9 @@ int Run(const Args& args) {
       state.best_epoch = epoch;
       enet::SaveEnet(model, best_path.string(), RoadIndex(args));
       if (!args.export_path.empty()) enet::SaveEnet(model, args.export_path, RoadIndex(args));
-      std::fprintf(stderr, "new best val road IoU %.4f at epoch %d%s\n", iou, epoch,
-                   extra_val.rgb.empty() ? "" : " (mean of the two val sets)");
+      std::fprintf(stderr, "new best val road IoU %.4f at epoch %d%s%s\n", iou, epoch,
+                   val_by_drive.size() > 1 ? " (mean over the validation drives)" : "",
+                   extra_val.rgb.empty() ? "" : " (mean with the extra val set)");
     }
     state.next_epoch = epoch + 1;
     WriteState(state_file, state, args);  // last: a crash before it repeats this epoch
@@ -464,7 +487,7 @@ int Run(const Args& args) {
 
 int main(int argc, char** argv) {
   Args args;
-  CLI::App app{"Train ENet (road / not road) on CamVid"};
+  CLI::App app{"Train ENet on CamVid (road / not road, or every class)"};
   app.add_option("--data", args.data_dir, "CamVid folder (train/, trainannot/, val/, valannot/)");
   app.add_option("--work", args.work_dir, "Working folder: checkpoints, state.txt, log.csv");
   app.add_option("--export", args.export_path, "Also write the best weights here");

@@ -2,10 +2,11 @@
 // The parts of ENet training that the training tool (tools/train_enet) and the tests share:
 // label remapping, augmentation, batching, the Dice + cross-entropy loss, one optimiser step,
 // road IoU counts, and saving / loading weights. No threads, no clock; file I/O only in
-// SaveEnet / LoadEnet.
+// SaveEnet / LoadEnet / LoadEnetRoadIndex.
 //
 // Images are OpenCV 8-bit RGB (CV_8UC3, row 0 at the top); labels CV_8UC1 training targets:
-// 0 not road, 1 road, kIgnoreLabel void (no loss, not counted).
+// 0 not road, 1 road (RemapRoadLabels) or the class indices themselves (RemapClassLabels), and
+// kIgnoreLabel void (no loss, not counted).
 //
 // Thread safety: none of these functions keep state; a model or an optimiser must not be shared
 // between threads.
@@ -67,7 +68,7 @@ Batch MakeBatch(const std::vector<cv::Mat>& rgb, const std::vector<cv::Mat>& lab
 struct LossParts {
   torch::Tensor total;  // ce + dice
   torch::Tensor cross_entropy;
-  torch::Tensor dice;  // 1 - soft Dice of the road class (1) over the non-ignored pixels
+  torch::Tensor dice;  // 1 - soft Dice of the road class (road_index) over the labelled pixels
 };
 // logits N x C x H x W (C >= 2), target N x H x W int64 in {0..C-1, ignore}; the Dice term is
 // the road class's (`road_index`); `class_weights` (C floats, or undefined: all 1) weigh the

@@ -237,7 +237,11 @@ core::StatusOr<EvalSegmentationResult> EvalRoadSegmentation(const EvalSegmentati
       for (const char* way : kDegradations) {
         const cv::Mat bad = Degrade(rgb, way, static_cast<uint64_t>(result.frames));
         auto bad_seg = segmenter.value().Segment(View(bad, result.frames));
-        if (!bad_seg.ok()) return bad_seg.status();
+        if (!bad_seg.ok()) {
+          out << "skipped " << image_path.filename().string() << " " << way << ": "
+              << bad_seg.status().ToString() << "\n";
+          continue;
+        }
         AddCertainty(bad_seg.value(), &result.degraded[way]);
       }
     }
