@@ -19,6 +19,7 @@
 #include "autopilot/imu_t.hpp"
 #include "autopilot/lidar_odometry_t.hpp"
 #include "autopilot/map_match_t.hpp"
+#include "autopilot/road_segmentation_t.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/planning/navigation_graph.hpp"
 #include "autopilot/run_info_t.hpp"
@@ -120,6 +121,8 @@ void ReplayOutput(const std::string& name, ReplaySource* replay, core::ChannelRe
   if (name == kSimTruth) ReplayInto<autopilot::sim_truth_t>(replay, reg, kSimTruth);
   if (name == kControlCommand) ReplayInto<autopilot::drive_command_t>(replay, reg, kControlCommand);
   if (name == kRoadMatch) ReplayInto<autopilot::map_match_t>(replay, reg, kRoadMatch);
+  if (name == kRoadSegmentation)
+    ReplayInto<autopilot::road_segmentation_t>(replay, reg, kRoadSegmentation);
   if (name == kVisualOdometry)
     ReplayInto<autopilot::lidar_odometry_t>(replay, reg, kVisualOdometry);
 }

@@ -26,6 +26,7 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kMapMatch, "autopilot.map_match_t", 2.0, true},
       {kVisualOdometry, "autopilot.lidar_odometry_t", 10.0, true},
       {kRoadMatch, "autopilot.map_match_t", 2.0, true},
+      {kRoadSegmentation, "autopilot.road_segmentation_t", 1.0, true},
       {kCostmap, "autopilot.costmap_t", 10.0, true},
       {kRoute, "autopilot.route_t", 0.0, true},
       {kLocalPath, "autopilot.local_path_t", 10.0, true},

@@ -23,5 +23,6 @@ autopilot_lcm_types(autopilot_msgs JAR autopilot_msgs
     route_t.lcm
     local_path_t.lcm
     mission_state_t.lcm
-    initial_pose_t.lcm)
+    initial_pose_t.lcm
+    road_segmentation_t.lcm)
 add_library(autopilot::msgs ALIAS autopilot_msgs)

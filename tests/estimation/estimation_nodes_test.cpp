@@ -28,6 +28,7 @@
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/perception/camera_frames.hpp"
 #include "autopilot/pose_estimate_t.hpp"
+#include "autopilot/road_segmentation_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/depth_render.hpp"
 #include "autopilot/sim/site.hpp"
@@ -393,6 +394,40 @@ TEST_F(CameraNodesTest, SegmentationNodeSegmentsAtItsIntervalAndFindsTheRoadsBou
     }
   }
   EXPECT_EQ(segmented, 2);
+}
+
+// Every segmented frame is published on ROAD_SEGMENTATION: a street frame as usable, with its
+// road share; a frame the lens cap covers (one flat grey) as unusable, with the reason, and
+// then no not-road boundary comes from it.
+TEST_F(CameraNodesTest, SegmentationNodePublishesWhetherEachFrameIsReadable) {
+  const auto* seg = registry_->FindLatest<autopilot::road_segmentation_t>(kRoadSegmentation);
+  ASSERT_NE(seg, nullptr);
+  clock_.AdvanceTo(clock_.NowUs() + 100'000);
+  PublishFrame(-19.5, -35.0, 0.0);
+  Run(segmentation_);
+  auto street = seg->Latest();
+  ASSERT_TRUE(street);
+  EXPECT_TRUE(street->header.valid) << street->payload.quality;
+  EXPECT_EQ(street->payload.quality, "ok");
+  EXPECT_EQ(street->header.sample_time_us, clock_.NowUs());
+  EXPECT_EQ(street->payload.width, config_.camera.depth_width);
+  EXPECT_GT(street->payload.road_fraction, 0.1F);
+  EXPECT_GT(street->payload.texture, config_.camera.segmentation_min_texture);
+  const auto boundary_seq = boundary_->Latest()->header.seq;
+
+  clock_.AdvanceTo(clock_.NowUs() + 1'100'000);  // past segmentation_interval_s
+  PublishFrame(-19.4, -35.0, 0.0);
+  perception::DepthFrame covered = frames_->Latest()->payload;
+  std::fill(covered.rgb.begin(), covered.rgb.end(), std::uint8_t{90});
+  frames_->Publish(covered.time_us, std::move(covered));
+  Run(segmentation_);
+  auto flat = seg->Latest();
+  ASSERT_TRUE(flat);
+  EXPECT_EQ(flat->header.seq, street->header.seq + 1);
+  EXPECT_FALSE(flat->header.valid);
+  EXPECT_LT(flat->payload.texture, 0.01F);
+  EXPECT_EQ(flat->payload.quality.rfind("frame not readable", 0), 0U) << flat->payload.quality;
+  EXPECT_EQ(boundary_->Latest()->header.seq, boundary_seq);
 }
 
 }  // namespace

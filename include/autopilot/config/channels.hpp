@@ -30,6 +30,7 @@ inline constexpr const char* kDepthImage = "DEPTH_IMAGE";
 inline constexpr const char* kRoadBoundary = "ROAD_BOUNDARY";
 inline constexpr const char* kVisualOdometry = "VISUAL_ODOMETRY";
 inline constexpr const char* kRoadMatch = "ROAD_MATCH";
+inline constexpr const char* kRoadSegmentation = "ROAD_SEGMENTATION";
 inline constexpr const char* kCostmap = "COSTMAP";
 inline constexpr const char* kRoute = "ROUTE";
 inline constexpr const char* kLocalPath = "LOCAL_PATH";

@@ -7,6 +7,7 @@
 #include <deque>
 #include <limits>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "autopilot/config/channels.hpp"
@@ -26,6 +27,7 @@
 #include "autopilot/perception/road_edges.hpp"
 #include "autopilot/perception/road_segmenter.hpp"
 #include "autopilot/perception/visual_odometry.hpp"
+#include "autopilot/road_segmentation_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/site.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
@@ -97,6 +99,29 @@ autopilot::map_match_t MatchMessage(const estimation::MapMatch& m,
   out.prior_x_m = prior.x_m;
   out.prior_y_m = prior.y_m;
   out.quality = m.valid ? "ok" : m.reason;
+  return out;
+}
+
+// Why a segmented frame cannot be read; "" when it can.
+std::string Unreadable(const perception::RoadSegmentation& seg) {
+  if (seg.usable) return "";
+  char why[128];
+  std::snprintf(why, sizeof(why), "frame not readable: ground texture %.2f, %.0f %% clipped",
+                static_cast<double>(seg.texture), 100.0 * static_cast<double>(seg.clipped_fraction));
+  return why;
+}
+
+autopilot::road_segmentation_t SegmentationMessage(const perception::RoadSegmentation& seg) {
+  autopilot::road_segmentation_t out{};
+  out.width = seg.width;
+  out.height = seg.height;
+  const double pixels = static_cast<double>(seg.width) * static_cast<double>(seg.height);
+  out.road_fraction = pixels > 0.0 ? static_cast<float>(seg.road_pixel_count / pixels) : 0.0F;
+  out.mean_road_confidence = seg.mean_road_confidence;
+  out.certainty = seg.certainty;
+  out.texture = seg.texture;
+  out.clipped_fraction = seg.clipped_fraction;
+  out.quality = seg.usable ? "ok" : Unreadable(seg);
   return out;
 }
 
@@ -172,6 +197,7 @@ struct EstimationGraph::Impl {
   const core::LatestChannel<perception::DepthFrame>* road_camera = nullptr;
   core::LatestChannel<autopilot::map_match_t>* road_match = nullptr;
   core::LatestChannel<perception::RoadBoundary>* road_boundary = nullptr;
+  core::LatestChannel<autopilot::road_segmentation_t>* road_segmentation = nullptr;
   perception::RoadBoundaryOptions boundary_options;
   std::int64_t road_camera_seq = -1;
   core::TimeUs last_road_us = -1;
@@ -518,6 +544,7 @@ void EstimationGraph::Impl::SegmentationStep(core::TaskContext& ctx) {
   last_road_us = t;
   const perception::DepthFrame& frame = f->payload;
   auto seg = segmenter->Segment({frame.width, frame.height, frame.rgb, t});
+  if (seg.ok()) road_segmentation->Publish(t, SegmentationMessage(*seg), seg->usable);
   const bool sized = frame.width == camera_model.width && frame.height == camera_model.height;
   if (road_boundary != nullptr && seg.ok() && sized && seg->usable) {
     const perception::RoadBoundaryPoints b = perception::FindRoadBoundary(
@@ -538,11 +565,7 @@ void EstimationGraph::Impl::SegmentationStep(core::TaskContext& ctx) {
   } else if (!sized) {
     m.reason = "the frame is not the configured camera's size";
   } else if (!seg->usable) {
-    char why[128];
-    std::snprintf(why, sizeof(why), "frame not readable: ground texture %.2f, %.0f %% clipped",
-                  static_cast<double>(seg->texture),
-                  100.0 * static_cast<double>(seg->clipped_fraction));
-    m.reason = why;
+    m.reason = Unreadable(*seg);
   } else if (RoadAhead(seg->mask, frame.width, frame.height) < 0.5) {
     // Off the road (a lawn, a car park's edge): the edges in view are some other way's, and one
     // straight edge fits any parallel one nearby. Only a car on a road localises by its edges.
@@ -645,6 +668,7 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
     g->segmenter = std::make_unique<perception::RoadSegmenter>(std::move(segmenter).value());
     g->camera_model = DepthCameraOf(config.camera, config.vehicle);
     g->segmentation_interval_s = config.camera.segmentation_interval_s;
+    g->road_segmentation = Logged<autopilot::road_segmentation_t>(registry, kRoadSegmentation);
     if (config.camera.road_obstacles) {
       g->road_boundary =
           &registry->AddLatest<perception::RoadBoundary>(ChannelSpecOf(kRoadBoundary));
