@@ -317,5 +317,39 @@ TEST(EnetTest, AugmentIsDeterministicForASeed) {
   }
 }
 
+// The strong recipe is as repeatable and keeps labels labels: the corners a roll brings in are
+// void (no loss), never a class.
+TEST(EnetTest, StrongAugmentIsDeterministicAndVoidsTheRolledInCorners) {
+  std::mt19937_64 scene_rng(1);
+  cv::Mat rgb;
+  cv::Mat lab;
+  SyntheticScene(scene_rng, 120, 90, &rgb, &lab);
+  AugmentOptions strong = StrongAugmentOptions(64, 48);
+  strong.max_rotation_deg = 20.0;  // a roll whose corners must show at this crop
+  strong.min_scale = strong.max_scale = 1.0;
+  cv::Mat a_img, a_lab, b_img, b_lab;
+  int void_crops = 0;
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    std::mt19937_64 r1(seed);
+    std::mt19937_64 r2(seed);
+    Augment(rgb, lab, strong, r1, &a_img, &a_lab);
+    Augment(rgb, lab, strong, r2, &b_img, &b_lab);
+    ASSERT_EQ(a_img.size(), cv::Size(64, 48));
+    ASSERT_EQ(a_lab.size(), cv::Size(64, 48));
+    EXPECT_EQ(cv::norm(a_img, b_img, cv::NORM_INF), 0.0);
+    EXPECT_EQ(cv::norm(a_lab, b_lab, cv::NORM_INF), 0.0);
+    bool any_void = false;
+    for (int r = 0; r < a_lab.rows; ++r) {
+      for (int c = 0; c < a_lab.cols; ++c) {
+        const int v = a_lab.at<uint8_t>(r, c);
+        EXPECT_TRUE(v == 0 || v == 3 || v == kIgnoreLabel) << v;
+        any_void = any_void || v == kIgnoreLabel;
+      }
+    }
+    void_crops += any_void ? 1 : 0;
+  }
+  EXPECT_GE(void_crops, 6);  // a roll of up to 20 degrees over the whole frame
+}
+
 }  // namespace
 }  // namespace autopilot::perception::enet

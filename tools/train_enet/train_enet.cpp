@@ -4,6 +4,8 @@
 //   train_enet --data ../shared/data/camvid --work train/enet --epochs 200 --export
 //     models/enet_road.pt
 //   train_enet --work train/enet --resume     (continues from the last finished epoch)
+//   train_enet --val-drives 0006R0 --lr-schedule poly --epochs 30 --select last --export F
+//     (a fixed schedule whose last epoch is kept: the validation drive chooses nothing)
 //   train_enet --init models/enet_road.pt --extra train/rendered --work train/enet_mixed
 //     (fine-tunes on CamVid plus frames rendered by tools/render_frames)
 //   train_enet --val-drives 0006R0 --work train/enet_unseen_0006R0
@@ -48,7 +50,10 @@ namespace {
 struct Args {
   std::string data_dir = "../shared/data/camvid";
   std::string work_dir = "train/enet";
-  std::string export_path;  // copy of the best weights (by validation road IoU)
+  std::string export_path;  // copy of the selected weights (see select)
+  // Which epoch --export holds: "best" validation road IoU, or the "last" epoch run (the
+  // validation frames then choose nothing, so their IoU is an unbiased figure).
+  std::string select = "best";
   int width_px = 240;
   int height_px = 176;
   int batch = 4;
@@ -71,6 +76,9 @@ struct Args {
   int classes = 2;
   bool class_weighting = false;        // ENet's 1 / ln(1.02 + p_class) on the cross-entropy
   std::string lr_schedule = "constant";  // or "poly": lr (1 - epoch / epochs)^0.9
+  // "standard": scale, flip, brightness / contrast / saturation; "strong": also roll,
+  // exposure curve, white balance, noise and defocus (enet::StrongAugmentOptions).
+  std::string augment = "standard";
 };
 
 // The training target of road.
@@ -174,6 +182,7 @@ std::vector<std::pair<std::string, std::string>> Settings(const Args& a) {
           {"classes", str(a.classes)},
           {"class_weighting", a.class_weighting ? "on" : "off"},
           {"lr_schedule", a.lr_schedule},
+          {"augment", a.augment},
           {"epochs", a.lr_schedule == "poly" ? str(a.epochs) : "-"}};  // poly's lr depends on it
 }
 
@@ -365,6 +374,7 @@ int Run(const Args& args) {
   enet::AugmentOptions aug;
   aug.out_width_px = args.width_px;
   aug.out_height_px = args.height_px;
+  if (args.augment == "strong") aug = enet::StrongAugmentOptions(args.width_px, args.height_px);
 
   std::ofstream log(work / "log.csv", std::ios::app);
   if (state.next_epoch == 0) {
@@ -468,11 +478,16 @@ int Run(const Args& args) {
       torch::save(optimizer, tmp.string());
       fs::rename(tmp, optim_ckpt);
     }
+    if (args.select == "last" && !args.export_path.empty()) {
+      enet::SaveEnet(model, args.export_path, RoadIndex(args));
+    }
     if (iou > state.best_iou) {
       state.best_iou = iou;
       state.best_epoch = epoch;
       enet::SaveEnet(model, best_path.string(), RoadIndex(args));
-      if (!args.export_path.empty()) enet::SaveEnet(model, args.export_path, RoadIndex(args));
+      if (args.select == "best" && !args.export_path.empty()) {
+        enet::SaveEnet(model, args.export_path, RoadIndex(args));
+      }
       std::fprintf(stderr, "new best val road IoU %.4f at epoch %d%s%s\n", iou, epoch,
                    val_by_drive.size() > 1 ? " (mean over the validation drives)" : "",
                    extra_val.rgb.empty() ? "" : " (mean with the extra val set)");
@@ -490,7 +505,11 @@ int main(int argc, char** argv) {
   CLI::App app{"Train ENet on CamVid (road / not road, or every class)"};
   app.add_option("--data", args.data_dir, "CamVid folder (train/, trainannot/, val/, valannot/)");
   app.add_option("--work", args.work_dir, "Working folder: checkpoints, state.txt, log.csv");
-  app.add_option("--export", args.export_path, "Also write the best weights here");
+  app.add_option("--export", args.export_path, "Also write the selected epoch's weights here");
+  app.add_option("--select", args.select,
+                 "best: --export holds the epoch of the best validation IoU; last: the last "
+                 "epoch run (validation then chooses nothing)")
+      ->check(CLI::IsMember({"best", "last"}));
   app.add_option("--width", args.width_px, "Training crop width, px, divisible by 8");
   app.add_option("--height", args.height_px, "Training crop height, px, divisible by 8");
   app.add_option("--batch", args.batch, "Images per step")->check(CLI::PositiveNumber);
@@ -523,6 +542,10 @@ int main(int argc, char** argv) {
   app.add_option("--lr-schedule", args.lr_schedule,
                  "constant, or poly: lr (1 - epoch / epochs)^0.9")
       ->check(CLI::IsMember({"constant", "poly"}));
+  app.add_option("--augment", args.augment,
+                 "standard: scale, flip, brightness / contrast / saturation; strong: also roll, "
+                 "exposure curve, white balance, noise, defocus")
+      ->check(CLI::IsMember({"standard", "strong"}));
   CLI11_PARSE(app, argc, argv);
   try {
     return Run(args);

@@ -74,6 +74,15 @@ void Augment(const cv::Mat& rgb, const cv::Mat& labels, const AugmentOptions& op
       static_cast<int>(unit(rng) * (w - options.out_width_px + 1)) % (w - options.out_width_px + 1);
   const int y0 = static_cast<int>(unit(rng) * (h - options.out_height_px + 1)) %
                  (h - options.out_height_px + 1);
+  if (options.max_rotation_deg > 0.0) {
+    const double angle = options.max_rotation_deg * (2.0 * unit(rng) - 1.0);
+    const cv::Mat r = cv::getRotationMatrix2D({0.5F * static_cast<float>(w - 1),
+                                               0.5F * static_cast<float>(h - 1)},
+                                              angle, 1.0);
+    cv::warpAffine(rgb_s, rgb_s, r, rgb_s.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
+    cv::warpAffine(lab_s, lab_s, r, lab_s.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+                   cv::Scalar::all(kIgnoreLabel));
+  }
   const cv::Rect roi(x0, y0, options.out_width_px, options.out_height_px);
   cv::Mat rgb_c = rgb_s(roi).clone();
   cv::Mat lab_c = lab_s(roi).clone();
@@ -94,8 +103,46 @@ void Augment(const cv::Mat& rgb, const cv::Mat& labels, const AugmentOptions& op
   // Saturation: blend with the grey image; contrast: scale around the mean grey level.
   f = grey3 + (f - grey3) * saturation;
   f = (f - cv::Scalar::all(mean)) * contrast + cv::Scalar::all(mean);
+  if (options.gamma_jitter > 0.0) {
+    const double g = std::exp(std::log1p(options.gamma_jitter) * (2.0 * unit(rng) - 1.0));
+    cv::max(f, 0.0, f);
+    cv::min(f, 255.0, f);
+    cv::pow(f * (1.0 / 255.0), g, f);
+    f *= 255.0;
+  }
+  if (options.channel_gain_jitter > 0.0) {
+    cv::Scalar gain;
+    for (int c = 0; c < 3; ++c) gain[c] = 1.0 + options.channel_gain_jitter * (2.0 * unit(rng) - 1.0);
+    cv::multiply(f, gain, f);
+  }
+  if (options.blur_probability > 0.0 && unit(rng) < options.blur_probability) {
+    const double sigma = 0.5 + unit(rng);
+    cv::GaussianBlur(f, f, {0, 0}, sigma);
+  }
+  if (options.max_noise_stddev > 0.0) {
+    const double stddev = options.max_noise_stddev * unit(rng);
+    cv::Mat noise(f.size(), CV_32FC3);
+    cv::RNG noise_rng(rng());
+    noise_rng.fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0.0), cv::Scalar::all(stddev));
+    f += noise;
+  }
   f.convertTo(*out_rgb, CV_8UC3);  // saturates to [0, 255]
   *out_labels = lab_c;
+}
+
+AugmentOptions StrongAugmentOptions(int out_width_px, int out_height_px) {
+  AugmentOptions o;
+  o.out_width_px = out_width_px;
+  o.out_height_px = out_height_px;
+  o.brightness_jitter = 0.4;
+  o.contrast_jitter = 0.4;
+  o.saturation_jitter = 0.4;
+  o.max_rotation_deg = 5.0;
+  o.gamma_jitter = 0.6;  // g in [0.63, 1.6]: a stop or so darker or brighter mid-tones
+  o.channel_gain_jitter = 0.1;
+  o.max_noise_stddev = 6.0;
+  o.blur_probability = 0.3;
+  return o;
 }
 
 Batch MakeBatch(const std::vector<cv::Mat>& rgb, const std::vector<cv::Mat>& labels) {

@@ -50,7 +50,18 @@ struct AugmentOptions {
   double brightness_jitter = 0.25;  // multiplicative factor in [1 - j, 1 + j]
   double contrast_jitter = 0.25;    // around the image mean, factor in [1 - j, 1 + j]
   double saturation_jitter = 0.25;  // blend with grey, factor in [1 - j, 1 + j]
+  // Stronger changes, each off at 0 (StrongAugmentOptions turns them on); a setting left at 0
+  // draws nothing from the rng, so the crops above stay as they were.
+  double max_rotation_deg = 0.0;  // roll of the camera, uniform in [-r, r]; void at the borders
+  double gamma_jitter = 0.0;      // exposure curve: (x / 255)^g, log g uniform in +-ln(1 + j)
+  double channel_gain_jitter = 0.0;  // white balance: each channel times [1 - j, 1 + j]
+  double max_noise_stddev = 0.0;     // sensor noise: Gaussian, stddev uniform in [0, s] grey levels
+  double blur_probability = 0.0;     // a defocus: Gaussian blur, sigma uniform in [0.5, 1.5] px
 };
+
+// The shipped recipe's augmentation (models/README.md): the above plus camera roll, exposure,
+// white balance, noise and defocus, for drives under other light and other cameras.
+AugmentOptions StrongAugmentOptions(int out_width_px, int out_height_px);
 
 // One augmented crop (out_width_px x out_height_px). Labels are resized by nearest neighbour.
 // Draws from rng in a fixed order, so a seeded rng gives the same crop.
