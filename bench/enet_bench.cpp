@@ -1,9 +1,11 @@
 // ENet inference time on this CPU, ms/frame p50/p99/max at 480x360 and 640x480: plain libtorch
 // eager mode (eval(), autograd on, NCHW, batch norm as trained) as the baseline, then each
 // optimisation added in turn, the thread setting, oneDNN off for comparison, and the whole
-// RoadSegmenter (resize + network + mask) on a camera-size frame.
+// RoadSegmenter (resize + network + mask) on a camera-size frame. First, with a second weights
+// file, the two files side by side through RoadSegmenter at the robot's input sizes (320x240,
+// 480x360) on 1 and 2 threads, interleaved in the same process so the VM's load falls on both.
 //
-//   enet_bench [iterations=30] [model=models/enet_road.pt] [threads=2]
+//   enet_bench [iterations=30] [model=models/enet_road.pt] [threads=2] [before=none]
 //
 // Without the model file the weights are random (same shapes, so the same cost).
 
@@ -17,6 +19,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -77,6 +80,52 @@ enet::Enet LoadOrRandom(const std::string& path) {
   return m;
 }
 
+std::vector<uint8_t> CameraFrame() {
+  std::vector<uint8_t> frame(640 * 480 * 3);
+  for (std::size_t i = 0; i < frame.size(); ++i) frame[i] = static_cast<uint8_t>(i * 31);
+  return frame;
+}
+
+// RoadSegmenter on a 640x480 frame at the given input size and threads; nullopt if the file
+// does not load.
+std::optional<Figures> TimeSegmenter(const std::string& model_path, int w, int h, int threads,
+                                     int iterations) {
+  autopilot::perception::RoadSegmenter::Options options;
+  options.model_path = model_path;
+  options.input_width_px = w;
+  options.input_height_px = h;
+  options.intra_op_threads = threads;
+  auto seg = autopilot::perception::RoadSegmenter::Create(options);
+  if (!seg.ok()) {
+    std::printf("  %s: %s\n", model_path.c_str(), seg.status().ToString().c_str());
+    return std::nullopt;
+  }
+  const std::vector<uint8_t> frame = CameraFrame();
+  return Time(iterations, [&] {
+    auto r = seg.value().Segment({640, 480, frame, 0});
+    if (!r.ok()) std::abort();
+  });
+}
+
+// The before / after table: ms per 640x480 frame through RoadSegmenter (resize + net + mask).
+void BeforeAfter(const std::string& before, const std::string& after, int iterations) {
+  std::printf("\nRoadSegmenter, 640x480 frame, ms/frame  before: %s  after: %s\n", before.c_str(),
+              after.c_str());
+  std::printf("  %-9s %-7s %8s %8s %8s   %8s %8s %8s   %s\n", "input", "threads", "p50",
+              "p99", "max", "p50", "p99", "max", "after/before p50");
+  for (auto [w, h] : {std::pair<int, int>{320, 240}, {480, 360}}) {
+    for (int threads : {1, 2}) {
+      const auto b = TimeSegmenter(before, w, h, threads, iterations);
+      const auto a = TimeSegmenter(after, w, h, threads, iterations);
+      if (!b || !a) return;
+      std::printf("  %3dx%-5d %-7d %8.1f %8.1f %8.1f   %8.1f %8.1f %8.1f   %.2f\n", w, h, threads,
+                  b->p50_ms, b->p99_ms, b->max_ms, a->p50_ms, a->p99_ms, a->max_ms,
+                  a->p50_ms / b->p50_ms);
+      std::fflush(stdout);
+    }
+  }
+}
+
 void Row(const char* name, const Figures& f, double baseline_p50) {
   std::printf("  %-44s %8.1f %8.1f %8.1f   %5.2fx %9.1f\n", name, f.p50_ms, f.p99_ms, f.max_ms,
               baseline_p50 / f.p50_ms, f.cpu_p50_ms);
@@ -89,8 +138,10 @@ int main(int argc, char** argv) {
   const int iterations = argc > 1 ? std::max(1, std::atoi(argv[1])) : 30;
   const std::string model_path = argc > 2 ? argv[2] : "models/enet_road.pt";
   const int threads = argc > 3 ? std::max(1, std::atoi(argv[3])) : 2;
+  const std::string before_path = argc > 4 ? argv[4] : "";
   std::printf("ENet inference, %d iterations per row, %d intra-op threads (oneDNN %s)\n",
               iterations, threads, at::hasMKLDNN() ? "built in" : "absent");
+  if (!before_path.empty()) BeforeAfter(before_path, model_path, iterations);
 
   for (auto [w, h] : {std::pair<int64_t, int64_t>{480, 360}, {640, 480}}) {
     std::printf("\n%lldx%lld  %-40s %8s %8s %8s   %s %9s\n", static_cast<long long>(w),
@@ -163,8 +214,7 @@ int main(int argc, char** argv) {
           std::printf("  RoadSegmenter: %s\n", seg.status().ToString().c_str());
           break;
         }
-        std::vector<uint8_t> frame(640 * 480 * 3);
-        for (std::size_t i = 0; i < frame.size(); ++i) frame[i] = static_cast<uint8_t>(i * 31);
+        const std::vector<uint8_t> frame = CameraFrame();
         const Figures f = Time(iterations, [&] {
           auto r = seg.value().Segment({640, 480, frame, 0});
           if (!r.ok()) std::abort();
