@@ -9,6 +9,10 @@ find_package(tomlplusplus 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
 # map_server's YAML (a lidar map's map.yaml).
 find_package(yaml-cpp 0.7 REQUIRED)
+# JSON: logged messages for viewers that do not speak LCM (MCAP export), the tools' reports.
+find_package(jsoncpp CONFIG REQUIRED)
+# MCAP chunk compression.
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 
 # LCM has no CMake config in Debian: pkg-config (it needs glib's headers too).
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)

@@ -21,8 +21,9 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # maps (OSM files) and geodesy
   libosmium2-dev libgeographiclib-dev
-  # the router's R-tree (boost::geometry) and the route tool test's JSON parser
-  libboost-dev libjsoncpp-dev
+  # the router's R-tree (boost::geometry); JSON (MCAP export, reports) and MCAP's chunk
+  # compression; the MCAP test's Python reader goes in a venv
+  libboost-dev libjsoncpp-dev libzstd-dev zlib1g-dev python3-venv
   # the Mega firmware (avr-libc) and its hardware-in-the-loop tests in simavr
   gcc-avr binutils-avr avr-libc simavr libsimavr-dev libelf-dev
   # HMAC of authenticated operator commands

@@ -53,4 +53,5 @@ autopilot_add_command(commands/calibrate_command.cpp autopilot::calibration_tool
 autopilot_add_command(commands/omni_command.cpp autopilot::omni_tool)
 autopilot_add_command(commands/config_command.cpp)
 autopilot_add_command(commands/compare_command.cpp autopilot::telemetry)
+autopilot_add_command(commands/export_command.cpp autopilot::telemetry)
 autopilot_add_command(commands/site_command.cpp autopilot::sim_world autopilot::mapping_route_tool)

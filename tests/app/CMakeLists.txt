@@ -46,9 +46,6 @@ target_compile_definitions(navigation_system_test PRIVATE AUTOPILOT_BIN="$<TARGE
 
 # The proving ground, small: one delivery per fault kind on two untuned seeds, fanned out by
 # tools/campaign.py on GNU parallel (~22 missions, a few minutes of both cores).
-if(NOT TARGET JsonCpp::JsonCpp)
-  find_package(jsoncpp CONFIG REQUIRED)
-endif()
 autopilot_add_test(proving_ground_test
   SOURCES proving_ground_test.cpp subprocess.cpp
   LABELS system

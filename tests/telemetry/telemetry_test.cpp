@@ -6,6 +6,7 @@
 #include <tuple>
 #include <vector>
 
+#include "lcm_log_writer.hpp"
 #include "autopilot/core/runner.hpp"
 #include "autopilot/drive_command_t.hpp"
 #include "autopilot/runtime_stats_t.hpp"
@@ -161,23 +162,6 @@ TEST(TelemetryTaskTest, LogsEveryLoggedMessageAndStatsOncePerPeriod) {
   EXPECT_EQ(s.log_tap_dropped, 0);
 }
 
-// Writes `events` (channel, time, bytes) as an LCM log.
-void WriteLog(const std::string& path,
-              const std::vector<std::tuple<std::string, std::int64_t, std::string>>& events) {
-  lcm::LogFile log(path, "w");
-  ASSERT_TRUE(log.good()) << path;
-  std::int64_t n = 0;
-  for (const auto& [channel, t, bytes] : events) {
-    std::string data = bytes;
-    lcm::LogEvent e;
-    e.eventnum = n++;
-    e.timestamp = t;
-    e.channel = channel;
-    e.datalen = static_cast<int32_t>(data.size());
-    e.data = data.data();
-    ASSERT_EQ(log.writeEvent(&e), 0);
-  }
-}
 
 const ChannelComparison& Row(const std::vector<ChannelComparison>& rows, const std::string& name) {
   for (const auto& r : rows) {
@@ -193,7 +177,7 @@ const ChannelComparison& Row(const std::vector<ChannelComparison>& rows, const s
 TEST(LogCompareTest, NamesTheFirstDifferenceOfEachChannel) {
   const std::string a = ::testing::TempDir() + "/compare_a.lcm";
   const std::string b = ::testing::TempDir() + "/compare_b.lcm";
-  WriteLog(a, {{"RUN_INFO", 1000, "x"},
+  WriteLcmLog<std::string>(a, {{"RUN_INFO", 1000, "x"},
                {"POSE", 2000, "p0"},
                {"SCAN", 2000, "s0"},
                {"POSE", 3000, "p1"},
@@ -201,7 +185,7 @@ TEST(LogCompareTest, NamesTheFirstDifferenceOfEachChannel) {
                {"SCAN", 4000, "s1"},
                {"DRIVE", 5000, "d1"}});
   // Shifted by 500 us as a whole; SCAN's second event one byte off, DRIVE's late, POSE longer.
-  WriteLog(b, {{"RUN_INFO", 1500, "x"},
+  WriteLcmLog<std::string>(b, {{"RUN_INFO", 1500, "x"},
                {"POSE", 2500, "p0"},
                {"SCAN", 2500, "s0"},
                {"POSE", 3500, "p1"},

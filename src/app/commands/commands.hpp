@@ -18,11 +18,13 @@ void AddOmniCommand(const CommandContext& ctx);
 void AddConfigCommand(const CommandContext& ctx);
 void AddCompareCommand(const CommandContext& ctx);
 void AddSiteCommands(const CommandContext& ctx);
+void AddExportCommands(const CommandContext& ctx);
 
 inline constexpr void (*kAddCommands[])(const CommandContext&) = {
     AddDecodeCommands,        AddEvalEstimationCommands, AddEstopCommand,    AddOperatorCommand,
     AddEvalTrajectoryCommand, AddRouteCommands,          AddSegmentCommands, AddCalibrateCommands,
     AddOmniCommand,           AddConfigCommand,          AddCompareCommand,  AddSiteCommands,
+    AddExportCommands,
 };
 
 }  // namespace autopilot::app

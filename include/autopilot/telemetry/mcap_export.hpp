@@ -1,0 +1,34 @@
+#pragma once
+// An LCM log as an MCAP file that Foxglove, Lichtblick and PlotJuggler open directly: every event
+// of a type the project defines becomes a JSON message (message encoding "json") on a topic of
+// the LCM channel's name, with the type's JSON Schema (schema encoding "jsonschema", named by the
+// LCM type, e.g. autopilot.scan_t); byte arrays are base64, as Foxglove's schemas carry bytes.
+// An event whose type is unknown or whose bytes do not decode is kept as it was (message
+// encoding "lcm", no schema) and counted, so the MCAP holds every event of the log.
+// Log and publish times are the LCM event's timestamp in ns (the log's clock: virtual in sim).
+//
+// Thread safety: none needed (one call, two files). Edges: NotFound when the log cannot be opened
+// or the output created; a log cut short ends the export at its last whole event.
+
+#include <cstdint>
+#include <map>
+#include <string>
+
+#include "autopilot/core/status.hpp"
+#include "autopilot/telemetry/mcap_writer.hpp"
+
+namespace autopilot::telemetry {
+
+struct McapExportStats {
+  std::uint64_t events = 0;       // events read from the LCM log
+  std::uint64_t json = 0;         // written as JSON
+  std::uint64_t raw = 0;          // written as they were (unknown type or not decodable)
+  std::map<std::string, std::uint64_t> per_channel;  // events by LCM channel
+  std::string first_raw_reason;   // why the first raw one could not be decoded
+};
+
+core::StatusOr<McapExportStats> ExportMcap(const std::string& lcm_log_path,
+                                           const std::string& mcap_path,
+                                           const McapWriter::Options& options = {});
+
+}  // namespace autopilot::telemetry

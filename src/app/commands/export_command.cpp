@@ -1,0 +1,59 @@
+// `autopilot export mcap LOG.lcm OUT.mcap`: an LCM log as MCAP (JSON messages with their JSON
+// Schemas, chunked and indexed) for Foxglove, Lichtblick and PlotJuggler.
+
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "autopilot/telemetry/mcap_export.hpp"
+#include "commands.hpp"
+
+namespace autopilot::app {
+namespace {
+
+struct ExportArgs {
+  std::string log;
+  std::string out;
+  std::string compression = "zstd";
+  int chunk_kib = 1024;
+};
+
+int RunExportMcap(const ExportArgs& args) {
+  telemetry::McapWriter::Options options;
+  options.compression = args.compression == "none" ? "" : args.compression;
+  options.chunk_size = static_cast<std::size_t>(args.chunk_kib) * 1024U;
+  auto stats = telemetry::ExportMcap(args.log, args.out, options);
+  if (!stats.ok()) {
+    std::fprintf(stderr, "autopilot: export mcap: %s\n", stats.status().message().c_str());
+    return 2;
+  }
+  std::printf("%s: %llu events from %zu channels (%llu as JSON, %llu kept as LCM bytes)\n",
+              args.out.c_str(), static_cast<unsigned long long>(stats->events),
+              stats->per_channel.size(), static_cast<unsigned long long>(stats->json),
+              static_cast<unsigned long long>(stats->raw));
+  if (stats->raw > 0) std::printf("first kept as bytes: %s\n", stats->first_raw_reason.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void AddExportCommands(const CommandContext& ctx) {
+  CLI::App* exp = ctx.app->add_subcommand("export", "Convert a log for other tools");
+  exp->require_subcommand(1);
+  auto args = std::make_shared<ExportArgs>();
+  CLI::App* mcap = exp->add_subcommand(
+      "mcap",
+      "An LCM log as MCAP for Foxglove / Lichtblick / PlotJuggler: each channel a topic of JSON "
+      "messages with the type's JSON Schema; chunked, indexed, with a summary");
+  mcap->add_option("LOG", args->log, "LCM log (autopilot sim/run --log)")->required();
+  mcap->add_option("OUT", args->out, "MCAP file to write")->required();
+  mcap->add_option("--compression", args->compression, "Chunk compression")
+      ->check(CLI::IsMember({"zstd", "none"}))
+      ->capture_default_str();
+  mcap->add_option("--chunk-kib", args->chunk_kib, "Uncompressed chunk size, KiB")
+      ->check(CLI::Range(1, 1 << 20))
+      ->capture_default_str();
+  OnRun(mcap, ctx, [args] { return RunExportMcap(*args); });
+}
+
+}  // namespace autopilot::app
