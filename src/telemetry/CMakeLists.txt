@@ -1,6 +1,7 @@
 autopilot_add_module(telemetry
   SOURCES
     lcm_sink.cpp
+    foxglove_view.cpp
     lcm_types.cpp
     log_compare.cpp
     mcap_export.cpp

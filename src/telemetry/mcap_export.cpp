@@ -7,16 +7,17 @@
 #include <sstream>
 #include <utility>
 
+#include "autopilot/telemetry/foxglove_view.hpp"
 #include "autopilot/telemetry/lcm_types.hpp"
 
 namespace autopilot::telemetry {
 
 core::StatusOr<McapExportStats> ExportMcap(const std::string& lcm_log_path,
                                            const std::string& mcap_path,
-                                           const McapWriter::Options& options) {
+                                           const McapExportOptions& options) {
   lcm::LogFile log(lcm_log_path, "r");
   if (!log.good()) return core::NotFoundError("cannot open LCM log " + lcm_log_path);
-  auto writer = McapWriter::Open(mcap_path, options);
+  auto writer = McapWriter::Open(mcap_path, options.writer);
   if (!writer.ok()) return writer.status();
   const LcmTypes& types = LcmTypes::Project();
 
@@ -45,8 +46,32 @@ core::StatusOr<McapExportStats> ExportMcap(const std::string& lcm_log_path,
     return channels.emplace(std::make_pair(topic, type_name), std::make_pair(id, 0U)).first;
   };
 
+  // Foxglove's topics: one schema each, one channel per topic.
+  FoxgloveView view;
+  std::map<std::string, std::uint16_t> foxglove_schemas;
+  std::map<std::string, std::pair<std::uint16_t, std::uint32_t>> foxglove_channels;
+  auto foxglove_channel = [&](const FoxgloveMessage& m) {
+    auto it = foxglove_channels.find(m.topic);
+    if (it != foxglove_channels.end()) return it;
+    auto s = foxglove_schemas.find(m.schema);
+    if (s == foxglove_schemas.end()) {
+      const std::string text = Json::writeString(builder, FoxgloveView::Schema(m.schema));
+      s = foxglove_schemas.emplace(m.schema, writer->AddSchema(m.schema, "jsonschema", text)).first;
+    }
+    const std::uint16_t id = writer->AddChannel(s->second, m.topic, "json");
+    return foxglove_channels.emplace(m.topic, std::make_pair(id, 0U)).first;
+  };
+
   McapExportStats stats;
   std::ostringstream text;
+  auto write_json = [&](std::uint16_t channel, std::uint32_t seq, std::uint64_t t_ns,
+                        const Json::Value& v) {
+    text.str("");
+    json->write(v, &text);
+    const std::string s = text.str();
+    return writer->Write(channel, seq, t_ns, t_ns,
+                         {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()});
+  };
   while (const lcm::LogEvent* e = log.readNextEvent()) {
     ++stats.events;
     ++stats.per_channel[e->channel];
@@ -58,13 +83,17 @@ core::StatusOr<McapExportStats> ExportMcap(const std::string& lcm_log_path,
         e->timestamp < 0 ? 0 : static_cast<std::uint64_t>(e->timestamp) * 1000U;
     core::Status written;
     if (decoded.ok()) {
-      text.str("");
-      json->write(*decoded, &text);
-      const std::string s = text.str();
       auto ch = channel_of(e->channel, type);
-      written = writer->Write(ch->second.first, ch->second.second++, t_ns, t_ns,
-                              {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()});
+      written = write_json(ch->second.first, ch->second.second++, t_ns, *decoded);
       ++stats.json;
+      if (options.foxglove) {
+        for (const FoxgloveMessage& m : view.From(e->channel, *decoded)) {
+          if (!written.ok()) break;
+          auto fc = foxglove_channel(m);
+          written = write_json(fc->second.first, fc->second.second++, t_ns, m.message);
+          ++stats.foxglove;
+        }
+      }
     } else {
       if (stats.raw == 0) stats.first_raw_reason = e->channel + ": " + decoded.status().message();
       auto ch = channel_of(e->channel, nullptr);

@@ -4,11 +4,16 @@ Foxglove's own tools use, and checks it against the LCM log it came from: the su
 channels, statistics) and a chunk index are there, every message decodes (JSON against its
 channel's encoding), and the message count of each topic equals the LCM log's event count.
 
-    mcap_check.py LOG.lcm OUT.mcap
+    mcap_check.py LOG.lcm OUT.mcap [FOXGLOVE_SCHEMA_DIR]
+
+The topics in Foxglove's well-known schemas (/scan, /tf, ...) are extra to the log's; with
+FOXGLOVE_SCHEMA_DIR (Foxglove's published JSON schemas, e.g. ../shared/specs/foxglove/jsonschema)
+and the `jsonschema` package, each such message is validated against its official schema.
 
 The LCM log is read here from its published event format (sync word 0xEDA1DA01, event number,
 timestamp, channel and data lengths, channel, data), independently of the C++ code."""
 import json
+import os
 import struct
 import sys
 from collections import Counter
@@ -33,8 +38,16 @@ def lcm_counts(path):
 
 def main():
     log, out = sys.argv[1], sys.argv[2]
+    official = {}
+    if len(sys.argv) > 3 and os.path.isdir(sys.argv[3]):
+        import jsonschema
+        for name in os.listdir(sys.argv[3]):
+            if name.endswith(".json"):
+                with open(os.path.join(sys.argv[3], name)) as f:
+                    official["foxglove." + name[:-5]] = jsonschema.Draft202012Validator(json.load(f))
     expected = lcm_counts(log)
     failures = []
+    validated = Counter()
     with open(out, "rb") as f:
         reader = make_reader(f, validate_crcs=True)
         summary = reader.get_summary()
@@ -56,14 +69,24 @@ def main():
                 missing = set(props) - set(value)
                 if missing:
                     failures.append(f"{channel.topic}: fields {sorted(missing)} missing")
+                if schema.name in official:
+                    errors = list(official[schema.name].iter_errors(value))
+                    if errors:
+                        failures.append(f"{channel.topic}: not a {schema.name}: {errors[0].message}")
+                    validated[schema.name] += 1
         stats = summary.statistics
-        if stats.message_count != sum(expected.values()):
-            failures.append(f"statistics: {stats.message_count} messages, the log has "
-                            f"{sum(expected.values())}")
-    if topics != expected:
-        failures.append(f"per-topic counts differ: mcap {dict(topics)} lcm {dict(expected)}")
+    lcm_topics = Counter({t: n for t, n in topics.items() if not t.startswith("/")})
+    if lcm_topics != expected:
+        failures.append(f"per-topic counts differ: mcap {dict(lcm_topics)} lcm {dict(expected)}")
+    for needed in ("/gnss", "/estimate", "/tf", "/scan", "/costmap", "/robot", "/log"):
+        if topics[needed] == 0:
+            failures.append(f"no {needed} messages")
+    stats_total = sum(topics.values())
+    if stats.message_count != stats_total:
+        failures.append(f"statistics: {stats.message_count} messages, read {stats_total}")
     print(f"{out}: {sum(topics.values())} messages on {len(topics)} topics, "
-          f"{len(summary.chunk_indexes)} chunks, {len(schemas)} schemas")
+          f"{len(summary.chunk_indexes)} chunks, {len(schemas)} schemas; validated against "
+          f"Foxglove's schemas: {dict(validated) if official else 'not available'}")
     for f in failures:
         print("FAIL:", f)
     return 1 if failures else 0

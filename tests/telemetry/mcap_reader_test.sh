@@ -1,25 +1,31 @@
 #!/usr/bin/env bash
-# A sim log exported with `autopilot export mcap`, read back by the `mcap` Python package (PyPI,
-# in a venv under the build folder, made once): summary, chunk index and CRCs, every message,
-# per-topic counts equal to the LCM log's (mcap_check.py). Skips (exit 77) when the package
-# cannot be installed (no package registry).
+# A sim delivery's log (30 s of it) exported with `autopilot export mcap`, read back by the `mcap`
+# Python package (PyPI, in a venv under the build folder, made once): summary, chunk index and
+# CRCs, every message, per-topic counts equal to the LCM log's, and each message in Foxglove's
+# schemas valid against Foxglove's published JSON schema where ../shared/specs has them
+# (mcap_check.py). Skips (exit 77) when the packages cannot be installed (no package registry).
 #
 #   mcap_reader_test.sh AUTOPILOT SOURCE_DIR VENV_DIR
 set -euo pipefail
 autopilot=$1 src=$2 venv=$3
-if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c "import mcap" 2>/dev/null; then
+if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c "import mcap, jsonschema" 2>/dev/null; then
   rm -rf "$venv"
   if ! python3 -m venv "$venv" >/dev/null 2>&1 ||
-     ! "$venv/bin/pip" install -q --disable-pip-version-check mcap==1.6.0 >/dev/null 2>&1; then
-    echo "SKIP: cannot install the mcap Python package (PyPI) into $venv"
+     ! "$venv/bin/pip" install -q --disable-pip-version-check mcap==1.6.0 jsonschema==4.26.0 \
+       >/dev/null 2>&1; then
+    echo "SKIP: cannot install the mcap and jsonschema Python packages (PyPI) into $venv"
     exit 77
   fi
 fi
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
 cd "$src"
-"$autopilot" sim --config config/sim.toml --duration 15 --speed 0 --log "$dir/sim.lcm" >/dev/null
+# Stopped before it arrives (exit 1): the route, costmap and local path are on by then.
+"$autopilot" sim --config config/sim.toml --goal "Main Building" --duration 30 --speed 0 \
+  --log "$dir/sim.lcm" >/dev/null 2>&1 || [ -s "$dir/sim.lcm" ]
+schemas=$src/../shared/specs/foxglove/jsonschema
 for compression in zstd none; do
   "$autopilot" export mcap "$dir/sim.lcm" "$dir/sim-$compression.mcap" --compression "$compression"
-  "$venv/bin/python" "$src/tests/telemetry/mcap_check.py" "$dir/sim.lcm" "$dir/sim-$compression.mcap"
+  "$venv/bin/python" "$src/tests/telemetry/mcap_check.py" "$dir/sim.lcm" \
+    "$dir/sim-$compression.mcap" "$schemas"
 done

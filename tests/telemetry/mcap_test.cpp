@@ -6,6 +6,7 @@
 #include <json/reader.h>
 #include <zstd.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -41,6 +42,7 @@
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim_truth_t.hpp"
 #include "autopilot/task_stats_t.hpp"
+#include "autopilot/telemetry/foxglove_view.hpp"
 #include "autopilot/telemetry/lcm_types.hpp"
 #include "autopilot/telemetry/mcap_export.hpp"
 #include "autopilot/telemetry/mcap_writer.hpp"
@@ -257,14 +259,15 @@ TEST_P(McapExportTest, KeepsEveryEventChunkedAndIndexed) {
     if (i % 10 == 0) events.emplace_back("OTHER", 1'000'000 + 100'000 * i + 1, std::vector<std::uint8_t>(13, 0xAB));
   }
   WriteLcmLog(log, events);
-  McapWriter::Options options;
-  options.compression = GetParam() == "zstd" ? "zstd" : "";
-  options.chunk_size = 2048;
+  McapExportOptions options;
+  options.writer.compression = GetParam() == "zstd" ? "zstd" : "";
+  options.writer.chunk_size = 2048;
   auto stats = ExportMcap(log, out, options);
   ASSERT_TRUE(stats.ok()) << stats.status().ToString();
   EXPECT_EQ(stats->events, 66U);
   EXPECT_EQ(stats->json, 60U);
   EXPECT_EQ(stats->raw, 6U);
+  EXPECT_EQ(stats->foxglove, 60U);  // a /scan (foxglove.LaserScan) for each SCAN
 
   const std::vector<std::uint8_t> b = ReadFile(out);
   const std::vector<std::uint8_t> magic = {0x89, 'M', 'C', 'A', 'P', 0x30, '\r', '\n'};
@@ -286,10 +289,10 @@ TEST_P(McapExportTest, KeepsEveryEventChunkedAndIndexed) {
     if (r.op == 0x08) chunk_indexes.push_back(r);
     if (r.op == 0x0B) stats_messages = Le(r.body, 0, 8);
   }
-  EXPECT_EQ(summary_ops[0x03], 1);  // one schema (scan_t)
-  EXPECT_EQ(summary_ops[0x04], 2);  // SCAN as JSON, OTHER as bytes
+  EXPECT_EQ(summary_ops[0x03], 2);  // autopilot.scan_t, foxglove.LaserScan
+  EXPECT_EQ(summary_ops[0x04], 3);  // SCAN as JSON, OTHER as bytes, /scan
   EXPECT_EQ(summary_ops[0x0B], 1);
-  EXPECT_EQ(stats_messages, 66U);
+  EXPECT_EQ(stats_messages, 126U);
   EXPECT_GT(chunk_indexes.size(), 3U);  // 2 KiB chunks
   for (const Record& so : Records(b, summary_offset_start, footer)) {
     ASSERT_EQ(so.op, 0x0E);
@@ -312,7 +315,7 @@ TEST_P(McapExportTest, KeepsEveryEventChunkedAndIndexed) {
     const std::string compression(c.begin() + 32, c.begin() + 32 + static_cast<std::ptrdiff_t>(clen));
     const std::size_t rec_at = 32 + clen + 8;
     std::vector<std::uint8_t> records(c.begin() + static_cast<std::ptrdiff_t>(rec_at), c.end());
-    EXPECT_EQ(compression, options.compression);
+    EXPECT_EQ(compression, options.writer.compression);
     if (compression == "zstd") {
       std::vector<std::uint8_t> raw(uncompressed);
       ASSERT_EQ(ZSTD_decompress(raw.data(), raw.size(), records.data(), records.size()), uncompressed);
@@ -346,12 +349,87 @@ TEST_P(McapExportTest, KeepsEveryEventChunkedAndIndexed) {
     }
     EXPECT_EQ(indexed, message_at.size());
   }
-  EXPECT_EQ(messages, 66U);
-  EXPECT_EQ(json_ok, 60);
+  EXPECT_EQ(messages, 126U);
+  EXPECT_EQ(json_ok, 120);
   fs::remove_all(dir);
 }
 
 INSTANTIATE_TEST_SUITE_P(Compression, McapExportTest, ::testing::Values("zstd", "none"));
+
+// The robot's pose as Foxglove's frames: map -> odom composed with odom -> base_link is the
+// estimate's map pose; the fix and the estimate as LocationFix; /log only when the words change.
+TEST(FoxgloveViewTest, FramesComposeToTheMapPoseAndTheLogSaysChanges) {
+  FoxgloveView view;
+  Json::Value pose(Json::objectValue);
+  pose["header"]["sample_time_us"] = Json::Int64{2'500'000};
+  pose["x_m"] = 10.0;
+  pose["y_m"] = -4.0;
+  pose["yaw_rad"] = 1.2;
+  pose["odom_x_m"] = 3.0;
+  pose["odom_y_m"] = 1.0;
+  pose["odom_yaw_rad"] = 0.4;
+  pose["lat_deg"] = 51.5;
+  pose["lon_deg"] = -0.1;
+  pose["position_initialised"] = true;
+  pose["converged"] = true;
+  for (int i = 0; i < 9; ++i) pose["covariance"].append(i == 0 ? 0.09 : i == 4 ? 0.04 : 0.0);
+  const std::vector<FoxgloveMessage> out = view.From("POSE_ESTIMATE", pose);
+  ASSERT_EQ(out.size(), 3U);
+  EXPECT_EQ(out[0].topic, "/estimate");
+  EXPECT_DOUBLE_EQ(out[0].message["latitude"].asDouble(), 51.5);
+  EXPECT_DOUBLE_EQ(out[0].message["position_covariance"][0].asDouble(), 0.09);
+  EXPECT_EQ(out[0].message["timestamp"]["sec"].asInt(), 2);
+  EXPECT_EQ(out[0].message["timestamp"]["nsec"].asInt(), 500'000'000);
+  ASSERT_EQ(out[1].topic, "/tf");
+  const Json::Value& mo = out[1].message["transforms"][0];
+  const Json::Value& ob = out[1].message["transforms"][1];
+  EXPECT_EQ(mo["parent_frame_id"].asString(), "map");
+  EXPECT_EQ(ob["child_frame_id"].asString(), "base_link");
+  auto yaw = [](const Json::Value& q) {
+    return 2.0 * std::atan2(q["z"].asDouble(), q["w"].asDouble());
+  };
+  const double a = yaw(mo["rotation"]);
+  const double bx = ob["translation"]["x"].asDouble(), by = ob["translation"]["y"].asDouble();
+  EXPECT_NEAR(mo["translation"]["x"].asDouble() + std::cos(a) * bx - std::sin(a) * by, 10.0, 1e-9);
+  EXPECT_NEAR(mo["translation"]["y"].asDouble() + std::sin(a) * bx + std::cos(a) * by, -4.0, 1e-9);
+  EXPECT_NEAR(a + yaw(ob["rotation"]), 1.2, 1e-9);
+  EXPECT_EQ(out[2].topic, "/robot");
+
+  Json::Value fix(Json::objectValue);
+  fix["has_fix"] = false;
+  EXPECT_TRUE(view.From("GNSS_FIX", fix).empty());
+  fix["has_fix"] = true;
+  fix["lat_deg"] = 51.4;
+  fix["hdop"] = 0.8;
+  const auto g = view.From("GNSS_FIX", fix);
+  ASSERT_EQ(g.size(), 1U);
+  EXPECT_NEAR(g[0].message["position_covariance"][0].asDouble(), 4.0, 1e-9);  // (0.8 * 2.5)^2
+
+  Json::Value safety(Json::objectValue);
+  safety["drive_allowed"] = false;
+  safety["reason"] = "GNSS_FIX silent since 1.2 s";
+  safety["action"] = "WAIT";
+  const auto first = view.From("SAFETY_STATUS", safety);
+  ASSERT_EQ(first.size(), 1U);
+  EXPECT_EQ(first[0].message["level"].asInt(), 3);
+  EXPECT_EQ(first[0].message["message"].asString(),
+            "drive not allowed: GNSS_FIX silent since 1.2 s (WAIT)");
+  EXPECT_TRUE(view.From("SAFETY_STATUS", safety).empty());  // the same words: nothing new
+  safety["drive_allowed"] = true;
+  safety["action"] = "NONE";
+  EXPECT_EQ(view.From("SAFETY_STATUS", safety).size(), 1U);
+  EXPECT_TRUE(view.From("IMU", safety).empty());
+}
+
+// Every topic the view gives has a schema, titled with its name.
+TEST(FoxgloveViewTest, EveryTopicHasItsSchema) {
+  for (const auto& [topic, schema] : FoxgloveView::Topics()) {
+    const Json::Value s = FoxgloveView::Schema(schema);
+    ASSERT_TRUE(s.isObject()) << topic;
+    EXPECT_EQ(s["title"].asString(), schema);
+  }
+  EXPECT_TRUE(FoxgloveView::Schema("foxglove.Nope").isNull());
+}
 
 TEST(McapExportErrorTest, SaysWhatItCannotOpen) {
   auto missing = ExportMcap("/nonexistent/in.lcm", "/tmp/x.mcap");

@@ -16,21 +16,25 @@ struct ExportArgs {
   std::string out;
   std::string compression = "zstd";
   int chunk_kib = 1024;
+  bool lcm_only = false;
 };
 
 int RunExportMcap(const ExportArgs& args) {
-  telemetry::McapWriter::Options options;
-  options.compression = args.compression == "none" ? "" : args.compression;
-  options.chunk_size = static_cast<std::size_t>(args.chunk_kib) * 1024U;
+  telemetry::McapExportOptions options;
+  options.writer.compression = args.compression == "none" ? "" : args.compression;
+  options.writer.chunk_size = static_cast<std::size_t>(args.chunk_kib) * 1024U;
+  options.foxglove = !args.lcm_only;
   auto stats = telemetry::ExportMcap(args.log, args.out, options);
   if (!stats.ok()) {
     std::fprintf(stderr, "autopilot: export mcap: %s\n", stats.status().message().c_str());
     return 2;
   }
-  std::printf("%s: %llu events from %zu channels (%llu as JSON, %llu kept as LCM bytes)\n",
-              args.out.c_str(), static_cast<unsigned long long>(stats->events),
-              stats->per_channel.size(), static_cast<unsigned long long>(stats->json),
-              static_cast<unsigned long long>(stats->raw));
+  std::printf(
+      "%s: %llu events from %zu channels (%llu as JSON, %llu kept as LCM bytes), %llu in "
+      "Foxglove's schemas\n",
+      args.out.c_str(), static_cast<unsigned long long>(stats->events), stats->per_channel.size(),
+      static_cast<unsigned long long>(stats->json), static_cast<unsigned long long>(stats->raw),
+      static_cast<unsigned long long>(stats->foxglove));
   if (stats->raw > 0) std::printf("first kept as bytes: %s\n", stats->first_raw_reason.c_str());
   return 0;
 }
@@ -53,6 +57,9 @@ void AddExportCommands(const CommandContext& ctx) {
   mcap->add_option("--chunk-kib", args->chunk_kib, "Uncompressed chunk size, KiB")
       ->check(CLI::Range(1, 1 << 20))
       ->capture_default_str();
+  mcap->add_flag("--lcm-only", args->lcm_only,
+                 "Only the LCM channels, without the topics in Foxglove's schemas (/gnss, /tf, "
+                 "/scan, /costmap, /route, /local_path, /robot, /log)");
   OnRun(mcap, ctx, [args] { return RunExportMcap(*args); });
 }
 
