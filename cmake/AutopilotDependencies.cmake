@@ -11,6 +11,9 @@ find_package(CLI11 2 REQUIRED)
 find_package(yaml-cpp 0.7 REQUIRED)
 # JSON: logged messages for viewers that do not speak LCM (MCAP export), the tools' reports.
 find_package(jsoncpp CONFIG REQUIRED)
+# The Foxglove WebSocket server: websocketpp (header-only) on standalone asio.
+find_path(WEBSOCKETPP_INCLUDE_DIR websocketpp/server.hpp REQUIRED)
+find_path(ASIO_INCLUDE_DIR asio.hpp REQUIRED)
 # MCAP chunk compression.
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 

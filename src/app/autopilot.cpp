@@ -28,6 +28,7 @@
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim_truth_t.hpp"
+#include "autopilot/telemetry/foxglove_server.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/replay_source.hpp"
@@ -136,6 +137,8 @@ struct Autopilot::Parts {
   core::VirtualClock* virtual_clock = nullptr;
   std::unique_ptr<core::ChannelRegistry> registry;
   std::unique_ptr<core::Runner> runner;
+  // Before the sink: destroyed after it (the sink's tap offers it every event).
+  std::unique_ptr<telemetry::FoxgloveServer> foxglove;
   std::unique_ptr<telemetry::LcmSink> sink;
   std::unique_ptr<telemetry::TelemetryTask> telemetry;
   std::unique_ptr<ReplaySource> replay;
@@ -270,6 +273,34 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
                                                   launch.config_path + ", or --lcm-url)");
   }
   p->sink = std::move(sink).value();
+  if (launch.foxglove_port) {
+    p->config.foxglove.enabled = *launch.foxglove_port >= 0;
+    if (*launch.foxglove_port >= 0) p->config.foxglove.port = *launch.foxglove_port;
+  }
+  if (p->config.foxglove.enabled) {
+    // Every logged LCM channel, and RUNTIME_STATS. A port in use is not fatal: the robot runs,
+    // without its viewers.
+    std::vector<telemetry::FoxgloveChannel> channels;
+    for (const core::ChannelSpec& c : config::ChannelTable()) {
+      if (c.logged) channels.push_back({c.name, c.type, c.nominal_rate_hz == 0.0});
+    }
+    channels.push_back({telemetry::kRuntimeStatsChannel, "autopilot.runtime_stats_t", false});
+    telemetry::FoxgloveView::Options view;
+    view.length_m = p->config.vehicle.length_m;
+    view.width_m = p->config.vehicle.width_m;
+    view.rear_overhang_m = p->config.vehicle.rear_overhang_m;
+    auto server = telemetry::FoxgloveServer::Start(p->config.foxglove, channels, view);
+    if (server.ok()) {
+      p->foxglove = std::move(server).value();
+      telemetry::FoxgloveServer* fox = p->foxglove.get();
+      p->sink->SetTap([fox](const std::string& channel, core::TimeUs t,
+                            const std::vector<std::uint8_t>& data) { fox->Offer(channel, t, data); });
+      std::fprintf(stderr, "foxglove: %s\n", p->foxglove->url().c_str());
+    } else {
+      std::fprintf(stderr, "foxglove: not serving: %s (foxglove.port in %s, or --foxglove-port)\n",
+                   server.status().message().c_str(), launch.config_path.c_str());
+    }
+  }
 
   auto& run_info = reg.AddLatest<autopilot::run_info_t>(
       Spec(kRunInfo), telemetry::LcmEncoder<autopilot::run_info_t>());
@@ -504,6 +535,15 @@ RunSummary Autopilot::Run() {
   const core::TimeUs now = p.clock->NowUs();
   p.telemetry->Flush(now);
   p.sink->Close();
+  if (p.foxglove) {
+    const telemetry::FoxgloveServerCounters c = p.foxglove->counters();
+    std::fprintf(stderr,
+                 "foxglove: %lld clients, %lld messages sent, %lld dropped for slow clients, "
+                 "%lld above max_rate_hz, %lld events lost behind\n",
+                 static_cast<long long>(c.connections), static_cast<long long>(c.sent),
+                 static_cast<long long>(c.client_dropped), static_cast<long long>(c.throttled),
+                 static_cast<long long>(c.queue_dropped));
+  }
   if (p.replay) {
     const double span_s = core::ToSeconds(p.replay->log_span_us());
     std::printf("replay: %s, %.3f s of log in %.2f s wall (%.1fx real time)\n",

@@ -30,6 +30,8 @@ struct LaunchOptions {
   double speed = 1.0;  // virtual clock only: 0 = as fast as possible
   std::string log_path;
   std::optional<std::string> lcm_url;  // overrides the config's telemetry.lcm_url
+  // Overrides [foxglove]: a port serves there (0: any free port), -1 serves nothing.
+  std::optional<int> foxglove_port;
   std::string replay_log;              // replay only
   std::string firmware_elf;            // sim only: run this Mega firmware in simavr
   std::string site_path;               // the site's site.toml, replacing the config's [site]

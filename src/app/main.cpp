@@ -35,6 +35,7 @@ struct Flags {
   std::string log;
   std::string log_dir;
   std::string lcm_url;
+  int foxglove_port = -2;  // -2: not given
   std::string replay_log;
   std::string firmware_elf;
   std::string goal;
@@ -78,6 +79,10 @@ void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool 
       ->excludes(log);
   cmd->add_option("--lcm-url", f->lcm_url,
                   "LCM provider URL, overrides telemetry.lcm_url; \"\" disables network telemetry");
+  cmd->add_option("--foxglove-port", f->foxglove_port,
+                  "Serve Foxglove's WebSocket protocol on this port (0: any free port, printed), "
+                  "overriding [foxglove]; -1: not at all")
+      ->check(CLI::Range(-1, 65535));
   cmd->add_option("--site", f->site,
                   "A site folder (`autopilot site init`) or its site.toml; replaces the config's "
                   "[site] settings");
@@ -203,6 +208,7 @@ int main(int argc, char** argv) {
     t.mode = tasks_mode == "run" ? Mode::kRun : Mode::kSim;
     t.config_path = tasks_config;
     t.lcm_url = "";
+    t.foxglove_port = -1;
     t.goals_from_lcm = true;
     auto pilot = autopilot::app::Autopilot::Create(t);
     if (!pilot.ok()) {
@@ -235,6 +241,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "autopilot: logging to %s\n", launch.log_path.c_str());
   }
   if (lcm_url_given) launch.lcm_url = f.lcm_url;
+  if (f.foxglove_port != -2) launch.foxglove_port = f.foxglove_port;
   launch.replay_log = f.replay_log;
   launch.firmware_elf = f.firmware_elf;
   launch.goal = f.goal;

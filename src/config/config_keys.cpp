@@ -46,6 +46,19 @@ const std::vector<KeyDecl>& Declarations() {
       Number("telemetry.stats_period_s", "s", 0.1, 60.0, CONFIG_FIELD(telemetry.stats_period_s),
              "period of RUNTIME_STATS"),
 
+      Flag("foxglove.enabled", CONFIG_FIELD(foxglove.enabled),
+           "serve the Foxglove WebSocket protocol (Foxglove, Lichtblick) at bind:port"),
+      Text("foxglove.bind", CONFIG_FIELD(foxglove.bind),
+           "address the Foxglove server listens on (127.0.0.1: this host; 0.0.0.0: every host)"),
+      Number("foxglove.port", "-", 0, 65535, CONFIG_FIELD(foxglove.port),
+             "TCP port of the Foxglove server; 0 = any free port (printed at start)"),
+      Number("foxglove.max_rate_hz", "Hz", 0.0, 1000.0, CONFIG_FIELD(foxglove.max_rate_hz),
+             "per client and topic, messages above this rate are skipped; 0 = all"),
+      Number("foxglove.client_buffer_kib", "KiB", 1, 1 << 20,
+             CONFIG_FIELD(foxglove.client_buffer_kib),
+             "a client with more unsent than this loses messages (counted) instead of slowing "
+             "anything"),
+
       Number("drive_gate.command_timeout_s", "s", 0.001, 1.0,
              CONFIG_FIELD(drive_gate.command_timeout_s),
              "a control command older than this: the gate drives zero"),

@@ -48,6 +48,7 @@ core::StatusOr<std::unique_ptr<LcmSink>> LcmSink::Create(const LcmSinkOptions& o
 void LcmSink::Publish(const std::string& channel, core::TimeUs time_us,
                       const std::vector<std::uint8_t>& data) {
   const auto size = static_cast<unsigned int>(data.size());
+  if (tap_) tap_(channel, time_us, data);
   if (impl_->lcm) {
     if (impl_->lcm->publish(channel, data.data(), size) == 0) {
       ++counters_.published;

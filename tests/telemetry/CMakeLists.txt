@@ -8,8 +8,16 @@ autopilot_add_test(mcap_test
   LABELS unit
   DEPS autopilot::telemetry PkgConfig::ZSTD)
 
-# The export against the reference reader (PyPI's mcap), on a 15 s sim log.
+# The export against the reference reader (PyPI's mcap), on 30 s of a sim delivery.
 add_test(NAME mcap_reader_test
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mcap_reader_test.sh $<TARGET_FILE:autopilot>
-          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/pyvenv-mcap)
-set_tests_properties(mcap_reader_test PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300)
+          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/pyvenv-viewers)
+set_tests_properties(mcap_reader_test PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300
+  RESOURCE_LOCK pyvenv-viewers)
+
+# A Foxglove WebSocket client against a running sim (and a slow one beside it).
+add_test(NAME foxglove_ws_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/foxglove_ws_test.sh $<TARGET_FILE:autopilot>
+          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/pyvenv-viewers)
+set_tests_properties(foxglove_ws_test PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300
+  RESOURCE_LOCK pyvenv-viewers)

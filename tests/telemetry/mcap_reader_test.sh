@@ -8,15 +8,7 @@
 #   mcap_reader_test.sh AUTOPILOT SOURCE_DIR VENV_DIR
 set -euo pipefail
 autopilot=$1 src=$2 venv=$3
-if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c "import mcap, jsonschema" 2>/dev/null; then
-  rm -rf "$venv"
-  if ! python3 -m venv "$venv" >/dev/null 2>&1 ||
-     ! "$venv/bin/pip" install -q --disable-pip-version-check mcap==1.6.0 jsonschema==4.26.0 \
-       >/dev/null 2>&1; then
-    echo "SKIP: cannot install the mcap and jsonschema Python packages (PyPI) into $venv"
-    exit 77
-  fi
-fi
+"$src/tests/support/pyvenv.sh" "$venv" || exit $?
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
 cd "$src"

@@ -17,6 +17,7 @@
 #include "autopilot/safety/supervisor.hpp"
 #include "autopilot/sim/campaign.hpp"
 #include "autopilot/sim/simulation.hpp"
+#include "autopilot/telemetry/foxglove_server.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
 
@@ -249,6 +250,7 @@ struct AppConfig {
   std::string site_path = "../maps/campus/site.toml";
   telemetry::LcmSinkOptions sink;
   telemetry::TelemetryOptions telemetry;
+  telemetry::FoxgloveServerOptions foxglove;  // [foxglove]
   control::DriveGateOptions drive_gate;
   EstimationConfig estimation;
   // calibration.file: the calibration tools' file (`autopilot calibrate ... --out`), "" = none.

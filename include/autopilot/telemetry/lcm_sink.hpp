@@ -5,6 +5,7 @@
 // it has stopped.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -41,6 +42,11 @@ class LcmSink {
   // One event, stamped `time_us` in the log.
   void Publish(const std::string& channel, core::TimeUs time_us,
                const std::vector<std::uint8_t>& data);
+  // Also hands every event published to `tap` (e.g. FoxgloveServer::Offer), on the publishing
+  // thread; it must not block.
+  using Tap = std::function<void(const std::string& channel, core::TimeUs time_us,
+                                 const std::vector<std::uint8_t>& data)>;
+  void SetTap(Tap tap) { tap_ = std::move(tap); }
   // Flushes the log if `log_flush_period_s` has passed since the last flush at `now_us`.
   void MaybeFlush(core::TimeUs now_us);
   // Flushes and closes the log; further publishes go to the network only.
@@ -52,6 +58,7 @@ class LcmSink {
   explicit LcmSink(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
   LcmSinkCounters counters_;
+  Tap tap_;
 };
 
 }  // namespace autopilot::telemetry

@@ -1,0 +1,84 @@
+#pragma once
+// A Foxglove WebSocket server (subprotocol foxglove.websocket.v1, websocketpp on standalone
+// asio) in the autopilot: Foxglove, Lichtblick and any client of that protocol connect to
+// ws://bind:port and see every logged LCM channel as JSON (schema = the LCM type's JSON Schema,
+// LcmTypes) and the robot in Foxglove's well-known schemas (FoxgloveView: /gnss, /estimate, /tf,
+// /scan, /costmap, /route, /local_path, /robot, /log).
+//
+// The telemetry task hands it each encoded event (Offer: a copy into a bounded queue under a
+// short lock; when the queue is full the oldest event is dropped and counted), so a fixed-rate
+// task never waits on the network. The server's own thread decodes, throttles per client and
+// topic (max_rate_hz) and sends; a client whose socket has more than client_buffer_kib unsent
+// loses messages (counted) instead of growing the process or slowing anyone else. A new
+// subscriber gets the topic's newest message at once; while nobody is connected only the
+// latched channels are kept, so an idle server costs next to nothing.
+//
+// Thread safety: Offer() and counters() from any thread; Start/destructor from one.
+// Edges: Start() fails with a readable message when the address cannot be bound; a client
+// message that is not JSON, an unknown op, a subscription to an unknown channel or a reused
+// subscription id get a status message (warning or error) and are otherwise ignored.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "autopilot/core/status.hpp"
+#include "autopilot/core/time.hpp"
+#include "autopilot/telemetry/foxglove_view.hpp"
+
+namespace autopilot::telemetry {
+
+struct FoxgloveServerOptions {
+  bool enabled = false;
+  std::string bind = "127.0.0.1";  // "0.0.0.0" to serve other hosts
+  int port = 8765;                 // 0: any free port (port() says which)
+  double max_rate_hz = 20.0;       // per client and topic; 0 = every message
+  int client_buffer_kib = 4096;    // unsent bytes a client may have before it loses messages
+  int queue_events = 8192;         // events waiting for the server thread
+  core::Status Validate() const;
+};
+
+struct FoxgloveServerCounters {
+  std::int64_t offered = 0;         // events handed over by telemetry
+  std::int64_t queue_dropped = 0;   // lost because the server thread fell behind
+  std::int64_t sent = 0;            // messages sent to clients
+  std::int64_t client_dropped = 0;  // not sent: the client's buffer was full
+  std::int64_t throttled = 0;       // not sent: above max_rate_hz for that client and topic
+  std::int64_t connections = 0;     // clients connected since start
+  std::int64_t clients = 0;         // connected now
+};
+
+// An LCM channel to advertise.
+struct FoxgloveChannel {
+  std::string name;
+  std::string type;      // e.g. "autopilot.scan_t"
+  bool latched = false;  // published now and then (a route): kept for viewers that come later
+};
+
+class FoxgloveServer {
+ public:
+  static core::StatusOr<std::unique_ptr<FoxgloveServer>> Start(
+      const FoxgloveServerOptions& options, const std::vector<FoxgloveChannel>& channels,
+      const FoxgloveView::Options& view = {});
+  ~FoxgloveServer();
+  FoxgloveServer(const FoxgloveServer&) = delete;
+  FoxgloveServer& operator=(const FoxgloveServer&) = delete;
+
+  // One encoded LCM event (fingerprint first), stamped `time_us`.
+  void Offer(const std::string& channel, core::TimeUs time_us,
+             const std::vector<std::uint8_t>& data);
+  int port() const;
+  std::string url() const;  // ws://bind:port
+  FoxgloveServerCounters counters() const;
+
+  class Impl;
+
+ private:
+  explicit FoxgloveServer(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace autopilot::telemetry

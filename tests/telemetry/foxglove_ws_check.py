@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""A Foxglove WebSocket client (the `websockets` package) against a running `autopilot sim`:
+the server must offer foxglove.websocket.v1, send serverInfo and advertise every LCM channel and
+Foxglove's topics with their schemas; the client subscribes to /gnss, /estimate, /scan, /costmap,
+/route, /tf and POSE_ESTIMATE and must receive and decode each (JSON, valid against the official
+schema when FOXGLOVE_SCHEMA_DIR and `jsonschema` are there). With --slow it also keeps a second
+client connected that subscribes to everything and never reads, to show a slow client costs the
+others nothing.
+
+    foxglove_ws_check.py URL [--schemas DIR] [--slow] [--seconds S]"""
+import argparse
+import asyncio
+import json
+import os
+import struct
+import sys
+
+import websockets
+
+WANTED = ["/gnss", "/estimate", "/scan", "/costmap", "/route", "/tf", "POSE_ESTIMATE"]
+
+
+async def slow_client(url, stop):
+    async with websockets.connect(url, subprotocols=["foxglove.websocket.v1"],
+                                  max_size=None, max_queue=1) as ws:
+        info = json.loads(await ws.recv())
+        adv = json.loads(await ws.recv())
+        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": i, "channelId": c["id"]} for i, c in enumerate(adv["channels"])]}))
+        await stop.wait()  # never reads again: its socket fills up
+
+
+async def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("url")
+    ap.add_argument("--schemas")
+    ap.add_argument("--slow", action="store_true")
+    ap.add_argument("--seconds", type=float, default=60.0)
+    a = ap.parse_args()
+    validators = {}
+    if a.schemas and os.path.isdir(a.schemas):
+        import jsonschema
+        for name in os.listdir(a.schemas):
+            if name.endswith(".json"):
+                with open(os.path.join(a.schemas, name)) as f:
+                    validators["foxglove." + name[:-5]] = jsonschema.Draft202012Validator(json.load(f))
+    failures = []
+    stop = asyncio.Event()
+    slow = asyncio.create_task(slow_client(a.url, stop)) if a.slow else None
+    async with websockets.connect(a.url, subprotocols=["foxglove.websocket.v1"],
+                                  max_size=None) as ws:
+        if ws.subprotocol != "foxglove.websocket.v1":
+            failures.append(f"subprotocol {ws.subprotocol}")
+        info = json.loads(await ws.recv())
+        if info.get("op") != "serverInfo":
+            failures.append(f"first message is {info.get('op')}, not serverInfo")
+        adv = json.loads(await ws.recv())
+        if adv.get("op") != "advertise":
+            sys.exit("no advertise")
+        by_topic = {c["topic"]: c for c in adv["channels"]}
+        for c in adv["channels"]:
+            if c["encoding"] != "json" or c.get("schemaEncoding") != "jsonschema":
+                failures.append(f"{c['topic']}: encoding {c['encoding']}/{c.get('schemaEncoding')}")
+            json.loads(c["schema"])
+        for t in WANTED + ["SCAN", "GNSS_FIX", "SAFETY_STATUS", "COSTMAP"]:
+            if t not in by_topic:
+                failures.append(f"{t} not advertised")
+        subs = {}
+        for i, t in enumerate(WANTED):
+            if t in by_topic:
+                subs[i] = by_topic[t]
+        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": i, "channelId": c["id"]} for i, c in subs.items()]}))
+        got = {}
+        last_t = {}
+        deadline = asyncio.get_running_loop().time() + a.seconds
+        while len(got) < len(subs) and asyncio.get_running_loop().time() < deadline:
+            try:
+                m = await asyncio.wait_for(ws.recv(), timeout=1.0)
+            except asyncio.TimeoutError:
+                continue
+            if isinstance(m, str):
+                continue  # status messages
+            op, sub, t_ns = struct.unpack_from("<BIQ", m, 0)
+            if op != 1 or sub not in subs:
+                failures.append(f"message data op {op} subscription {sub}")
+                continue
+            c = subs[sub]
+            value = json.loads(m[13:])
+            if c["schemaName"] in validators:
+                errors = list(validators[c["schemaName"]].iter_errors(value))
+                if errors:
+                    failures.append(f"{c['topic']}: not a {c['schemaName']}: {errors[0].message}")
+            if sub in last_t and t_ns < last_t[sub]:
+                failures.append(f"{c['topic']}: time went back")
+            last_t[sub] = t_ns
+            got[c["topic"]] = got.get(c["topic"], 0) + 1
+        for t in subs.values():
+            if t["topic"] not in got:
+                failures.append(f"nothing on {t['topic']} within {a.seconds} s")
+        print(f"{a.url}: {len(adv['channels'])} channels advertised; received "
+              f"{dict(sorted(got.items()))}; validated: {sorted(validators) != []}")
+    stop.set()
+    if slow:
+        await slow
+    for f in failures:
+        print("FAIL:", f)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(asyncio.run(main()))
