@@ -56,8 +56,10 @@ int RunRouteTool(const RouteToolOptions& options, const RouteRequest& request, s
 std::optional<std::pair<double, double>> ParseLatLon(std::string_view text);
 
 // Draws the map (buildings, every highway by type, routable edges brighter), the route and its
-// two ends into a PNG of at most max_side_px pixels on the longer side. `route` may be null.
+// two ends (named `from` and `to`) into a PNG of at most max_side_px pixels on the longer side,
+// with a legend, a scale bar and a north arrow. `route` may be null.
 core::Status DrawRoutePng(const OsmMap& map, const Router& router, const Route* route,
-                          const std::string& path, int max_side_px = 1600);
+                          const std::string& path, int max_side_px = 1600,
+                          const std::string& from = "A", const std::string& to = "B");
 
 }  // namespace autopilot::mapping

@@ -23,10 +23,21 @@ struct MissionTrace {
   std::vector<Eigen::Vector2d> avoided;              // the plan slid or went round (OMPL)
   std::vector<Eigen::Vector2d> blocked;              // kBlocked: the edge was blocked here
   std::optional<Eigen::Vector2d> goal;
+  std::string start_name;  // "" = "start"
+  std::string goal_name;   // "" = "goal"
+  // Every 0.5 s from the goal on: time since the goal went in (s), speed (m/s), clearance to
+  // the nearest obstacle (m; < 0 where unknown: the robot has no world to measure it against).
+  struct Sample {
+    double t_s = 0.0;
+    double speed_mps = 0.0;
+    double clearance_m = -1.0;
+  };
+  std::vector<Sample> timeline;
 };
 
 // `world` may be null (the robot: no simulated world). The picture covers the routes and paths
-// with a 15 m margin, at most max_side_px on its longer side. An empty trace is InvalidArgument;
+// with a 15 m margin, at most max_side_px on its longer side, with a legend, a scale bar, a north
+// arrow, the start and goal names, and under it the speed and clearance over time. An empty trace is InvalidArgument;
 // an unwritable path is Internal.
 core::Status WriteMissionReport(const std::string& path, const mapping::RouteGraph& graph,
                                 const World* world, const MissionTrace& trace,

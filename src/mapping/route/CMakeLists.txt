@@ -20,6 +20,7 @@ target_include_directories(autopilot_mapping_route SYSTEM PRIVATE ${GeographicLi
 # the site's map loaded for routing (the mission, the campaign).
 autopilot_add_module(mapping_route_tool
   SOURCES
+    map_picture.cpp
     route_png.cpp
     route_tool.cpp
     routing_map.cpp

@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "autopilot/mapping/map_picture.hpp"
 #include "autopilot/mapping/route_tool.hpp"
 
 namespace autopilot::mapping {
@@ -18,14 +19,15 @@ cv::Scalar ColourOf(const std::string& highway) {
   if (highway == "cycleway") return {200, 120, 40};
   if (highway == "service" || highway == "living_street") return {150, 150, 150};
   if (highway == "residential" || highway == "unclassified") return {90, 90, 90};
-  if (highway == "steps") return {80, 80, 200};
+  if (highway == "steps") return {170, 70, 170};
   return {185, 185, 185};
 }
 
 }  // namespace
 
 core::Status DrawRoutePng(const OsmMap& map, const Router& router, const Route* route,
-                          const std::string& path, int max_side_px) {
+                          const std::string& path, int max_side_px, const std::string& from,
+                          const std::string& to) {
   if (max_side_px < 64 || max_side_px > 20000) {
     return core::InvalidArgumentError("png: max_side_px must be in [64, 20000]");
   }
@@ -105,11 +107,26 @@ core::Status DrawRoutePng(const OsmMap& map, const Router& router, const Route* 
     const int r = std::max(5, way_px * 3);
     cv::circle(img, pts.front(), r, cv::Scalar(40, 170, 40), cv::FILLED, cv::LINE_AA);
     cv::circle(img, pts.back(), r, cv::Scalar(200, 60, 20), cv::FILLED, cv::LINE_AA);
-    cv::putText(img, "A", pts.front() + cv::Point(r + 2, -r), cv::FONT_HERSHEY_SIMPLEX, 0.6,
-                cv::Scalar(40, 120, 40), 2, cv::LINE_AA);
-    cv::putText(img, "B", pts.back() + cv::Point(r + 2, -r), cv::FONT_HERSHEY_SIMPLEX, 0.6,
-                cv::Scalar(160, 40, 10), 2, cv::LINE_AA);
+    picture::DrawLabel(img, pts.front() + cv::Point(r + 2, -r), from, cv::Scalar(40, 120, 40), 0.55);
+    picture::DrawLabel(img, pts.back() + cv::Point(r + 2, -r), to, cv::Scalar(160, 40, 10), 0.55);
   }
+  using picture::Mark;
+  picture::DrawLegend(img,
+                      {{"building", cv::Scalar(205, 200, 195), Mark::kBox},
+                       {"footway / pedestrian", ColourOf("footway"), Mark::kThickLine},
+                       {"path / track", ColourOf("path"), Mark::kThickLine},
+                       {"cycleway", ColourOf("cycleway"), Mark::kThickLine},
+                       {"service / living street", ColourOf("service"), Mark::kThickLine},
+                       {"residential / unclassified", ColourOf("residential"), Mark::kThickLine},
+                       {"steps", ColourOf("steps"), Mark::kThickLine},
+                       {"other routable way", ColourOf(""), Mark::kThickLine},
+                       {"blocked", cv::Scalar(0, 0, 0), Mark::kThickLine},
+                       {"route", cv::Scalar(30, 30, 220), Mark::kThickLine},
+                       {"start", cv::Scalar(40, 170, 40), Mark::kDot},
+                       {"goal", cv::Scalar(200, 60, 20), Mark::kDot}},
+                      cv::Point(8, 8));
+  picture::DrawScaleBar(img, scale, cv::Point(img.cols - 12, img.rows - 8));
+  picture::DrawNorthArrow(img, cv::Point(img.cols - 8, 8));
   try {
     if (!cv::imwrite(path, img)) return core::InvalidArgumentError("png: cannot write " + path);
   } catch (const cv::Exception& e) {

@@ -211,7 +211,8 @@ int RunRouteTool(const RouteToolOptions& options, const RouteRequest& request, s
       static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count()) *
       1e-3;
   if (!request.png_path.empty()) {
-    const core::Status png = DrawRoutePng(loaded->map, *router, &*route, request.png_path);
+    const core::Status png = DrawRoutePng(loaded->map, *router, &*route, request.png_path, 1600,
+                                          request.from, request.to);
     if (!png.ok()) {
       err << "route: " << png.message() << "\n";
       return kToolExitError;

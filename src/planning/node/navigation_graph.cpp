@@ -187,6 +187,8 @@ MissionSummary NavigationGraph::Finish(core::TimeUs now_us) {
   }
   if (!g.launch.report_png.empty()) {
     g.trace.goal = g.route.empty() ? std::nullopt : std::optional<Vec2>(g.route.back());
+    g.trace.start_name = g.launch.start_place;
+    g.trace.goal_name = g.current_goal;
     const core::Status s = sim::WriteMissionReport(g.launch.report_png, *g.routing->graph,
                                                    g.clearance ? &g.clearance->world() : nullptr,
                                                    g.trace, g.summary.line);

@@ -247,6 +247,8 @@ struct NavigationGraph::Impl {
   double last_error_m = 0.0;       // the estimate's true error at the last truth sample
   std::vector<Vec2> first_route;
   sim::MissionTrace trace;
+  double last_clearance_m = -1.0;     // sim: the truth's clearance at the last truth sample
+  core::TimeUs next_sample_us = -1;   // the trace's next timeline sample
   // Controller task only.
   core::TimeUs last_control_us = -1;
   std::optional<Vec2> last_pose_xy;

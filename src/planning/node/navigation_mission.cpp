@@ -176,6 +176,7 @@ void NavigationGraph::Impl::Score(core::TimeUs now_us) {
         clearance->At(s.x_m, s.y_m, s.yaw_rad, core::ToSeconds(t->header.sample_time_us),
                       pedestrians_yield, yield_margin_m, pass_margin_m);
     if (summary.min_clearance_m < 0 || c < summary.min_clearance_m) summary.min_clearance_m = c;
+    last_clearance_m = c;
   }
   if (trace.truth.empty() || (trace.truth.back() - Vec2(s.x_m, s.y_m)).norm() > 0.2)
     trace.truth.emplace_back(s.x_m, s.y_m);
@@ -443,6 +444,13 @@ void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
   const auto e = Estimate(ctx.now_us);
   if (e && (trace.estimate.empty() || (trace.estimate.back() - Vec2(e->x_m, e->y_m)).norm() > 0.2))
     trace.estimate.emplace_back(e->x_m, e->y_m);
+  if (e && goal_sent && ctx.now_us >= next_sample_us) {
+    const double speed = last_truth ? static_cast<double>(last_truth->speed_mps)
+                                    : static_cast<double>(e->speed_mps);
+    trace.timeline.push_back(
+        {core::ToSeconds(ctx.now_us - start_us), std::abs(speed), last_clearance_m});
+    next_sample_us = ctx.now_us + core::FromSeconds(0.5);
+  }
   const auto sv = safety->Latest();
   const bool allowed = sv && sv->payload.drive_allowed;
   if ((ctx.now_us - start_us) % core::FromSeconds(10.0) == 0) {

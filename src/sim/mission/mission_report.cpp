@@ -5,7 +5,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "autopilot/mapping/map_picture.hpp"
+
 namespace autopilot::sim {
+
+namespace picture = mapping::picture;
 
 core::Status WriteMissionReport(const std::string& path, const mapping::RouteGraph& graph,
                                 const World* world, const MissionTrace& trace,
@@ -70,11 +74,52 @@ core::Status WriteMissionReport(const std::string& path, const mapping::RouteGra
   for (const auto& p : trace.avoided) cv::circle(img, pv(p), 5, cv::Scalar(200, 0, 200), 1);
   for (const auto& p : trace.blocked)
     cv::drawMarker(img, pv(p), cv::Scalar(0, 0, 255), cv::MARKER_TILTED_CROSS, 14, 2);
-  if (!trace.routes.empty() && !trace.routes.front().empty())
-    cv::circle(img, pv(trace.routes.front().front()), 7, cv::Scalar(0, 120, 0), cv::FILLED);
-  if (trace.goal) cv::drawMarker(img, pv(*trace.goal), cv::Scalar(0, 0, 0), cv::MARKER_STAR, 18, 2);
+  if (!trace.routes.empty() && !trace.routes.front().empty()) {
+    const cv::Point s = pv(trace.routes.front().front());
+    cv::circle(img, s, 7, cv::Scalar(0, 120, 0), cv::FILLED);
+    picture::DrawLabel(img, s + cv::Point(10, -8),
+                       trace.start_name.empty() ? "start" : trace.start_name,
+                       cv::Scalar(0, 100, 0));
+  }
+  if (trace.goal) {
+    const cv::Point g = pv(*trace.goal);
+    cv::drawMarker(img, g, cv::Scalar(0, 0, 0), cv::MARKER_STAR, 18, 2);
+    picture::DrawLabel(img, g + cv::Point(12, 16),
+                       trace.goal_name.empty() ? "goal" : trace.goal_name, cv::Scalar(0, 0, 0));
+  }
   cv::putText(img, caption.substr(0, 140), cv::Point(5, 20), cv::FONT_HERSHEY_SIMPLEX, 0.45,
               cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  using picture::Mark;
+  std::vector<picture::LegendEntry> legend;
+  if (world != nullptr) {
+    legend.push_back({"drivable surface", cv::Scalar(215, 215, 215), Mark::kBox});
+    legend.push_back({"building", cv::Scalar(120, 120, 120), Mark::kBox});
+    legend.push_back({"parked car", cv::Scalar(40, 40, 200), Mark::kBox});
+    legend.push_back({"other obstacle", cv::Scalar(60, 120, 160), Mark::kBox});
+    legend.push_back({"bin", cv::Scalar(0, 140, 255), Mark::kDot});
+  }
+  legend.push_back({"routable way", cv::Scalar(170, 170, 170), Mark::kLine});
+  legend.push_back({"route", cv::Scalar(200, 120, 0), Mark::kThickLine});
+  if (trace.routes.size() > 1) legend.push_back({"re-route", cv::Scalar(230, 180, 90), Mark::kThickLine});
+  if (!trace.truth.empty()) legend.push_back({"driven (truth)", cv::Scalar(0, 160, 0), Mark::kLine});
+  legend.push_back({"driven (estimate)", cv::Scalar(0, 200, 230), Mark::kLine});
+  if (!trace.avoided.empty()) legend.push_back({"avoided an obstacle", cv::Scalar(200, 0, 200), Mark::kRing});
+  if (!trace.blocked.empty()) legend.push_back({"way blocked", cv::Scalar(0, 0, 255), Mark::kCross});
+  legend.push_back({"start", cv::Scalar(0, 120, 0), Mark::kDot});
+  legend.push_back({"goal", cv::Scalar(0, 0, 0), Mark::kStar});
+  picture::DrawLegend(img, legend, cv::Point(6, 34));
+  picture::DrawScaleBar(img, px_per_m, cv::Point(img.cols - 12, img.rows - 8));
+  picture::DrawNorthArrow(img, cv::Point(img.cols - 8, 34));
+  std::vector<picture::TimeSeries> strip;
+  picture::TimeSeries speed{"speed m/s", cv::Scalar(200, 120, 0), {}};
+  picture::TimeSeries clearance{"clearance to the nearest obstacle m (5: 5 or more)", cv::Scalar(0, 120, 200), {}};
+  for (const MissionTrace::Sample& s : trace.timeline) {
+    speed.points.emplace_back(s.t_s, s.speed_mps);
+    if (s.clearance_m >= 0.0) clearance.points.emplace_back(s.t_s, std::min(s.clearance_m, 5.0));
+  }
+  if (speed.points.size() > 1) strip.push_back(speed);
+  if (clearance.points.size() > 1) strip.push_back(clearance);
+  if (!strip.empty()) img = picture::WithTimeStrip(img, strip);
   try {
     if (!cv::imwrite(path, img)) return core::InternalError("report: cannot write " + path);
   } catch (const cv::Exception& e) {
