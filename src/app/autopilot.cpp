@@ -1,5 +1,7 @@
 #include "autopilot.hpp"
 
+#include <json/value.h>
+
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -101,6 +103,40 @@ void ReplayInto(ReplaySource* replay, Channel* channel, const char* name) {
     channel->Publish(sample_us, std::move(m), valid);
     return true;
   });
+}
+
+// A client's JSON e-stop (ESTOP: engage, source) or command (OPERATOR_COMMAND: command,
+// argument, counter, time_us, hmac) into the operator channels; "" when taken, else why not.
+std::string OperatorInputFromJson(const std::string& topic, const Json::Value& m,
+                                  const core::Clock& clock,
+                                  core::FifoChannel<autopilot::estop_t>* estops,
+                                  core::FifoChannel<autopilot::operator_command_t>* commands) {
+  if (estops == nullptr || commands == nullptr) return "not ready for operator input yet";
+  if (topic == kEstop) {
+    if (!m["engage"].isBool()) return "needs \"engage\": true or false";
+    autopilot::estop_t e{};
+    e.engage = m["engage"].asBool();
+    e.source = "foxglove:" + (m["source"].isString() ? m["source"].asString() : "client");
+    estops->Publish(clock.NowUs(), e);
+    return "";
+  }
+  if (topic == kOperatorCommand) {
+    for (const char* k : {"command", "hmac"}) {
+      if (!m[k].isString()) return std::string("needs \"") + k + "\" (string)";
+    }
+    for (const char* k : {"counter", "time_us"}) {
+      if (!m[k].isIntegral()) return std::string("needs \"") + k + "\" (integer)";
+    }
+    autopilot::operator_command_t c{};
+    c.command = m["command"].asString();
+    c.argument = m["argument"].isString() ? m["argument"].asString() : "";
+    c.counter = m["counter"].asInt64();
+    c.time_us = m["time_us"].asInt64();
+    c.hmac = m["hmac"].asString();
+    commands->Publish(clock.NowUs(), c);  // authenticated (or refused) by the supervisor
+    return "";
+  }
+  return "only ESTOP and OPERATOR_COMMAND are taken from clients";
 }
 
 // The same into the latest-value channel `name`, registered here unless the process has it.
@@ -289,7 +325,18 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     view.length_m = p->config.vehicle.length_m;
     view.width_m = p->config.vehicle.width_m;
     view.rear_overhang_m = p->config.vehicle.rear_overhang_m;
-    auto server = telemetry::FoxgloveServer::Start(p->config.foxglove, channels, view);
+    // The operator's e-stop and signed commands from a client reach the channels LCM's operator
+    // input fills, and the same checks (the supervisor verifies each command's HMAC). Not in
+    // replay: its operator input is the log's.
+    telemetry::FoxgloveClientInput input;
+    if (!replay) {
+      Parts* parts = p.get();
+      input = [parts](const std::string& topic, const Json::Value& m) -> std::string {
+        return OperatorInputFromJson(topic, m, *parts->clock, parts->estops, parts->commands);
+      };
+    }
+    auto server =
+        telemetry::FoxgloveServer::Start(p->config.foxglove, channels, view, std::move(input));
     if (server.ok()) {
       p->foxglove = std::move(server).value();
       telemetry::FoxgloveServer* fox = p->foxglove.get();
@@ -539,10 +586,12 @@ RunSummary Autopilot::Run() {
     const telemetry::FoxgloveServerCounters c = p.foxglove->counters();
     std::fprintf(stderr,
                  "foxglove: %lld clients, %lld messages sent, %lld dropped for slow clients, "
-                 "%lld above max_rate_hz, %lld events lost behind\n",
+                 "%lld above max_rate_hz, %lld events lost behind; %lld messages from clients "
+                 "taken, %lld refused\n",
                  static_cast<long long>(c.connections), static_cast<long long>(c.sent),
                  static_cast<long long>(c.client_dropped), static_cast<long long>(c.throttled),
-                 static_cast<long long>(c.queue_dropped));
+                 static_cast<long long>(c.queue_dropped), static_cast<long long>(c.client_messages),
+                 static_cast<long long>(c.client_refused));
   }
   if (p.replay) {
     const double span_s = core::ToSeconds(p.replay->log_span_us());

@@ -48,6 +48,7 @@ struct Topic {
 };
 
 struct Client {
+  std::map<std::uint32_t, std::string> published_topics;          // client channel id -> topic
   std::map<std::uint32_t, std::uint32_t> subscription_of_channel;  // channel id -> subscription
   std::map<std::uint32_t, std::int64_t> last_sent_us;               // channel id -> event time
 };
@@ -58,6 +59,7 @@ class FoxgloveServer::Impl {
  public:
   FoxgloveServerOptions options;
   FoxgloveView view;
+  FoxgloveClientInput input;
   ws::Transport transport;
   std::thread thread;
 
@@ -105,6 +107,10 @@ class FoxgloveServer::Impl {
     info["op"] = "serverInfo";
     info["name"] = "autopilot";
     info["capabilities"] = Json::Value(Json::arrayValue);
+    if (input) {
+      info["capabilities"].append("clientPublish");
+      info["supportedEncodings"].append("json");
+    }
     info["metadata"]["max_rate_hz"] = std::to_string(options.max_rate_hz);
     info["sessionId"] = std::to_string(
         std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -134,11 +140,39 @@ class FoxgloveServer::Impl {
     counters.clients = static_cast<std::int64_t>(clients.size());
   }
 
-  void OnMessage(ws::ConnectionId c, const std::string& payload, bool binary) {
-    if (binary) {
-      Status(c, 2, "client publishing is not supported by this server");
-      return;
+  void Refused(ws::ConnectionId c, const std::string& why) {
+    Status(c, 2, why);
+    std::lock_guard<std::mutex> l(counters_mutex);
+    ++counters.client_refused;
+  }
+
+  // Client Message Data: 0x01, uint32 client channel id, payload.
+  void OnClientData(ws::ConnectionId c, const std::string& payload) {
+    if (!input) return Refused(c, "client publishing is not supported by this server");
+    if (payload.size() < 5 || static_cast<std::uint8_t>(payload[0]) != 0x01) {
+      return Refused(c, "unknown binary message");
     }
+    std::uint32_t id = 0;
+    for (std::size_t i = 4; i-- > 0;) id = (id << 8) | static_cast<std::uint8_t>(payload[1 + i]);
+    const Client& client = clients[c];
+    const auto topic = client.published_topics.find(id);
+    if (topic == client.published_topics.end()) {
+      return Refused(c, "message on client channel " + std::to_string(id) + ", not advertised");
+    }
+    Json::Value msg;
+    std::string errors;
+    std::istringstream in(payload.substr(5));
+    if (!Json::parseFromStream(Json::CharReaderBuilder(), in, &msg, &errors) || !msg.isObject()) {
+      return Refused(c, topic->second + ": not a JSON object: " + errors);
+    }
+    const std::string why = input(topic->second, msg);
+    if (!why.empty()) return Refused(c, topic->second + ": " + why);
+    std::lock_guard<std::mutex> l(counters_mutex);
+    ++counters.client_messages;
+  }
+
+  void OnMessage(ws::ConnectionId c, const std::string& payload, bool binary) {
+    if (binary) return OnClientData(c, payload);
     Json::Value msg;
     std::string errors;
     std::istringstream in(payload);
@@ -173,6 +207,16 @@ class FoxgloveServer::Impl {
           it = it->second == s.asUInt() ? client.subscription_of_channel.erase(it) : std::next(it);
         }
       }
+    } else if (op == "advertise" && input) {  // Client Advertise
+      for (const Json::Value& ch : msg["channels"]) {
+        if (ch["encoding"].asString() != "json") {
+          Status(c, 2, "advertise: " + ch["topic"].asString() + ": only json is supported");
+          continue;
+        }
+        client.published_topics[ch["id"].asUInt()] = ch["topic"].asString();
+      }
+    } else if (op == "unadvertise" && input) {
+      for (const Json::Value& id : msg["channelIds"]) client.published_topics.erase(id.asUInt());
     } else {
       Status(c, 1, "unsupported op '" + op + "'");
     }
@@ -260,11 +304,13 @@ FoxgloveServer::~FoxgloveServer() {
 
 core::StatusOr<std::unique_ptr<FoxgloveServer>> FoxgloveServer::Start(
     const FoxgloveServerOptions& options,
-    const std::vector<FoxgloveChannel>& channels, const FoxgloveView::Options& view) {
+    const std::vector<FoxgloveChannel>& channels, const FoxgloveView::Options& view,
+    FoxgloveClientInput input) {
   if (auto s = options.Validate(); !s.ok()) return s;
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   impl->view = FoxgloveView(view);
+  impl->input = std::move(input);
   impl->json["indentation"] = "";
   impl->json["emitUTF8"] = true;
   const LcmTypes& types = LcmTypes::Project();

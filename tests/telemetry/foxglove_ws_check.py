@@ -7,7 +7,11 @@ schema when FOXGLOVE_SCHEMA_DIR and `jsonschema` are there). With --slow it also
 client connected that subscribes to everything and never reads, to show a slow client costs the
 others nothing.
 
-    foxglove_ws_check.py URL [--schemas DIR] [--slow] [--seconds S]"""
+With --estop, after that the client publishes (clientPublish) an unsigned OPERATOR_COMMAND, which
+the robot must refuse and count, and an e-stop, which must stop it: SAFETY_STATUS then says
+"e-stop engaged by foxglove:...".
+
+    foxglove_ws_check.py URL [--schemas DIR] [--slow] [--estop] [--seconds S]"""
 import argparse
 import asyncio
 import json
@@ -30,11 +34,54 @@ async def slow_client(url, stop):
         await stop.wait()  # never reads again: its socket fills up
 
 
+async def estop_check(ws, info, by_topic, deadline):
+    """Publishes a forged command and an e-stop; reads SAFETY_STATUS until both show."""
+    failures = []
+    if "clientPublish" not in info.get("capabilities", []):
+        return ["no clientPublish capability"]
+    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+        {"id": 100, "channelId": by_topic["SAFETY_STATUS"]["id"]}]}))
+    await ws.send(json.dumps({"op": "advertise", "channels": [
+        {"id": 1, "topic": "ESTOP", "encoding": "json", "schemaName": "autopilot.estop_t"},
+        {"id": 2, "topic": "OPERATOR_COMMAND", "encoding": "json",
+         "schemaName": "autopilot.operator_command_t"}]}))
+    forged = {"command": "resume", "argument": "", "counter": 1, "time_us": 0, "hmac": "00" * 32}
+    await ws.send(struct.pack("<BI", 1, 2) + json.dumps(forged).encode())
+    rejected_before = None
+    stopped = refused = False
+    while asyncio.get_running_loop().time() < deadline and not (stopped and refused):
+        try:
+            m = await asyncio.wait_for(ws.recv(), timeout=1.0)
+        except asyncio.TimeoutError:
+            continue
+        if isinstance(m, str):
+            continue
+        op, sub, _t = struct.unpack_from("<BIQ", m, 0)
+        if sub != 100:
+            continue
+        s = json.loads(m[13:])
+        if rejected_before is None:
+            rejected_before = s["commands_rejected"]
+            await ws.send(struct.pack("<BI", 1, 1) +
+                          json.dumps({"engage": True, "source": "ws-test"}).encode())
+        if s["commands_rejected"] >= 1:
+            refused = True
+        if "e-stop engaged by foxglove:ws-test" in s["reason"] and not s["drive_allowed"]:
+            stopped = True
+    if not refused:
+        failures.append("the forged OPERATOR_COMMAND was not counted as rejected")
+    if not stopped:
+        failures.append("the e-stop did not stop the robot")
+    print(f"clientPublish: forged command rejected {refused}, e-stop stopped the robot {stopped}")
+    return failures
+
+
 async def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("url")
     ap.add_argument("--schemas")
     ap.add_argument("--slow", action="store_true")
+    ap.add_argument("--estop", action="store_true")
     ap.add_argument("--seconds", type=float, default=60.0)
     a = ap.parse_args()
     validators = {}
@@ -100,6 +147,8 @@ async def main():
                 failures.append(f"nothing on {t['topic']} within {a.seconds} s")
         print(f"{a.url}: {len(adv['channels'])} channels advertised; received "
               f"{dict(sorted(got.items()))}; validated: {sorted(validators) != []}")
+        if a.estop:
+            failures += await estop_check(ws, info, by_topic, deadline)
     stop.set()
     if slow:
         await slow

@@ -4,7 +4,8 @@
 # subscribes, and decodes LocationFix, LaserScan, Grid, SceneUpdate and FrameTransforms messages
 # (valid against Foxglove's published schemas where ../shared/specs has them), while a second
 # client that never reads is connected: it loses messages (counted by the server), the first
-# does not wait for it. Skips (77) without the Python packages.
+# does not wait for it. Then the client publishes: a forged command is refused and counted, an
+# e-stop stops the robot. Skips (77) without the Python packages.
 #
 #   foxglove_ws_test.sh AUTOPILOT SOURCE_DIR VENV_DIR
 set -euo pipefail
@@ -23,7 +24,7 @@ for _ in $(seq 100); do
   sleep 0.1
 done
 [ -n "$url" ] || { echo "FAIL: no 'foxglove: ws://' line"; cat "$dir/err"; exit 1; }
-"$venv/bin/python" "$src/tests/telemetry/foxglove_ws_check.py" "$url" --slow --seconds 60 \
+"$venv/bin/python" "$src/tests/telemetry/foxglove_ws_check.py" "$url" --slow --estop --seconds 60 \
   --schemas "$src/../shared/specs/foxglove/jsonschema"
 kill -INT $pid
 wait $pid || true

@@ -14,12 +14,16 @@
 // latched channels are kept, so an idle server costs next to nothing.
 //
 // Thread safety: Offer() and counters() from any thread; Start/destructor from one.
+// Clients may publish (clientPublish, JSON) when Start() is given an input: the operator's
+// e-stop and signed commands go through it to the same channels and checks as over LCM.
+//
 // Edges: Start() fails with a readable message when the address cannot be bound; a client
 // message that is not JSON, an unknown op, a subscription to an unknown channel or a reused
 // subscription id get a status message (warning or error) and are otherwise ignored.
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -49,6 +53,8 @@ struct FoxgloveServerCounters {
   std::int64_t throttled = 0;       // not sent: above max_rate_hz for that client and topic
   std::int64_t connections = 0;     // clients connected since start
   std::int64_t clients = 0;         // connected now
+  std::int64_t client_messages = 0;  // published by clients and taken
+  std::int64_t client_refused = 0;   // published by clients and refused (malformed, refused)
 };
 
 // An LCM channel to advertise.
@@ -58,11 +64,18 @@ struct FoxgloveChannel {
   bool latched = false;  // published now and then (a route): kept for viewers that come later
 };
 
+// What a client publishes (capability clientPublish, JSON): the topic it advertised and the
+// decoded message. Returns "" when taken, else why not (sent back to the client as a status).
+// Called on the server thread.
+using FoxgloveClientInput =
+    std::function<std::string(const std::string& topic, const Json::Value& message)>;
+
 class FoxgloveServer {
  public:
+  // `input` null: clients may not publish.
   static core::StatusOr<std::unique_ptr<FoxgloveServer>> Start(
       const FoxgloveServerOptions& options, const std::vector<FoxgloveChannel>& channels,
-      const FoxgloveView::Options& view = {});
+      const FoxgloveView::Options& view = {}, FoxgloveClientInput input = nullptr);
   ~FoxgloveServer();
   FoxgloveServer(const FoxgloveServer&) = delete;
   FoxgloveServer& operator=(const FoxgloveServer&) = delete;
