@@ -24,8 +24,9 @@ packages=(
   # the router's R-tree (boost::geometry); JSON (MCAP export, reports) and MCAP's chunk
   # compression; the MCAP test's Python reader goes in a venv
   libboost-dev libjsoncpp-dev libzstd-dev zlib1g-dev python3-venv
-  # the Foxglove WebSocket server (websocketpp on standalone asio)
-  libwebsocketpp-dev libasio-dev
+  # the Foxglove WebSocket server (websocketpp on standalone asio); the delivery page's map
+  # (Leaflet) and its test browser
+  libwebsocketpp-dev libasio-dev libjs-leaflet chromium-headless-shell
   # the Mega firmware (avr-libc) and its hardware-in-the-loop tests in simavr
   gcc-avr binutils-avr avr-libc simavr libsimavr-dev libelf-dev
   # HMAC of authenticated operator commands

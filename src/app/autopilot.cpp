@@ -30,7 +30,9 @@
 #include "autopilot/safety_status_t.hpp"
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim_truth_t.hpp"
+#include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/telemetry/foxglove_server.hpp"
+#include "web_console.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
 #include "autopilot/telemetry/replay_source.hpp"
@@ -105,6 +107,25 @@ void ReplayInto(ReplaySource* replay, Channel* channel, const char* name) {
   });
 }
 
+// What the viewers (Foxglove server, web page) advertise: every logged LCM channel, and
+// RUNTIME_STATS; the event-driven ones latched.
+std::vector<telemetry::FoxgloveChannel> ViewerChannels() {
+  std::vector<telemetry::FoxgloveChannel> channels;
+  for (const core::ChannelSpec& c : config::ChannelTable()) {
+    if (c.logged) channels.push_back({c.name, c.type, c.nominal_rate_hz == 0.0});
+  }
+  channels.push_back({telemetry::kRuntimeStatsChannel, "autopilot.runtime_stats_t", false});
+  return channels;
+}
+
+telemetry::FoxgloveView::Options ViewOf(const config::VehicleConfig& v) {
+  telemetry::FoxgloveView::Options o;
+  o.length_m = v.length_m;
+  o.width_m = v.width_m;
+  o.rear_overhang_m = v.rear_overhang_m;
+  return o;
+}
+
 // A client's JSON e-stop (ESTOP: engage, source) or command (OPERATOR_COMMAND: command,
 // argument, counter, time_us, hmac) into the operator channels; "" when taken, else why not.
 std::string OperatorInputFromJson(const std::string& topic, const Json::Value& m,
@@ -173,7 +194,10 @@ struct Autopilot::Parts {
   core::VirtualClock* virtual_clock = nullptr;
   std::unique_ptr<core::ChannelRegistry> registry;
   std::unique_ptr<core::Runner> runner;
-  // Before the sink: destroyed after it (the sink's tap offers it every event).
+  // Before the sink: destroyed after it (the sink's tap offers them every event). The web
+  // console before its server, which calls it.
+  std::unique_ptr<WebConsole> web_console;
+  std::unique_ptr<telemetry::FoxgloveServer> web;
   std::unique_ptr<telemetry::FoxgloveServer> foxglove;
   std::unique_ptr<telemetry::LcmSink> sink;
   std::unique_ptr<telemetry::TelemetryTask> telemetry;
@@ -213,6 +237,45 @@ struct Autopilot::Parts {
     return estimation && estimation->has_task(row.spec.name);
   }
 };
+
+namespace {
+
+// The delivery page: the site's map, the token and key, its own Foxglove server with the page
+// and its API on plain HTTP. A port in use is not fatal (the robot runs without the page); a bad
+// token or key file is.
+core::Status StartWeb(Autopilot::Parts* p) {
+  auto site = sim::LoadSite(p->config.site_path);
+  if (!site.ok()) return site.status();
+  const mapping::GeoOrigin origin{site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m};
+  auto map = mapping::LoadRoutingMap(site->map_path, origin, site->route);
+  if (!map.ok()) return map.status();
+  WebConsoleOptions wo;
+  wo.token_file = p->config.web.token_file;
+  wo.operator_key_file = p->config.operator_key_file;
+  auto console = WebConsole::Create(wo, **map, origin, *p->clock, p->estops, p->commands);
+  if (!console.ok()) {
+    return core::InvalidArgumentError(p->config.path + ": [web]: " + console.status().message());
+  }
+  p->web_console = std::move(console).value();
+  telemetry::FoxgloveServerOptions so = p->config.foxglove;
+  so.enabled = true;
+  so.bind = p->config.web.bind;
+  so.port = p->config.web.port;
+  WebConsole* web = p->web_console.get();
+  auto server = telemetry::FoxgloveServer::Start(
+      so, ViewerChannels(), ViewOf(p->config.vehicle),
+      {nullptr, [web](const telemetry::WebRequest& q) { return web->Handle(q); }});
+  if (!server.ok()) {
+    std::fprintf(stderr, "web: not serving: %s (web.port, or --web-port)\n",
+                 server.status().message().c_str());
+    return core::Status::Ok();
+  }
+  p->web = std::move(server).value();
+  std::fprintf(stderr, "web: http://%s:%d/\n", p->config.web.bind.c_str(), p->web->port());
+  return core::Status::Ok();
+}
+
+}  // namespace
 
 Autopilot::Autopilot(std::unique_ptr<Parts> parts) : parts_(std::move(parts)) {}
 Autopilot::~Autopilot() = default;
@@ -316,15 +379,8 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   if (p->config.foxglove.enabled) {
     // Every logged LCM channel, and RUNTIME_STATS. A port in use is not fatal: the robot runs,
     // without its viewers.
-    std::vector<telemetry::FoxgloveChannel> channels;
-    for (const core::ChannelSpec& c : config::ChannelTable()) {
-      if (c.logged) channels.push_back({c.name, c.type, c.nominal_rate_hz == 0.0});
-    }
-    channels.push_back({telemetry::kRuntimeStatsChannel, "autopilot.runtime_stats_t", false});
-    telemetry::FoxgloveView::Options view;
-    view.length_m = p->config.vehicle.length_m;
-    view.width_m = p->config.vehicle.width_m;
-    view.rear_overhang_m = p->config.vehicle.rear_overhang_m;
+    const std::vector<telemetry::FoxgloveChannel> channels = ViewerChannels();
+    const telemetry::FoxgloveView::Options view = ViewOf(p->config.vehicle);
     // The operator's e-stop and signed commands from a client reach the channels LCM's operator
     // input fills, and the same checks (the supervisor verifies each command's HMAC). Not in
     // replay: its operator input is the log's.
@@ -335,13 +391,10 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
         return OperatorInputFromJson(topic, m, *parts->clock, parts->estops, parts->commands);
       };
     }
-    auto server =
-        telemetry::FoxgloveServer::Start(p->config.foxglove, channels, view, std::move(input));
+    auto server = telemetry::FoxgloveServer::Start(p->config.foxglove, channels, view,
+                                                   {std::move(input), nullptr});
     if (server.ok()) {
       p->foxglove = std::move(server).value();
-      telemetry::FoxgloveServer* fox = p->foxglove.get();
-      p->sink->SetTap([fox](const std::string& channel, core::TimeUs t,
-                            const std::vector<std::uint8_t>& data) { fox->Offer(channel, t, data); });
       std::fprintf(stderr, "foxglove: %s\n", p->foxglove->url().c_str());
     } else {
       std::fprintf(stderr, "foxglove: not serving: %s (foxglove.port in %s, or --foxglove-port)\n",
@@ -412,6 +465,21 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   sc.estops = p->estops;
   sc.commands = p->commands;
   sc.status = p->safety_status;
+  if (launch.serve_web) p->config.web.enabled = true;
+  if (launch.web_port) {
+    p->config.web.enabled = *launch.web_port >= 0;
+    if (*launch.web_port >= 0) p->config.web.port = *launch.web_port;
+  }
+  if (p->config.web.enabled && !replay) {
+    AUTOPILOT_RETURN_IF_ERROR(StartWeb(p.get()));
+  }
+  if (p->foxglove || p->web) {
+    p->sink->SetTap([parts = p.get()](const std::string& channel, core::TimeUs t,
+                                      const std::vector<std::uint8_t>& data) {
+      if (parts->foxglove) parts->foxglove->Offer(channel, t, data);
+      if (parts->web) parts->web->Offer(channel, t, data);
+    });
+  }
   std::optional<safety::HmacKey> operator_key;
   if (!p->config.operator_key_file.empty()) {
     auto key = safety::HmacKey::LoadFile(p->config.operator_key_file);
@@ -582,6 +650,12 @@ RunSummary Autopilot::Run() {
   const core::TimeUs now = p.clock->NowUs();
   p.telemetry->Flush(now);
   p.sink->Close();
+  if (p.web_console) {
+    const WebConsoleCounters c = p.web_console->counters();
+    std::fprintf(stderr, "web: %lld goals sent, %lld e-stops, %lld refused (no or a wrong token)\n",
+                 static_cast<long long>(c.goals), static_cast<long long>(c.estops),
+                 static_cast<long long>(c.refused));
+  }
   if (p.foxglove) {
     const telemetry::FoxgloveServerCounters c = p.foxglove->counters();
     std::fprintf(stderr,

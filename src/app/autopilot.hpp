@@ -32,6 +32,8 @@ struct LaunchOptions {
   std::optional<std::string> lcm_url;  // overrides the config's telemetry.lcm_url
   // Overrides [foxglove]: a port serves there (0: any free port), -1 serves nothing.
   std::optional<int> foxglove_port;
+  std::optional<int> web_port;  // the same for [web]
+  bool serve_web = false;       // --goals-from-web: [web] on whatever the config says
   std::string replay_log;              // replay only
   std::string firmware_elf;            // sim only: run this Mega firmware in simavr
   std::string site_path;               // the site's site.toml, replacing the config's [site]
@@ -81,8 +83,10 @@ class Autopilot {
   // Scheduling requests the system refused (complete once started()).
   std::vector<std::string> StartupWarnings() const;
 
+ public:
+  struct Parts;  // defined in autopilot.cpp only
+
  private:
-  struct Parts;
   explicit Autopilot(std::unique_ptr<Parts> parts);
   std::unique_ptr<Parts> parts_;
 };

@@ -36,6 +36,7 @@ struct Flags {
   std::string log_dir;
   std::string lcm_url;
   int foxglove_port = -2;  // -2: not given
+  int web_port = -2;
   std::string replay_log;
   std::string firmware_elf;
   std::string goal;
@@ -48,6 +49,7 @@ struct Flags {
   std::string result;
   bool faults = false;
   bool goals_from_lcm = false;
+  bool goals_from_web = false;
 };
 
 void AddMission(CLI::App* cmd, Flags* f) {
@@ -60,6 +62,10 @@ void AddMission(CLI::App* cmd, Flags* f) {
                 "Wait for the operator's goals (authenticated OPERATOR_COMMAND goal, see "
                 "`autopilot command`) and deliver them one after another; a new goal replaces "
                 "the one being driven")
+      ->excludes("--goal");
+  cmd->add_flag("--goals-from-web", f->goals_from_web,
+                "The same, with the goals from the delivery page: serves it ([web] on, printed "
+                "as web: http://...) and takes the goals its users send")
       ->excludes("--goal");
 }
 
@@ -82,6 +88,10 @@ void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool 
   cmd->add_option("--foxglove-port", f->foxglove_port,
                   "Serve Foxglove's WebSocket protocol on this port (0: any free port, printed), "
                   "overriding [foxglove]; -1: not at all")
+      ->check(CLI::Range(-1, 65535));
+  cmd->add_option("--web-port", f->web_port,
+                  "Serve the delivery page on this port (0: any free port, printed), overriding "
+                  "[web]; -1: not at all")
       ->check(CLI::Range(-1, 65535));
   cmd->add_option("--site", f->site,
                   "A site folder (`autopilot site init`) or its site.toml; replaces the config's "
@@ -209,6 +219,7 @@ int main(int argc, char** argv) {
     t.config_path = tasks_config;
     t.lcm_url = "";
     t.foxglove_port = -1;
+    t.web_port = -1;
     t.goals_from_lcm = true;
     auto pilot = autopilot::app::Autopilot::Create(t);
     if (!pilot.ok()) {
@@ -242,11 +253,13 @@ int main(int argc, char** argv) {
   }
   if (lcm_url_given) launch.lcm_url = f.lcm_url;
   if (f.foxglove_port != -2) launch.foxglove_port = f.foxglove_port;
+  if (f.web_port != -2) launch.web_port = f.web_port;
   launch.replay_log = f.replay_log;
   launch.firmware_elf = f.firmware_elf;
   launch.goal = f.goal;
   launch.report_png = f.report;
-  launch.goals_from_lcm = f.goals_from_lcm;
+  launch.goals_from_lcm = f.goals_from_lcm || f.goals_from_web;
+  launch.serve_web = f.goals_from_web;
   launch.start_place = f.start;
   if (!f.site.empty()) launch.site_path = autopilot::sim::SiteSettingsPath(f.site);
 

@@ -196,6 +196,7 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   c.camera.segmentation_model = resolve("camera.segmentation_model", c.camera.segmentation_model);
   c.camera.folder = resolve("camera.folder", c.camera.folder);
   c.operator_key_file = resolve("safety.operator_key_file", c.operator_key_file);
+  c.web.token_file = resolve("web.token_file", c.web.token_file);
   c.calibration_path = resolve("calibration.file", c.calibration_path);
   c.estimation.lidar_map = resolve("estimation.lidar_map", c.estimation.lidar_map);
   if ((c.estimation.map_source == "lidar-map" || c.estimation.map_source == "both") &&

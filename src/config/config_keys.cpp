@@ -59,6 +59,16 @@ const std::vector<KeyDecl>& Declarations() {
              "a client with more unsent than this loses messages (counted) instead of slowing "
              "anything"),
 
+      Flag("web.enabled", CONFIG_FIELD(web.enabled),
+           "serve the delivery page (map, live robot, send a goal, e-stop) at bind:port"),
+      Text("web.bind", CONFIG_FIELD(web.bind),
+           "address the page is served on (127.0.0.1: this host only)"),
+      Number("web.port", "-", 0, 65535, CONFIG_FIELD(web.port),
+             "TCP port of the page; 0 = any free port (printed at start)"),
+      Text("web.token_file", CONFIG_FIELD(web.token_file),
+           "the operator's token (hex, chmod 600) the page must present to send a goal; \"\" = "
+           "the page only watches and stops"),
+
       Number("drive_gate.command_timeout_s", "s", 0.001, 1.0,
              CONFIG_FIELD(drive_gate.command_timeout_s),
              "a control command older than this: the gate drives zero"),

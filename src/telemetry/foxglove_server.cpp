@@ -305,12 +305,12 @@ FoxgloveServer::~FoxgloveServer() {
 core::StatusOr<std::unique_ptr<FoxgloveServer>> FoxgloveServer::Start(
     const FoxgloveServerOptions& options,
     const std::vector<FoxgloveChannel>& channels, const FoxgloveView::Options& view,
-    FoxgloveClientInput input) {
+    FoxgloveServerHooks hooks) {
   if (auto s = options.Validate(); !s.ok()) return s;
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   impl->view = FoxgloveView(view);
-  impl->input = std::move(input);
+  impl->input = std::move(hooks.input);
   impl->json["indentation"] = "";
   impl->json["emitUTF8"] = true;
   const LcmTypes& types = LcmTypes::Project();
@@ -338,6 +338,12 @@ core::StatusOr<std::unique_ptr<FoxgloveServer>> FoxgloveServer::Start(
   h.close = [m](ws::ConnectionId c) { m->OnClose(c); };
   h.message = [m](ws::ConnectionId c, const std::string& p, bool b) { m->OnMessage(c, p, b); };
   h.tick = [m] { m->Tick(); };
+  if (hooks.web) {
+    h.http = [web = std::move(hooks.web)](const ws::HttpRequest& q) {
+      const WebResponse r = web({q.method, q.path, q.body, q.authorization});
+      return ws::HttpResponse{r.status, r.content_type, r.body};
+    };
+  }
   const std::string err = impl->transport.Listen(options.bind, options.port, kSubprotocol, h, 10);
   if (!err.empty()) return core::UnavailableError("foxglove server: " + err);
   impl->thread = std::thread([m] { m->transport.Run(); });

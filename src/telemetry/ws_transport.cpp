@@ -78,6 +78,23 @@ std::string Transport::Listen(const std::string& bind, int port, const std::stri
     if (m.handlers.close) m.handlers.close(id);
   });
   m.server.set_fail_handler([](websocketpp::connection_hdl) {});
+  m.server.set_http_handler([&m](websocketpp::connection_hdl h) {
+    auto con = m.server.get_con_from_hdl(h);
+    HttpResponse r;
+    r.body = "not found\n";
+    if (m.handlers.http) {
+      HttpRequest q;
+      q.method = con->get_request().get_method();
+      q.path = con->get_resource();
+      q.body = con->get_request_body();
+      q.authorization = con->get_request_header("Authorization");
+      r = m.handlers.http(q);
+    }
+    con->set_status(static_cast<websocketpp::http::status_code::value>(r.status));
+    con->replace_header("Content-Type", r.content_type);
+    con->replace_header("Cache-Control", "no-store");
+    con->set_body(r.body);
+  });
   m.server.set_message_handler([&m](websocketpp::connection_hdl h, Server::message_ptr msg) {
     const ConnectionId id = m.IdOf(h);
     if (id == 0 || !m.handlers.message) return;

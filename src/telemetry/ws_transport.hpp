@@ -16,11 +16,25 @@ namespace autopilot::telemetry::ws {
 
 using ConnectionId = std::uint64_t;
 
+// A plain HTTP request on the same port (not a WebSocket upgrade).
+struct HttpRequest {
+  std::string method;  // "GET", "POST", ...
+  std::string path;    // the resource, query included ("/api/site?x=1")
+  std::string body;
+  std::string authorization;  // the Authorization header, "" when absent
+};
+struct HttpResponse {
+  int status = 404;
+  std::string content_type = "text/plain; charset=utf-8";
+  std::string body;
+};
+
 struct Handlers {
   std::function<void(ConnectionId)> open;
   std::function<void(ConnectionId)> close;
   std::function<void(ConnectionId, const std::string& payload, bool binary)> message;
   std::function<void()> tick;  // every tick_ms on the server thread
+  std::function<HttpResponse(const HttpRequest&)> http;  // null: every HTTP request is a 404
 };
 
 class Transport {

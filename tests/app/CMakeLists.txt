@@ -53,3 +53,10 @@ autopilot_add_test(proving_ground_test
   TIMEOUT 1800)
 add_dependencies(proving_ground_test autopilot)
 target_compile_definitions(proving_ground_test PRIVATE AUTOPILOT_BIN="$<TARGET_FILE:autopilot>")
+
+# The delivery page in headless Chromium against `autopilot sim --goals-from-web`.
+add_test(NAME web_page_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web_page_test.sh $<TARGET_FILE:autopilot>
+          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/pyvenv-viewers)
+set_tests_properties(web_page_test PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 400
+  RESOURCE_LOCK pyvenv-viewers)

@@ -17,13 +17,7 @@ cd "$src"
   --foxglove-port 0 --lcm-url "" >"$dir/out" 2>"$dir/err" &
 pid=$!
 trap 'kill $pid 2>/dev/null || true; wait $pid 2>/dev/null || true; rm -rf "$dir"' EXIT
-url=""
-for _ in $(seq 100); do
-  url=$(grep -o "ws://[0-9.]*:[0-9]*" "$dir/err" || true)
-  [ -n "$url" ] && break
-  sleep 0.1
-done
-[ -n "$url" ] || { echo "FAIL: no 'foxglove: ws://' line"; cat "$dir/err"; exit 1; }
+url=$("$src/tests/support/await_url.sh" "$dir/err" "ws://[0-9.]*:[0-9]*")
 "$venv/bin/python" "$src/tests/telemetry/foxglove_ws_check.py" "$url" --slow --estop --seconds 60 \
   --schemas "$src/../shared/specs/foxglove/jsonschema"
 kill -INT $pid

@@ -219,6 +219,14 @@ struct CameraConfig {
 // (f 570 px) binned to depth_width x depth_height, at the vehicle's camera mount.
 perception::PinholeCamera DepthCameraOf(const CameraConfig& camera, const VehicleConfig& vehicle);
 
+// [web]: the delivery page (src/app/web_console.hpp), served with its own Foxglove WebSocket.
+struct WebConfig {
+  bool enabled = false;
+  std::string bind = "127.0.0.1";  // this host only, unless configured
+  int port = 8080;                 // 0: any free port (printed)
+  std::string token_file;          // the operator's token (hex, chmod 600); "" = no goals sent
+};
+
 struct AppConfig {
   std::string path;
   std::vector<std::string> files;  // path, then each file it overlays (overlay_of)
@@ -251,6 +259,7 @@ struct AppConfig {
   telemetry::LcmSinkOptions sink;
   telemetry::TelemetryOptions telemetry;
   telemetry::FoxgloveServerOptions foxglove;  // [foxglove]
+  WebConfig web;
   control::DriveGateOptions drive_gate;
   EstimationConfig estimation;
   // calibration.file: the calibration tools' file (`autopilot calibrate ... --out`), "" = none.

@@ -70,12 +70,29 @@ struct FoxgloveChannel {
 using FoxgloveClientInput =
     std::function<std::string(const std::string& topic, const Json::Value& message)>;
 
+// Plain HTTP on the server's port (a web page beside the WebSocket), on the server thread.
+struct WebRequest {
+  std::string method;  // "GET", "POST"
+  std::string path;    // with the query
+  std::string body;
+  std::string authorization;  // the Authorization header
+};
+struct WebResponse {
+  int status = 404;
+  std::string content_type = "text/plain; charset=utf-8";
+  std::string body;
+};
+
+struct FoxgloveServerHooks {
+  FoxgloveClientInput input;                          // null: clients may not publish
+  std::function<WebResponse(const WebRequest&)> web;  // null: HTTP requests get 404
+};
+
 class FoxgloveServer {
  public:
-  // `input` null: clients may not publish.
   static core::StatusOr<std::unique_ptr<FoxgloveServer>> Start(
       const FoxgloveServerOptions& options, const std::vector<FoxgloveChannel>& channels,
-      const FoxgloveView::Options& view = {}, FoxgloveClientInput input = nullptr);
+      const FoxgloveView::Options& view = {}, FoxgloveServerHooks hooks = {});
   ~FoxgloveServer();
   FoxgloveServer(const FoxgloveServer&) = delete;
   FoxgloveServer& operator=(const FoxgloveServer&) = delete;
