@@ -226,10 +226,12 @@ class Parser {
   std::size_t pos_ = 0;
 };
 
-// lcm-gen's hash steps (signed 64-bit, as lcmgen.c computes them).
+// lcm-gen's hash steps (lcmgen.c: signed 64-bit, its >> arithmetic, wrapping), done in unsigned
+// arithmetic where C++ would call the wrap overflow.
 std::int64_t HashUpdate(std::int64_t v, char c) {
   const auto u = static_cast<std::uint64_t>(v);
-  return static_cast<std::int64_t>((u << 8) ^ static_cast<std::uint64_t>(v >> 55)) + c;
+  return static_cast<std::int64_t>(((u << 8) ^ static_cast<std::uint64_t>(v >> 55)) +
+                                   static_cast<std::uint64_t>(static_cast<std::int64_t>(c)));
 }
 
 std::int64_t HashString(std::int64_t v, const std::string& s) {
