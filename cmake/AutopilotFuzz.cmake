@@ -1,4 +1,5 @@
-# autopilot_add_fuzzer(<name> SOURCES <files...> CORPUS <dir> [SECONDS <n>])
+# autopilot_add_fuzzer(<name> SOURCES <files...> CORPUS <dir> [SECONDS <n>] [FLAGS <flags...>])
+# (FLAGS: extra compiler and linker arguments, e.g. a Debian library's -I and -l)
 # (SOURCES relative to the current folder or absolute, e.g. ${PROJECT_SOURCE_DIR}/src/core/status.cpp)
 # A libFuzzer target built with clang (-fsanitize=fuzzer,address,undefined) from the parser's own
 # sources, and a ctest `fuzz_<name>` (label fuzz) that runs it for SECONDS (default 15) from the
@@ -8,7 +9,7 @@
 find_program(AUTOPILOT_CLANGXX clang++)
 
 function(autopilot_add_fuzzer name)
-  cmake_parse_arguments(ARG "" "CORPUS;SECONDS" "SOURCES" ${ARGN})
+  cmake_parse_arguments(ARG "" "CORPUS;SECONDS" "SOURCES;FLAGS" ${ARGN})
   if(NOT AUTOPILOT_CLANGXX)
     message(WARNING "clang++ not found: fuzzer ${name} is not built (tools/install_deps.sh installs it)")
     return()
@@ -30,7 +31,7 @@ function(autopilot_add_fuzzer name)
     COMMAND ${CMAKE_COMMAND} -E make_directory ${PROJECT_BINARY_DIR}/fuzz
     COMMAND ${AUTOPILOT_CLANGXX} -std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined
             -fno-sanitize-recover=undefined -I${PROJECT_SOURCE_DIR}/include -I${PROJECT_SOURCE_DIR}
-            ${abs_sources} -o ${out}
+            ${abs_sources} ${ARG_FLAGS} -o ${out}
     DEPENDS ${abs_sources}
     COMMENT "libFuzzer target ${name}"
     VERBATIM)

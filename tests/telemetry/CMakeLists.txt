@@ -21,3 +21,15 @@ add_test(NAME foxglove_ws_test
           ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/pyvenv-viewers)
 set_tests_properties(foxglove_ws_test PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300
   RESOURCE_LOCK pyvenv-viewers)
+
+# Any bytes through the LCM decoder and the Foxglove view (jsoncpp from Debian; the embedded
+# definitions as the binary has them).
+autopilot_add_fuzzer(lcm_types
+  SOURCES
+    lcm_fuzz.cpp
+    ${PROJECT_SOURCE_DIR}/src/telemetry/lcm_types.cpp
+    ${PROJECT_SOURCE_DIR}/src/telemetry/foxglove_view.cpp
+    ${PROJECT_BINARY_DIR}/src/msgs/lcm_definitions.cpp
+    ${PROJECT_SOURCE_DIR}/src/core/status.cpp
+  CORPUS lcm_corpus
+  FLAGS -I${PROJECT_SOURCE_DIR}/src/msgs -I/usr/include/jsoncpp -ljsoncpp)
