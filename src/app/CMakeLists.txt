@@ -24,6 +24,7 @@ autopilot_add_module(app
     autopilot.cpp
     campaign.cpp
     operator_input.cpp
+    viewers.cpp
     web_console.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
     sensor_graph.cpp

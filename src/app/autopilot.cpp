@@ -32,6 +32,7 @@
 #include "autopilot/sim_truth_t.hpp"
 #include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/telemetry/foxglove_server.hpp"
+#include "viewers.hpp"
 #include "web_console.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
@@ -105,59 +106,6 @@ void ReplayInto(ReplaySource* replay, Channel* channel, const char* name) {
     channel->Publish(sample_us, std::move(m), valid);
     return true;
   });
-}
-
-// What the viewers (Foxglove server, web page) advertise: every logged LCM channel, and
-// RUNTIME_STATS; the event-driven ones latched.
-std::vector<telemetry::FoxgloveChannel> ViewerChannels() {
-  std::vector<telemetry::FoxgloveChannel> channels;
-  for (const core::ChannelSpec& c : config::ChannelTable()) {
-    if (c.logged) channels.push_back({c.name, c.type, c.nominal_rate_hz == 0.0});
-  }
-  channels.push_back({telemetry::kRuntimeStatsChannel, "autopilot.runtime_stats_t", false});
-  return channels;
-}
-
-telemetry::FoxgloveView::Options ViewOf(const config::VehicleConfig& v) {
-  telemetry::FoxgloveView::Options o;
-  o.length_m = v.length_m;
-  o.width_m = v.width_m;
-  o.rear_overhang_m = v.rear_overhang_m;
-  return o;
-}
-
-// A client's JSON e-stop (ESTOP: engage, source) or command (OPERATOR_COMMAND: command,
-// argument, counter, time_us, hmac) into the operator channels; "" when taken, else why not.
-std::string OperatorInputFromJson(const std::string& topic, const Json::Value& m,
-                                  const core::Clock& clock,
-                                  core::FifoChannel<autopilot::estop_t>* estops,
-                                  core::FifoChannel<autopilot::operator_command_t>* commands) {
-  if (estops == nullptr || commands == nullptr) return "not ready for operator input yet";
-  if (topic == kEstop) {
-    if (!m["engage"].isBool()) return "needs \"engage\": true or false";
-    autopilot::estop_t e{};
-    e.engage = m["engage"].asBool();
-    e.source = "foxglove:" + (m["source"].isString() ? m["source"].asString() : "client");
-    estops->Publish(clock.NowUs(), e);
-    return "";
-  }
-  if (topic == kOperatorCommand) {
-    for (const char* k : {"command", "hmac"}) {
-      if (!m[k].isString()) return std::string("needs \"") + k + "\" (string)";
-    }
-    for (const char* k : {"counter", "time_us"}) {
-      if (!m[k].isIntegral()) return std::string("needs \"") + k + "\" (integer)";
-    }
-    autopilot::operator_command_t c{};
-    c.command = m["command"].asString();
-    c.argument = m["argument"].isString() ? m["argument"].asString() : "";
-    c.counter = m["counter"].asInt64();
-    c.time_us = m["time_us"].asInt64();
-    c.hmac = m["hmac"].asString();
-    commands->Publish(clock.NowUs(), c);  // authenticated (or refused) by the supervisor
-    return "";
-  }
-  return "only ESTOP and OPERATOR_COMMAND are taken from clients";
 }
 
 // The same into the latest-value channel `name`, registered here unless the process has it.
@@ -237,45 +185,6 @@ struct Autopilot::Parts {
     return estimation && estimation->has_task(row.spec.name);
   }
 };
-
-namespace {
-
-// The delivery page: the site's map, the token and key, its own Foxglove server with the page
-// and its API on plain HTTP. A port in use is not fatal (the robot runs without the page); a bad
-// token or key file is.
-core::Status StartWeb(Autopilot::Parts* p) {
-  auto site = sim::LoadSite(p->config.site_path);
-  if (!site.ok()) return site.status();
-  const mapping::GeoOrigin origin{site->origin.lat_deg, site->origin.lon_deg, site->origin.alt_m};
-  auto map = mapping::LoadRoutingMap(site->map_path, origin, site->route);
-  if (!map.ok()) return map.status();
-  WebConsoleOptions wo;
-  wo.token_file = p->config.web.token_file;
-  wo.operator_key_file = p->config.operator_key_file;
-  auto console = WebConsole::Create(wo, **map, origin, *p->clock, p->estops, p->commands);
-  if (!console.ok()) {
-    return core::InvalidArgumentError(p->config.path + ": [web]: " + console.status().message());
-  }
-  p->web_console = std::move(console).value();
-  telemetry::FoxgloveServerOptions so = p->config.foxglove;
-  so.enabled = true;
-  so.bind = p->config.web.bind;
-  so.port = p->config.web.port;
-  WebConsole* web = p->web_console.get();
-  auto server = telemetry::FoxgloveServer::Start(
-      so, ViewerChannels(), ViewOf(p->config.vehicle),
-      {nullptr, [web](const telemetry::WebRequest& q) { return web->Handle(q); }});
-  if (!server.ok()) {
-    std::fprintf(stderr, "web: not serving: %s (web.port, or --web-port)\n",
-                 server.status().message().c_str());
-    return core::Status::Ok();
-  }
-  p->web = std::move(server).value();
-  std::fprintf(stderr, "web: http://%s:%d/\n", p->config.web.bind.c_str(), p->web->port());
-  return core::Status::Ok();
-}
-
-}  // namespace
 
 Autopilot::Autopilot(std::unique_ptr<Parts> parts) : parts_(std::move(parts)) {}
 Autopilot::~Autopilot() = default;
@@ -471,7 +380,10 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     if (*launch.web_port >= 0) p->config.web.port = *launch.web_port;
   }
   if (p->config.web.enabled && !replay) {
-    AUTOPILOT_RETURN_IF_ERROR(StartWeb(p.get()));
+    auto web = StartWeb(p->config, *p->clock, p->estops, p->commands);
+    if (!web.ok()) return web.status();
+    p->web_console = std::move(web->console);
+    p->web = std::move(web->server);
   }
   if (p->foxglove || p->web) {
     p->sink->SetTap([parts = p.get()](const std::string& channel, core::TimeUs t,

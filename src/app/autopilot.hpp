@@ -83,10 +83,8 @@ class Autopilot {
   // Scheduling requests the system refused (complete once started()).
   std::vector<std::string> StartupWarnings() const;
 
- public:
-  struct Parts;  // defined in autopilot.cpp only
-
  private:
+  struct Parts;
   explicit Autopilot(std::unique_ptr<Parts> parts);
   std::unique_ptr<Parts> parts_;
 };
