@@ -16,8 +16,7 @@ if [ $# -gt 0 ]; then
 fi
 status=0
 build/default/src/app/autopilot sim --goal "Main Building" --speed 1 --log sim.lcm \
-  --report sim.png >sim.line || status=$?
-build/default/src/app/autopilot export mcap sim.lcm sim.mcap >/dev/null
+  --mcap sim.mcap --report sim.png >sim.line || status=$?
 echo "sim.lcm, sim.mcap (Foxglove, Lichtblick), sim.png"
 cat sim.line
 exit $status

@@ -36,6 +36,7 @@
 #include "web_console.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
 #include "autopilot/telemetry/lcm_sink.hpp"
+#include "autopilot/telemetry/mcap_export.hpp"
 #include "autopilot/telemetry/replay_source.hpp"
 #include "autopilot/telemetry/telemetry_task.hpp"
 #include "operator_input.hpp"
@@ -281,36 +282,6 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
                                                   launch.config_path + ", or --lcm-url)");
   }
   p->sink = std::move(sink).value();
-  if (launch.foxglove_port) {
-    p->config.foxglove.enabled = *launch.foxglove_port >= 0;
-    if (*launch.foxglove_port >= 0) p->config.foxglove.port = *launch.foxglove_port;
-  }
-  if (p->config.foxglove.enabled) {
-    // Every logged LCM channel, and RUNTIME_STATS. A port in use is not fatal: the robot runs,
-    // without its viewers.
-    const std::vector<telemetry::FoxgloveChannel> channels = ViewerChannels();
-    const telemetry::FoxgloveView::Options view = ViewOf(p->config.vehicle);
-    // The operator's e-stop and signed commands from a client reach the channels LCM's operator
-    // input fills, and the same checks (the supervisor verifies each command's HMAC). Not in
-    // replay: its operator input is the log's.
-    telemetry::FoxgloveClientInput input;
-    if (!replay) {
-      Parts* parts = p.get();
-      input = [parts](const std::string& topic, const Json::Value& m) -> std::string {
-        return OperatorInputFromJson(topic, m, *parts->clock, parts->estops, parts->commands);
-      };
-    }
-    auto server = telemetry::FoxgloveServer::Start(p->config.foxglove, channels, view,
-                                                   {std::move(input), nullptr});
-    if (server.ok()) {
-      p->foxglove = std::move(server).value();
-      std::fprintf(stderr, "foxglove: %s\n", p->foxglove->url().c_str());
-    } else {
-      std::fprintf(stderr, "foxglove: not serving: %s (foxglove.port in %s, or --foxglove-port)\n",
-                   server.status().message().c_str(), launch.config_path.c_str());
-    }
-  }
-
   auto& run_info = reg.AddLatest<autopilot::run_info_t>(
       Spec(kRunInfo), telemetry::LcmEncoder<autopilot::run_info_t>());
   p->control_command = &reg.AddLatest<autopilot::drive_command_t>(
@@ -374,24 +345,6 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   sc.estops = p->estops;
   sc.commands = p->commands;
   sc.status = p->safety_status;
-  if (launch.serve_web) p->config.web.enabled = true;
-  if (launch.web_port) {
-    p->config.web.enabled = *launch.web_port >= 0;
-    if (*launch.web_port >= 0) p->config.web.port = *launch.web_port;
-  }
-  if (p->config.web.enabled && !replay) {
-    auto web = StartWeb(p->config, *p->clock, p->estops, p->commands);
-    if (!web.ok()) return web.status();
-    p->web_console = std::move(web->console);
-    p->web = std::move(web->server);
-  }
-  if (p->foxglove || p->web) {
-    p->sink->SetTap([parts = p.get()](const std::string& channel, core::TimeUs t,
-                                      const std::vector<std::uint8_t>& data) {
-      if (parts->foxglove) parts->foxglove->Offer(channel, t, data);
-      if (parts->web) parts->web->Offer(channel, t, data);
-    });
-  }
   std::optional<safety::HmacKey> operator_key;
   if (!p->config.operator_key_file.empty()) {
     auto key = safety::HmacKey::LoadFile(p->config.operator_key_file);
@@ -533,6 +486,55 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     AUTOPILOT_RETURN_IF_ERROR(p->runner->AddTask({spec, std::move(step)}));
   }
 
+  // The viewers, once every channel they show is registered.
+  if (launch.foxglove_port) {
+    p->config.foxglove.enabled = *launch.foxglove_port >= 0;
+    if (*launch.foxglove_port >= 0) p->config.foxglove.port = *launch.foxglove_port;
+  }
+  if (p->config.foxglove.enabled) {
+    // Every logged LCM channel, and RUNTIME_STATS. A port in use is not fatal: the robot runs,
+    // without its viewers.
+    const std::vector<telemetry::FoxgloveChannel> channels = ViewerChannels();
+    const telemetry::FoxgloveView::Options view = ViewOf(p->config.vehicle);
+    // The operator's e-stop and signed commands from a client reach the channels LCM's operator
+    // input fills, and the same checks (the supervisor verifies each command's HMAC). Not in
+    // replay: its operator input is the log's.
+    telemetry::FoxgloveClientInput input;
+    if (!replay) {
+      input = [parts](const std::string& topic, const Json::Value& m) -> std::string {
+        return OperatorInputFromJson(topic, m, *parts->clock, parts->estops, parts->commands);
+      };
+    }
+    auto server = telemetry::FoxgloveServer::Start(
+        p->config.foxglove, channels, view, {std::move(input), nullptr, CameraViews(reg)});
+    if (server.ok()) {
+      p->foxglove = std::move(server).value();
+      std::fprintf(stderr, "foxglove: %s\n", p->foxglove->url().c_str());
+    } else {
+      std::fprintf(stderr, "foxglove: not serving: %s (foxglove.port in %s, or --foxglove-port)\n",
+                   server.status().message().c_str(), launch.config_path.c_str());
+    }
+  }
+
+  if (launch.serve_web) p->config.web.enabled = true;
+  if (launch.web_port) {
+    p->config.web.enabled = *launch.web_port >= 0;
+    if (*launch.web_port >= 0) p->config.web.port = *launch.web_port;
+  }
+  if (p->config.web.enabled && !replay) {
+    auto web = StartWeb(p->config, *p->clock, p->estops, p->commands);
+    if (!web.ok()) return web.status();
+    p->web_console = std::move(web->console);
+    p->web = std::move(web->server);
+  }
+  if (p->foxglove || p->web) {
+    p->sink->SetTap([parts = p.get()](const std::string& channel, core::TimeUs t,
+                                      const std::vector<std::uint8_t>& data) {
+      if (parts->foxglove) parts->foxglove->Offer(channel, t, data);
+      if (parts->web) parts->web->Offer(channel, t, data);
+    });
+  }
+
   autopilot::run_info_t info{};
   info.version = kVersion;
   info.mode = ModeName(launch.mode);
@@ -562,6 +564,18 @@ RunSummary Autopilot::Run() {
   const core::TimeUs now = p.clock->NowUs();
   p.telemetry->Flush(now);
   p.sink->Close();
+  if (!p.launch.mcap_path.empty() && !p.launch.log_path.empty()) {
+    telemetry::McapExportOptions mo;
+    mo.view = ViewOf(p.config.vehicle);
+    auto mcap = telemetry::ExportMcap(p.launch.log_path, p.launch.mcap_path, mo);
+    if (mcap.ok()) {
+      std::fprintf(stderr, "mcap: %s, %llu messages (%llu in Foxglove's schemas)\n",
+                   p.launch.mcap_path.c_str(), static_cast<unsigned long long>(mcap->events),
+                   static_cast<unsigned long long>(mcap->foxglove));
+    } else {
+      std::fprintf(stderr, "mcap: not written: %s\n", mcap.status().message().c_str());
+    }
+  }
   if (p.web_console) {
     const WebConsoleCounters c = p.web_console->counters();
     std::fprintf(stderr, "web: %lld goals sent, %lld e-stops, %lld refused (no or a wrong token)\n",
@@ -603,8 +617,32 @@ RunSummary Autopilot::Run() {
   summary.encoded = p.telemetry->encoded();
   summary.logged = p.sink->counters().logged;
   for (std::size_t i = 0; i < p.runner->specs().size(); ++i)
-    summary.task_cpu_s.emplace_back(p.runner->specs()[i].name, p.runner->Stats(i).host_cpu_s);
+    summary.tasks.emplace_back(p.runner->specs()[i], p.runner->Stats(i));
   return summary;
+}
+
+Json::Value TaskTimesJson(const RunSummary& summary) {
+  auto percentiles = [](const core::Percentiles& q) {
+    Json::Value v(Json::objectValue);
+    v["p50"] = static_cast<Json::Int64>(q.p50);
+    v["p99"] = static_cast<Json::Int64>(q.p99);
+    v["max"] = static_cast<Json::Int64>(q.max);
+    return v;
+  };
+  Json::Value out(Json::objectValue);
+  for (const auto& [spec, s] : summary.tasks) {
+    Json::Value t(Json::objectValue);
+    t["budget_us"] = static_cast<Json::Int64>(spec.budget_us);
+    t["activations"] = static_cast<Json::Int64>(s.activations);
+    t["overruns"] = static_cast<Json::Int64>(s.overruns);
+    t["missed_deadlines"] = static_cast<Json::Int64>(s.missed_deadlines);
+    t["exec_us"] = percentiles(s.exec_us);
+    t["cpu_us"] = percentiles(s.host_cpu_us);
+    t["wall_us"] = percentiles(s.host_wall_us);
+    t["cpu_s"] = s.host_cpu_s;
+    out[spec.name] = t;
+  }
+  return out;
 }
 
 void Autopilot::RequestStop() {

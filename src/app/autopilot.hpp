@@ -3,6 +3,8 @@
 // task table, wired together for one mode (sim, run or replay).
 // Thread-safety: Create and Run from main; RequestStop from the signal watcher.
 
+#include <json/value.h>
+
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -12,6 +14,7 @@
 #include <vector>
 
 #include "autopilot/core/status.hpp"
+#include "autopilot/core/task.hpp"
 #include "autopilot/core/time.hpp"
 #include "autopilot/planning/navigation_graph.hpp"
 #include "autopilot/sim/world.hpp"
@@ -29,6 +32,7 @@ struct LaunchOptions {
   std::int64_t seed = 1;
   double speed = 1.0;  // virtual clock only: 0 = as fast as possible
   std::string log_path;
+  std::string mcap_path;  // with log_path: the log as MCAP at exit
   std::optional<std::string> lcm_url;  // overrides the config's telemetry.lcm_url
   // Overrides [foxglove]: a port serves there (0: any free port), -1 serves nothing.
   std::optional<int> foxglove_port;
@@ -61,9 +65,15 @@ struct RunSummary {
   std::int64_t encoded = 0;                         // messages telemetry encoded
   std::int64_t logged = 0;                          // events written to the log
   std::optional<planning::MissionSummary> mission;  // with a goal
-  // Each task's CPU time on this machine (table order), and the whole process's.
-  std::vector<std::pair<std::string, double>> task_cpu_s;
+  // Each task's row and statistics, table order (TaskTimesJson).
+  std::vector<std::pair<core::TaskSpec, core::TaskStatsSnapshot>> tasks;
 };
+
+// The tasks' timing as JSON, for a person or a script checking budgets: per task its budget,
+// activations, overruns and missed deadlines, exec_us (measured on the steady clock; what the
+// step models on the virtual clock) and this host's cpu_us and wall_us per activation, each
+// {p50, p99, max}, and cpu_s in all.
+Json::Value TaskTimesJson(const RunSummary& summary);
 
 class Autopilot {
  public:

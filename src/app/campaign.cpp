@@ -105,19 +105,20 @@ int RunCampaign(const LaunchOptions& base, const CampaignRun& run) {
                                         config->campaign.timeout_per_route_m_s * m.route_length_m);
     launch.timeout_per_route_m_s = config->campaign.timeout_per_route_m_s;
     if (!base.log_path.empty()) launch.log_path = base.log_path + "." + std::to_string(i);
+    if (!base.mcap_path.empty()) launch.mcap_path = base.mcap_path + "." + std::to_string(i);
     if (!base.report_png.empty())
       launch.report_png = base.report_png + "." + std::to_string(i) + ".png";
     const auto wall_start = std::chrono::steady_clock::now();
     const std::clock_t cpu_start = std::clock();
     auto pilot = Autopilot::Create(launch);
     planning::MissionSummary s;
-    std::vector<std::pair<std::string, double>> task_cpu_s;
+    std::vector<std::pair<core::TaskSpec, core::TaskStatsSnapshot>> tasks;
     if (!pilot.ok()) {
       s.line = "mission=failed reason=\"" + pilot.status().ToString() + "\"";
       s.reason = pilot.status().ToString();
     } else if (const RunSummary r = (*pilot)->Run(); r.mission) {
       s = *r.mission;
-      task_cpu_s = r.task_cpu_s;
+      tasks = r.tasks;
     } else {
       s.line = "mission=failed reason=\"no mission summary\"";
       s.reason = "no mission summary";
@@ -178,9 +179,9 @@ int RunCampaign(const LaunchOptions& base, const CampaignRun& run) {
     j["integrity_false_alarms"] = s.integrity_false_alarms;
     j["wall_s"] = wall_s;
     j["cpu_s"] = cpu_s;  // all the pilot's threads, its start-up (the map, the model) too
-    Json::Value tasks(Json::objectValue);
-    for (const auto& [name, t] : task_cpu_s) tasks[name] = t;
-    j["task_cpu_s"] = tasks;
+    Json::Value task_cpu_s(Json::objectValue);
+    for (const auto& [spec, t] : tasks) task_cpu_s[spec.name] = t.host_cpu_s;
+    j["task_cpu_s"] = task_cpu_s;
     j["log"] = launch.log_path;
     j["rerun"] = RerunCommand(base, run, i);
     if (!launch.log_path.empty()) j["replay"] = "autopilot replay " + Quote(launch.log_path);

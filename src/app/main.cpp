@@ -1,11 +1,13 @@
 // autopilot: the one binary. `autopilot sim | run | replay` and the tool subcommands, see --help.
 
 #include <CLI/CLI.hpp>
+#include <json/writer.h>
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <optional>
 #include <string>
 
@@ -41,6 +43,8 @@ struct Flags {
   std::string firmware_elf;
   std::string goal;
   std::string report;
+  std::string task_times;
+  std::string mcap;
   std::string site;   // a site folder or its site.toml: replaces the config's [site]
   std::string start;  // sim: the start place (replaces sim.start_place); run: where it stands
   int campaign = 0;
@@ -83,6 +87,9 @@ void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool 
                   "Like --log, to a new file autopilot-<mode>-<UTC time>.lcm in this folder (never "
                   "overwrites)")
       ->excludes(log);
+  cmd->add_option("--mcap", f->mcap,
+                  "With --log or --log-dir: at exit, the log also as MCAP here (as `autopilot "
+                  "export mcap`: Foxglove's schemas, chunked and indexed)");
   cmd->add_option("--lcm-url", f->lcm_url,
                   "LCM provider URL, overrides telemetry.lcm_url; \"\" disables network telemetry");
   cmd->add_option("--foxglove-port", f->foxglove_port,
@@ -93,6 +100,10 @@ void AddCommon(CLI::App* cmd, Flags* f, const std::string& default_config, bool 
                   "Serve the delivery page on this port (0: any free port, printed), overriding "
                   "[web]; -1: not at all")
       ->check(CLI::Range(-1, 65535));
+  cmd->add_option("--task-times", f->task_times,
+                  "At exit, write each task's budget and timing here (JSON): exec_us (the step's "
+                  "model on the virtual clock), this host's cpu_us and wall_us per activation, "
+                  "p50/p99/max");
   cmd->add_option("--site", f->site,
                   "A site folder (`autopilot site init`) or its site.toml; replaces the config's "
                   "[site] settings");
@@ -251,6 +262,12 @@ int main(int argc, char** argv) {
     }
     std::fprintf(stderr, "autopilot: logging to %s\n", launch.log_path.c_str());
   }
+  if (!f.mcap.empty() && launch.log_path.empty()) {
+    std::fprintf(stderr, "autopilot: --mcap %s needs --log or --log-dir: the MCAP file is "
+                         "made from the LCM log at exit\n", f.mcap.c_str());
+    return 2;
+  }
+  launch.mcap_path = f.mcap;
   if (lcm_url_given) launch.lcm_url = f.lcm_url;
   if (f.foxglove_port != -2) launch.foxglove_port = f.foxglove_port;
   if (f.web_port != -2) launch.web_port = f.web_port;
@@ -323,6 +340,11 @@ int main(int argc, char** argv) {
                autopilot::app::ModeName(launch.mode),
                autopilot::core::ToSeconds(summary.virtual_end_us),
                static_cast<long long>(summary.encoded), static_cast<long long>(summary.logged));
+  if (!f.task_times.empty()) {
+    std::ofstream out(f.task_times);
+    out << autopilot::app::TaskTimesJson(summary) << "\n";
+    if (!out) std::fprintf(stderr, "autopilot: cannot write %s\n", f.task_times.c_str());
+  }
   if (summary.mission) {
     std::printf("%s\n", summary.mission->line.c_str());
     std::fflush(stdout);

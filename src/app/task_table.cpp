@@ -84,7 +84,7 @@ const std::vector<TaskRow>& TaskTable() {
       {.spec = {kSegmentationTask, 0, kDepthImage, 80'000, 37, -1},
        .when = {.live_only = true, .configured = true},
        .inputs = {kDepthImage, kPoseEstimate},
-       .outputs = {kRoadSegmentation, "ROAD_MATCH?", "ROAD_BOUNDARY?"},
+       .outputs = {kRoadSegmentation, kRoadMask, "ROAD_MATCH?", "ROAD_BOUNDARY?"},
        .what = "ENet road mask, frame readable or not -> road edges matched to the map; the not-road boundary"},
       // Navigation (with a mission only): costmap and local plan at 10 Hz, the path follower at
       // 50 Hz publishing CONTROL_COMMAND, the mission (router, state machine) at 10 Hz.

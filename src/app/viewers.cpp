@@ -1,9 +1,12 @@
 #include "viewers.hpp"
 
 #include <cstdio>
+#include <numbers>
 
 #include "autopilot/config/channels.hpp"
 #include "autopilot/mapping/routing_map.hpp"
+#include "autopilot/perception/camera_frames.hpp"
+#include "autopilot/perception/camera_jpeg.hpp"
 #include "autopilot/sim/site.hpp"
 
 namespace autopilot::app {
@@ -24,7 +27,43 @@ telemetry::FoxgloveView::Options ViewOf(const config::VehicleConfig& v) {
   o.length_m = v.length_m;
   o.width_m = v.width_m;
   o.rear_overhang_m = v.rear_overhang_m;
+  o.lidar_x_m = v.lidar_x_m;
+  o.camera_x_m = v.camera_x_m;
+  o.camera_z_m = v.camera_z_m;
+  o.camera_pitch_rad = v.camera_pitch_deg * std::numbers::pi / 180.0;
+  o.gnss_x_m = v.gnss_antenna_x_m;
+  o.gnss_y_m = v.gnss_antenna_y_m;
+  o.gnss_z_m = v.gnss_antenna_z_m;
   return o;
+}
+
+std::vector<telemetry::FoxgloveImageSource> CameraViews(const core::ChannelRegistry& registry) {
+  std::vector<telemetry::FoxgloveImageSource> out;
+  if (const auto* frames = registry.FindLatest<perception::DepthFrame>(kDepthImage)) {
+    out.push_back({"/camera/image", "camera_optical",
+                   [frames](core::TimeUs after_us) -> std::optional<telemetry::FoxgloveImage> {
+                     const auto f = frames->Latest();
+                     if (!f || f->payload.time_us <= after_us || f->payload.rgb.empty())
+                       return std::nullopt;
+                     const perception::DepthFrame& d = f->payload;
+                     return telemetry::FoxgloveImage{
+                         d.time_us, "jpeg", perception::EncodeJpeg(d.width, d.height, d.rgb)};
+                   }});
+  }
+  if (const auto* masks = registry.FindLatest<perception::RoadMask>(kRoadMask)) {
+    out.push_back({"/camera/road", "camera_optical",
+                   [masks](core::TimeUs after_us) -> std::optional<telemetry::FoxgloveImage> {
+                     const auto m = masks->Latest();
+                     if (!m || m->payload.time_us <= after_us) return std::nullopt;
+                     const perception::RoadMask& r = m->payload;
+                     return telemetry::FoxgloveImage{
+                         r.time_us, "jpeg",
+                         perception::EncodeJpeg(r.width, r.height,
+                                                perception::TintRoad(r.width, r.height, r.rgb,
+                                                                     r.mask))};
+                   }});
+  }
+  return out;
 }
 
 std::string OperatorInputFromJson(const std::string& topic, const Json::Value& m,
@@ -83,7 +122,7 @@ core::StatusOr<WebServing> StartWeb(const config::AppConfig& config, const core:
   WebConsole* web = out.console.get();
   auto server = telemetry::FoxgloveServer::Start(
       so, ViewerChannels(), ViewOf(config.vehicle),
-      {nullptr, [web](const telemetry::WebRequest& q) { return web->Handle(q); }});
+      {nullptr, [web](const telemetry::WebRequest& q) { return web->Handle(q); }, {}});
   if (!server.ok()) {
     std::fprintf(stderr, "web: not serving: %s (web.port, or --web-port)\n",
                  server.status().message().c_str());

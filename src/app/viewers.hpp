@@ -11,6 +11,7 @@
 
 #include "autopilot/config/app_config.hpp"
 #include "autopilot/core/channel.hpp"
+#include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/time.hpp"
 #include "autopilot/estop_t.hpp"
@@ -23,6 +24,10 @@ namespace autopilot::app {
 // Every logged LCM channel and RUNTIME_STATS; the event-driven ones latched.
 std::vector<telemetry::FoxgloveChannel> ViewerChannels();
 telemetry::FoxgloveView::Options ViewOf(const config::VehicleConfig& v);
+// The camera's topics: /camera/image (the newest colour frame) and /camera/road (the ENet road
+// mask over the frame it was computed on), JPEG in camera_optical; each only where this run
+// has its channel (DEPTH_IMAGE, ROAD_MASK). Encoded on the server's thread, when watched.
+std::vector<telemetry::FoxgloveImageSource> CameraViews(const core::ChannelRegistry& registry);
 
 // A client's JSON e-stop (ESTOP: engage, source) or command (OPERATOR_COMMAND: command,
 // argument, counter, time_us, hmac) into the operator channels; "" when taken, else why not.

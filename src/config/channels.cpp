@@ -36,6 +36,7 @@ const std::vector<core::ChannelSpec>& ChannelTable() {
       {kOperatorCommandReceived, "autopilot.operator_command_t", 0.0, true},
       {kDepthImage, "perception.DepthFrame", 10.0, false},
       {kRoadBoundary, "perception.RoadBoundary", 2.0, false},
+      {kRoadMask, "perception.RoadMask", 2.0, false},
       {kLidarRx, "drivers.ByteChunk", 0.0, false},
       {kLidarTx, "drivers.ByteChunk", 0.0, false},
       {kGnssRx, "drivers.ByteChunk", 0.0, false},

@@ -58,6 +58,8 @@ const std::vector<KeyDecl>& Declarations() {
              CONFIG_FIELD(foxglove.client_buffer_kib),
              "a client with more unsent than this loses messages (counted) instead of slowing "
              "anything"),
+      Number("foxglove.image_rate_hz", "Hz", 0.0, 30.0, CONFIG_FIELD(foxglove.image_rate_hz),
+             "camera images (JPEG) per topic while a client watches; 0 = none"),
 
       Flag("web.enabled", CONFIG_FIELD(web.enabled),
            "serve the delivery page (map, live robot, send a goal, e-stop) at bind:port"),

@@ -104,9 +104,13 @@ DurationUs Runner::Activate(std::size_t index, TimeUs release_us, TimeUs start_u
   ctx.activation = slot.activations++;
   slot.in_activation_since.store(start_us, std::memory_order_release);
   const TimeUs begin_us = measure.NowUs();
+  const auto wall_begin = std::chrono::steady_clock::now();
   const std::int64_t cpu_begin_ns = ThreadCpuNs();
   slot.task.step(ctx);
-  stats_[index]->RecordHostCpu(ThreadCpuNs() - cpu_begin_ns);
+  const std::int64_t cpu_ns = ThreadCpuNs() - cpu_begin_ns;
+  stats_[index]->RecordHost(cpu_ns, std::chrono::duration_cast<std::chrono::microseconds>(
+                                        std::chrono::steady_clock::now() - wall_begin)
+                                        .count());
   const TimeUs end_us = measure.NowUs();
   const DurationUs exec_us =
       measure.IsVirtual() ? std::max<DurationUs>(ctx.simulated_cost_us, 0) : end_us - begin_us;

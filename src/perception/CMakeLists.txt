@@ -1,6 +1,7 @@
 # PCL and libtorch live in separate files: together in one file they take ~35 s to compile.
 autopilot_add_module(perception
   SOURCES
+    camera_jpeg.cpp
     camera_model.cpp
     depth_obstacles.cpp
     ground_filter.cpp

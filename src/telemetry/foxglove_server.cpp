@@ -23,6 +23,7 @@ core::Status FoxgloveServerOptions::Validate() const {
   if (max_rate_hz < 0.0) return core::InvalidArgumentError("foxglove.max_rate_hz: >= 0");
   if (client_buffer_kib < 1) return core::InvalidArgumentError("foxglove.client_buffer_kib: >= 1");
   if (queue_events < 1) return core::InvalidArgumentError("foxglove queue: >= 1 event");
+  if (image_rate_hz < 0.0) return core::InvalidArgumentError("foxglove.image_rate_hz: >= 0");
   return core::Status::Ok();
 }
 
@@ -47,6 +48,13 @@ struct Topic {
   core::TimeUs last_us = -1;
 };
 
+struct ImageFeed {
+  FoxgloveImageSource source;
+  std::uint32_t channel = 0;
+  core::TimeUs last_us = -1;  // the newest image taken
+  std::chrono::steady_clock::time_point next_poll{};
+};
+
 struct Client {
   std::map<std::uint32_t, std::string> published_topics;          // client channel id -> topic
   std::map<std::uint32_t, std::uint32_t> subscription_of_channel;  // channel id -> subscription
@@ -60,6 +68,7 @@ class FoxgloveServer::Impl {
   FoxgloveServerOptions options;
   FoxgloveView view;
   FoxgloveClientInput input;
+  std::vector<ImageFeed> images;
   ws::Transport transport;
   std::thread thread;
 
@@ -292,6 +301,29 @@ class FoxgloveServer::Impl {
       batch.swap(queue);
     }
     for (const Event& e : batch) Process(e);
+    PollImages();
+  }
+
+  // Each camera topic somebody watches, at most image_rate_hz (wall clock: what a viewer sees).
+  void PollImages() {
+    if (images.empty() || options.image_rate_hz <= 0.0) return;
+    const auto now = std::chrono::steady_clock::now();
+    const auto gap = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(1.0 / options.image_rate_hz));
+    for (ImageFeed& feed : images) {
+      if (now < feed.next_poll || !AnySubscriber(feed.channel)) continue;
+      feed.next_poll = now + gap;
+      std::optional<FoxgloveImage> image = feed.source.latest(feed.last_us);
+      if (!image || image->data.empty()) continue;
+      feed.last_us = image->time_us;
+      {
+        std::lock_guard<std::mutex> l(counters_mutex);
+        ++counters.images;
+      }
+      Deliver(feed.channel, image->time_us,
+              Json(FoxgloveView::CompressedImage(image->time_us, feed.source.frame_id,
+                                                 image->format, image->data)));
+    }
   }
 };
 
@@ -331,6 +363,13 @@ core::StatusOr<std::unique_ptr<FoxgloveServer>> FoxgloveServer::Start(
   }
   for (const auto& [topic, schema] : FoxgloveView::Topics()) {
     add(topic, schema, FoxgloveView::Schema(schema));
+  }
+  for (FoxgloveImageSource& source : hooks.images) {
+    if (!source.latest || impl->topic_id.count(source.topic) != 0) continue;
+    add(source.topic, "foxglove.CompressedImage",
+        FoxgloveView::Schema("foxglove.CompressedImage"));
+    const std::uint32_t id = impl->topic_id[source.topic];
+    impl->images.push_back({std::move(source), id});
   }
   Impl* m = impl.get();
   ws::Handlers h;

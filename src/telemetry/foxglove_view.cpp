@@ -6,6 +6,8 @@
 #include <numeric>
 #include <utility>
 
+#include "autopilot/telemetry/lcm_types.hpp"
+
 namespace autopilot::telemetry {
 namespace {
 
@@ -211,6 +213,10 @@ const std::map<std::string, Json::Value>& Schemas() {
                                     {"frame_locked", Type("boolean")},
                                     {"lines", Array(line)},
                                     {"cubes", Array(cube)}}))}});
+    s["foxglove.CompressedImage"] = Object({{"timestamp", TimeSchema()},
+                                            {"frame_id", Type("string")},
+                                            {"data", data},
+                                            {"format", Type("string")}});
     s["foxglove.Log"] = Object({{"timestamp", TimeSchema()},
                                 {"level", Type("integer")},
                                 {"message", Type("string")},
@@ -237,6 +243,17 @@ const std::vector<std::pair<std::string, std::string>>& FoxgloveView::Topics() {
       {"/log", "foxglove.Log"},
   };
   return topics;
+}
+
+Json::Value FoxgloveView::CompressedImage(std::int64_t t_us, const std::string& frame_id,
+                                          const std::string& format,
+                                          const std::vector<std::uint8_t>& bytes) {
+  Json::Value m(Json::objectValue);
+  m["timestamp"] = Timestamp(t_us);
+  m["frame_id"] = frame_id;
+  m["data"] = Base64(bytes);
+  m["format"] = format;
+  return m;
 }
 
 Json::Value FoxgloveView::Schema(const std::string& schema) {
@@ -273,18 +290,41 @@ std::vector<FoxgloveMessage> FoxgloveView::From(const std::string& channel,
     const double myaw = yaw - oyaw;
     const double mx = x - (std::cos(myaw) * ox - std::sin(myaw) * oy);
     const double my = y - (std::sin(myaw) * ox + std::cos(myaw) * oy);
-    auto transform = [&](const char* parent, const char* child, double tx, double ty, double r) {
+    auto transform = [&](const char* parent, const char* child, const Json::Value& translation,
+                         const Json::Value& rotation) {
       Json::Value f(Json::objectValue);
       f["timestamp"] = Timestamp(t);
       f["parent_frame_id"] = parent;
       f["child_frame_id"] = child;
-      f["translation"] = Vec3(tx, ty, 0.0);
-      f["rotation"] = YawQuaternion(r);
+      f["translation"] = translation;
+      f["rotation"] = rotation;
       return f;
     };
+    const Options& o = options_;
+    Json::Value pitch(Json::objectValue);  // about y: positive looks down
+    pitch["x"] = 0.0;
+    pitch["y"] = std::sin(0.5 * o.camera_pitch_rad);
+    pitch["z"] = 0.0;
+    pitch["w"] = std::cos(0.5 * o.camera_pitch_rad);
+    Json::Value optical(Json::objectValue);  // x forward, y left, z up -> z forward, x right
+    optical["x"] = -0.5;
+    optical["y"] = 0.5;
+    optical["z"] = -0.5;
+    optical["w"] = 0.5;
+    // Every message carries the sensors' frames too, so a viewer that seeks into a log (or
+    // connects late) has the whole tree at once.
     Json::Value tf(Json::objectValue);
-    tf["transforms"].append(transform("map", "odom", mx, my, myaw));
-    tf["transforms"].append(transform("odom", "base_link", ox, oy, oyaw));
+    tf["transforms"].append(transform("map", "odom", Vec3(mx, my, 0.0), YawQuaternion(myaw)));
+    tf["transforms"].append(
+        transform("odom", "base_link", Vec3(ox, oy, 0.0), YawQuaternion(oyaw)));
+    tf["transforms"].append(
+        transform("base_link", "laser", Vec3(o.lidar_x_m, 0.0, 0.0), YawQuaternion(0.0)));
+    tf["transforms"].append(transform("base_link", "gnss",
+                                      Vec3(o.gnss_x_m, o.gnss_y_m, o.gnss_z_m),
+                                      YawQuaternion(0.0)));
+    tf["transforms"].append(
+        transform("base_link", "camera", Vec3(o.camera_x_m, 0.0, o.camera_z_m), pitch));
+    tf["transforms"].append(transform("camera", "camera_optical", Vec3(0.0, 0.0, 0.0), optical));
     out.push_back({"/tf", "foxglove.FrameTransforms", tf});
     // The robot's box, once its frame is known.
     Json::Value update(Json::objectValue);
@@ -320,7 +360,7 @@ std::vector<FoxgloveMessage> FoxgloveView::From(const std::string& channel,
     });
     Json::Value m(Json::objectValue);
     m["timestamp"] = Timestamp(t);
-    m["frame_id"] = "base_link";
+    m["frame_id"] = "laser";
     m["pose"] = Pose2d(0.0, 0.0, 0.0);
     m["start_angle"] = a[order.front()].asDouble();
     m["end_angle"] = a[order.back()].asDouble();

@@ -282,6 +282,13 @@ class Reader {
 // A one-dimensional byte array: JSON carries it as a base64 string.
 bool IsBytes(const LcmMember& m) { return m.type == "byte" && m.dimensions.size() == 1; }
 
+
+core::Status Truncated(const std::string& where) {
+  return core::InvalidArgumentError("message truncated at " + where);
+}
+
+}  // namespace
+
 std::string Base64(std::span<const std::uint8_t> b) {
   static constexpr char kAlphabet[] =
       "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -299,12 +306,6 @@ std::string Base64(std::span<const std::uint8_t> b) {
   }
   return out;
 }
-
-core::Status Truncated(const std::string& where) {
-  return core::InvalidArgumentError("message truncated at " + where);
-}
-
-}  // namespace
 
 core::StatusOr<LcmTypes> LcmTypes::Parse(
     const std::vector<std::pair<std::string, std::string>>& files) {

@@ -47,7 +47,7 @@ core::StatusOr<McapExportStats> ExportMcap(const std::string& lcm_log_path,
   };
 
   // Foxglove's topics: one schema each, one channel per topic.
-  FoxgloveView view;
+  FoxgloveView view(options.view);
   std::map<std::string, std::uint16_t> foxglove_schemas;
   std::map<std::string, std::pair<std::uint16_t, std::uint32_t>> foxglove_channels;
   auto foxglove_channel = [&](const FoxgloveMessage& m) {

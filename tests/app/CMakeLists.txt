@@ -60,3 +60,10 @@ add_test(NAME web_page_test
           ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/pyvenv-viewers)
 set_tests_properties(web_page_test PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 400
   RESOURCE_LOCK pyvenv-viewers)
+# 5 Foxglove clients and 5 pages on a delivery: the same mission and log, tasks within budget.
+add_test(NAME viewer_load_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/viewer_load_test.sh $<TARGET_FILE:autopilot>
+          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/pyvenv-viewers)
+# Alone on the machine: its figures are CPU times per activation.
+set_tests_properties(viewer_load_test PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 400
+  RESOURCE_LOCK pyvenv-viewers RUN_SERIAL TRUE)

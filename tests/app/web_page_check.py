@@ -42,6 +42,14 @@ class Page:
                 await self.ws.send(json.dumps({"id": 0, "method": "Page.handleJavaScriptDialog",
                                                "params": {"accept": True}}))
 
+    async def open_phone(self, url):
+        """Loads `url` at a phone's screen size (412x860, touch)."""
+        await self.call("Page.enable")
+        await self.call("Runtime.enable")
+        await self.call("Emulation.setDeviceMetricsOverride", width=412, height=860,
+                        deviceScaleFactor=1, mobile=True)
+        await self.call("Page.navigate", url=url)
+
     async def js(self, expression):
         r = await self.call("Runtime.evaluate", expression=expression, awaitPromise=True,
                             returnByValue=True)
@@ -74,6 +82,34 @@ class Page:
             f.write(base64.b64decode(r["data"]))
 
 
+def start_chromium(chromium):
+    """Headless Chromium on a free DevTools port: (process, port), port None if it did not
+    start. Its own process group, its output to a file: every process of it is killed at the
+    end (stop_chromium), and none blocks on a pipe nobody reads."""
+    profile = tempfile.mkdtemp()
+    log_path = os.path.join(profile, "chromium.log")
+    with open(log_path, "w") as log:
+        browser = subprocess.Popen(
+            [chromium, "--no-sandbox", "--disable-gpu", "--remote-debugging-port=0",
+             f"--user-data-dir={profile}", "--window-size=412,860", "about:blank"],
+            stdout=subprocess.DEVNULL, stderr=log, start_new_session=True)
+    for _ in range(200):
+        with open(log_path) as f:
+            m = re.search(r"DevTools listening on ws://[^:]+:(\d+)/", f.read())
+        if m:
+            return browser, m.group(1)
+        time.sleep(0.05)
+    return browser, None
+
+
+def stop_chromium(browser):
+    try:
+        os.killpg(browser.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    browser.wait()
+
+
 async def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("url")
@@ -81,24 +117,8 @@ async def main():
     ap.add_argument("out")
     ap.add_argument("--chromium", default="chromium-headless-shell")
     a = ap.parse_args()
-    profile = tempfile.mkdtemp()
-    log_path = os.path.join(profile, "chromium.log")
-    # Its own process group, its output to a file: every process of it is killed at the end,
-    # and none blocks on a pipe nobody reads.
-    with open(log_path, "w") as log:
-        browser = subprocess.Popen(
-            [a.chromium, "--no-sandbox", "--disable-gpu", "--remote-debugging-port=0",
-             f"--user-data-dir={profile}", "--window-size=412,860", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=log, start_new_session=True)
+    browser, port = start_chromium(a.chromium)
     try:
-        port = None
-        for _ in range(200):
-            with open(log_path) as f:
-                m = re.search(r"DevTools listening on ws://[^:]+:(\d+)/", f.read())
-            if m:
-                port = m.group(1)
-                break
-            time.sleep(0.05)
         if port is None:
             print("FAIL: chromium did not start")
             return 1
@@ -106,11 +126,7 @@ async def main():
         page_ws = next(t["webSocketDebuggerUrl"] for t in targets if t["type"] == "page")
         async with websockets.connect(page_ws, max_size=None) as ws:
             p = Page(ws)
-            await p.call("Page.enable")
-            await p.call("Runtime.enable")
-            await p.call("Emulation.setDeviceMetricsOverride", width=412, height=860,
-                         deviceScaleFactor=1, mobile=True)
-            await p.call("Page.navigate", url=a.url)
+            await p.open_phone(url=a.url)
             n = await p.until("document.querySelectorAll('[data-place]').length", 20,
                               "the site's places on the map")
             print(f"page: {n} places on the map")
@@ -165,11 +181,7 @@ async def main():
         print("FAIL:", e)
         return 1
     finally:
-        try:
-            os.killpg(browser.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        browser.wait()
+        stop_chromium(browser)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,7 @@
 #   web_page_test.sh AUTOPILOT SOURCE_DIR VENV_DIR
 set -euo pipefail
 autopilot=$1 src=$2 venv=$3
-chromium=$(command -v chromium-headless-shell || true)
-[ -n "$chromium" ] || { echo "SKIP: no chromium-headless-shell (apt install chromium-headless-shell)"; exit 77; }
-"$src/tests/support/pyvenv.sh" "$venv" || exit $?
-dir=$(mktemp -d)
-pid=""
-trap '[ -n "$pid" ] && kill $pid 2>/dev/null; wait 2>/dev/null; rm -rf "$dir"' EXIT
+. "$src/tests/support/chromium_test.sh"
 python3 -c "import secrets; print(secrets.token_hex(32))" >"$dir/operator.key"
 python3 -c "import secrets; print(secrets.token_hex(32))" >"$dir/token"
 chmod 600 "$dir/operator.key" "$dir/token"

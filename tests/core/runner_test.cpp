@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <ctime>
 #include <thread>
 #include <tuple>
 #include <vector>
@@ -102,6 +103,45 @@ TEST(VirtualRunnerTest, OverBudgetTaskIsCountedAndDoesNotDelayOthers) {
   EXPECT_EQ(fast.overruns, 0);
   EXPECT_EQ(fast.missed_deadlines, 0);
   EXPECT_EQ(fast.lateness_us.max, 0);
+}
+
+// On the virtual clock the step's modelled cost is its exec time; what the host really spent
+// is measured beside it: a step that computes for ~2 ms of CPU and one that sleeps ~3 ms.
+TEST(VirtualRunnerTest, HostCpuAndWallPerActivationAreMeasuredBesideTheModel) {
+  VirtualClock clock;
+  ChannelRegistry registry(clock);
+  VirtualRunner runner(&clock, &registry);
+  auto spin_cpu_us = [](std::int64_t us) {
+    timespec start{}, now{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &start);
+    do {
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+    } while ((now.tv_sec - start.tv_sec) * 1'000'000 + (now.tv_nsec - start.tv_nsec) / 1000 < us);
+  };
+  ASSERT_TRUE(runner
+                  .AddTask({Periodic("busy", 10.0, 50'000),
+                            [&](TaskContext& ctx) {
+                              spin_cpu_us(2'000);
+                              ctx.simulated_cost_us = 100;
+                            }})
+                  .ok());
+  ASSERT_TRUE(runner
+                  .AddTask({Periodic("sleepy", 10.0, 50'000),
+                            [](TaskContext&) {
+                              std::this_thread::sleep_for(std::chrono::milliseconds(3));
+                            }})
+                  .ok());
+  runner.Run(kUsPerSecond);
+  const TaskStatsSnapshot busy = runner.Stats(0), sleepy = runner.Stats(1);
+  ASSERT_EQ(busy.activations, 10);
+  EXPECT_EQ(busy.exec_us.max, 100);  // the model
+  EXPECT_EQ(busy.host_cpu_us.count, 10);
+  EXPECT_GE(busy.host_cpu_us.p50, 2'000);
+  EXPECT_GE(busy.host_wall_us.p50, busy.host_cpu_us.p50 - 100);  // wall >= cpu (bucket edges)
+  EXPECT_NEAR(busy.host_cpu_s, 0.02, 0.02);
+  EXPECT_EQ(sleepy.exec_us.max, 0);
+  EXPECT_GE(sleepy.host_wall_us.p50, 3'000);
+  EXPECT_LT(sleepy.host_cpu_us.p50, 1'000);  // asleep: no CPU
 }
 
 TEST(VirtualRunnerTest, MissedDeadlinesAtTheBoundary) {

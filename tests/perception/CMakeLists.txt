@@ -27,6 +27,11 @@ if(TARGET autopilot::perception_enet)
     DEPS autopilot::perception_enet_internal)
 endif()
 
+autopilot_add_test(perception_camera_jpeg_test
+  SOURCES camera_jpeg_test.cpp
+  LABELS unit
+  DEPS autopilot::perception autopilot::dep_opencv)
+
 autopilot_add_test(perception_camera_model_test
   SOURCES camera_model_test.cpp
   LABELS unit

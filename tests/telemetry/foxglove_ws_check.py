@@ -2,8 +2,10 @@
 """A Foxglove WebSocket client (the `websockets` package) against a running `autopilot sim`:
 the server must offer foxglove.websocket.v1, send serverInfo and advertise every LCM channel and
 Foxglove's topics with their schemas; the client subscribes to /gnss, /estimate, /scan, /costmap,
-/route, /tf and POSE_ESTIMATE and must receive and decode each (JSON, valid against the official
-schema when FOXGLOVE_SCHEMA_DIR and `jsonschema` are there). With --slow it also keeps a second
+/route, /tf, the camera's /camera/image and /camera/road and POSE_ESTIMATE and must receive and
+decode each (JSON, valid against the official schema when --schemas and `jsonschema` are there):
+/tf must carry the whole frame tree (map, odom, base_link and the sensors' frames), each camera
+message a whole JPEG of the configured size. With --slow it also keeps a second
 client connected that subscribes to everything and never reads, to show a slow client costs the
 others nothing.
 
@@ -14,6 +16,7 @@ the robot must refuse and count, and an e-stop, which must stop it: SAFETY_STATU
     foxglove_ws_check.py URL [--schemas DIR] [--slow] [--estop] [--seconds S]"""
 import argparse
 import asyncio
+import base64
 import json
 import os
 import struct
@@ -21,7 +24,42 @@ import sys
 
 import websockets
 
-WANTED = ["/gnss", "/estimate", "/scan", "/costmap", "/route", "/tf", "POSE_ESTIMATE"]
+WANTED = ["/gnss", "/estimate", "/scan", "/costmap", "/route", "/tf", "/camera/image",
+          "/camera/road", "POSE_ESTIMATE"]
+FRAMES = {("map", "odom"), ("odom", "base_link"), ("base_link", "laser"), ("base_link", "gnss"),
+          ("base_link", "camera"), ("camera", "camera_optical")}
+
+
+def jpeg_size(data):
+    """(width, height) from a baseline or progressive JPEG's SOF marker; None if not a JPEG."""
+    if data[:2] != b"\xff\xd8" or data[-2:] != b"\xff\xd9":
+        return None
+    i = 2
+    while i + 9 < len(data):
+        if data[i] != 0xFF:
+            return None
+        marker = data[i + 1]
+        length = struct.unpack(">H", data[i + 2:i + 4])[0]
+        if marker in (0xC0, 0xC1, 0xC2):
+            h, w = struct.unpack(">HH", data[i + 5:i + 9])
+            return w, h
+        i += 2 + length
+    return None
+
+
+def content_failures(topic, value, image_size):
+    """What is wrong with a decoded message beyond its schema."""
+    if topic == "/tf":
+        pairs = {(t["parent_frame_id"], t["child_frame_id"]) for t in value["transforms"]}
+        if not FRAMES <= pairs:
+            return [f"/tf lacks {sorted(FRAMES - pairs)}"]
+    if topic.startswith("/camera/"):
+        if value["format"] != "jpeg" or value["frame_id"] != "camera_optical":
+            return [f"{topic}: format {value['format']} in {value['frame_id']}"]
+        size = jpeg_size(base64.b64decode(value["data"]))
+        if size is None or (image_size and size != image_size):
+            return [f"{topic}: not a {image_size} JPEG: {size}"]
+    return []
 
 
 async def slow_client(url, stop):
@@ -83,7 +121,9 @@ async def main():
     ap.add_argument("--slow", action="store_true")
     ap.add_argument("--estop", action="store_true")
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--image-size", help="WIDTHxHEIGHT of the camera's frames")
     a = ap.parse_args()
+    image_size = tuple(int(v) for v in a.image_size.split("x")) if a.image_size else None
     validators = {}
     if a.schemas and os.path.isdir(a.schemas):
         import jsonschema
@@ -138,6 +178,7 @@ async def main():
                 errors = list(validators[c["schemaName"]].iter_errors(value))
                 if errors:
                     failures.append(f"{c['topic']}: not a {c['schemaName']}: {errors[0].message}")
+            failures += content_failures(c["topic"], value, image_size)
             if sub in last_t and t_ns < last_t[sub]:
                 failures.append(f"{c['topic']}: time went back")
             last_t[sub] = t_ns

@@ -6,6 +6,7 @@
 #include <json/reader.h>
 #include <zstd.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -419,6 +420,78 @@ TEST(FoxgloveViewTest, FramesComposeToTheMapPoseAndTheLogSaysChanges) {
   safety["action"] = "NONE";
   EXPECT_EQ(view.From("SAFETY_STATUS", safety).size(), 1U);
   EXPECT_TRUE(view.From("IMU", safety).empty());
+}
+
+// The sensors' frames hang off base_link where [vehicle] mounts them: the camera's optical axis
+// (z of camera_optical) looks ahead and down by the mount's pitch; the scan is in `laser`.
+TEST(FoxgloveViewTest, SensorFramesAreTheMountsAndTheScanIsInTheLaserFrame) {
+  FoxgloveView::Options o;
+  o.lidar_x_m = 0.15;
+  o.camera_x_m = 0.2;
+  o.camera_z_m = 0.3;
+  o.camera_pitch_rad = 0.25;
+  o.gnss_z_m = 0.4;
+  FoxgloveView view(o);
+  Json::Value pose(Json::objectValue);
+  pose["position_initialised"] = true;
+  for (int i = 0; i < 9; ++i) pose["covariance"].append(0.0);
+  const std::vector<FoxgloveMessage> out = view.From("POSE_ESTIMATE", pose);
+  ASSERT_GE(out.size(), 2U);
+  ASSERT_EQ(out[1].topic, "/tf");
+  std::map<std::string, Json::Value> child;
+  for (const Json::Value& t : out[1].message["transforms"]) {
+    child[t["child_frame_id"].asString()] = t;
+  }
+  ASSERT_EQ(child.size(), 6U);  // odom, base_link, laser, gnss, camera, camera_optical
+  EXPECT_EQ(child["laser"]["parent_frame_id"].asString(), "base_link");
+  EXPECT_DOUBLE_EQ(child["laser"]["translation"]["x"].asDouble(), 0.15);
+  EXPECT_DOUBLE_EQ(child["gnss"]["translation"]["z"].asDouble(), 0.4);
+  EXPECT_DOUBLE_EQ(child["camera"]["translation"]["z"].asDouble(), 0.3);
+  EXPECT_EQ(child["camera_optical"]["parent_frame_id"].asString(), "camera");
+  // The optical z axis in base_link: rotate (0, 0, 1) by camera's then camera_optical's
+  // quaternion.
+  auto rotate = [](const Json::Value& q, const std::array<double, 3>& v) {
+    const double w = q["w"].asDouble(), x = q["x"].asDouble(), y = q["y"].asDouble(),
+                 z = q["z"].asDouble();
+    const std::array<double, 3> u = {x, y, z};
+    const std::array<double, 3> t = {2.0 * (u[1] * v[2] - u[2] * v[1]),
+                                     2.0 * (u[2] * v[0] - u[0] * v[2]),
+                                     2.0 * (u[0] * v[1] - u[1] * v[0])};
+    return std::array<double, 3>{v[0] + w * t[0] + (u[1] * t[2] - u[2] * t[1]),
+                                 v[1] + w * t[1] + (u[2] * t[0] - u[0] * t[2]),
+                                 v[2] + w * t[2] + (u[0] * t[1] - u[1] * t[0])};
+  };
+  const auto in_camera = rotate(child["camera_optical"]["rotation"], {0.0, 0.0, 1.0});
+  EXPECT_NEAR(in_camera[0], 1.0, 1e-9);  // optical z = the camera's forward x
+  const auto axis = rotate(child["camera"]["rotation"], in_camera);
+  EXPECT_NEAR(axis[0], std::cos(0.25), 1e-9);
+  EXPECT_NEAR(axis[1], 0.0, 1e-9);
+  EXPECT_NEAR(axis[2], -std::sin(0.25), 1e-9);  // down
+  const auto x_right = rotate(child["camera_optical"]["rotation"], {1.0, 0.0, 0.0});
+  EXPECT_NEAR(x_right[1], -1.0, 1e-9);  // optical x = right = -y
+
+  Json::Value scan(Json::objectValue);
+  scan["angle_rad"].append(0.5);
+  scan["angle_rad"].append(-0.5);
+  scan["range_m"].append(2.0);
+  scan["range_m"].append(3.0);
+  const auto s = view.From("SCAN", scan);
+  ASSERT_EQ(s.size(), 1U);
+  EXPECT_EQ(s[0].message["frame_id"].asString(), "laser");
+  EXPECT_DOUBLE_EQ(s[0].message["start_angle"].asDouble(), -0.5);
+  EXPECT_DOUBLE_EQ(s[0].message["ranges"][0].asDouble(), 3.0);
+}
+
+// A camera image: base64 of the bytes, with its format, frame and time.
+TEST(FoxgloveViewTest, CompressedImageCarriesTheBytes) {
+  const Json::Value m =
+      FoxgloveView::CompressedImage(1'250'000, "camera_optical", "jpeg", {0xFF, 0xD8, 0x01, 0x02});
+  EXPECT_EQ(m["data"].asString(), "/9gBAg==");
+  EXPECT_EQ(m["format"].asString(), "jpeg");
+  EXPECT_EQ(m["frame_id"].asString(), "camera_optical");
+  EXPECT_EQ(m["timestamp"]["nsec"].asInt(), 250'000'000);
+  EXPECT_TRUE(FoxgloveView::Schema("foxglove.CompressedImage").isObject());
+  EXPECT_EQ(Base64(std::vector<std::uint8_t>{'M', 'a'}), "TWE=");
 }
 
 // Every topic the view gives has a schema, titled with its name.

@@ -28,6 +28,7 @@ inline constexpr const char* kLidarOdometry = "LIDAR_ODOMETRY";
 inline constexpr const char* kMapMatch = "MAP_MATCH";
 inline constexpr const char* kDepthImage = "DEPTH_IMAGE";
 inline constexpr const char* kRoadBoundary = "ROAD_BOUNDARY";
+inline constexpr const char* kRoadMask = "ROAD_MASK";
 inline constexpr const char* kVisualOdometry = "VISUAL_ODOMETRY";
 inline constexpr const char* kRoadMatch = "ROAD_MATCH";
 inline constexpr const char* kRoadSegmentation = "ROAD_SEGMENTATION";

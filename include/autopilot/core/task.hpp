@@ -50,6 +50,12 @@ struct TaskStatsSnapshot {
   Percentiles exec_us;
   Percentiles lateness_us;  // start of the step - release time
   double host_cpu_s = 0.0;  // CPU time of this machine's thread in the steps, all of them
+  // Per activation on this machine, whatever the clock: the step's thread CPU time and its
+  // wall time (the CPU time plus whatever preempted it). On the steady clock exec_us is the
+  // wall time; on the virtual clock exec_us is what the step says it models, and these are
+  // what the simulation's host really spent.
+  Percentiles host_cpu_us;
+  Percentiles host_wall_us;
 };
 
 // Counters of one task, written by the task's thread, read by telemetry.
@@ -62,7 +68,11 @@ class TaskStats {
     activations_.fetch_add(1, std::memory_order_relaxed);
   }
   void RecordMissed(std::int64_t n) { missed_.fetch_add(n, std::memory_order_relaxed); }
-  void RecordHostCpu(std::int64_t ns) { host_cpu_ns_.fetch_add(ns, std::memory_order_relaxed); }
+  void RecordHost(std::int64_t cpu_ns, DurationUs wall_us) {
+    host_cpu_ns_.fetch_add(cpu_ns, std::memory_order_relaxed);
+    host_cpu_.Record(cpu_ns / 1000);
+    host_wall_.Record(wall_us);
+  }
   TaskStatsSnapshot Snapshot() const {
     TaskStatsSnapshot s;
     s.activations = activations_.load(std::memory_order_relaxed);
@@ -71,12 +81,16 @@ class TaskStats {
     s.exec_us = exec_.Snapshot();
     s.lateness_us = lateness_.Snapshot();
     s.host_cpu_s = static_cast<double>(host_cpu_ns_.load(std::memory_order_relaxed)) * 1e-9;
+    s.host_cpu_us = host_cpu_.Snapshot();
+    s.host_wall_us = host_wall_.Snapshot();
     return s;
   }
 
  private:
   DurationHistogram exec_;
   DurationHistogram lateness_;
+  DurationHistogram host_cpu_;
+  DurationHistogram host_wall_;
   std::atomic<std::int64_t> activations_{0};
   std::atomic<std::int64_t> overruns_{0};
   std::atomic<std::int64_t> missed_{0};

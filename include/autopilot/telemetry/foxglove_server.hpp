@@ -3,7 +3,10 @@
 // asio) in the autopilot: Foxglove, Lichtblick and any client of that protocol connect to
 // ws://bind:port and see every logged LCM channel as JSON (schema = the LCM type's JSON Schema,
 // LcmTypes) and the robot in Foxglove's well-known schemas (FoxgloveView: /gnss, /estimate, /tf,
-// /scan, /costmap, /route, /local_path, /robot, /log).
+// /scan, /costmap, /route, /local_path, /robot, /log), and camera images as
+// foxglove.CompressedImage when the start-up hands it image sources (the frames are not LCM
+// messages: the server asks a source for its newest frame, on its own thread, only while a
+// client is subscribed and at most image_rate_hz, so an unwatched camera costs nothing).
 //
 // The telemetry task hands it each encoded event (Offer: a copy into a bounded queue under a
 // short lock; when the queue is full the oldest event is dropped and counted), so a fixed-rate
@@ -25,6 +28,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -42,6 +46,7 @@ struct FoxgloveServerOptions {
   double max_rate_hz = 20.0;       // per client and topic; 0 = every message
   int client_buffer_kib = 4096;    // unsent bytes a client may have before it loses messages
   int queue_events = 8192;         // events waiting for the server thread
+  double image_rate_hz = 2.0;      // camera images per topic; 0 = none
   core::Status Validate() const;
 };
 
@@ -55,6 +60,7 @@ struct FoxgloveServerCounters {
   std::int64_t clients = 0;         // connected now
   std::int64_t client_messages = 0;  // published by clients and taken
   std::int64_t client_refused = 0;   // published by clients and refused (malformed, refused)
+  std::int64_t images = 0;           // camera images taken from the sources
 };
 
 // An LCM channel to advertise.
@@ -83,9 +89,24 @@ struct WebResponse {
   std::string body;
 };
 
+// An encoded camera image.
+struct FoxgloveImage {
+  core::TimeUs time_us = 0;  // exposure
+  std::string format;        // "jpeg", "png"
+  std::vector<std::uint8_t> data;
+};
+// A camera topic (foxglove.CompressedImage): `latest(after_us)` gives the newest image taken
+// after `after_us`, or nullopt when there is none; called on the server thread.
+struct FoxgloveImageSource {
+  std::string topic;     // "/camera/image"
+  std::string frame_id;  // "camera_optical"
+  std::function<std::optional<FoxgloveImage>(core::TimeUs after_us)> latest;
+};
+
 struct FoxgloveServerHooks {
   FoxgloveClientInput input;                          // null: clients may not publish
   std::function<WebResponse(const WebRequest&)> web;  // null: HTTP requests get 404
+  std::vector<FoxgloveImageSource> images;            // camera topics
 };
 
 class FoxgloveServer {

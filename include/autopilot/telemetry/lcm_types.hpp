@@ -49,6 +49,9 @@ struct LcmStruct {
   std::uint64_t fingerprint;  // as lcm-gen's getHash()
 };
 
+// RFC 4648 base64 (with padding), as JSON carries byte arrays and Foxglove images.
+std::string Base64(std::span<const std::uint8_t> bytes);
+
 class LcmTypes {
  public:
   // (file name, text) pairs, in any order: a struct may use one defined in another file.

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "autopilot/core/status.hpp"
+#include "autopilot/telemetry/foxglove_view.hpp"
 #include "autopilot/telemetry/mcap_writer.hpp"
 
 namespace autopilot::telemetry {
@@ -33,6 +34,7 @@ struct McapExportStats {
 struct McapExportOptions {
   McapWriter::Options writer;
   bool foxglove = true;  // add FoxgloveView's topics
+  FoxgloveView::Options view;  // the robot's box and sensor mounts
 };
 
 core::StatusOr<McapExportStats> ExportMcap(const std::string& lcm_log_path,

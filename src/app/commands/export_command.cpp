@@ -5,8 +5,11 @@
 #include <memory>
 #include <string>
 
+#include "autopilot/config/app_config.hpp"
 #include "autopilot/telemetry/mcap_export.hpp"
 #include "commands.hpp"
+#include "task_table.hpp"
+#include "viewers.hpp"
 
 namespace autopilot::app {
 namespace {
@@ -17,6 +20,7 @@ struct ExportArgs {
   std::string compression = "zstd";
   int chunk_kib = 1024;
   bool lcm_only = false;
+  std::string config = std::string(AUTOPILOT_CONFIG_DIR) + "/robot.toml";
 };
 
 int RunExportMcap(const ExportArgs& args) {
@@ -24,6 +28,12 @@ int RunExportMcap(const ExportArgs& args) {
   options.writer.compression = args.compression == "none" ? "" : args.compression;
   options.writer.chunk_size = static_cast<std::size_t>(args.chunk_kib) * 1024U;
   options.foxglove = !args.lcm_only;
+  auto config = config::LoadAppConfig(args.config, TaskSpecs());
+  if (!config.ok()) {
+    std::fprintf(stderr, "autopilot: export mcap: %s\n", config.status().message().c_str());
+    return 2;
+  }
+  options.view = ViewOf(config->vehicle);
   auto stats = telemetry::ExportMcap(args.log, args.out, options);
   if (!stats.ok()) {
     std::fprintf(stderr, "autopilot: export mcap: %s\n", stats.status().message().c_str());
@@ -56,6 +66,10 @@ void AddExportCommands(const CommandContext& ctx) {
       ->capture_default_str();
   mcap->add_option("--chunk-kib", args->chunk_kib, "Uncompressed chunk size, KiB")
       ->check(CLI::Range(1, 1 << 20))
+      ->capture_default_str();
+  mcap->add_option("--config", args->config,
+                   "The robot's config: its [vehicle] footprint and sensor mounts for /robot "
+                   "and /tf")
       ->capture_default_str();
   mcap->add_flag("--lcm-only", args->lcm_only,
                  "Only the LCM channels, without the topics in Foxglove's schemas (/gnss, /tf, "

@@ -3,6 +3,7 @@
 autopilot_add_module(estimation_node
   SOURCES
     estimation_graph.cpp
+    graph_messages.cpp
     log_map.cpp
     site_matchers.cpp
     trajectory_metrics.cpp

@@ -31,6 +31,7 @@
 #include "autopilot/scan_t.hpp"
 #include "autopilot/sim/site.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
+#include "graph_messages.hpp"
 #include "site_matchers.hpp"
 
 namespace autopilot::estimation {
@@ -39,23 +40,6 @@ using namespace autopilot::config;
 namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
-
-// A scan's returns as lidar-frame points with their own times (no return, or a non-finite
-// one, dropped); the revolution's time is its last sample's.
-estimation::LidarScan ScanPoints(const autopilot::scan_t& in, core::TimeUs start_us) {
-  estimation::LidarScan points;
-  const std::size_t n =
-      std::min({in.angle_rad.size(), in.range_m.size(), in.time_offset_us.size()});
-  points.t_us = n > 0 ? start_us + in.time_offset_us[n - 1] : start_us;
-  points.points.reserve(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double r = in.range_m[i];
-    if (!(r > 0.0) || !std::isfinite(r)) continue;
-    points.points.push_back({r * std::cos(in.angle_rad[i]), r * std::sin(in.angle_rad[i]),
-                             start_us + in.time_offset_us[i]});
-  }
-  return points;
-}
 
 // Receiver UTC -> process clock. A fix is stamped with the time it was measured: its UTC minus
 // the process clock's UTC offset (the host's clock is NTP-synced on the robot; the simulator's is
@@ -82,62 +66,6 @@ class GnssClock {
   core::TimeUs max_offset_us_;
   std::int64_t unsynced_ = 0;
 };
-
-autopilot::map_match_t MatchMessage(const estimation::MapMatch& m,
-                                    const estimation::EkfEstimate& prior) {
-  autopilot::map_match_t out{};
-  out.x_m = m.pose.x_m;
-  out.y_m = m.pose.y_m;
-  out.yaw_rad = m.pose.yaw_rad;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) out.covariance[3 * r + c] = static_cast<float>(m.covariance(r, c));
-  }
-  out.score = static_cast<float>(m.score);
-  out.num_points = m.points;
-  out.inliers = m.inliers;
-  out.offset_m = static_cast<float>(m.offset_m);
-  out.prior_x_m = prior.x_m;
-  out.prior_y_m = prior.y_m;
-  out.quality = m.valid ? "ok" : m.reason;
-  return out;
-}
-
-// Why a segmented frame cannot be read; "" when it can.
-std::string Unreadable(const perception::RoadSegmentation& seg) {
-  if (seg.usable) return "";
-  char why[128];
-  std::snprintf(why, sizeof(why), "frame not readable: ground texture %.2f, %.0f %% clipped",
-                static_cast<double>(seg.texture), 100.0 * static_cast<double>(seg.clipped_fraction));
-  return why;
-}
-
-autopilot::road_segmentation_t SegmentationMessage(const perception::RoadSegmentation& seg) {
-  autopilot::road_segmentation_t out{};
-  out.width = seg.width;
-  out.height = seg.height;
-  const double pixels = static_cast<double>(seg.width) * static_cast<double>(seg.height);
-  out.road_fraction = pixels > 0.0 ? static_cast<float>(seg.road_pixel_count / pixels) : 0.0F;
-  out.mean_road_confidence = seg.mean_road_confidence;
-  out.certainty = seg.certainty;
-  out.texture = seg.texture;
-  out.clipped_fraction = seg.clipped_fraction;
-  out.quality = seg.usable ? "ok" : Unreadable(seg);
-  return out;
-}
-
-// The road fraction of the ground just ahead of the car: the bottom eighth of the frame, its
-// middle half.
-double RoadAhead(const std::vector<std::uint8_t>& mask, int width, int height) {
-  int road = 0, all = 0;
-  for (int v = height - height / 8; v < height; ++v) {
-    for (int u = width / 4; u < width - width / 4; ++u) {
-      road += mask[static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
-                   static_cast<std::size_t>(u)] != 0;
-      ++all;
-    }
-  }
-  return all > 0 ? static_cast<double>(road) / all : 0.0;
-}
 
 }  // namespace
 
@@ -197,6 +125,7 @@ struct EstimationGraph::Impl {
   const core::LatestChannel<perception::DepthFrame>* road_camera = nullptr;
   core::LatestChannel<autopilot::map_match_t>* road_match = nullptr;
   core::LatestChannel<perception::RoadBoundary>* road_boundary = nullptr;
+  core::LatestChannel<perception::RoadMask>* road_mask = nullptr;  // for the viewers
   core::LatestChannel<autopilot::road_segmentation_t>* road_segmentation = nullptr;
   perception::RoadBoundaryOptions boundary_options;
   std::int64_t road_camera_seq = -1;
@@ -544,7 +473,11 @@ void EstimationGraph::Impl::SegmentationStep(core::TaskContext& ctx) {
   last_road_us = t;
   const perception::DepthFrame& frame = f->payload;
   auto seg = segmenter->Segment({frame.width, frame.height, frame.rgb, t});
-  if (seg.ok()) road_segmentation->Publish(t, SegmentationMessage(*seg), seg->usable);
+  if (seg.ok()) {
+    road_segmentation->Publish(t, SegmentationMessage(*seg), seg->usable);
+    road_mask->Publish(t, perception::RoadMask{t, seg->width, seg->height, frame.rgb, seg->mask,
+                                               seg->usable});
+  }
   const bool sized = frame.width == camera_model.width && frame.height == camera_model.height;
   if (road_boundary != nullptr && seg.ok() && sized && seg->usable) {
     const perception::RoadBoundaryPoints b = perception::FindRoadBoundary(
@@ -669,6 +602,7 @@ core::StatusOr<std::unique_ptr<EstimationGraph>> EstimationGraph::Create(
     g->camera_model = DepthCameraOf(config.camera, config.vehicle);
     g->segmentation_interval_s = config.camera.segmentation_interval_s;
     g->road_segmentation = Logged<autopilot::road_segmentation_t>(registry, kRoadSegmentation);
+    g->road_mask = &registry->AddLatest<perception::RoadMask>(ChannelSpecOf(kRoadMask));
     if (config.camera.road_obstacles) {
       g->road_boundary =
           &registry->AddLatest<perception::RoadBoundary>(ChannelSpecOf(kRoadBoundary));

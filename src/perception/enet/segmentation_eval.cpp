@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "autopilot/perception/camera_jpeg.hpp"
+
 namespace autopilot::perception {
 namespace {
 
@@ -284,13 +286,13 @@ core::Status WriteRoadOverlay(const RoadSegmenter::Options& segmenter, const std
   if (!seg_model.ok()) return seg_model.status();
   auto seg = seg_model.value().Segment(View(rgb, 0));
   if (!seg.ok()) return seg.status();
-  const cv::Mat mask(seg.value().height, seg.value().width, CV_8UC1, seg.value().mask.data());
-  cv::Mat bgr;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  cv::Mat tinted = bgr.clone();
-  tinted.setTo(cv::Scalar(0, 255, 0), mask);
+  const cv::Mat contiguous = rgb.isContinuous() ? rgb : rgb.clone();
+  std::vector<std::uint8_t> tinted =
+      TintRoad(contiguous.cols, contiguous.rows,
+               {contiguous.data, contiguous.total() * contiguous.elemSize()}, seg.value().mask);
   cv::Mat overlay;
-  cv::addWeighted(bgr, 0.5, tinted, 0.5, 0.0, overlay);
+  cv::cvtColor(cv::Mat(contiguous.rows, contiguous.cols, CV_8UC3, tinted.data()), overlay,
+               cv::COLOR_RGB2BGR);
   try {
     if (!cv::imwrite(out_path, overlay)) {
       return core::InvalidArgumentError("cannot write '" + out_path + "'");
