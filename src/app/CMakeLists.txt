@@ -23,6 +23,7 @@ autopilot_add_module(app
   SOURCES
     autopilot.cpp
     campaign.cpp
+    doctor.cpp
     operator_input.cpp
     viewers.cpp
     web_console.cpp
@@ -74,4 +75,5 @@ autopilot_add_command(commands/omni_command.cpp autopilot::omni_tool)
 autopilot_add_command(commands/config_command.cpp)
 autopilot_add_command(commands/compare_command.cpp autopilot::telemetry)
 autopilot_add_command(commands/export_command.cpp autopilot::telemetry)
+autopilot_add_command(commands/doctor_command.cpp)
 autopilot_add_command(commands/site_command.cpp autopilot::sim_world autopilot::mapping_route_tool)

@@ -5,6 +5,13 @@ autopilot_add_test(app_config_test
 # The app keeps its headers private; its own test reads them.
 target_include_directories(app_config_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
 
+# The pre-flight check against the robot's serial devices on ptys (a few seconds each).
+autopilot_add_test(doctor_test
+  SOURCES doctor_test.cpp
+  LABELS system
+  DEPS autopilot::app)
+target_include_directories(doctor_test PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
+
 autopilot_add_test(autopilot_system_test
   SOURCES autopilot_system_test.cpp subprocess.cpp
   LABELS system

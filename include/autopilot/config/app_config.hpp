@@ -44,7 +44,7 @@ struct SerialDeviceConfig {
 // Where the GNSS bytes come from on the robot: "serial", "tcp" (a phone streaming NMEA) or "udp".
 struct GnssSourceConfig {
   std::string kind = "serial";
-  std::string port = "/dev/ttyACM0";
+  std::string port = "/dev/autopilot/gnss";  // packaging/99-autopilot.rules
   int baud = 38400;
   std::string host = "127.0.0.1";
   int net_port = 10110;
@@ -242,8 +242,9 @@ struct AppConfig {
   }();
   std::vector<ScriptSegment> script;
   // run
-  SerialDeviceConfig lidar{"/dev/ttyUSB0", 128000};
-  SerialDeviceConfig link{"/dev/ttyACM1", 500000};
+  // The names packaging/99-autopilot.rules gives the adapters.
+  SerialDeviceConfig lidar{"/dev/autopilot/lidar", 128000};
+  SerialDeviceConfig link{"/dev/autopilot/mega", 500000};
   GnssSourceConfig gnss;
   // both
   safety::InputCheckOptions safety = [] {

@@ -39,6 +39,9 @@ class PtyPair {
   bool is_open() const { return master_fd_ >= 0; }
   int master_fd() const { return master_fd_; }                   // non-blocking; -1 when closed
   const std::string& slave_path() const { return slave_path_; }  // "/dev/pts/7"
+  // The baud rate the driver set on the slave (a pty carries bytes at any rate; a device model
+  // can still see whether the host opened it at its rate); 0 when it cannot be read.
+  int SlaveBaud() const;
 
   // Writes all of `data` into the master (the driver reads it on the slave), waiting at most
   // `timeout_us` for buffer space.

@@ -19,12 +19,13 @@ void AddConfigCommand(const CommandContext& ctx);
 void AddCompareCommand(const CommandContext& ctx);
 void AddSiteCommands(const CommandContext& ctx);
 void AddExportCommands(const CommandContext& ctx);
+void AddDoctorCommand(const CommandContext& ctx);
 
 inline constexpr void (*kAddCommands[])(const CommandContext&) = {
     AddDecodeCommands,        AddEvalEstimationCommands, AddEstopCommand,    AddOperatorCommand,
     AddEvalTrajectoryCommand, AddRouteCommands,          AddSegmentCommands, AddCalibrateCommands,
     AddOmniCommand,           AddConfigCommand,          AddCompareCommand,  AddSiteCommands,
-    AddExportCommands,
+    AddExportCommands,        AddDoctorCommand,
 };
 
 }  // namespace autopilot::app

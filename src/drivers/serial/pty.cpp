@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "fd_io.hpp"
+#include "tty_config.hpp"
 
 namespace autopilot::drivers {
 
@@ -57,6 +58,11 @@ core::StatusOr<PtyPair> PtyPair::Create() {
 }
 
 PtyPair::~PtyPair() { Close(); }
+
+int PtyPair::SlaveBaud() const {
+  int baud = 0;
+  return slave_fd_ >= 0 && internal::ReadTtyBaud(slave_fd_, &baud) == 0 ? baud : 0;
+}
 
 PtyPair::PtyPair(PtyPair&& other) noexcept
     : master_fd_(std::exchange(other.master_fd_, -1)),

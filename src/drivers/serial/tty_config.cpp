@@ -33,6 +33,13 @@ int ConfigureRawTty(int fd, int baud, int* achieved_baud) {
   return 0;
 }
 
+int ReadTtyBaud(int fd, int* baud) {
+  termios2 tio{};
+  if (ioctl(fd, TCGETS2, &tio) != 0) return errno;
+  *baud = static_cast<int>(tio.c_ospeed);
+  return 0;
+}
+
 int SetDtrLine(int fd, bool asserted) {
   int bits = TIOCM_DTR;
   return ioctl(fd, asserted ? TIOCMBIS : TIOCMBIC, &bits) == 0 ? 0 : errno;

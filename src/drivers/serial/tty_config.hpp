@@ -11,6 +11,8 @@ namespace autopilot::drivers::internal {
 // (VMIN = VTIME = 0), at `baud` bits/s for input and output (BOTHER: any rate). On success
 // `achieved_baud` holds the rate the driver reports back (0 when it reports none).
 int ConfigureRawTty(int fd, int baud, int* achieved_baud);
+// The output rate the tty is set to (TCGETS2), bits/s, into `baud`.
+int ReadTtyBaud(int fd, int* baud);
 // Raises or drops DTR (TIOCMBIS / TIOCMBIC). A pty answers ENOTTY: it has no modem lines.
 int SetDtrLine(int fd, bool asserted);
 // TCFLSH: 0 input, 1 output, 2 both.

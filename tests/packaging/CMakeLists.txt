@@ -1,0 +1,6 @@
+# The udev rules against the robot's adapters' attributes (udev(7) matching; no devices needed).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME udev_rules_test
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/udev_rules_check.py
+          ${PROJECT_SOURCE_DIR}/packaging/99-autopilot.rules)
+set_tests_properties(udev_rules_test PROPERTIES LABELS unit TIMEOUT 30)
