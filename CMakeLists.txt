@@ -42,6 +42,8 @@ add_subdirectory(tools/render_frames)
 # The Mega firmware (avr-gcc) and its host-built core.
 add_subdirectory(firmware)
 
+include(AutopilotPackage)
+
 if(AUTOPILOT_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -59,5 +59,7 @@ add_custom_command(
   COMMENT "avr-gcc: Mega firmware ${fw_elf}"
   VERBATIM)
 add_custom_target(autopilot_firmware ALL DEPENDS ${fw_elf} ${fw_hex})
+# The package ships the HEX (flashed with avrdude; firmware/README.md).
+install(FILES ${fw_hex} DESTINATION share/autopilot/firmware)
 set(AUTOPILOT_FIRMWARE_ELF ${fw_elf} CACHE INTERNAL "The Mega firmware ELF (for the HIL tests)")
 set_property(GLOBAL PROPERTY AUTOPILOT_FIRMWARE_ELF ${fw_elf})

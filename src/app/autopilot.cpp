@@ -42,6 +42,7 @@
 #include "operator_input.hpp"
 #include "sensor_graph.hpp"
 #include "task_table.hpp"
+#include "version.hpp"
 
 namespace autopilot::app {
 
@@ -66,8 +67,6 @@ const char* ModeName(Mode mode) {
 }
 
 namespace {
-
-constexpr const char* kVersion = "0.1.0";
 
 const core::ChannelSpec& Spec(const char* name) { return ChannelSpecOf(name); }
 

@@ -13,16 +13,14 @@
 
 #include "autopilot.hpp"
 #include "campaign.hpp"
+#include "data_paths.hpp"
 #include "autopilot/config/app_config.hpp"
 #include "autopilot/planning/navigation_graph.hpp"
 #include "autopilot/sim/site.hpp"
 #include "commands/commands.hpp"
 #include "service.hpp"
 #include "task_table.hpp"
-
-#ifndef AUTOPILOT_CONFIG_DIR
-#define AUTOPILOT_CONFIG_DIR "config"
-#endif
+#include "version.hpp"
 
 namespace {
 
@@ -135,7 +133,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "autopilot: campus delivery robot autopilot (one process, fixed-rate tasks, LCM telemetry)"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "autopilot 0.1.0");
+  app.set_version_flag("--version", std::string("autopilot ") + autopilot::app::kVersion);
   // One set of flags per subcommand: CLI11 writes an option's default into its variable when
   // the option is declared, so shared variables would take the last subcommand's defaults.
   Flags sim_flags;
@@ -144,7 +142,7 @@ int main(int argc, char** argv) {
 
   CLI::App* sim =
       app.add_subcommand("sim", "Run the task graph on the virtual clock in simulation");
-  AddCommon(sim, &sim_flags, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
+  AddCommon(sim, &sim_flags, autopilot::app::DataPath("config/sim.toml"), true);
   sim->add_option("--firmware", sim_flags.firmware_elf,
                   "Run this Mega firmware ELF in simavr instead of the built-in Mega model")
       ->check(CLI::ExistingFile);
@@ -175,7 +173,7 @@ int main(int argc, char** argv) {
 
   CLI::App* run =
       app.add_subcommand("run", "Drive the robot: steady clock, real devices (systemd service)");
-  AddCommon(run, &run_flags, AUTOPILOT_CONFIG_DIR "/robot.toml", false);
+  AddCommon(run, &run_flags, autopilot::app::DataPath("config/robot.toml"), false);
   AddMission(run, &run_flags);
   run->add_option("--at", run_flags.start,
                   "The place of the site's map the robot stands at: with a mission, the EKF takes "
@@ -183,14 +181,14 @@ int main(int argc, char** argv) {
 
   CLI::App* replay =
       app.add_subcommand("replay", "Play an LCM log through the pipeline on the virtual clock");
-  AddCommon(replay, &replay_flags, AUTOPILOT_CONFIG_DIR "/sim.toml", true);
+  AddCommon(replay, &replay_flags, autopilot::app::DataPath("config/sim.toml"), true);
   replay->add_option("LOG", replay_flags.replay_log, "LCM log to replay")
       ->required()
       ->check(CLI::ExistingFile);
 
   // `autopilot tasks`: the table as this config runs it, with a mission (the service's
   // --goals-from-lcm), built as the run would be and checked, without starting anything.
-  std::string tasks_config = AUTOPILOT_CONFIG_DIR "/sim.toml";
+  std::string tasks_config = autopilot::app::DataPath("config/sim.toml");
   std::string tasks_mode = "sim";
   CLI::App* tasks =
       app.add_subcommand("tasks",

@@ -64,7 +64,9 @@ async def page_watch(page_ws, url, index, stop, deadline):
         left = lambda: max(1.0, deadline - time.time())  # noqa: E731
         await p.until("document.querySelectorAll('[data-place]').length", left(),
                       f"page {index}: the site's places")
-        await p.until("document.getElementById('message').textContent == 'Connected'", left(),
+        # Live data only comes over the page's WebSocket (the message line may say something
+        # else by then: this run takes no goals from the web).
+        await p.until("document.getElementById('mission').textContent != '-'", left(),
                       f"page {index}: the live connection")
         await p.until("document.getElementById('mission').textContent.startsWith('driving') && "
                       "parseFloat(document.getElementById('speed').textContent) > 0.2", left(),

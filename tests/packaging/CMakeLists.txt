@@ -4,3 +4,8 @@ add_test(NAME udev_rules_test
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/udev_rules_check.py
           ${PROJECT_SOURCE_DIR}/packaging/99-autopilot.rules)
 set_tests_properties(udev_rules_test PROPERTIES LABELS unit TIMEOUT 30)
+
+# The amd64 package of this build, built with CPack and checked (~1 min).
+add_test(NAME package_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(package_test PROPERTIES LABELS system TIMEOUT 300)

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -195,6 +196,14 @@ TEST_F(RoadSegmenterTest, RefusesBadInput) {
   bad = options;
   bad.model_path = "/nonexistent/enet_road.pt";
   EXPECT_EQ(RoadSegmenter::Create(bad).status().code(), core::StatusCode::kNotFound);
+  // A file that is not weights: one line naming it (libtorch's backtrace left out).
+  const std::string garbage = ::testing::TempDir() + "/not_weights.pt";
+  std::ofstream(garbage) << "not a zip archive";
+  bad.model_path = garbage;
+  const core::Status s = RoadSegmenter::Create(bad).status();
+  EXPECT_EQ(s.code(), core::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find(garbage), std::string::npos) << s.message();
+  EXPECT_EQ(s.message().find('\n'), std::string::npos) << s.message();
 }
 
 }  // namespace

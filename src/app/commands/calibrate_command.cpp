@@ -8,6 +8,7 @@
 #include "autopilot/calibration/tools.hpp"
 #include "autopilot/config/app_config.hpp"
 #include "commands.hpp"
+#include "data_paths.hpp"
 #include "task_table.hpp"
 
 namespace autopilot::app {
@@ -94,7 +95,7 @@ void AddCalibrateCommands(const CommandContext& ctx) {
       ->required()
       ->check(CLI::ExistingFile);
   auto vehicle_config =
-      std::make_shared<std::string>(std::string(AUTOPILOT_CONFIG_DIR) + "/robot.toml");
+      std::make_shared<std::string>(DataPath("config/robot.toml"));
   steering
       ->add_option("--config", *vehicle_config,
                    "The robot's config: its [vehicle] wheelbase_m (default config/robot.toml)")

@@ -5,13 +5,14 @@
 #include <string>
 
 #include "commands.hpp"
+#include "data_paths.hpp"
 #include "doctor.hpp"
 
 namespace autopilot::app {
 
 void AddDoctorCommand(const CommandContext& ctx) {
   auto options = std::make_shared<DoctorOptions>();
-  options->config_path = std::string(AUTOPILOT_CONFIG_DIR) + "/robot.toml";
+  options->config_path = DataPath("config/robot.toml");
   CLI::App* doctor = ctx.app->add_subcommand(
       "doctor",
       "Pre-flight check on the robot (stop the service first): config, lidar, Mega, GNSS, "

@@ -12,6 +12,7 @@
 #include "autopilot/estimation/landmark_eval.hpp"
 #include "autopilot/estimation/log_map.hpp"
 #include "commands.hpp"
+#include "data_paths.hpp"
 #include "task_table.hpp"
 
 namespace autopilot::app {
@@ -63,7 +64,7 @@ void AddEvalEstimationCommands(const CommandContext& ctx) {
   struct MapArgs {
     std::string log;
     std::string lcm_log;
-    std::string config = std::string(AUTOPILOT_CONFIG_DIR) + "/robot.toml";
+    std::string config = DataPath("config/robot.toml");
     std::string out;
     estimation::CarmenMapOptions options;
   };

@@ -8,6 +8,7 @@
 #include "autopilot/config/app_config.hpp"
 #include "autopilot/telemetry/mcap_export.hpp"
 #include "commands.hpp"
+#include "data_paths.hpp"
 #include "task_table.hpp"
 #include "viewers.hpp"
 
@@ -20,7 +21,7 @@ struct ExportArgs {
   std::string compression = "zstd";
   int chunk_kib = 1024;
   bool lcm_only = false;
-  std::string config = std::string(AUTOPILOT_CONFIG_DIR) + "/robot.toml";
+  std::string config = DataPath("config/robot.toml");
 };
 
 int RunExportMcap(const ExportArgs& args) {

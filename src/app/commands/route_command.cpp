@@ -11,12 +11,13 @@
 #include "autopilot/mapping/route_tool.hpp"
 #include "autopilot/sim/site.hpp"
 #include "commands.hpp"
+#include "data_paths.hpp"
 
 namespace autopilot::app {
 namespace {
 
 struct MapArgs {
-  std::string map = std::string(AUTOPILOT_MAPS_DIR) + "/campus/campus.osm";
+  std::string map = DataPath("maps/campus/campus.osm");
   bool map_given = false;                 // --map on the command line (else a --site's own map)
   std::string site;                       // empty: site.toml beside the map, when it names this map
   std::vector<std::string> add_highways;  // extra highway types (their pavements)

@@ -7,6 +7,7 @@
 
 #include "autopilot/perception/segmentation_eval.hpp"
 #include "commands.hpp"
+#include "data_paths.hpp"
 
 namespace autopilot::app {
 namespace {
@@ -35,7 +36,7 @@ void AddSegmenterOptions(CLI::App* cmd, perception::RoadSegmenter::Options* s) {
 
 void AddSegmentCommands(const CommandContext& ctx) {
   auto eval_args = std::make_shared<perception::EvalSegmentationOptions>();
-  eval_args->segmenter.model_path = "models/enet_road.pt";
+  eval_args->segmenter.model_path = DataPath("models/enet_road.pt");
   CLI::App* eval = ctx.eval->add_subcommand(
       "segmentation", "ENet road segmentation on images with label PNGs: road IoU and fps");
   eval->add_option("--images", eval_args->images_dir, "Folder of RGB images")
@@ -73,7 +74,7 @@ void AddSegmentCommands(const CommandContext& ctx) {
     std::string out;
   };
   auto seg_args = std::make_shared<SegmentArgs>();
-  seg_args->segmenter.model_path = "models/enet_road.pt";
+  seg_args->segmenter.model_path = DataPath("models/enet_road.pt");
   CLI::App* segment =
       ctx.app->add_subcommand("segment", "Segment the road in one image; write an overlay PNG");
   segment->add_option("--in", seg_args->in, "Input image")->required()->check(CLI::ExistingFile);

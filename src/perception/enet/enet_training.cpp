@@ -269,6 +269,9 @@ core::StatusOr<int64_t> OpenWeights(const std::string& path,
   return n;
 }
 
+// libtorch's messages carry a C++ backtrace after their first line: a person reads the line.
+std::string FirstLine(const std::string& what) { return what.substr(0, what.find('\n')); }
+
 }  // namespace
 
 core::StatusOr<Enet> LoadEnet(const std::string& path) {
@@ -283,7 +286,8 @@ core::StatusOr<Enet> LoadEnet(const std::string& path) {
     model->eval();
     return model;
   } catch (const std::exception& e) {
-    return core::InvalidArgumentError("cannot read ENet weights '" + path + "': " + e.what());
+    return core::InvalidArgumentError("cannot read ENet weights '" + path +
+                                      "': " + FirstLine(e.what()));
   }
 }
 
@@ -299,7 +303,8 @@ core::StatusOr<int64_t> LoadEnetRoadIndex(const std::string& path) {
     }
     return road.item<int64_t>();
   } catch (const std::exception& e) {
-    return core::InvalidArgumentError("cannot read ENet weights '" + path + "': " + e.what());
+    return core::InvalidArgumentError("cannot read ENet weights '" + path +
+                                      "': " + FirstLine(e.what()));
   }
 }
 
