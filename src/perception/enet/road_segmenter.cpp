@@ -75,7 +75,16 @@ core::StatusOr<RoadSegmenter> RoadSegmenter::Create(const Options& options) {
     auto impl = std::make_unique<Impl>(Impl{net, std::move(road_mask).value()});
     Options resolved = options;
     resolved.road_class_index = road_class_index;
-    return RoadSegmenter(resolved, std::move(impl));
+    RoadSegmenter segmenter(resolved, std::move(impl));
+    // One frame before the first real one: libtorch's first forward pass allocates its buffers
+    // and picks its kernels (here ~2x a later pass), which would land on the first camera frame
+    // of a run as a budget overrun.
+    const std::vector<uint8_t> grey(
+        static_cast<std::size_t>(options.input_width_px) *
+            static_cast<std::size_t>(options.input_height_px) * 3U,
+        128);
+    (void)segmenter.Segment({options.input_width_px, options.input_height_px, grey, 0});
+    return segmenter;
   } catch (const std::exception& e) {
     return core::InternalError(std::string("RoadSegmenter: preparing the model: ") + e.what());
   }
