@@ -36,10 +36,10 @@ packages=(
 )
 [ -x "$root/bin/sh" ] || debootstrap --variant=minbase bookworm "$root" http://deb.debian.org/debian
 # Java's and others' maintainer scripts want /proc; the tests want /dev.
-for fs in proc sys dev; do
-  mountpoint -q "$root/$fs" || mount --bind "/$fs" "$root/$fs"
+for fs in proc sys dev; do  # dev with its devpts: the serial tests open ptys
+  mountpoint -q "$root/$fs" || mount --rbind "/$fs" "$root/$fs"
 done
-trap 'for fs in dev sys proc; do umount "$root/$fs" 2>/dev/null || true; done' EXIT
+trap 'for fs in dev sys proc; do umount -R "$root/$fs" 2>/dev/null || true; done' EXIT
 if [ ! -x "$root/usr/bin/aarch64-linux-gnu-g++" ]; then
   chroot "$root" dpkg --add-architecture arm64
   chroot "$root" apt-get -q update
