@@ -20,9 +20,9 @@
 #include <vector>
 
 #include "autopilot/config/app_config.hpp"
+#include "autopilot/core/format.hpp"
 #include "autopilot/core/time.hpp"
 #include "autopilot/drivers/link.hpp"
-#include "autopilot/drivers/net_source.hpp"
 #include "autopilot/drivers/nmea.hpp"
 #include "autopilot/drivers/serial_port.hpp"
 #include "autopilot/drivers/ydlidar_x4.hpp"
@@ -45,11 +45,6 @@ DoctorLine Fail(const std::string& check, const std::string& detail, const std::
   return {Level::kFail, check, detail, fix};
 }
 
-std::string Fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
-  return buf;
-}
 
 // A serial device opened for a check, or the line that says why it did not open.
 struct OpenedPort {
@@ -127,7 +122,7 @@ DoctorLine CheckLidar(const config::AppConfig& c, const core::Clock& clock, doub
   });
   if (!reply) {
     return Fail(what,
-                at + ": no health reply within " + Fixed(timeout_s, 1) + " s (" +
+                at + ": no health reply within " + core::FormatFixed(timeout_s, 1) + " s (" +
                     std::to_string(seen) + " bytes of something else)",
                 seen > 0 ? "a wrong baud rate reads as noise: the X4 speaks 128000 (lidar.baud)"
                          : "is it an X4 on a CP2102 adapter, powered (USB 5 V, DTR)? lidar.baud "
@@ -165,7 +160,7 @@ DoctorLine CheckMega(const config::AppConfig& c, const core::Clock& clock, doubl
   });
   if (!hello) {
     return Fail(what,
-                at + ": no Hello within " + Fixed(timeout_s, 1) + " s (" +
+                at + ": no Hello within " + core::FormatFixed(timeout_s, 1) + " s (" +
                     std::to_string(frames) + " link frames, " + std::to_string(bytes_seen) +
                     " bytes)",
                 bytes_seen > 0 && frames == 0
@@ -223,7 +218,7 @@ DoctorLine CheckGnss(const config::AppConfig& c, const core::Clock& clock, doubl
   const drivers::NmeaCounters& n = parser.counters();
   if (!last) {
     return Fail(what,
-                at + ": no NMEA epoch within " + Fixed(timeout_s, 1) + " s (" +
+                at + ": no NMEA epoch within " + core::FormatFixed(timeout_s, 1) + " s (" +
                     std::to_string(n.sentences) + " sentences, " +
                     std::to_string(n.bad_checksum) + " with bad checksums)",
                 n.bad_checksum > 0 || n.sentences == 0
@@ -232,7 +227,7 @@ DoctorLine CheckGnss(const config::AppConfig& c, const core::Clock& clock, doubl
   }
   const int quality = last->quality.value_or(0);
   const std::string sats = std::to_string(last->sats_used.value_or(0)) + " satellites";
-  const std::string hdop = last->hdop ? ", HDOP " + Fixed(*last->hdop, 1) : "";
+  const std::string hdop = last->hdop ? ", HDOP " + core::FormatFixed(*last->hdop, 1) : "";
   if (quality == 0) {
     return Warn(what, at + ": NMEA ok, no fix yet (" + sats + hdop + ")",
                 "give it open sky; a cold start takes ~30 s");
@@ -288,8 +283,8 @@ DoctorLine CheckMap(const config::AppConfig& c, const std::string& start) {
   if (ll->first < m.min_lat_deg || ll->first > m.max_lat_deg || ll->second < m.min_lon_deg ||
       ll->second > m.max_lon_deg) {
     return Fail(what,
-                "start '" + where + "' (" + Fixed(ll->first, 6) + ", " + Fixed(ll->second, 6) +
-                    ") is outside the map " + site->map_path,
+                "start '" + where + "' (" + core::FormatFixed(ll->first, 6) + ", " +
+                    core::FormatFixed(ll->second, 6) + ") is outside the map " + site->map_path,
                 "use the map of the site the robot is on (--site, [site] settings)");
   }
   auto snapped = (*map)->router->Snap(ll->first, ll->second);
@@ -298,7 +293,7 @@ DoctorLine CheckMap(const config::AppConfig& c, const std::string& start) {
                 "the start must be near a routable way of the map");
   }
   return Ok(what, site->map_path + " loads; start '" + where + "' is " +
-                      Fixed(snapped->distance_m, 1) + " m from a routable way");
+                      core::FormatFixed(snapped->distance_m, 1) + " m from a routable way");
 }
 
 void CheckSecret(const std::string& what, const std::string& path,

@@ -2,8 +2,8 @@
 // Private helpers of the calibration cores: option range checks and the numbers in their reasons.
 
 #include <cmath>
-#include <cstdio>
-#include <string>
+
+#include "autopilot/core/format.hpp"
 
 namespace autopilot::calibration::internal {
 
@@ -11,10 +11,6 @@ inline bool InRange(double v, double lo, double hi) {
   return std::isfinite(v) && v >= lo && v <= hi;
 }
 
-inline std::string FormatFixed(double v, int decimals) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
-  return buf;
-}
+using core::FormatFixed;
 
 }  // namespace autopilot::calibration::internal

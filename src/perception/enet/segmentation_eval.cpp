@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "autopilot/core/format.hpp"
 #include "autopilot/perception/camera_jpeg.hpp"
 
 namespace autopilot::perception {
@@ -19,11 +20,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
-  return buf;
-}
 
 // Reads an 8-bit colour image as RGB; empty on failure.
 cv::Mat ReadRgb(const std::string& path) {
@@ -123,9 +119,9 @@ std::string Quantiles(std::vector<float> v) {
   auto q = [&](double f) {
     return v[std::min(v.size() - 1, static_cast<std::size_t>(f * static_cast<double>(v.size())))];
   };
-  return "min " + Fixed(v.front(), 3) + " p1 " + Fixed(q(0.01), 3) + " p5 " + Fixed(q(0.05), 3) +
-         " p50 " + Fixed(q(0.5), 3) + " p95 " + Fixed(q(0.95), 3) + " p99 " + Fixed(q(0.99), 3) +
-         " max " + Fixed(v.back(), 3);
+  return "min " + core::FormatFixed(v.front(), 3) + " p1 " + core::FormatFixed(q(0.01), 3) + " p5 " + core::FormatFixed(q(0.05), 3) +
+         " p50 " + core::FormatFixed(q(0.5), 3) + " p95 " + core::FormatFixed(q(0.95), 3) + " p99 " + core::FormatFixed(q(0.99), 3) +
+         " max " + core::FormatFixed(v.back(), 3);
 }
 
 }  // namespace
@@ -259,22 +255,22 @@ core::StatusOr<EvalSegmentationResult> EvalRoadSegmentation(const EvalSegmentati
       << ", " << s.intra_op_threads << " threads\n"
       << "frames " << result.frames << " (skipped " << result.skipped << ")\n";
   for (const auto& [name, d] : result.drives) {
-    out << "drive " << name << ": frames " << d.frames << " iou " << Fixed(d.score.Iou(), 4)
-        << " precision " << Fixed(d.score.Precision(), 4) << " recall "
-        << Fixed(d.score.Recall(), 4) << "\n";
+    out << "drive " << name << ": frames " << d.frames << " iou " << core::FormatFixed(d.score.Iou(), 4)
+        << " precision " << core::FormatFixed(d.score.Precision(), 4) << " recall "
+        << core::FormatFixed(d.score.Recall(), 4) << "\n";
   }
   auto usable_line = [&](const std::string& name, const CertaintyStats& c) {
     const double n = static_cast<double>(std::max<std::size_t>(1, c.values.size()));
     out << "unusable " << name << ": " << c.flagged << " of " << c.values.size() << " ("
-        << Fixed(100.0 * c.flagged / n, 1) << " %); certainty " << Quantiles(c.values)
+        << core::FormatFixed(100.0 * c.flagged / n, 1) << " %); certainty " << Quantiles(c.values)
         << "; clipped " << Quantiles(c.clipped) << "; texture " << Quantiles(c.texture) << "\n";
   };
   usable_line("clean", result.clean);
   for (const auto& [way, c] : result.degraded) usable_line(way, c);
-  out << "road_precision=" << Fixed(result.score.Precision(), 4)
-      << " road_recall=" << Fixed(result.score.Recall(), 4) << "\n"
-      << "ms_per_frame=" << Fixed(1000.0 * segment_s / result.frames, 1) << "\n"
-      << "road_iou=" << Fixed(result.score.Iou(), 4) << " fps=" << Fixed(result.fps, 2) << "\n";
+  out << "road_precision=" << core::FormatFixed(result.score.Precision(), 4)
+      << " road_recall=" << core::FormatFixed(result.score.Recall(), 4) << "\n"
+      << "ms_per_frame=" << core::FormatFixed(1000.0 * segment_s / result.frames, 1) << "\n"
+      << "road_iou=" << core::FormatFixed(result.score.Iou(), 4) << " fps=" << core::FormatFixed(result.fps, 2) << "\n";
   return result;
 }
 
@@ -301,7 +297,7 @@ core::Status WriteRoadOverlay(const RoadSegmenter::Options& segmenter, const std
     return core::InvalidArgumentError("cannot write '" + out_path + "': " + e.what());
   }
   out << "road pixels " << seg.value().road_pixel_count << " of " << rgb.total()
-      << ", mean road confidence " << Fixed(seg.value().mean_road_confidence, 3) << ", wrote "
+      << ", mean road confidence " << core::FormatFixed(seg.value().mean_road_confidence, 3) << ", wrote "
       << out_path << "\n";
   return core::Status::Ok();
 }

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <unordered_set>
 
+#include "autopilot/core/format.hpp"
 #include "autopilot/mapping/osm_map.hpp"
 #include "autopilot/mapping/places.hpp"
 #include "autopilot/mapping/router.hpp"
@@ -26,11 +27,6 @@ constexpr AddedRoad kAddedRoads[] = {
     {"secondary_link", 2.5}, {"primary", 3.0},       {"primary_link", 3.0},
 };
 
-std::string Fixed(double v, int digits) {
-  char s[64];
-  std::snprintf(s, sizeof(s), "%.*f", digits, v);
-  return s;
-}
 
 std::string SiteToml(const std::string& name, const std::string& map_file, const GeoOrigin& origin,
                      bool origin_given, const std::set<std::string>& types) {
@@ -41,15 +37,15 @@ std::string SiteToml(const std::string& name, const std::string& map_file, const
   t << "[site]\nname = \"" << name << "\"\nmap_file = \"" << map_file << "\"\n\n";
   t << "# Geographic origin of the local ENU `map` frame (WGS84): "
     << (origin_given ? "as given" : "the median of the map's highway nodes") << ".\n";
-  t << "[origin]\nlat_deg = " << Fixed(origin.lat_deg, 7)
-    << "\nlon_deg = " << Fixed(origin.lon_deg, 7) << "\nalt_m = " << Fixed(origin.alt_m, 1)
+  t << "[origin]\nlat_deg = " << core::FormatFixed(origin.lat_deg, 7)
+    << "\nlon_deg = " << core::FormatFixed(origin.lon_deg, 7) << "\nalt_m = " << core::FormatFixed(origin.alt_m, 1)
     << "\n\n";
   t << "# Width of the drivable surface of each highway=* type this map has, m (0 = not "
        "drivable).\n[way_width_m]\n";
   const std::map<std::string, double> widths = DefaultWayWidthsM();
   for (const std::string& type : types) {
     if (const auto w = widths.find(type); w != widths.end())
-      t << type << " = " << Fixed(w->second, 1) << "\n";
+      t << type << " = " << core::FormatFixed(w->second, 1) << "\n";
   }
   t << "\n# The route profile: the defaults (paths, footways, service and residential roads) and"
        " the\n# bigger roads of this map at a higher cost, so the robot prefers the paths.\n";
@@ -60,8 +56,8 @@ std::string SiteToml(const std::string& name, const std::string& map_file, const
   for (std::size_t i = defaults.highways.size(); i < profile.highways.size(); ++i) {
     const mapping::HighwayRule& r = profile.highways[i];
     any = true;
-    t << "[route.highway." << r.highway << "]\nspeed_mps = " << Fixed(r.speed_mps, 1)
-      << "\ncost_factor = " << Fixed(r.cost_factor, 1)
+    t << "[route.highway." << r.highway << "]\nspeed_mps = " << core::FormatFixed(r.speed_mps, 1)
+      << "\ncost_factor = " << core::FormatFixed(r.cost_factor, 1)
       << "\noneway = " << (r.respect_oneway ? "true" : "false") << "\n";
   }
   if (!any) t << "# (none here: the default profile)\n";
@@ -205,7 +201,7 @@ core::StatusOr<SiteInitReport> InitSite(const SiteInitOptions& options) {
 std::string FormatSiteReport(const SiteInitReport& r) {
   std::ostringstream o;
   o << "site " << r.site_path << " (map " << r.map_path << ")\n";
-  o << "origin " << Fixed(r.origin.lat_deg, 7) << "," << Fixed(r.origin.lon_deg, 7) << "\n";
+  o << "origin " << core::FormatFixed(r.origin.lat_deg, 7) << "," << core::FormatFixed(r.origin.lon_deg, 7) << "\n";
   o << "highway types (ways, routable):\n";
   for (const HighwayCount& h : r.highways) {
     char line[128];
