@@ -11,6 +11,7 @@
 #include "autopilot/drivers/sensor_drivers.hpp"
 #include "autopilot/drivers/serial_port.hpp"
 #include "autopilot/perception/camera_frames.hpp"
+#include "autopilot/safety/supervisor_node.hpp"
 #include "autopilot/sim/depth_render.hpp"
 #include "autopilot/sim/simulation.hpp"
 #include "autopilot/sim_truth_t.hpp"
@@ -110,13 +111,7 @@ struct SensorGraph::Impl {
         c.time_us = std::chrono::duration_cast<std::chrono::microseconds>(
                         std::chrono::system_clock::now().time_since_epoch())
                         .count();
-        autopilot::operator_command_t m{};
-        m.command = c.command;
-        m.argument = c.argument;
-        m.counter = c.counter;
-        m.time_us = c.time_us;
-        m.hmac = safety::SignCommand(*operator_key, c);
-        commands->Publish(now_us, std::move(m));
+        commands->Publish(now_us, safety::SignedCommandMessage(*operator_key, c));
       }
       operator_phase = 2;
     }

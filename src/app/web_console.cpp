@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "autopilot/safety/supervisor_node.hpp"
 #include "web_assets.hpp"
 
 namespace autopilot::app {
@@ -155,15 +156,8 @@ telemetry::WebResponse WebConsole::Command(const std::string& command,
                             .count();
   now_us = std::max(now_us, last_counter_ + 1);
   last_counter_ = now_us;
-  safety::OperatorCommand c{command, argument, now_us, now_us, ""};
-  c.hmac = safety::SignCommand(*key_, c);
-  autopilot::operator_command_t m{};
-  m.command = c.command;
-  m.argument = c.argument;
-  m.counter = c.counter;
-  m.time_us = c.time_us;
-  m.hmac = c.hmac;
-  commands_->Publish(clock_->NowUs(), m);
+  commands_->Publish(clock_->NowUs(), safety::SignedCommandMessage(
+                                          *key_, {command, argument, now_us, now_us, ""}));
   Json::Value v(Json::objectValue);
   v["ok"] = true;
   v["command"] = command;

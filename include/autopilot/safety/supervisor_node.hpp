@@ -55,6 +55,11 @@ struct SupervisorNodeHooks {
   std::function<std::int64_t(std::int64_t command_time_us)> wall_clock_us;
 };
 
+// `command` signed with `key` (its hmac filled in) as the OPERATOR_COMMAND message the
+// supervisor authenticates: what `autopilot command`, the delivery page and the simulated
+// operator send.
+autopilot::operator_command_t SignedCommandMessage(const HmacKey& key, OperatorCommand command);
+
 class SupervisorNode {
  public:
   // InvalidArgument when the options do not validate or a required channel is missing.

@@ -9,6 +9,7 @@
 
 #include "autopilot/operator_command_t.hpp"
 #include "autopilot/safety/operator_commands.hpp"
+#include "autopilot/safety/supervisor_node.hpp"
 #include "commands.hpp"
 #include "task_table.hpp"
 
@@ -49,14 +50,8 @@ int SendCommand(const CommandArgs& args) {
   const std::int64_t now_us = std::chrono::duration_cast<std::chrono::microseconds>(
                                   std::chrono::system_clock::now().time_since_epoch())
                                   .count();
-  safety::OperatorCommand c{args.command, args.argument, now_us, now_us, ""};
-  c.hmac = safety::SignCommand(*key, c);
-  operator_command_t m{};
-  m.command = c.command;
-  m.argument = c.argument;
-  m.counter = c.counter;
-  m.time_us = c.time_us;
-  m.hmac = c.hmac;
+  operator_command_t m =
+      safety::SignedCommandMessage(*key, {args.command, args.argument, now_us, now_us, ""});
   if (lcm.publish(kOperatorCommand, &m) != 0) {
     std::fprintf(stderr, "autopilot: publishing the command failed\n");
     return 1;
@@ -64,8 +59,8 @@ int SendCommand(const CommandArgs& args) {
   std::printf(
       "%s%s%s sent on %s (counter %lld); SAFETY_STATUS.last_command_result says how the "
       "robot took it\n",
-      c.command.c_str(), c.argument.empty() ? "" : " ", c.argument.c_str(), args.url.c_str(),
-      static_cast<long long>(c.counter));
+      m.command.c_str(), m.argument.empty() ? "" : " ", m.argument.c_str(), args.url.c_str(),
+      static_cast<long long>(m.counter));
   return 0;
 }
 

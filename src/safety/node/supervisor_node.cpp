@@ -6,6 +6,17 @@
 
 namespace autopilot::safety {
 
+autopilot::operator_command_t SignedCommandMessage(const HmacKey& key, OperatorCommand command) {
+  command.hmac = SignCommand(key, command);
+  autopilot::operator_command_t m{};
+  m.command = command.command;
+  m.argument = command.argument;
+  m.counter = command.counter;
+  m.time_us = command.time_us;
+  m.hmac = command.hmac;
+  return m;
+}
+
 core::StatusOr<std::unique_ptr<SupervisorNode>> SupervisorNode::Create(
     const SupervisorOptions& options, std::optional<CommandAuthenticator> authenticator,
     SupervisorNodeChannels channels, SupervisorNodeHooks hooks) {
