@@ -39,6 +39,9 @@ packages=(
   libsystemd-dev
   # the proving ground: missions fanned out by GNU parallel, the report's picture
   parallel python3-matplotlib
+  # the fleet link (VDA 5050 over MQTT), its broker in tests, the reference dispatcher and the
+  # schema check of the wire
+  libmosquitto-dev mosquitto python3-paho-mqtt python3-jsonschema
 )
 
 missing=()

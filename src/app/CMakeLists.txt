@@ -35,6 +35,7 @@ autopilot_add_module(app
     campaign.cpp
     data_paths.cpp
     doctor.cpp
+    fleet_link.cpp
     operator_input.cpp
     viewers.cpp
     web_console.cpp
@@ -46,6 +47,7 @@ autopilot_add_module(app
               autopilot::safety autopilot::drivers_node autopilot::estimation_node
               autopilot::planning_node
               autopilot::safety_node autopilot::telemetry autopilot::sim
+              autopilot::fleet autopilot::fleet_node
               autopilot::drivers_link autopilot::drivers_nmea autopilot::drivers_ydlidar
               autopilot::drivers_serial autopilot::drivers_camera autopilot::sim_hil
               autopilot::estimation_robot

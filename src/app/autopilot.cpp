@@ -32,6 +32,8 @@
 #include "autopilot/sim_truth_t.hpp"
 #include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/telemetry/foxglove_server.hpp"
+#include "autopilot/sim/site.hpp"
+#include "fleet_link.hpp"
 #include "viewers.hpp"
 #include "web_console.hpp"
 #include "autopilot/telemetry/lcm_encoder.hpp"
@@ -153,11 +155,13 @@ struct Autopilot::Parts {
   std::unique_ptr<SensorGraph> sensors;
   std::unique_ptr<EstimationGraph> estimation;
   std::unique_ptr<NavigationGraph> navigation;  // with a goal, or goals from the operator
+  std::unique_ptr<FleetLink> fleet;             // [fleet]: after the navigation it drives
   std::vector<TaskRow> rows;                    // the table's rows this run runs
   bool launch_goals_from_lcm = false;
   // Simulated: `autopilot sim`, or a replay of its log (the simulator's rows are replayed).
   bool simulated = false;
   bool mission = false;  // a goal, or goals from the operator: the navigation rows run
+  bool fleet_on = false;  // [fleet] enabled, not a replay (whose commands are the log's)
   const core::LatestChannel<autopilot::pose_estimate_t>* pose = nullptr;
   core::FifoChannel<autopilot::estop_t>* estops = nullptr;
   core::FifoChannel<autopilot::operator_command_t>* commands = nullptr;
@@ -176,6 +180,7 @@ struct Autopilot::Parts {
     if (row.when.mission && !mission) return false;
     // Navigation rows run with a mission; then the controller, not the script, drives.
     if (row.spec.name == kSimScriptTask && mission) return false;
+    if (row.spec.name == kFleetTask) return fleet_on;
     if (row.spec.name == kCameraTask)
       return replaying ? !simulated && config.camera.frames()
                        : sensors && sensors->has_camera_driver();
@@ -239,6 +244,14 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
                  name.c_str(), logged->config_name.c_str(), logged->config_hash.c_str());
   }
   if (launch.lcm_url) p->config.sink.lcm_url = *launch.lcm_url;
+  if (launch.fleet_required && !p->config.fleet.enabled) {
+    return core::InvalidArgumentError("--fleet " + launch.config_path +
+                                      ": the file does not set fleet.enabled = true");
+  }
+  // The fleet's orders are the goals (a replay's are in its log).
+  p->fleet_on = p->config.fleet.enabled && !replay;
+  const bool served = launch.goals_from_lcm || p->fleet_on;
+  p->mission = p->mission || p->fleet_on;
   p->config.sink.log_path = launch.log_path;
   if (replay && !launch.log_path.empty() && SameFile(launch.log_path, launch.replay_log)) {
     return core::InvalidArgumentError("--log " + launch.log_path + " is the log being replayed");
@@ -251,7 +264,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
     p->config.navigation.mission_timeout_s = launch.mission_timeout_s;
   if (p->mission) p->config.sim.pedestrians_yield = p->config.navigation.sim_pedestrians_yield;
   p->config.sim.pedestrian_patience_s = p->config.navigation.sim_pedestrian_patience_s;
-  p->launch_goals_from_lcm = launch.goals_from_lcm;
+  p->launch_goals_from_lcm = served;
   if (launch.gnss_outage_from_s >= 0) {
     p->config.sim.gnss.faults.silent_from_s = launch.gnss_outage_from_s;
     p->config.sim.gnss.faults.silent_for_s = launch.gnss_outage_for_s;
@@ -399,7 +412,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   if (p->mission) {
     NavigationLaunch nl;
     nl.goal = launch.goal;
-    nl.goals_from_lcm = launch.goals_from_lcm;
+    nl.goals_from_lcm = served;
     nl.report_png = launch.report_png;
     nl.simulate = launch.mode == Mode::kSim;
     nl.seed = static_cast<std::uint64_t>(launch.seed);
@@ -424,6 +437,10 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
       parts->navigation->RequestPose(where);
       return "pose accepted: " + where;
     };
+    hooks.on_cancel = [parts] {
+      parts->navigation->RequestCancel();
+      return std::string("cancel accepted");
+    };
   }
   // A replay takes each command as received at its own time (its HMAC and counter are checked
   // again); live, the signature's window is on the wall clock.
@@ -433,6 +450,14 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   if (!supervisor.ok())
     return core::InvalidArgumentError(p->config.path + ": " + supervisor.status().message());
   p->supervisor = std::move(supervisor).value();
+  if (p->fleet_on) {
+    auto site = sim::LoadSite(p->config.site_path);
+    if (!site.ok()) return site.status();
+    auto fleet = StartFleet(p->config, site->name, p->navigation->routing(), reg, p->estops,
+                            p->commands, operator_key);
+    if (!fleet.ok()) return fleet.status();
+    p->fleet = std::move(fleet).value();
+  }
   // The rows of this run, checked as wiring before any starts.
   for (const TaskRow& row : TaskTable()) {
     if (!parts->RowRuns(row)) continue;
@@ -476,6 +501,8 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
       step = [parts](core::TaskContext& ctx) { parts->telemetry->Step(ctx); };
     } else if (spec.name == kSafetyTask) {
       step = [parts](core::TaskContext& ctx) { parts->supervisor->Step(ctx); };
+    } else if (spec.name == kFleetTask) {
+      step = [parts](core::TaskContext& ctx) { parts->fleet->node->Step(ctx); };
     } else {
       if (parts->estimation) step = parts->estimation->StepFor(spec.name);
       if (!step && parts->navigation) step = parts->navigation->StepFor(spec.name);
@@ -542,7 +569,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   info.config_hash = ConfigHash(p->config.files);
   info.clock = launch.mode == Mode::kRun ? "steady" : "virtual";
   info.goal = launch.goal;
-  info.goals_from_lcm = launch.goals_from_lcm;
+  info.goals_from_lcm = served;
   info.site = launch.site_path;
   info.start_place = launch.start_place;
   info.mission_timeout_s = p->config.navigation.mission_timeout_s;
@@ -574,6 +601,24 @@ RunSummary Autopilot::Run() {
     } else {
       std::fprintf(stderr, "mcap: not written: %s\n", mcap.status().message().c_str());
     }
+  }
+  if (p.fleet) {
+    p.fleet->Close();
+    const fleet::FleetCounters c = p.fleet->node->counters();
+    const fleet::MqttCounters m = p.fleet->link->counters();
+    std::fprintf(stderr,
+                 "fleet: orders %lld accepted, %lld updated, %lld repeated, %lld rejected, %lld "
+                 "completed; %lld instant actions, %lld messages refused; mqtt %lld sessions, "
+                 "%lld connect failures, %lld lost, %lld sent, %lld dropped%s%s\n",
+                 static_cast<long long>(c.orders_accepted), static_cast<long long>(c.orders_updated),
+                 static_cast<long long>(c.orders_repeated),
+                 static_cast<long long>(c.orders_rejected),
+                 static_cast<long long>(c.orders_completed),
+                 static_cast<long long>(c.instant_actions),
+                 static_cast<long long>(c.messages_refused), static_cast<long long>(m.connects),
+                 static_cast<long long>(m.connect_failures), static_cast<long long>(m.disconnects),
+                 static_cast<long long>(m.published), static_cast<long long>(m.dropped),
+                 m.last_error.empty() ? "" : "; last error: ", m.last_error.c_str());
   }
   if (p.web_console) {
     const WebConsoleCounters c = p.web_console->counters();

@@ -38,6 +38,7 @@ struct LaunchOptions {
   std::optional<int> foxglove_port;
   std::optional<int> web_port;  // the same for [web]
   bool serve_web = false;       // --goals-from-web: [web] on whatever the config says
+  bool fleet_required = false;  // --fleet F: F must enable [fleet]
   std::string replay_log;              // replay only
   std::string firmware_elf;            // sim only: run this Mega firmware in simavr
   std::string site_path;               // the site's site.toml, replacing the config's [site]

@@ -52,6 +52,7 @@ struct Flags {
   bool faults = false;
   bool goals_from_lcm = false;
   bool goals_from_web = false;
+  std::string fleet;
 };
 
 void AddMission(CLI::App* cmd, Flags* f) {
@@ -68,6 +69,12 @@ void AddMission(CLI::App* cmd, Flags* f) {
   cmd->add_flag("--goals-from-web", f->goals_from_web,
                 "The same, with the goals from the delivery page: serves it ([web] on, printed "
                 "as web: http://...) and takes the goals its users send")
+      ->excludes("--goal");
+  cmd->add_option("--fleet", f->fleet,
+                  "A robot of a fleet: this config (an overlay of the robot's, with its [fleet] "
+                  "block: broker, TLS, serial) instead of --config; the goals are the fleet "
+                  "manager's VDA 5050 orders")
+      ->check(CLI::ExistingFile)
       ->excludes("--goal");
 }
 
@@ -246,7 +253,8 @@ int main(int argc, char** argv) {
                                          : replay_flags;
   if (launch.mode == Mode::kReplay && replay->count("--speed") == 0)
     f.speed = 0.0;  // replay: fast by default
-  launch.config_path = f.config;
+  launch.config_path = f.fleet.empty() ? f.config : f.fleet;
+  launch.fleet_required = !f.fleet.empty();
   launch.duration_s = f.duration_s;
   launch.seed = f.seed;
   launch.speed = f.speed;

@@ -113,6 +113,12 @@ const std::vector<TaskRow>& TaskTable() {
        .inputs = {},
        .outputs = {kControlCommand},
        .what = "sim without a mission: sim.script's segments as drive requests"},
+      // The fleet link ([fleet]): VDA 5050 over MQTT, the network on the link's own thread.
+      {.spec = {kFleetTask, PeriodFromRateUs(10.0), "", 5'000, 12, -1},
+       .when = {.configured = true},
+       .inputs = {"POSE_ESTIMATE?", "MISSION_STATE?", "SAFETY_STATUS?", "MEGA_STATE?"},
+       .outputs = {"ESTOP_RECEIVED?", "OPERATOR_COMMAND_RECEIVED?"},
+       .what = "VDA 5050 over MQTT: orders -> signed goals, instant actions; state, connection"},
       {.spec = {kTelemetryTask, PeriodFromRateUs(10.0), "", 20'000, 10, -1},
        .when = {},
        .inputs = {},

@@ -197,6 +197,18 @@ core::StatusOr<AppConfig> LoadAppConfig(const std::string& path,
   c.camera.folder = resolve("camera.folder", c.camera.folder);
   c.operator_key_file = resolve("safety.operator_key_file", c.operator_key_file);
   c.web.token_file = resolve("web.token_file", c.web.token_file);
+  for (auto [key, fleet_path] : {std::pair{"fleet.ca_file", &c.fleet.ca_file},
+                                 {"fleet.cert_file", &c.fleet.cert_file},
+                                 {"fleet.key_file", &c.fleet.key_file},
+                                 {"fleet.credentials_file", &c.fleet.credentials_file}}) {
+    *fleet_path = resolve(key, *fleet_path);
+  }
+  if (c.fleet.enabled && c.fleet.serial.empty())
+    r.AddError("fleet.serial", "fleet.enabled needs the robot's serial number");
+  if (c.fleet.enabled && c.fleet.ca_file.empty() && !c.fleet.insecure) {
+    r.AddError("fleet.ca_file",
+               "a broker without TLS is refused: set fleet.ca_file, or fleet.insecure = true");
+  }
   c.calibration_path = resolve("calibration.file", c.calibration_path);
   c.estimation.lidar_map = resolve("estimation.lidar_map", c.estimation.lidar_map);
   if ((c.estimation.map_source == "lidar-map" || c.estimation.map_source == "both") &&

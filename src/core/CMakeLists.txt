@@ -4,6 +4,7 @@ autopilot_add_module(core
     channel_registry.cpp
     config.cpp
     histogram.cpp
+    private_file.cpp
     runner.cpp
     status.cpp
     task.cpp

@@ -139,6 +139,7 @@ MissionOutput Mission::Handle(const MissionEvent& e) {
       // newest reason a timeout reports (not an event that does not apply).
       if (state_ == MissionState::kFailsafe) {
         if (!e.reason.empty()) failsafe_reason_ = e.reason;
+        if (e.hold) failsafe_since_us_ = e.time_us;  // the timeout counts from the pause's end
         return Output(MissionAction::kNone);
       }
       state_ = MissionState::kFailsafe;

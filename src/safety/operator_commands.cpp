@@ -1,16 +1,14 @@
 #include "autopilot/safety/operator_commands.hpp"
 
-#include <fcntl.h>
 #include <openssl/crypto.h>
 #include <openssl/evp.h>
 #include <openssl/hmac.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <array>
-#include <cerrno>
 #include <cstdio>
 #include <cstring>
+
+#include "autopilot/core/private_file.hpp"
 
 namespace autopilot::safety {
 
@@ -75,47 +73,10 @@ core::StatusOr<HmacKey> HmacKey::FromHex(std::string_view hex) {
 }
 
 core::StatusOr<HmacKey> HmacKey::LoadFile(const std::string& path) {
-  // Checked on the open descriptor, so the file checked is the file read.
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    return core::NotFoundError("HMAC key file " + path + ": " + std::strerror(errno));
-  }
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) {
-    const std::string err = std::strerror(errno);
-    ::close(fd);
-    return core::UnavailableError("HMAC key file " + path + ": " + err);
-  }
-  if (!S_ISREG(st.st_mode)) {
-    ::close(fd);
-    return core::FailedPreconditionError("HMAC key file " + path + " is not a regular file");
-  }
-  if ((st.st_mode & 077) != 0) {
-    ::close(fd);
-    char mode[8];
-    std::snprintf(mode, sizeof(mode), "%04o", static_cast<unsigned>(st.st_mode & 07777));
-    return core::FailedPreconditionError("HMAC key file " + path + " has mode " + mode +
-                                         ": group or others may access it; chmod 600 " + path);
-  }
-  if (st.st_uid != ::geteuid() && st.st_uid != 0) {
-    ::close(fd);
-    return core::FailedPreconditionError("HMAC key file " + path +
-                                         " is owned by another user (uid " +
-                                         std::to_string(st.st_uid) + ")");
-  }
-  std::string text(kMaxKeyFileBytes + 1, '\0');
-  std::size_t got = 0;
-  while (got < text.size()) {
-    const ssize_t n = ::read(fd, text.data() + got, text.size() - got);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;
-    got += static_cast<std::size_t>(n);
-  }
-  ::close(fd);
-  if (got > kMaxKeyFileBytes)
-    return core::InvalidArgumentError("HMAC key file " + path + " is larger than 1024 bytes");
-  text.resize(got);
-  core::StatusOr<HmacKey> key = FromHex(text);
+  const core::StatusOr<std::string> text =
+      core::ReadPrivateFile(path, "HMAC key file", kMaxKeyFileBytes);
+  if (!text.ok()) return text.status();
+  core::StatusOr<HmacKey> key = FromHex(*text);
   if (!key.ok()) return core::InvalidArgumentError(path + ": " + key.status().message());
   return key;
 }
@@ -134,6 +95,12 @@ const char* CommandKindName(CommandKind kind) {
       return "calibrate";
     case CommandKind::kPose:
       return "pose";
+    case CommandKind::kPause:
+      return "pause";
+    case CommandKind::kUnpause:
+      return "unpause";
+    case CommandKind::kCancel:
+      return "cancel";
   }
   return "?";
 }
@@ -221,7 +188,9 @@ CommandDecision CommandAuthenticator::Check(const OperatorCommand& c, core::Time
 
   static constexpr CommandKind kKinds[] = {CommandKind::kArm,       CommandKind::kDisarm,
                                            CommandKind::kGoal,      CommandKind::kResume,
-                                           CommandKind::kCalibrate, CommandKind::kPose};
+                                           CommandKind::kCalibrate, CommandKind::kPose,
+                                           CommandKind::kPause,     CommandKind::kUnpause,
+                                           CommandKind::kCancel};
   bool known = false;
   for (CommandKind k : kKinds) {
     if (c.command == CommandKindName(k)) {

@@ -60,7 +60,8 @@ const char* FaultName(Fault fault) {
       "ESTOP",          "CONFIG_INVALID",   "TASK_STOPPED",     "BUMP_IR",
       "FIRMWARE_FAULT", "FIRMWARE_VERSION", "BATTERY_CRITICAL", "LINK_LOSS",
       "STUCK",          "LIDAR_LOSS",       "INPUT_LOSS",       "EKF_UNHEALTHY",
-      "EKF_NO_HEADING", "CAMERA_LOSS",      "GNSS_LOSS",        "BATTERY_LOW"};
+      "EKF_NO_HEADING", "CAMERA_LOSS",      "GNSS_LOSS",        "BATTERY_LOW",
+      "PAUSED"};
   const std::size_t i = Index(fault);
   return i < kNumFaults ? kNames[i] : "?";
 }
@@ -97,6 +98,8 @@ const FaultPolicy& SupervisorOptions::PolicyFor(Fault fault) const {
       return camera_loss;
     case Fault::kGnssLoss:
       return gnss_loss;
+    case Fault::kPaused:
+      return paused;
     case Fault::kBatteryLow:
     case Fault::kCount:
       break;
@@ -293,8 +296,11 @@ SupervisorVerdict Supervisor::Step(const SupervisorInputs& in) {
   last_now_us_ = now;
   if (start_us_ < 0) start_us_ = now;
 
+  if (in.requests.pause) paused_ = true;
+  if (in.requests.unpause) paused_ = false;
   std::array<std::string, kNumFaults> raw{};
   Evaluate(in, now, &raw);
+  if (paused_) raw[Index(Fault::kPaused)] = "paused by the operator (unpause to go on)";
 
   // Hysteresis.
   for (std::size_t i = 0; i < kNumFaults; ++i) {

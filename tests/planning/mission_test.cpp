@@ -151,6 +151,26 @@ TEST(MissionTest, AFailsafeThatLastsFailsTheMissionWithItsNewestReason) {
   EXPECT_FALSE(Mission::Create(bad).ok());
 }
 
+// An operator's pause is a failsafe that holds: it never times out, and the goal is driven on
+// once it ends.
+TEST(MissionTest, APauseHoldsWithoutTimingOut) {
+  Mission::Options o;
+  o.failsafe_timeout_s = 20.0;
+  Mission m = MakeMission(o);
+  MissionOutput out = m.Handle(Goal("lab"));
+  out = m.Handle(RouteReady(out.goal_id));
+  for (core::TimeUs t = 1'000'000; t <= 100'000'000; t += 1'000'000) {
+    MissionEvent pause = Ev(Type::kFailsafe, t);
+    pause.reason = "paused by the operator (unpause to go on)";
+    pause.hold = true;
+    m.Handle(pause);
+    EXPECT_EQ(m.Tick(t).state, MissionState::kFailsafe) << t;
+  }
+  out = m.Handle(Ev(Type::kFailsafeCleared, 101'000'000));
+  EXPECT_EQ(out.state, MissionState::kRouting);
+  EXPECT_EQ(out.goal, "lab");
+}
+
 // Return to start: the goal becomes the start, routed from where the robot is; arriving there
 // reports returned with the reason, not arrived. Taken once; during a failsafe it waits.
 TEST(MissionTest, ReturnToStartRoutesBackAndReportsReturned) {

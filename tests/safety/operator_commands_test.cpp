@@ -63,6 +63,23 @@ TEST(OperatorCommandsTest, ValidCommandIsAcceptedOnce) {
   EXPECT_EQ(auth.counters().rejected(), 0);
 }
 
+TEST(OperatorCommandsTest, EveryCommandKindIsKnownByItsName) {
+  CommandAuthenticator auth = Auth();
+  const std::pair<const char*, CommandKind> kinds[] = {
+      {"arm", CommandKind::kArm},         {"disarm", CommandKind::kDisarm},
+      {"goal", CommandKind::kGoal},       {"resume", CommandKind::kResume},
+      {"calibrate", CommandKind::kCalibrate}, {"pose", CommandKind::kPose},
+      {"pause", CommandKind::kPause},     {"unpause", CommandKind::kUnpause},
+      {"cancel", CommandKind::kCancel}};
+  std::int64_t counter = 0;
+  for (const auto& [name, kind] : kinds) {
+    const CommandDecision d = auth.Check(Signed(name, "", ++counter), kNowUnixUs);
+    EXPECT_TRUE(d.accepted) << name << ": " << d.reason;
+    EXPECT_EQ(d.kind, kind) << name;
+    EXPECT_STREQ(CommandKindName(kind), name);
+  }
+}
+
 TEST(OperatorCommandsTest, ForgedCommandsAreRejectedAndCounted) {
   CommandAuthenticator auth = Auth();
   OperatorCommand c = Signed("goal", "library", 1);

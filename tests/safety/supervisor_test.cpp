@@ -441,6 +441,23 @@ TEST(SupervisorTest, TimeGoingBackwardsIsCountedAndHeld) {
   EXPECT_EQ(rig.sup().time_regressions(), 1);
 }
 
+TEST(SupervisorTest, APauseWaitsUntilUnpaused) {
+  Rig rig;
+  ASSERT_TRUE(rig.Arm().drive_allowed);
+  rig.in().requests.pause = true;
+  SupervisorVerdict v = rig.Step();
+  EXPECT_FALSE(v.drive_allowed);
+  EXPECT_EQ(v.action, Action::kWait);
+  ASSERT_EQ(v.active.size(), 1u);
+  EXPECT_EQ(v.active[0], Fault::kPaused);
+  EXPECT_STREQ(FaultName(Fault::kPaused), "PAUSED");
+  EXPECT_EQ(v.reason, "paused by the operator (unpause to go on)");
+  EXPECT_FALSE(rig.Run(60.0).drive_allowed);  // held, however long
+  EXPECT_TRUE(v.armed);
+  rig.in().requests.unpause = true;
+  EXPECT_TRUE(rig.Step().drive_allowed);
+}
+
 TEST(SupervisorTest, OptionsValidateSaysWhatIsWrong) {
   EXPECT_TRUE(SupervisorOptions{}.Validate().ok());
   SupervisorOptions o;

@@ -227,6 +227,25 @@ struct WebConfig {
   std::string token_file;          // the operator's token (hex, chmod 600); "" = no goals sent
 };
 
+// [fleet]: the VDA 5050 link to a fleet manager over MQTT (fleet::MqttLink, fleet::FleetNode).
+struct FleetConfig {
+  bool enabled = false;
+  std::string host = "127.0.0.1";
+  int port = 8883;
+  std::string interface_name = "uagv";
+  std::string manufacturer = "Autopilot";
+  std::string serial;            // the robot's serial number: its topics and client id
+  std::string ca_file;           // TLS: the broker's CA ("" = no TLS, refused unless insecure)
+  std::string cert_file;         // TLS client certificate ("" = none)
+  std::string key_file;          // its key
+  std::string credentials_file;  // "username\npassword", mode 0600 ("" = none)
+  bool insecure = false;         // allow a broker without TLS
+  int keepalive_s = 15;
+  double state_period_s = 1.0;
+  int outbox_messages = 256;
+  double battery_full_v = 25.2;  // 100 % (6S LiPo); 0 % is safety.battery_critical_v
+};
+
 struct AppConfig {
   std::string path;
   std::vector<std::string> files;  // path, then each file it overlays (overlay_of)
@@ -261,6 +280,7 @@ struct AppConfig {
   telemetry::TelemetryOptions telemetry;
   telemetry::FoxgloveServerOptions foxglove;  // [foxglove]
   WebConfig web;
+  FleetConfig fleet;
   control::DriveGateOptions drive_gate;
   EstimationConfig estimation;
   // calibration.file: the calibration tools' file (`autopilot calibrate ... --out`), "" = none.

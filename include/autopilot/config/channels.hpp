@@ -61,6 +61,7 @@ inline constexpr const char* kGnssTask = "gnss_driver";
 inline constexpr const char* kCameraTask = "camera_driver";
 inline constexpr const char* kSimScriptTask = "sim_script";
 inline constexpr const char* kTelemetryTask = "telemetry";
+inline constexpr const char* kFleetTask = "fleet";
 inline constexpr const char* kLidarOdometryTask = "lidar_odometry";
 inline constexpr const char* kMapMatchingTask = "map_matching";
 inline constexpr const char* kVisualOdometryTask = "visual_odometry";

@@ -44,6 +44,7 @@ struct MissionEvent {
   std::string goal;              // kGoal
   std::uint64_t goal_id = 0;     // kRouteReady / kRouteFailed: which request it answers
   std::string reason;            // kRouteFailed, kFailsafe, kCancel, kReturnToStart
+  bool hold = false;             // kFailsafe: an operator's pause, which never times out
   double blocked_at_s_m = -1.0;  // kBlocked: route arc length of the obstacle
 };
 

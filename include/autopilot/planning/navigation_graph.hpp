@@ -31,6 +31,7 @@
 #include "autopilot/core/status.hpp"
 #include "autopilot/core/task.hpp"
 #include "autopilot/drive_command_t.hpp"
+#include "autopilot/mapping/routing_map.hpp"
 #include "autopilot/pose_estimate_t.hpp"
 #include "autopilot/sim/world.hpp"
 
@@ -92,11 +93,16 @@ class NavigationGraph {
   ~NavigationGraph();
 
   core::TaskStep StepFor(const std::string& task);
+  // The site's map the router uses (its places, its ENU frame); lives as long as the graph.
+  const mapping::RoutingMap& routing() const;
   // Any thread: the next mission's goal (taken by the mission task at its next step).
   void RequestGoal(const std::string& goal);
   // Any thread: where the robot stands (a place or "lat,lon"), told to the EKF on INITIAL_POSE
   // by the mission task at its next step.
   void RequestPose(const std::string& where);
+  // Any thread: the running mission ends (failed, "cancelled by the operator") and the car
+  // stops; nothing when none runs.
+  void RequestCancel();
   // After the run: the outcome (a run stopped before the mission ended is a failure), and the
   // report picture when asked for.
   MissionSummary Finish(core::TimeUs now_us);

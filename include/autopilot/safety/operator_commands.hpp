@@ -43,14 +43,25 @@ class HmacKey {
 
 // operator_command_t without its header.
 struct OperatorCommand {
-  std::string command;   // "arm", "disarm", "goal", "resume", "calibrate", "pose"
+  std::string command;   // "arm", "disarm", "goal", "resume", "calibrate", "pose", "pause",
+                         // "unpause", "cancel"
   std::string argument;  // goal: "lat,lon" or a named place; "" when unused
   std::int64_t counter = 0;
   std::int64_t time_us = 0;  // when signed, unix us
   std::string hmac;          // 64 hex digits (either case)
 };
 
-enum class CommandKind : std::uint8_t { kArm, kDisarm, kGoal, kResume, kCalibrate, kPose };
+enum class CommandKind : std::uint8_t {
+  kArm,
+  kDisarm,
+  kGoal,
+  kResume,
+  kCalibrate,
+  kPose,
+  kPause,    // hold the robot where it is, keeping its goal (VDA 5050 startPause)
+  kUnpause,  // go on (stopPause)
+  kCancel,   // drop the goal and stop (cancelOrder)
+};
 const char* CommandKindName(CommandKind kind);  // "arm", ...
 
 enum class Rejection : std::uint8_t {

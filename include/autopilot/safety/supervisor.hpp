@@ -53,6 +53,7 @@ enum class Fault : std::uint8_t {
   kCameraLoss,       // camera channel silent/invalid
   kGnssLoss,         // no usable GNSS fix
   kBatteryLow,       // main pack below battery_low_v
+  kPaused,           // an operator's (the fleet's) pause: held until unpaused
   kCount,
 };
 constexpr std::size_t kNumFaults = static_cast<std::size_t>(Fault::kCount);
@@ -115,6 +116,7 @@ struct SupervisorOptions {
   FaultPolicy camera_loss{Action::kCreep, 0.5, 2.0};
   FaultPolicy gnss_loss{Action::kCreep, 2.0, 5.0};
   FaultPolicy battery_low{Action::kReturnToStart, 5.0, 30.0};
+  FaultPolicy paused{Action::kWait, 0.0, 0.0};
 
   const FaultPolicy& PolicyFor(Fault fault) const;
   core::Status Validate() const;
@@ -151,6 +153,8 @@ struct OperatorRequests {
   bool arm = false;     // refused with the first readiness reason unless ready
   bool disarm = false;  // always honoured
   bool resume = false;  // acknowledges STOP latches (released once their faults clear)
+  bool pause = false;   // holds the robot (PAUSED, WAIT) until unpause; the goal is kept
+  bool unpause = false;
 };
 
 struct SupervisorInputs {
@@ -218,6 +222,7 @@ class Supervisor {
   bool gnss_weak_but_localised_ = false;
   core::TimeUs resume_until_us_ = -1;
   std::int64_t time_regressions_ = 0;
+  bool paused_ = false;  // pause requested, unpause not yet
 };
 
 }  // namespace autopilot::safety

@@ -50,6 +50,8 @@ struct SupervisorNodeHooks {
   std::function<std::string(const std::string& goal)> on_goal;
   // An accepted pose command's place or lat,lon (where the robot stands); as on_goal.
   std::function<std::string(const std::string& where)> on_pose;
+  // An accepted cancel: the mission drops its goal and stops; returns the command's result.
+  std::function<std::string()> on_cancel;
   // The wall-clock time (us since the epoch) a command's signature window is checked at, given
   // the command's own time; empty = the system clock now.
   std::function<std::int64_t(std::int64_t command_time_us)> wall_clock_us;

@@ -1,5 +1,6 @@
-// `autopilot command arm|disarm|resume|goal|pose [ARGUMENT] --key-file F`: an operator command,
-// signed with the robot's operator key (HMAC-SHA256, src/safety/README.md) and sent over LCM.
+// `autopilot command arm|disarm|resume|goal|pose|pause|unpause|cancel [ARGUMENT] --key-file F`:
+// an operator command, signed with the robot's operator key (HMAC-SHA256, src/safety/README.md)
+// and sent over LCM.
 
 #include <chrono>
 #include <cstdio>
@@ -70,10 +71,14 @@ void AddOperatorCommand(const CommandContext& ctx) {
   auto args = std::make_shared<CommandArgs>();
   CLI::App* cmd = ctx.app->add_subcommand(
       "command",
-      "Send an operator command (arm, disarm, resume, goal PLACE, pose PLACE) signed with the key");
-  cmd->add_option("COMMAND", args->command, "arm, disarm, resume, goal or pose")
+      "Send an operator command (arm, disarm, resume, goal PLACE, pose PLACE, pause, unpause, "
+      "cancel) signed with the key");
+  cmd->add_option("COMMAND", args->command,
+                  "arm, disarm, resume, goal, pose, pause (hold, keeping the goal), unpause or "
+                  "cancel (drop the goal)")
       ->required()
-      ->check(CLI::IsMember({"arm", "disarm", "resume", "goal", "pose"}));
+      ->check(CLI::IsMember(
+          {"arm", "disarm", "resume", "goal", "pose", "pause", "unpause", "cancel"}));
   cmd->add_option("ARGUMENT", args->argument,
                   "goal: a place name of the site's map or \"lat,lon\"; pose: where the robot "
                   "stands (a place, or \"lat,lon\"), which the EKF takes as its position");

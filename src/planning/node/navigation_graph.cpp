@@ -174,6 +174,13 @@ void NavigationGraph::RequestPose(const std::string& where) {
   impl_->pending_pose = where;
 }
 
+const mapping::RoutingMap& NavigationGraph::routing() const { return *impl_->routing; }
+
+void NavigationGraph::RequestCancel() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->pending_cancel = true;
+}
+
 MissionSummary NavigationGraph::Finish(core::TimeUs now_us) {
   Impl& g = *impl_;
   if (!g.done && !g.current_goal.empty())

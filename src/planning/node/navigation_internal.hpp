@@ -221,6 +221,7 @@ struct NavigationGraph::Impl {
 
   std::optional<std::string> pending_goal;  // RequestGoal's, under mu
   std::optional<std::string> pending_pose;  // RequestPose's, under mu
+  bool pending_cancel = false;              // RequestCancel's, under mu
   bool awaiting_goal = false;               // served, no goal yet: the car holds still
   // Mission task only.
   std::string current_goal;  // "" while idle between operator goals

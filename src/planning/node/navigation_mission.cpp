@@ -25,6 +25,12 @@ void NavigationGraph::Impl::PublishMissionState(core::TimeUs now_us) {
   m.reroutes = mission->reroutes();
   {
     std::lock_guard<std::mutex> lock(mu);
+    // A served goal that ended without arriving (a timeout, too many re-routes) says so: the
+    // state machine may still be driving when the shell gave up on it.
+    if (done && !summary.arrived && !summary.returned &&
+        mission->state() != planning::MissionState::kIdle) {
+      m.state = planning::MissionStateName(planning::MissionState::kFailed);
+    }
     m.driving = driving;
     m.route_length_m = static_cast<float>(route_length_m);
     m.progress_m = static_cast<float>(progress_s_m);
@@ -409,10 +415,20 @@ std::string NavigationGraph::Impl::WhyNotStarted(core::TimeUs now_us, bool have_
 
 void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
   std::optional<std::string> incoming, pose_told;
+  bool cancel = false;
   {
     std::lock_guard<std::mutex> lock(mu);
     incoming.swap(pending_goal);
     pose_told.swap(pending_pose);
+    std::swap(cancel, pending_cancel);
+  }
+  if (cancel && !done && !current_goal.empty()) {
+    planning::MissionEvent ev;
+    ev.type = planning::MissionEvent::Type::kCancel;
+    ev.time_us = ctx.now_us;
+    ev.reason = "cancelled by the operator";
+    Act(mission->Handle(ev), ctx.now_us);
+    Finish(false, ev.reason, ctx.now_us);
   }
   if (first_step_us < 0) first_step_us = ctx.now_us;
   if (pose_told) TellPose(*pose_told, "operator", ctx.now_us);
@@ -504,6 +520,8 @@ void NavigationGraph::Impl::MissionStep(core::TaskContext& ctx) {
     ev.type = planning::MissionEvent::Type::kFailsafe;
     ev.time_us = ctx.now_us;
     ev.reason = sv ? sv->payload.reason : std::string("no safety verdict");
+    ev.hold = sv && std::find(sv->payload.faults.begin(), sv->payload.faults.end(), "PAUSED") !=
+                        sv->payload.faults.end();
     Act(mission->Handle(ev), ctx.now_us);
   } else if (mission->state() == planning::MissionState::kFailsafe) {
     planning::MissionEvent ev;

@@ -67,6 +67,12 @@ OperatorRequests SupervisorNode::TakeOperatorInput() {
     requests.arm |= d.kind == CommandKind::kArm;
     requests.disarm |= d.kind == CommandKind::kDisarm;
     requests.resume |= d.kind == CommandKind::kResume;
+    requests.pause |= d.kind == CommandKind::kPause;
+    requests.unpause |= d.kind == CommandKind::kUnpause;
+    if (d.kind == CommandKind::kCancel) {
+      last_command_result_ = hooks_.on_cancel ? hooks_.on_cancel()
+                                              : "cancel accepted, but this run has no navigation";
+    }
     if (d.kind == CommandKind::kGoal) {
       last_command_result_ = hooks_.on_goal ? hooks_.on_goal(m.argument)
                                             : "goal accepted, but this run has no navigation "
