@@ -1,3 +1,8 @@
+# jsoncpp reads the state the node publishes; PCL's VTK may have found it already.
+if(NOT TARGET JsonCpp::JsonCpp)
+  find_package(jsoncpp CONFIG REQUIRED)
+endif()
+
 # VDA 5050 messages (validated against the specification's schemas) and the order rules.
 autopilot_add_test(fleet_test
   SOURCES vda5050_test.cpp order_executor_test.cpp
@@ -14,3 +19,9 @@ foreach(part refusals outage deliveries timing)
   set_tests_properties(fleet_${part} PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 600
                        RUN_SERIAL TRUE)
 endforeach()
+
+# The fleet row through its channels and an in-process transport.
+autopilot_add_test(fleet_node_test
+  SOURCES fleet_node_test.cpp
+  LABELS unit
+  DEPS autopilot::fleet_node JsonCpp::JsonCpp)

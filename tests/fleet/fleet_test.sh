@@ -7,8 +7,10 @@
 #
 # PART refusals: one robot. A malformed order, an order for an unknown place, an order update out
 #   of sequence, an order for another vehicle: each refused with its VDA 5050 error in state,
-#   counted, and the robot then takes a good order and delivers it. A robot with the wrong
-#   password and one that trusts another CA never get a session (counted) and never move.
+#   counted, and the robot then takes a good order and delivers it, paused on the way
+#   (startPause: it stops and holds; stopPause: it drives on); a next order is cancelled while
+#   it drives (cancelOrder: it stops, the order is gone). A robot with the wrong password and one
+#   that trusts another CA never get a session (counted) and never move.
 # PART outage: one robot, one delivery; the broker is killed for 20 s while it drives: it
 #   arrives, and once the broker is back its state shows the order completed, once.
 # PART deliveries: three robots, ten deliveries requested at once: all completed, each once, no
@@ -182,8 +184,28 @@ refusals)
   mqtt_pub "$topic" "$(order o-good 2 "$here" "Refectory")"
   await_state $t "$dir/wire.jsonl" 'any(e["errorType"] == "orderUpdateError" for e in s["errors"]) and s["orderUpdateId"] == 3' 10 ||
     fail "an out-of-sequence update was not refused with an orderUpdateError"
+  # Paused while driving: it stops and holds, then drives on.
+  await_state $t "$dir/wire.jsonl" 's["driving"]' 60 || fail "robot-1 did not drive its order"
+  action() {  # action TYPE ID [PARAMETERS_JSON]
+    mqtt_pub uagv/v2/Autopilot/$t/instantActions "{$(hdr $t 1), \"actions\": [{\"actionType\": \"$1\", \"actionId\": \"$2\", \"blockingType\": \"HARD\"${3:+, \"actionParameters\": $3}}]}"
+  }
+  action startPause p1
+  await_state $t "$dir/wire.jsonl" 's["paused"] and not s["driving"]' 15 ||
+    fail "startPause did not stop robot-1"
+  sleep 5
+  state_of $t "$dir/wire.jsonl" | "$py" -c 'import json,sys; s=json.load(sys.stdin); sys.exit(0 if s["paused"] and not s["driving"] and s["nodeStates"] else 1)' ||
+    fail "robot-1 did not hold while paused"
+  action stopPause p2
+  await_state $t "$dir/wire.jsonl" 'not s["paused"] and s["driving"]' 20 || fail "stopPause did not resume"
   await_state $t "$dir/wire.jsonl" 's["orderId"] == "o-good" and not s["nodeStates"] and s["lastNodeId"] == "Main Building" and not s["driving"]' 240 ||
     fail "robot-1 did not complete the good order"
+  # A new order from where it stands, cancelled while it drives: it stops, the order is gone.
+  mqtt_pub "$topic" "$(order o-cancel 0 '"nodeId": "Main Building", "sequenceId": 0, "released": true, "actions": []' "Refectory")"
+  await_state $t "$dir/wire.jsonl" 's["orderId"] == "o-cancel" and s["driving"]' 60 ||
+    fail "robot-1 did not drive the order to cancel"
+  action cancelOrder c1
+  await_state $t "$dir/wire.jsonl" 's["orderId"] == "o-cancel" and not s["nodeStates"] and not s["driving"] and any(a["actionId"] == "c1" and a["actionStatus"] == "FINISHED" for a in s["actionStates"])' 15 ||
+    fail "cancelOrder did not stop robot-1"
   for r in robot-badpw robot-badca; do
     grep -q '"serialNumber": *"'$r'"' "$dir/wire.jsonl" && fail "$r published with bad credentials"
   done
@@ -197,7 +219,8 @@ refusals)
   kill -TERM "${pids[0]}"
   wait "${pids[0]}" || true
   grep "^fleet: orders" "$dir/robot-1.err"
-  grep -q "orders 1 accepted, 0 updated, 0 repeated, 4 rejected, 1 completed" "$dir/robot-1.err" ||
+  grep -q "orders 2 accepted, 0 updated, 0 repeated, 4 rejected, 1 completed; 3 instant actions" \
+    "$dir/robot-1.err" ||
     fail "robot-1's counters"
   # What this test sent malformed on purpose is not the wire under test.
   grep -v -e 'not an order' -e 'robot-9' "$dir/wire.jsonl" >"$dir/valid.jsonl"
