@@ -35,6 +35,15 @@ core::StatusOr<std::unique_ptr<FleetLink>> StartFleet(
     core::FifoChannel<autopilot::operator_command_t>* commands,
     std::optional<safety::HmacKey> key) {
   const FleetConfig& f = config.fleet;
+  // Topic levels: no MQTT wildcards or separators (a serial "+" would subscribe to every robot).
+  for (const auto& [name, value] :
+       {std::pair{"fleet.interface", f.interface_name}, {"fleet.manufacturer", f.manufacturer},
+        {"fleet.serial", f.serial}}) {
+    if (value.empty() || value.find_first_of("+#/") != std::string::npos) {
+      return core::InvalidArgumentError(config.path + ": " + name + " '" + value +
+                                        "' must be a non-empty MQTT topic level (no + # /)");
+    }
+  }
   auto out = std::make_unique<FleetLink>();
   out->identity.interface_name = f.interface_name;
   out->identity.manufacturer = f.manufacturer;

@@ -210,10 +210,15 @@ void MqttLink::Drain() {
     const int rc = mosquitto_publish(mosq_, nullptr, m.topic.c_str(),
                                      static_cast<int>(m.payload.size()), m.payload.data(), m.qos,
                                      m.retain);
-    if (rc != MOSQ_ERR_SUCCESS) break;  // the session went: keep the rest for the next one
-    batch.pop_front();
+    if (rc == MOSQ_ERR_NO_CONN || rc == MOSQ_ERR_CONN_LOST) break;  // kept for the next session
     std::lock_guard<std::mutex> lock(mu_);
-    ++counters_.published;
+    if (rc == MOSQ_ERR_SUCCESS) {
+      ++counters_.published;
+    } else {  // this message can never go (a bad topic, too large): dropped, said why
+      ++counters_.dropped;
+      counters_.last_error = "cannot publish on " + m.topic + ": " + mosquitto_strerror(rc);
+    }
+    batch.pop_front();
   }
   if (!batch.empty()) {
     std::lock_guard<std::mutex> lock(mu_);
@@ -277,15 +282,20 @@ void MqttLink::Run() {
     if (!connected_) continue;
     backoff = Seconds(options_.reconnect_min_s);
     if (closing) {
-      Drain();
+      // The last word only (what is still queued is older than it), written out before the
+      // DISCONNECT, and the DISCONNECT written before the socket closes: else the broker
+      // would publish the last will after it.
       mosquitto_publish(mosq_, nullptr, closing->topic.c_str(),
                         static_cast<int>(closing->payload.size()), closing->payload.data(),
                         closing->qos, closing->retain);
-      // Give the broker the message before the DISCONNECT.
-      const auto until = Clock::now() + std::chrono::milliseconds(200);
-      while (Clock::now() < until && mosquitto_want_write(mosq_))
-        mosquitto_loop(mosq_, kLoopTimeoutMs, 1);
+      const auto flush = [this](std::chrono::milliseconds limit) {
+        const auto until = Clock::now() + limit;
+        while (Clock::now() < until && mosquitto_want_write(mosq_))
+          mosquitto_loop(mosq_, kLoopTimeoutMs, 1);
+      };
+      flush(std::chrono::milliseconds(500));
       mosquitto_disconnect(mosq_);
+      flush(std::chrono::milliseconds(200));
       mosquitto_loop(mosq_, kLoopTimeoutMs, 1);
       connected_ = false;
       break;

@@ -77,9 +77,11 @@ OrderDecision OrderExecutor::Receive(const Order& order, const Where& where,
                               order));
     }
   } else {
-    if (Active()) {
-      return Reject(MakeError(
-          "orderError", "order " + order_id_ + " is still running: cancel it first", order));
+    if (HasOrder()) {
+      return Reject(MakeError("orderError",
+                              "order " + order_id_ +
+                                  " is still running (or waits for its update): cancel it first",
+                              order));
     }
     bool here = first.node_id == last_node_id_ && !last_node_id_.empty();
     if (!here && first.position && where.known) {
@@ -142,13 +144,15 @@ void OrderExecutor::Reached(std::int64_t sequence_id) {
 }
 
 bool OrderExecutor::Cancel() {
-  if (!Active()) return false;
+  if (!HasOrder()) return false;
   nodes_.clear();
   edges_.clear();
   return true;
 }
 
 bool OrderExecutor::Active() const { return NextNode().has_value(); }
+
+bool OrderExecutor::HasOrder() const { return !nodes_.empty(); }
 
 void OrderExecutor::Fill(RobotState* s) const {
   s->order_id = order_id_;

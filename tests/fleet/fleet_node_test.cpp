@@ -80,6 +80,17 @@ class Rig {
   void Receive(const std::string& topic, const std::string& payload) {
     inbox_.push_back({"uagv/v2/Autopilot/robot-1/" + topic, payload, 0, false});
   }
+  void Safety(bool allowed, const std::vector<std::string>& faults,
+              const std::vector<std::string>& failing) {
+    autopilot::safety_status_t s{};
+    s.drive_allowed = allowed;
+    s.armed = true;
+    s.faults = faults;
+    s.num_faults = static_cast<std::int32_t>(faults.size());
+    s.failing = failing;
+    s.num_checks = static_cast<std::int32_t>(failing.size());
+    safety_->Publish(clock_.NowUs(), s);
+  }
   void Mission(const std::string& state, const std::string& goal, std::int64_t goal_id) {
     autopilot::mission_state_t m{};
     m.state = state;
@@ -274,19 +285,79 @@ TEST(FleetNodeTest, PauseCancelAndTheEstop) {
   s = rig.Last("state");
   EXPECT_TRUE(HasError(s, "noOrderToCancel"));
   EXPECT_EQ(s["actionStates"][s["actionStates"].size() - 1]["actionStatus"].asString(), "FAILED");
-  // The e-stop: engaged at once; released with the signed resume.
+  // The e-stop: engaged at once; the fleet releases its own, and never resumes the STOP.
   rig.Receive("instantActions", Rig::Actions({{"eStop", "a5", "HARD", {}}}));
   rig.Step();
   auto e = rig.estops_->Pop();
   ASSERT_TRUE(e);
   EXPECT_TRUE(e->payload.engage);
   EXPECT_EQ(e->payload.source, "fleet");
+  rig.Safety(false, {"ESTOP"}, {"e-stop engaged by fleet"});
+  rig.Step();
+  EXPECT_EQ(rig.Last("state")["safetyState"]["eStop"].asString(), "REMOTE");
   rig.Receive("instantActions", Rig::Actions({{"eStop", "a6", "HARD", {{"engage", "false"}}}}));
   rig.Step();
   e = rig.estops_->Pop();
   ASSERT_TRUE(e);
   EXPECT_FALSE(e->payload.engage);
-  EXPECT_EQ(rig.Commands(), std::vector<std::string>{"resume"});
+  EXPECT_TRUE(rig.Commands().empty());
+}
+
+TEST(FleetNodeTest, TheFleetNeverReleasesAnotherOnesEstop) {
+  Rig rig;
+  rig.Receive("instantActions", Rig::Actions({{"eStop", "a1", "HARD", {}}}));
+  rig.Step();
+  ASSERT_TRUE(rig.estops_->Pop());
+  // The web console's stop came after the fleet's: the latch is theirs now.
+  rig.Safety(false, {"ESTOP"}, {"e-stop engaged by web"});
+  rig.Receive("instantActions", Rig::Actions({{"eStop", "a2", "HARD", {{"engage", "false"}}}}));
+  rig.Step();
+  EXPECT_FALSE(rig.estops_->Pop());
+  const Json::Value s = rig.Last("state");
+  EXPECT_EQ(s["safetyState"]["eStop"].asString(), "REMOTE");
+  EXPECT_EQ(s["actionStates"][s["actionStates"].size() - 1]["actionStatus"].asString(), "FAILED");
+}
+
+TEST(FleetNodeTest, ALegWaitsWhileTheRobotMayNotDriveAndFailsWhenReplaced) {
+  Rig rig;
+  rig.Safety(false, {"EKF_UNHEALTHY"}, {"EKF not converged"});
+  rig.Receive("order", rig.Order("o-1", 0, {"Refectory", "Main Building"}));
+  rig.Step();
+  EXPECT_EQ(rig.Commands(), std::vector<std::string>{"goal Refectory"});
+  for (int i = 0; i < 150; ++i) rig.Step();  // 15 s: held, not "not taken"
+  EXPECT_FALSE(HasError(rig.Last("state"), "navigationError"));
+  rig.Safety(true, {}, {});
+  rig.Mission("driving", "Refectory", 1);
+  rig.Step();
+  // An operator's goal from elsewhere replaces the leg's: the order says it failed.
+  rig.Mission("routing", "Hale Library", 2);
+  rig.Step();
+  rig.Step();
+  EXPECT_TRUE(HasError(rig.Last("state"), "navigationError"));
+  // The master's update keeps that error: the leg is not silently forgotten.
+  rig.Receive("order", rig.Order("o-1", 1, {"Refectory", "Main Building"}));
+  rig.Step();
+  EXPECT_TRUE(HasError(rig.Last("state"), "navigationError"));
+}
+
+TEST(FleetNodeTest, APausedRobotSendsNoNextLeg) {
+  Rig rig;
+  rig.Receive("order", rig.Order("o-1", 0, {"Refectory", "Main Building"}));
+  rig.Step();
+  rig.Commands();
+  rig.Mission("driving", "Refectory", 1);
+  rig.Step();
+  rig.Receive("instantActions", Rig::Actions({{"startPause", "p1", "HARD", {}}}));
+  rig.Step();
+  EXPECT_EQ(rig.Commands(), std::vector<std::string>{"pause"});
+  rig.Mission("arrived", "Refectory", 1);
+  for (int i = 0; i < 5; ++i) rig.Step();
+  EXPECT_EQ(rig.Last("state")["lastNodeId"].asString(), "Refectory");
+  EXPECT_TRUE(rig.Commands().empty());  // Main Building waits for stopPause
+  rig.Receive("instantActions", Rig::Actions({{"stopPause", "p2", "HARD", {}}}));
+  rig.Step();
+  rig.Step();
+  EXPECT_EQ(rig.Commands(), (std::vector<std::string>{"unpause", "goal Main Building"}));
 }
 
 TEST(FleetNodeTest, TheEstopIsTakenEvenWithoutAKeyOrAValidHeader) {

@@ -141,6 +141,21 @@ TEST(OrderExecutorTest, ANewOrderWhileDrivingIsRefusedUntilCancelled) {
   EXPECT_EQ(ex.Receive(other, At(0, 0), kKnown).kind, Kind::kAccepted);
 }
 
+TEST(OrderExecutorTest, AnOrderWaitingForItsUpdateIsStillAnOrder) {
+  OrderExecutor ex;
+  Order o = Make("o1", 0, {"here", "A", "B"}, 2);  // base here -> A, horizon B
+  o.nodes[0].position = NodePosition{0, 0, std::nullopt, "campus", 0.0};
+  ASSERT_EQ(ex.Receive(o, At(0, 0), kKnown).kind, Kind::kAccepted);
+  ex.Reached(2);
+  EXPECT_FALSE(ex.Active());   // nothing released left to drive
+  EXPECT_TRUE(ex.HasOrder());  // but the horizon waits for its update
+  Order other = Make("o2", 0, {"A", "C"}, 2);
+  EXPECT_EQ(ex.Receive(other, Where{}, kKnown).error.type, "orderError");
+  EXPECT_TRUE(ex.Cancel());
+  EXPECT_FALSE(ex.HasOrder());
+  EXPECT_EQ(ex.Receive(other, Where{}, kKnown).kind, Kind::kAccepted);
+}
+
 TEST(OrderExecutorTest, AnUnknownPlaceRefusesTheWholeOrder) {
   OrderExecutor ex;
   Order o = Make("o1", 0, {"here", "A", "Atlantis"}, 3);

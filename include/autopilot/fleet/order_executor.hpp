@@ -6,9 +6,10 @@
 // the named place its nodeId is. Actions on nodes and edges are not supported (refused).
 //
 // Rules (6.6.2-6.6.4):
-//  - a new orderId is taken when no base is left to drive and its first node is where the robot
-//    is: the last node it reached, or a nodePosition within its allowedDeviationXY (default
-//    kDefaultDeviationM) of the robot; else "orderError" (still driving) / "noRouteError";
+//  - a new orderId is taken when no node is left (base or horizon) and its first node is where
+//    the robot is: the last node it reached, or a nodePosition within its allowedDeviationXY
+//    (default kDefaultDeviationM) of the robot; else "orderError" (still running) /
+//    "noRouteError";
 //  - the same orderId with the same orderUpdateId is a repeat: ignored;
 //  - a lower orderUpdateId is an "orderUpdateError" and the running order goes on;
 //  - a higher one continues the order from its first node, which must be the end of the current
@@ -55,6 +56,9 @@ class OrderExecutor {
   bool Cancel();
   // A base left to drive.
   bool Active() const;
+  // Nodes left, the base's or a horizon's: the order runs or waits for its update (a new orderId
+  // is refused, cancelOrder cancels it).
+  bool HasOrder() const;
 
   const std::string& order_id() const { return order_id_; }
   std::int64_t order_update_id() const { return order_update_id_; }

@@ -199,7 +199,10 @@ void FleetNode::HandleOrder(const std::string& payload, core::TimeUs now_us) {
       break;
     case OrderDecision::Kind::kUpdated:
       ++counters_.orders_updated;
-      errors_.clear();
+      // Refusals of earlier messages go; a leg that failed stays failed, and says so.
+      errors_.erase(std::remove_if(errors_.begin(), errors_.end(),
+                                   [](const Error& e) { return e.type != "navigationError"; }),
+                    errors_.end());
       next_state_us_ = 0;
       break;
     case OrderDecision::Kind::kRepeated:
@@ -255,18 +258,30 @@ void FleetNode::HandleInstantActions(const std::string& payload, core::TimeUs no
       }
     } else if (a.action_type == "startPause") {
       Sign("pause", "", now_us);
-      paused_ = true;
+      paused_ = key_.has_value();
     } else if (a.action_type == "stopPause") {
       Sign("unpause", "", now_us);
       paused_ = false;
     } else if (a.action_type == "eStop") {
       if (!ParamTrue(a, "engage", true)) {
-        autopilot::estop_t e{};
-        e.engage = false;
-        e.source = "fleet";
-        channels_.estops->Publish(now_us, e);
-        Sign("resume", "", now_us);
-        fleet_estop_ = false;
+        // The fleet lifts only its own e-stop (the latch's last engager), and never resumes:
+        // the STOP it latched waits for an operator's signed resume, as after any e-stop.
+        const auto sv = channels_.safety ? channels_.safety->Latest() : nullptr;
+        const bool ours =
+            fleet_estop_ && sv &&
+            std::any_of(sv->payload.failing.begin(), sv->payload.failing.end(),
+                        [](const std::string& f) { return f == "e-stop engaged by fleet"; });
+        if (ours) {
+          autopilot::estop_t e{};
+          e.engage = false;
+          e.source = "fleet";
+          channels_.estops->Publish(now_us, e);
+          fleet_estop_ = false;
+          st.result_description = "released; a signed resume lifts the stop";
+        } else {
+          st.status = "FAILED";
+          st.result_description = "the e-stop is not the fleet's to release";
+        }
       }
     } else if (a.action_type == "stateRequest") {
       next_state_us_ = 0;
@@ -298,7 +313,10 @@ void FleetNode::Drive(core::TimeUs now_us) {
   }
   const auto mission = channels_.mission ? channels_.mission->Latest() : nullptr;
   const std::int64_t goal_id = mission ? mission->payload.goal_id : 0;
+  const auto sv = channels_.safety ? channels_.safety->Latest() : nullptr;
+  const bool held = paused_ || (sv && !sv->payload.drive_allowed);
   if (!leg_ || leg_->sequence_id != next->sequence_id) {
+    if (paused_) return;  // the next leg waits for stopPause
     const GoalTarget t = target_of_(*next);
     leg_ = Leg{next->sequence_id, next->node_id, t.argument, now_us, false, false, goal_id};
     if (!t.error.empty()) {
@@ -313,6 +331,22 @@ void FleetNode::Drive(core::TimeUs now_us) {
     return;
   }
   if (leg_->failed) return;
+  // A goal the mission has not taken yet waits while the robot may not drive (paused, a WAIT):
+  // the mission takes it once driving is allowed.
+  if (!leg_->taken && held) leg_->sent_us = now_us;
+  if (mission && leg_->taken && goal_id > leg_->goal_id_at_send &&
+      mission->payload.goal != leg_->argument) {
+    // Another goal (an operator's, a cancel, the return to the start) replaced this leg's.
+    leg_->failed = true;
+    const std::string why =
+        mission->payload.returning
+            ? "returning to the start (" + mission->payload.return_reason + ")"
+            : mission->payload.goal.empty() ? std::string("its goal was cancelled")
+                                            : "another goal replaced it: " + mission->payload.goal;
+    Refuse({"navigationError", "WARNING", "the mission to " + leg_->node_id + " ended: " + why,
+            {{"orderId", executor_.order_id()}, {"nodeId", leg_->node_id}}});
+    return;
+  }
   if (mission && mission->payload.goal == leg_->argument && goal_id > leg_->goal_id_at_send) {
     const std::string& state = mission->payload.state;
     if (state == "routing" || state == "driving" || state == "failsafe") leg_->taken = true;
@@ -320,13 +354,13 @@ void FleetNode::Drive(core::TimeUs now_us) {
       executor_.Reached(leg_->sequence_id);
       leg_.reset();
       next_state_us_ = 0;
-      if (!executor_.Active()) {
+      if (!executor_.HasOrder()) {
         std::lock_guard<std::mutex> lock(mu_);
         ++counters_.orders_completed;
       }
       return;
     }
-    if (state == "failed" || state == "returned") {
+    if (state == "failed" || state == "returned" || state == "idle") {
       leg_->failed = true;
       Refuse({"navigationError", "WARNING",
               "the mission to " + leg_->node_id + " ended " + state +
@@ -338,7 +372,6 @@ void FleetNode::Drive(core::TimeUs now_us) {
   }
   if (!leg_->taken && now_us - leg_->sent_us > core::FromSeconds(options_.goal_taken_timeout_s)) {
     leg_->failed = true;
-    const auto sv = channels_.safety ? channels_.safety->Latest() : nullptr;
     Refuse({"navigationError", "WARNING",
             "the goal " + leg_->argument + " was not taken in " +
                 std::to_string(static_cast<int>(options_.goal_taken_timeout_s)) + " s" +
@@ -380,6 +413,7 @@ RobotState FleetNode::Snapshot() const {
   s.errors = errors_;
   if (const auto sv = channels_.safety ? channels_.safety->Latest() : nullptr) {
     const auto& f = sv->payload.faults;
+    s.paused = Has(f, "PAUSED");  // what the supervisor holds, whoever paused it
     if (Has(f, "ESTOP")) s.e_stop = fleet_estop_ ? "REMOTE" : "MANUAL";
     else if (Has(f, "BUMP_IR")) s.e_stop = "AUTOACK";
     s.field_violation = Has(f, "BUMP_IR");

@@ -179,6 +179,7 @@ const mapping::RoutingMap& NavigationGraph::routing() const { return *impl_->rou
 void NavigationGraph::RequestCancel() {
   std::lock_guard<std::mutex> lock(impl_->mu);
   impl_->pending_cancel = true;
+  impl_->pending_goal.reset();  // a goal asked for before the cancel is cancelled with it
 }
 
 MissionSummary NavigationGraph::Finish(core::TimeUs now_us) {

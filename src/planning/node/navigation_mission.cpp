@@ -27,7 +27,7 @@ void NavigationGraph::Impl::PublishMissionState(core::TimeUs now_us) {
     std::lock_guard<std::mutex> lock(mu);
     // A served goal that ended without arriving (a timeout, too many re-routes) says so: the
     // state machine may still be driving when the shell gave up on it.
-    if (done && !summary.arrived && !summary.returned &&
+    if (done && goal_sent && !summary.arrived && !summary.returned &&
         mission->state() != planning::MissionState::kIdle) {
       m.state = planning::MissionStateName(planning::MissionState::kFailed);
     }
