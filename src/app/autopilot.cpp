@@ -15,6 +15,7 @@
 #include "autopilot/control/drive_gate_node.hpp"
 #include "autopilot/core/channel_registry.hpp"
 #include "autopilot/core/runner.hpp"
+#include "autopilot/core/wall_clock.hpp"
 #include "autopilot/drive_command_t.hpp"
 #include "autopilot/estimation/estimation_graph.hpp"
 #include "autopilot/gnss_fix_t.hpp"
@@ -398,9 +399,7 @@ core::StatusOr<std::unique_ptr<Autopilot>> Autopilot::Create(const LaunchOptions
   // clock's offset from the steady clock now.
   core::TimeUs utc_at_zero_us = p->config.sim.gnss.utc_at_zero_us;
   if (launch.mode == Mode::kRun) {
-    utc_at_zero_us = std::chrono::duration_cast<std::chrono::microseconds>(
-                         std::chrono::system_clock::now().time_since_epoch())
-                         .count() -
+    utc_at_zero_us = core::UnixNowUs() -
                      p->clock->NowUs();
   }
   auto estimation = EstimationGraph::Create(p->config, utc_at_zero_us, &reg);
@@ -602,41 +601,8 @@ RunSummary Autopilot::Run() {
       std::fprintf(stderr, "mcap: not written: %s\n", mcap.status().message().c_str());
     }
   }
-  if (p.fleet) {
-    p.fleet->Close();
-    const fleet::FleetCounters c = p.fleet->node->counters();
-    const fleet::MqttCounters m = p.fleet->link->counters();
-    std::fprintf(stderr,
-                 "fleet: orders %lld accepted, %lld updated, %lld repeated, %lld rejected, %lld "
-                 "completed; %lld instant actions, %lld messages refused; mqtt %lld sessions, "
-                 "%lld connect failures, %lld lost, %lld sent, %lld dropped%s%s\n",
-                 static_cast<long long>(c.orders_accepted), static_cast<long long>(c.orders_updated),
-                 static_cast<long long>(c.orders_repeated),
-                 static_cast<long long>(c.orders_rejected),
-                 static_cast<long long>(c.orders_completed),
-                 static_cast<long long>(c.instant_actions),
-                 static_cast<long long>(c.messages_refused), static_cast<long long>(m.connects),
-                 static_cast<long long>(m.connect_failures), static_cast<long long>(m.disconnects),
-                 static_cast<long long>(m.published), static_cast<long long>(m.dropped),
-                 m.last_error.empty() ? "" : "; last error: ", m.last_error.c_str());
-  }
-  if (p.web_console) {
-    const WebConsoleCounters c = p.web_console->counters();
-    std::fprintf(stderr, "web: %lld goals sent, %lld e-stops, %lld refused (no or a wrong token)\n",
-                 static_cast<long long>(c.goals), static_cast<long long>(c.estops),
-                 static_cast<long long>(c.refused));
-  }
-  if (p.foxglove) {
-    const telemetry::FoxgloveServerCounters c = p.foxglove->counters();
-    std::fprintf(stderr,
-                 "foxglove: %lld clients, %lld messages sent, %lld dropped for slow clients, "
-                 "%lld above max_rate_hz, %lld events lost behind; %lld messages from clients "
-                 "taken, %lld refused\n",
-                 static_cast<long long>(c.connections), static_cast<long long>(c.sent),
-                 static_cast<long long>(c.client_dropped), static_cast<long long>(c.throttled),
-                 static_cast<long long>(c.queue_dropped), static_cast<long long>(c.client_messages),
-                 static_cast<long long>(c.client_refused));
-  }
+  if (p.fleet) p.fleet->Close();  // connection OFFLINE, its counters on stderr
+  ReportViewers(p.web_console.get(), p.foxglove.get());
   if (p.replay) {
     const double span_s = core::ToSeconds(p.replay->log_span_us());
     std::printf("replay: %s, %.3f s of log in %.2f s wall (%.1fx real time)\n",

@@ -1,9 +1,9 @@
 #include "fleet_link.hpp"
 
-#include <chrono>
 #include <cstdio>
 
 #include "autopilot/config/channels.hpp"
+#include "autopilot/core/wall_clock.hpp"
 #include "autopilot/mega_state_t.hpp"
 #include "autopilot/mission_state_t.hpp"
 #include "autopilot/pose_estimate_t.hpp"
@@ -13,19 +13,23 @@ namespace autopilot::app {
 
 using namespace autopilot::config;
 
-namespace {
-
-std::int64_t WallUs() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-}  // namespace
-
 void FleetLink::Close() {
   if (!link || !node) return;
   link->Close({identity.Topic("connection"), node->ConnectionMessage("OFFLINE"), 1, true}, 1.0);
+  const fleet::FleetCounters c = node->counters();
+  const fleet::MqttCounters m = link->counters();
+  std::fprintf(stderr,
+               "fleet: orders %lld accepted, %lld updated, %lld repeated, %lld rejected, %lld "
+               "completed; %lld instant actions, %lld messages refused; mqtt %lld sessions, "
+               "%lld connect failures, %lld lost, %lld sent, %lld dropped%s%s\n",
+               static_cast<long long>(c.orders_accepted), static_cast<long long>(c.orders_updated),
+               static_cast<long long>(c.orders_repeated), static_cast<long long>(c.orders_rejected),
+               static_cast<long long>(c.orders_completed),
+               static_cast<long long>(c.instant_actions),
+               static_cast<long long>(c.messages_refused), static_cast<long long>(m.connects),
+               static_cast<long long>(m.connect_failures), static_cast<long long>(m.disconnects),
+               static_cast<long long>(m.published), static_cast<long long>(m.dropped),
+               m.last_error.empty() ? "" : "; last error: ", m.last_error.c_str());
 }
 
 core::StatusOr<std::unique_ptr<FleetLink>> StartFleet(
@@ -96,7 +100,7 @@ core::StatusOr<std::unique_ptr<FleetLink>> StartFleet(
   mo.outbox_messages = static_cast<std::size_t>(f.outbox_messages);
   mo.subscriptions = {out->identity.Topic("order"), out->identity.Topic("instantActions")};
   mo.will_topic = out->identity.Topic("connection");
-  mo.will_payload = fleet::ConnectionJson(out->identity, 0, WallUs(), "CONNECTIONBROKEN");
+  mo.will_payload = fleet::ConnectionJson(out->identity, 0, core::UnixNowUs(), "CONNECTIONBROKEN");
   auto link = fleet::MqttLink::Start(mo);
   if (!link.ok()) return core::InvalidArgumentError(config.path + ": [fleet]: " + link.status().message());
   out->link = std::move(link).value();
@@ -106,7 +110,7 @@ core::StatusOr<std::unique_ptr<FleetLink>> StartFleet(
   t.take = [l] { return l->Take(); };
   t.sessions = [l] { return l->counters().connects; };
   auto node = fleet::FleetNode::Create(o, std::move(key), c, std::move(t), std::move(target_of),
-                                       &WallUs);
+                                       &core::UnixNowUs);
   if (!node.ok()) return core::InvalidArgumentError(config.path + ": [fleet]: " + node.status().message());
   out->node = std::move(node).value();
   std::fprintf(stderr, "fleet: %s:%d as %s (%s)\n", f.host.c_str(), f.port,

@@ -20,7 +20,8 @@ struct FleetLink {
   fleet::Identity identity;
   std::unique_ptr<fleet::MqttLink> link;
   std::unique_ptr<fleet::FleetNode> node;
-  // Connection OFFLINE, then a clean disconnect (no last will); at most 1 s.
+  // Connection OFFLINE, then a clean disconnect (no last will), at most 1 s; then the link's
+  // and the node's counters on stderr (the `fleet: orders ...` line).
   void Close();
 };
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "autopilot/core/wall_clock.hpp"
 #include "autopilot/drivers/byte_io.hpp"
 #include "autopilot/drivers/camera.hpp"
 #include "autopilot/drivers/net_source.hpp"
@@ -108,9 +109,7 @@ struct SensorGraph::Impl {
         safety::OperatorCommand c;
         c.command = "resume";
         c.counter = 1;
-        c.time_us = std::chrono::duration_cast<std::chrono::microseconds>(
-                        std::chrono::system_clock::now().time_since_epoch())
-                        .count();
+        c.time_us = core::UnixNowUs();
         commands->Publish(now_us, safety::SignedCommandMessage(*operator_key, c));
       }
       operator_phase = 2;

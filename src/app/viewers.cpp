@@ -98,6 +98,26 @@ std::string OperatorInputFromJson(const std::string& topic, const Json::Value& m
   return "only ESTOP and OPERATOR_COMMAND are taken from clients";
 }
 
+void ReportViewers(const WebConsole* web, const telemetry::FoxgloveServer* foxglove) {
+  if (web != nullptr) {
+    const WebConsoleCounters c = web->counters();
+    std::fprintf(stderr, "web: %lld goals sent, %lld e-stops, %lld refused (no or a wrong token)\n",
+                 static_cast<long long>(c.goals), static_cast<long long>(c.estops),
+                 static_cast<long long>(c.refused));
+  }
+  if (foxglove != nullptr) {
+    const telemetry::FoxgloveServerCounters c = foxglove->counters();
+    std::fprintf(stderr,
+                 "foxglove: %lld clients, %lld messages sent, %lld dropped for slow clients, "
+                 "%lld above max_rate_hz, %lld events lost behind; %lld messages from clients "
+                 "taken, %lld refused\n",
+                 static_cast<long long>(c.connections), static_cast<long long>(c.sent),
+                 static_cast<long long>(c.client_dropped), static_cast<long long>(c.throttled),
+                 static_cast<long long>(c.queue_dropped), static_cast<long long>(c.client_messages),
+                 static_cast<long long>(c.client_refused));
+  }
+}
+
 core::StatusOr<WebServing> StartWeb(const config::AppConfig& config, const core::Clock& clock,
                                     core::FifoChannel<autopilot::estop_t>* estops,
                                     core::FifoChannel<autopilot::operator_command_t>* commands) {

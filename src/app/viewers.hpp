@@ -36,6 +36,10 @@ std::string OperatorInputFromJson(const std::string& topic, const Json::Value& m
                                   core::FifoChannel<autopilot::estop_t>* estops,
                                   core::FifoChannel<autopilot::operator_command_t>* commands);
 
+// At the end of a run: the delivery page's and the Foxglove server's counters on stderr (either
+// may be null: not served).
+void ReportViewers(const WebConsole* web, const telemetry::FoxgloveServer* foxglove);
+
 struct WebServing {
   std::unique_ptr<WebConsole> console;
   std::unique_ptr<telemetry::FoxgloveServer> server;  // null: the port could not be bound

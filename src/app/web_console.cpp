@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "autopilot/core/wall_clock.hpp"
 #include "autopilot/safety/supervisor_node.hpp"
 #include "web_assets.hpp"
 
@@ -151,9 +152,7 @@ telemetry::WebResponse WebConsole::Command(const std::string& command,
   if (!key_) return Error(503, "this robot has no operator key (safety.operator_key_file)");
   // The wall clock in microseconds signs it and counts it (strictly increasing), as
   // `autopilot command` does.
-  std::int64_t now_us = std::chrono::duration_cast<std::chrono::microseconds>(
-                            std::chrono::system_clock::now().time_since_epoch())
-                            .count();
+  std::int64_t now_us = core::UnixNowUs();
   now_us = std::max(now_us, last_counter_ + 1);
   last_counter_ = now_us;
   commands_->Publish(clock_->NowUs(), safety::SignedCommandMessage(

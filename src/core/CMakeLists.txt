@@ -9,5 +9,6 @@ autopilot_add_module(core
     status.cpp
     task.cpp
     time.cpp
+    wall_clock.cpp
   PUBLIC_DEPS Threads::Threads
   PRIVATE_DEPS tomlplusplus::tomlplusplus)

@@ -37,25 +37,20 @@ OrderDecision OrderExecutor::Receive(const Order& order, const Where& where,
                             order));
   }
   // Nothing of the order may be refused later: actions, then every target.
+  const auto unsupported = [&order](const char* kind, const std::string& id,
+                                    const std::vector<Action>& actions) {
+    Error e = MakeError("orderError",
+                        std::string(kind) + " " + id + ": action " +
+                            actions.front().action_type + " is not supported",
+                        order);
+    e.references.push_back({std::string(kind) + "Id", id});
+    return Reject(std::move(e));
+  };
   for (const Node& n : order.nodes) {
-    if (!n.actions.empty()) {
-      Error e = MakeError("orderError",
-                          "node " + n.node_id + ": action " + n.actions.front().action_type +
-                              " is not supported",
-                          order);
-      e.references.push_back({"nodeId", n.node_id});
-      return Reject(std::move(e));
-    }
+    if (!n.actions.empty()) return unsupported("node", n.node_id, n.actions);
   }
   for (const Edge& ed : order.edges) {
-    if (!ed.actions.empty()) {
-      Error e = MakeError("orderError",
-                          "edge " + ed.edge_id + ": action " + ed.actions.front().action_type +
-                              " is not supported",
-                          order);
-      e.references.push_back({"edgeId", ed.edge_id});
-      return Reject(std::move(e));
-    }
+    if (!ed.actions.empty()) return unsupported("edge", ed.edge_id, ed.actions);
   }
   const Node& first = order.nodes.front();
   if (same) {

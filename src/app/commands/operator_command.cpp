@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "autopilot/core/wall_clock.hpp"
 #include "autopilot/operator_command_t.hpp"
 #include "autopilot/safety/operator_commands.hpp"
 #include "autopilot/safety/supervisor_node.hpp"
@@ -48,9 +49,7 @@ int SendCommand(const CommandArgs& args) {
   }
   // The wall clock in microseconds is both the signing time and a counter that only grows
   // (the robot rejects a counter at or below the last it accepted).
-  const std::int64_t now_us = std::chrono::duration_cast<std::chrono::microseconds>(
-                                  std::chrono::system_clock::now().time_since_epoch())
-                                  .count();
+  const std::int64_t now_us = autopilot::core::UnixNowUs();
   operator_command_t m =
       safety::SignedCommandMessage(*key, {args.command, args.argument, now_us, now_us, ""});
   if (lcm.publish(kOperatorCommand, &m) != 0) {

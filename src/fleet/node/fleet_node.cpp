@@ -109,11 +109,14 @@ void FleetNode::Step(core::TaskContext& ctx) {
   for (const MqttMessage& m : transport_.take()) Handle(m, now);
   Drive(now);
   const RobotState s = Snapshot();
-  char key[256];
-  std::snprintf(key, sizeof(key), "%s|%lld|%s|%zu|%zu|%d|%d|%zu|%zu|%s", s.order_id.c_str(),
-                static_cast<long long>(s.order_update_id), s.last_node_id.c_str(),
-                s.node_states.size(), s.edge_states.size(), s.driving, s.paused, s.errors.size(),
-                s.action_states.size(), s.e_stop.c_str());
+  // What a change is (VDA 5050 6.10.1): the order and its progress, driving, paused, errors,
+  // actions, the e-stop, the operating mode.
+  const std::string key = s.order_id + '|' + std::to_string(s.order_update_id) + '|' +
+                          s.last_node_id + '|' + std::to_string(s.node_states.size()) + '|' +
+                          std::to_string(s.edge_states.size()) + '|' + (s.driving ? 'd' : '-') +
+                          (s.paused ? 'p' : '-') + '|' + std::to_string(s.errors.size()) + '|' +
+                          std::to_string(s.action_states.size()) + '|' + s.e_stop + '|' +
+                          s.operating_mode;
   const bool changed = key != last_state_key_;
   if (now >= next_state_us_ ||
       (changed && now - last_state_us_ >= core::FromSeconds(kMinStateIntervalS))) {

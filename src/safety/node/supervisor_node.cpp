@@ -1,8 +1,9 @@
 #include "autopilot/safety/supervisor_node.hpp"
 
-#include <chrono>
 #include <cstdio>
 #include <utility>
+
+#include "autopilot/core/wall_clock.hpp"
 
 namespace autopilot::safety {
 
@@ -50,11 +51,8 @@ OperatorRequests SupervisorNode::TakeOperatorInput() {
       last_command_result_ = "rejected: no operator key configured (safety.operator_key_file)";
       continue;
     }
-    const std::int64_t wall_us = hooks_.wall_clock_us
-                                     ? hooks_.wall_clock_us(m.time_us)
-                                     : std::chrono::duration_cast<std::chrono::microseconds>(
-                                           std::chrono::system_clock::now().time_since_epoch())
-                                           .count();
+    const std::int64_t wall_us =
+        hooks_.wall_clock_us ? hooks_.wall_clock_us(m.time_us) : core::UnixNowUs();
     const CommandDecision d =
         authenticator_->Check({m.command, m.argument, m.counter, m.time_us, m.hmac}, wall_us);
     if (!d.accepted) {
